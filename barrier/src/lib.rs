@@ -1,0 +1,27 @@
+//! The mathematics of Guerrero-Bonilla & Dimarogonas, *Perimeter surveillance based on
+//! set-invariance*, and nothing else: no I/O, no time, no networking.
+//!
+//! Every equation of the paper that the project uses lives here exactly once, as a function
+//! whose doc comment cites its number. The rest of the workspace (planner, agents,
+//! simulator) calls these functions and never re-derives them.
+//!
+//! # Layout
+//! - [`equations`]: one function per numbered equation, on plain numbers and points.
+//! - [`params`]: validated parameters ([`IntruderLimits`], [`DefenderParams`]) and the typed
+//!   [`ParamError`] that explains why a set of parameters cannot be used.
+//! - [`law`]: [`GuardLaw`], one defender bound to one subsegment with its gain: barrier
+//!   values, the clamped control law, detection distances, the best initial position.
+//! - [`geometry`]: points, segments, polygon validation and segment intersection.
+//!
+//! Reading notes: the extraction of the paper has typos; this crate follows
+//! `shared/paper/ERRATA.md` (notably the corrected form of (60), and the clamp of the law
+//! to `[-v_D, v_D]` outside `C`).
+
+pub mod equations;
+pub mod geometry;
+pub mod law;
+pub mod params;
+
+pub use geometry::{Polygon, PolygonError, Segment, Vec2};
+pub use law::{Barriers, GuardLaw};
+pub use params::{DefenderParams, IntruderLimits, ParamError};
