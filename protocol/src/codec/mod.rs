@@ -1,0 +1,249 @@
+//! The one encode/decode pair of the project: every message on the wire goes through
+//! [`encode`] and [`decode`], and no other code names the serialization format.
+//!
+//! # Frame
+//! ```text
+//! +----------------------+-------------+------------------------+
+//! | version: u16, LE (2) | kind: u8 (1) | body: postcard (rest) |
+//! +----------------------+-------------+------------------------+
+//! ```
+//! The version is [`PROTOCOL_VERSION`]; the kind is the message type's [`MessageKind`], so a
+//! frame published on the wrong key, or by a process of another version, is refused with a
+//! typed error instead of being read as something else. The body is the message in
+//! [postcard](https://docs.rs/postcard) (varint integers, little-endian `f64`, fields in
+//! declaration order, no field names).
+//!
+//! # What decoding checks, in order
+//! 1. at least the 3-byte header: [`DecodeError::Truncated`];
+//! 2. the version: [`DecodeError::Version`];
+//! 3. the kind: [`DecodeError::Kind`];
+//! 4. the body parses: [`DecodeError::Body`] (postcard's error text);
+//! 5. nothing follows the body: [`DecodeError::TrailingBytes`];
+//! 6. the message's numbers can be trusted ([`Message::validate`]): [`DecodeError::Invalid`];
+//! 7. the frame is the one [`encode`] gives for the value: [`DecodeError::NonCanonical`].
+//!
+//! Step 7 exists because postcard accepts over-long varints (`0x80 0x00` for 0). Refusing
+//! them gives every value exactly one wire form, so frames can be compared as bytes and the
+//! fuzz target can check that whatever decodes re-encodes identically.
+
+mod drop_counter;
+
+use serde::{de::DeserializeOwned, Serialize};
+
+pub use crate::messages::InvalidMessage;
+use crate::messages::{
+    AgentState, Alarms, Announce, Command, IntruderSample, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock,
+    SimReportMsg, StatusReport,
+};
+pub use drop_counter::DropCounter;
+
+/// The version of the wire format, the first two bytes of every frame.
+///
+/// Bump it when the bytes of any message change: a field added, removed, reordered or
+/// retyped, a kind renumbered, a change of the body format. Then update the golden frames in
+/// `protocol/tests/golden.rs` in the same commit. A process refuses frames of any other
+/// version ([`DecodeError::Version`]), so mixed versions fail loudly instead of misreading.
+///
+/// Changelog:
+/// - 1: the first format (`IntruderSample` .. `SimReportMsg`, kinds 1 to 12).
+pub const PROTOCOL_VERSION: u16 = 1;
+
+/// Bytes before the body: the version (2) and the kind (1).
+pub const HEADER_LEN: usize = 3;
+
+/// The message type of a frame, its third byte. The numbers are part of the wire format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum MessageKind {
+    IntruderSample = 1,
+    Pose = 2,
+    Announce = 3,
+    Lease = 4,
+    LeaseAck = 5,
+    Command = 6,
+    AgentState = 7,
+    PlanAnnouncement = 8,
+    Alarms = 9,
+    StatusReport = 10,
+    SimClock = 11,
+    SimReport = 12,
+}
+
+impl MessageKind {
+    /// Every kind, in the order of their numbers.
+    pub const ALL: [MessageKind; 12] = [
+        Self::IntruderSample,
+        Self::Pose,
+        Self::Announce,
+        Self::Lease,
+        Self::LeaseAck,
+        Self::Command,
+        Self::AgentState,
+        Self::PlanAnnouncement,
+        Self::Alarms,
+        Self::StatusReport,
+        Self::SimClock,
+        Self::SimReport,
+    ];
+
+    /// The kind's byte in a frame.
+    pub const fn byte(self) -> u8 {
+        self as u8
+    }
+
+    /// The kind a frame's byte names, if any.
+    pub fn from_byte(byte: u8) -> Option<Self> {
+        Self::ALL.into_iter().find(|kind| kind.byte() == byte)
+    }
+}
+
+impl std::fmt::Display for MessageKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({self:?})", self.byte())
+    }
+}
+
+fn describe_kind(byte: u8) -> String {
+    MessageKind::from_byte(byte).map_or_else(|| format!("{byte} (unknown)"), |kind| kind.to_string())
+}
+
+/// Why a frame was refused. Each variant is one step of [`decode`]'s checks.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DecodeError {
+    #[error("frame of {0} bytes is shorter than its {HEADER_LEN}-byte header")]
+    Truncated(usize),
+    #[error("frame has protocol version {found}, this build speaks version {expected}")]
+    Version { found: u16, expected: u16 },
+    #[error("frame holds message kind {}, expected kind {expected}", describe_kind(*found))]
+    Kind { found: u8, expected: MessageKind },
+    #[error("message body does not decode: {0}")]
+    Body(String),
+    #[error("{0} bytes follow the message body")]
+    TrailingBytes(usize),
+    #[error("message is not valid: {0}")]
+    Invalid(#[from] InvalidMessage),
+    #[error("frame is not in canonical form (an over-long integer encoding)")]
+    NonCanonical,
+}
+
+mod sealed {
+    pub trait Sealed {}
+}
+
+/// A type that travels on the wire. Sealed: the list of message types is this crate's.
+pub trait Message: Serialize + DeserializeOwned + sealed::Sealed {
+    /// The type's byte in a frame.
+    const KIND: MessageKind;
+
+    /// Refuses values a receiver must not act on; [`decode`] calls it.
+    fn validate(&self) -> Result<(), InvalidMessage>;
+}
+
+macro_rules! message_kinds {
+    ($($ty:ident => $kind:ident),* $(,)?) => {$(
+        impl sealed::Sealed for $ty {}
+        impl Message for $ty {
+            const KIND: MessageKind = MessageKind::$kind;
+            fn validate(&self) -> Result<(), InvalidMessage> {
+                $ty::validate(self)
+            }
+        }
+    )*};
+}
+
+message_kinds! {
+    IntruderSample => IntruderSample,
+    Pose => Pose,
+    Announce => Announce,
+    Lease => Lease,
+    LeaseAck => LeaseAck,
+    Command => Command,
+    AgentState => AgentState,
+    PlanAnnouncement => PlanAnnouncement,
+    Alarms => Alarms,
+    StatusReport => StatusReport,
+    SimClock => SimClock,
+    SimReportMsg => SimReport,
+}
+
+/// The frame of `msg`: header and postcard body.
+pub fn encode<M: Message>(msg: &M) -> Vec<u8> {
+    let mut frame = Vec::with_capacity(64);
+    frame.extend_from_slice(&PROTOCOL_VERSION.to_le_bytes());
+    frame.push(M::KIND.byte());
+    postcard::to_extend(msg, frame).expect(
+        "postcard cannot fail on protocol messages: every sequence has a known length and no \
+         Serialize impl returns a custom error",
+    )
+}
+
+/// The message in `frame`, after the checks listed in the module documentation. Never
+/// panics, whatever the bytes.
+pub fn decode<M: Message>(frame: &[u8]) -> Result<M, DecodeError> {
+    let (header, body) = frame.split_at_checked(HEADER_LEN).ok_or(DecodeError::Truncated(frame.len()))?;
+    let found = u16::from_le_bytes([header[0], header[1]]);
+    if found != PROTOCOL_VERSION {
+        return Err(DecodeError::Version { found, expected: PROTOCOL_VERSION });
+    }
+    if header[2] != M::KIND.byte() {
+        return Err(DecodeError::Kind { found: header[2], expected: M::KIND });
+    }
+    let (msg, rest) = postcard::take_from_bytes::<M>(body).map_err(body_error)?;
+    if !rest.is_empty() {
+        return Err(DecodeError::TrailingBytes(rest.len()));
+    }
+    msg.validate()?;
+    if encode(&msg) != frame {
+        return Err(DecodeError::NonCanonical);
+    }
+    Ok(msg)
+}
+
+fn body_error(err: postcard::Error) -> DecodeError {
+    match err {
+        // Postcard drops the text of serde's custom errors. In these message types the only
+        // source of one is a validated name (`DefenderId`) refusing its string, so say that.
+        postcard::Error::SerdeDeCustom => DecodeError::Invalid(InvalidMessage::BadName),
+        other => DecodeError::Body(other.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::SimClock;
+
+    #[test]
+    fn kinds_round_trip_through_their_bytes_and_are_numbered_from_one() {
+        for (i, kind) in MessageKind::ALL.into_iter().enumerate() {
+            assert_eq!(usize::from(kind.byte()), i + 1);
+            assert_eq!(MessageKind::from_byte(kind.byte()), Some(kind));
+        }
+        assert_eq!(MessageKind::from_byte(0), None);
+        assert_eq!(MessageKind::from_byte(13), None);
+    }
+
+    #[test]
+    fn frame_starts_with_version_and_kind() {
+        let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
+        assert_eq!(frame[..HEADER_LEN], [0x01, 0x00, MessageKind::SimClock.byte()]);
+    }
+
+    #[test]
+    fn errors_read_as_one_sentence() {
+        let kind = DecodeError::Kind { found: 2, expected: MessageKind::Command };
+        assert_eq!(kind.to_string(), "frame holds message kind 2 (Pose), expected kind 6 (Command)");
+        let unknown = DecodeError::Kind { found: 200, expected: MessageKind::Pose };
+        assert_eq!(unknown.to_string(), "frame holds message kind 200 (unknown), expected kind 2 (Pose)");
+        let version = DecodeError::Version { found: 7, expected: 1 };
+        assert_eq!(version.to_string(), "frame has protocol version 7, this build speaks version 1");
+    }
+
+    #[test]
+    fn over_long_varints_are_refused() {
+        // tick 1 written in two bytes (0x81 0x00) instead of one (0x01).
+        let mut frame = encode(&SimClock { tick: 1, time: 0.0, done: true });
+        frame.splice(3..4, [0x81, 0x00]);
+        assert_eq!(decode::<SimClock>(&frame), Err(DecodeError::NonCanonical));
+    }
+}

@@ -1,0 +1,76 @@
+//! The checks behind every message's `validate()`: numbers a receiver must be able to trust.
+//!
+//! The codec is about bytes, but a frame of valid postcard can still carry a NaN position or
+//! a negative speed. Receivers act on these numbers (an agent steers by them), so decoding
+//! runs `validate()` and refuses such values with an [`InvalidMessage`] naming the field.
+
+/// Why a message that decoded cleanly still cannot be trusted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InvalidMessage {
+    #[error("{field} must be a finite number, got {value}")]
+    NotFinite { field: &'static str, value: f64 },
+    #[error("{field} must be positive, got {value}")]
+    NotPositive { field: &'static str, value: f64 },
+    #[error("{field} must not be negative, got {value}")]
+    Negative { field: &'static str, value: f64 },
+    /// A name inside the message (a defender id) is not 1 to 64 characters of
+    /// `[A-Za-z0-9_-]`. The decoder cannot say which value: postcard drops the text of such
+    /// errors.
+    #[error("a defender id in the message is not 1 to 64 characters of [A-Za-z0-9_-]")]
+    BadName,
+}
+
+pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, InvalidMessage> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(InvalidMessage::NotFinite { field, value })
+    }
+}
+
+pub(crate) fn positive(field: &'static str, value: f64) -> Result<(), InvalidMessage> {
+    if finite(field, value)? > 0.0 {
+        Ok(())
+    } else {
+        Err(InvalidMessage::NotPositive { field, value })
+    }
+}
+
+pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<(), InvalidMessage> {
+    // `-0.0 < 0.0` is false, so a negative zero passes, as it should.
+    if finite(field, value)? < 0.0 {
+        Err(InvalidMessage::Negative { field, value })
+    } else {
+        Ok(())
+    }
+}
+
+pub(crate) fn point(field: &'static str, p: &[f64; 2]) -> Result<(), InvalidMessage> {
+    finite(field, p[0])?;
+    finite(field, p[1])?;
+    Ok(())
+}
+
+pub(crate) fn optional_point(field: &'static str, p: &Option<[f64; 2]>) -> Result<(), InvalidMessage> {
+    p.as_ref().map_or(Ok(()), |p| point(field, p))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_name_the_field_and_value() {
+        assert_eq!(
+            positive("Grant.max_speed", -1.0).map_err(|e| e.to_string()),
+            Err("Grant.max_speed must be positive, got -1".to_owned())
+        );
+        assert_eq!(positive("x", 0.0), Err(InvalidMessage::NotPositive { field: "x", value: 0.0 }));
+        assert!(matches!(positive("x", f64::NAN), Err(InvalidMessage::NotFinite { .. })));
+        assert!(matches!(point("p", &[0.0, f64::INFINITY]), Err(InvalidMessage::NotFinite { .. })));
+        assert!(non_negative("age", -0.0).is_ok());
+        assert!(matches!(non_negative("age", -1e-300), Err(InvalidMessage::Negative { .. })));
+        assert!(optional_point("p", &None).is_ok());
+        assert!(positive("x", f64::MIN_POSITIVE).is_ok() && point("p", &[f64::MAX, f64::MIN]).is_ok());
+    }
+}

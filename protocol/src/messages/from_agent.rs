@@ -1,0 +1,121 @@
+//! What a defender agent sends: its announcement to the coordinator, its answer to a lease,
+//! its control for the driver, and its state on request.
+
+use serde::{Deserialize, Serialize};
+
+use super::checks::{finite, non_negative, optional_point, positive, InvalidMessage};
+use super::from_coordinator::{Epoch, Lease};
+use crate::names::DefenderId;
+
+/// The agent tells the coordinator what it can do. Published on `keys::agent_announce` when
+/// the agent starts (and repeated until a lease arrives), and with `leaving` when it stops.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Announce {
+    /// Who is announcing.
+    pub defender: DefenderId,
+    /// The defender's top speed `v_D`, in m/s.
+    pub max_speed: f64,
+    /// The guard half-length `s`, in metres.
+    pub guard: f64,
+    /// True when the agent is shutting down and gives up any lease.
+    pub leaving: bool,
+}
+
+impl Announce {
+    /// Refuses a speed or guard that is not a positive finite number.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        positive("Announce.max_speed", self.max_speed)?;
+        positive("Announce.guard", self.guard)
+    }
+}
+
+/// The agent accepts or refuses a lease. Published on `keys::agent_ack`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LeaseAck {
+    /// Who answers.
+    pub defender: DefenderId,
+    /// The epoch of the lease answered.
+    pub epoch: Epoch,
+    /// True when the agent now guards the granted stretch (or holds none, for a revocation).
+    pub accepted: bool,
+    /// Why the lease was refused (`None` when accepted).
+    pub reason: Option<String>,
+}
+
+impl LeaseAck {
+    /// Nothing numeric to check.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        Ok(())
+    }
+}
+
+/// The agent's control for one intruder sample. Published on `keys::agent_command`, read by
+/// the robot driver (or the sim bridge).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Command {
+    /// Who is to move.
+    pub defender: DefenderId,
+    /// The tick of the `IntruderSample` this command answers.
+    pub tick: u64,
+    /// The signed speed along the granted stretch, in m/s, positive from the grant's `from`
+    /// (`x_L`) towards its `to` (`x_R`), already clamped to `[-v_D, v_D]`.
+    pub u: f64,
+    /// The left barrier value `h_L` (59) at the sample.
+    pub h_l: f64,
+    /// The right barrier value `h_R` (60) at the sample.
+    pub h_r: f64,
+    /// The epoch of the lease acted under (`None`: no lease, the command holds still).
+    pub epoch: Option<Epoch>,
+    /// True when the agent is not running the guaranteed law (stale samples, no pose, ...).
+    pub degraded: bool,
+    /// The age of the intruder sample when the command was computed, in seconds.
+    pub sample_age: f64,
+}
+
+impl Command {
+    /// Refuses non-finite controls or barrier values and a negative or non-finite age.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        finite("Command.u", self.u)?;
+        finite("Command.h_l", self.h_l)?;
+        finite("Command.h_r", self.h_r)?;
+        non_negative("Command.sample_age", self.sample_age)
+    }
+}
+
+/// The agent's reply to a query on `keys::agent_state`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentState {
+    /// Who replies.
+    pub defender: DefenderId,
+    /// The defender's top speed `v_D`, in m/s.
+    pub max_speed: f64,
+    /// The guard half-length `s`, in metres.
+    pub guard: f64,
+    /// The lease the agent holds, if any.
+    pub lease: Option<Lease>,
+    /// True when the agent is not running the guaranteed law.
+    pub degraded: bool,
+    /// The latest barrier values `[h_L, h_R]`, once the agent has computed any.
+    pub h: Option<[f64; 2]>,
+    /// The median age of recent intruder samples on arrival, in seconds (0 before any).
+    pub sample_age_p50: f64,
+    /// The largest age of recent intruder samples on arrival, in seconds (0 before any).
+    pub sample_age_max: f64,
+    /// How many undecodable messages the agent has received.
+    pub dropped: u64,
+}
+
+impl AgentState {
+    /// Refuses a non-positive speed or guard, non-finite barrier values, negative ages, and
+    /// an invalid grant in the lease.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        positive("AgentState.max_speed", self.max_speed)?;
+        positive("AgentState.guard", self.guard)?;
+        if let Some(lease) = &self.lease {
+            lease.validate()?;
+        }
+        optional_point("AgentState.h", &self.h)?;
+        non_negative("AgentState.sample_age_p50", self.sample_age_p50)?;
+        non_negative("AgentState.sample_age_max", self.sample_age_max)
+    }
+}

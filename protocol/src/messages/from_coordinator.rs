@@ -1,0 +1,233 @@
+//! What the coordinator sends: leases to single agents, and the plan and alarms to everyone.
+//! (Its reply to a status query is in `status`.)
+
+use std::fmt;
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use super::checks::{finite, non_negative, optional_point, point, positive, InvalidMessage};
+use crate::names::DefenderId;
+
+/// The version of a lease, ordered by `(term, seq)`: a receiver ignores anything older than
+/// what it already holds.
+///
+/// `term` grows each time a coordinator takes charge, `seq` with each plan that coordinator
+/// issues, so a plan from a new coordinator beats every plan of the old one.
+///
+/// On the wire and in JSON an epoch is the pair `[term, seq]` (the contract's
+/// `"epoch": [2, 5]`). Postcard writes a pair exactly as it writes a struct of two fields,
+/// so this one representation serves both and the frame is what a derived struct would give
+/// (a unit test pins this).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub struct Epoch {
+    /// Grows with each coordinator that takes charge.
+    pub term: u64,
+    /// Grows with each plan issued within a term.
+    pub seq: u64,
+}
+
+impl fmt::Display for Epoch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}.{}", self.term, self.seq)
+    }
+}
+
+impl Serialize for Epoch {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        (self.term, self.seq).serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for Epoch {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let (term, seq) = <(u64, u64)>::deserialize(deserializer)?;
+        Ok(Self { term, seq })
+    }
+}
+
+/// Everything an agent needs to run the law (67) on one stretch, with the parameters it was
+/// planned for, so the agent can check the plan against what it knows of itself.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Grant {
+    /// The polygon side holding the stretch (0-based: side `k` runs from vertex `k` to
+    /// vertex `k + 1`).
+    pub side: u32,
+    /// The stretch's left end `x_L`, in metres.
+    pub from: [f64; 2],
+    /// The stretch's right end `x_R`, in metres.
+    pub to: [f64; 2],
+    /// The intruder's top speed `v_A`, in m/s.
+    pub intruder_speed: f64,
+    /// The smoothing constant `ε` of (4) (0.001 unless the scenario says otherwise).
+    pub epsilon: f64,
+    /// The gain `γ` of the law (67), at least the bound (63).
+    pub gamma: f64,
+    /// The guard half-length `s` the plan assumed, in metres.
+    pub guard: f64,
+    /// The top speed `v_D` the plan assumed, in m/s.
+    pub max_speed: f64,
+    /// Where the planner would like the defender to start, if it chose a place.
+    pub position: Option<[f64; 2]>,
+}
+
+impl Grant {
+    /// Refuses non-finite points and speeds, gains or guards that are not positive, and a
+    /// negative `ε`. (Whether the stretch suits the defender is the agent's to check, with
+    /// `barrier`.)
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        point("Grant.from", &self.from)?;
+        point("Grant.to", &self.to)?;
+        positive("Grant.intruder_speed", self.intruder_speed)?;
+        non_negative("Grant.epsilon", self.epsilon)?;
+        positive("Grant.gamma", self.gamma)?;
+        positive("Grant.guard", self.guard)?;
+        positive("Grant.max_speed", self.max_speed)?;
+        optional_point("Grant.position", &self.position)
+    }
+}
+
+/// The coordinator gives a defender a stretch to guard, or takes it back. Published on
+/// `keys::lease`; the agent answers with a `LeaseAck`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Lease {
+    /// Whose lease this is.
+    pub defender: DefenderId,
+    /// The lease's version; an agent ignores a lease older than the one it holds.
+    pub epoch: Epoch,
+    /// The stretch to guard; `None` revokes: the defender holds no stretch.
+    pub grant: Option<Grant>,
+}
+
+impl Lease {
+    /// Validates the grant, if any.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        self.grant.as_ref().map_or(Ok(()), Grant::validate)
+    }
+}
+
+/// One stretch of the plan and who holds it (the contract's `pending` entries have this
+/// form too).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannedStretch {
+    /// Who is to guard it.
+    pub defender: DefenderId,
+    /// The polygon side (0-based).
+    pub side: u32,
+    /// The stretch's left end, in metres.
+    pub from: [f64; 2],
+    /// The stretch's right end, in metres.
+    pub to: [f64; 2],
+}
+
+impl PlannedStretch {
+    pub(crate) fn validate(&self) -> Result<(), InvalidMessage> {
+        point("PlannedStretch.from", &self.from)?;
+        point("PlannedStretch.to", &self.to)
+    }
+}
+
+/// A stretch of the perimeter without a defender's guarantee (uncovered by the plan, or an
+/// alarm: the contract's `alarms` entries).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StretchMsg {
+    /// The polygon side (0-based).
+    pub side: u32,
+    /// The stretch's left end, in metres.
+    pub from: [f64; 2],
+    /// The stretch's right end, in metres.
+    pub to: [f64; 2],
+    /// Since when, on the run's clock in seconds, when known.
+    pub since: Option<f64>,
+}
+
+impl StretchMsg {
+    pub(crate) fn validate(&self) -> Result<(), InvalidMessage> {
+        point("StretchMsg.from", &self.from)?;
+        point("StretchMsg.to", &self.to)?;
+        self.since.map_or(Ok(()), |since| finite("StretchMsg.since", since).map(|_| ()))
+    }
+}
+
+/// The coordinator's whole plan. Published on `keys::plan` with each new epoch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanAnnouncement {
+    /// The plan's epoch (that of the leases it issues).
+    pub epoch: Epoch,
+    /// Who guards which stretch.
+    pub assignments: Vec<PlannedStretch>,
+    /// The stretches the plan cannot cover.
+    pub uncovered: Vec<StretchMsg>,
+}
+
+impl PlanAnnouncement {
+    /// Refuses non-finite points and times.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        self.assignments.iter().try_for_each(PlannedStretch::validate)?;
+        self.uncovered.iter().try_for_each(StretchMsg::validate)
+    }
+}
+
+/// The stretches that no defender covers with the guarantee right now. Published on
+/// `keys::alarms` whenever the set changes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Alarms {
+    /// The epoch of the plan the alarms are measured against.
+    pub epoch: Epoch,
+    /// The alarmed stretches, with `since`.
+    pub alarms: Vec<StretchMsg>,
+}
+
+impl Alarms {
+    /// Refuses non-finite points and times.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        self.alarms.iter().try_for_each(StretchMsg::validate)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn epochs_order_by_term_then_seq() {
+        let e = |term, seq| Epoch { term, seq };
+        assert!(e(1, 9) < e(2, 0));
+        assert!(e(2, 0) < e(2, 1));
+        assert_eq!(e(3, 4).max(e(3, 2)), e(3, 4));
+        assert_eq!(e(2, 5).to_string(), "2.5");
+    }
+
+    #[test]
+    fn epoch_is_a_pair_in_json_and_a_plain_struct_in_postcard() {
+        #[derive(Serialize)]
+        struct Derived {
+            term: u64,
+            seq: u64,
+        }
+        let epoch = Epoch { term: 300, seq: 5 };
+        assert_eq!(serde_json::to_string(&epoch).expect("serializes"), "[300,5]");
+        assert_eq!(serde_json::from_str::<Epoch>("[300,5]").expect("parses"), epoch);
+        let derived = postcard::to_stdvec(&Derived { term: 300, seq: 5 }).expect("serializes");
+        assert_eq!(postcard::to_stdvec(&epoch).expect("serializes"), derived);
+        assert_eq!(derived, [0xac, 0x02, 0x05]);
+    }
+
+    #[test]
+    fn a_revocation_is_always_valid_and_a_bad_grant_is_not() {
+        let defender = DefenderId::new("d1").expect("valid id");
+        let mut lease = Lease { defender, epoch: Epoch::default(), grant: None };
+        assert_eq!(lease.validate(), Ok(()));
+        lease.grant = Some(Grant {
+            side: 0,
+            from: [0.0, 0.0],
+            to: [1.0, 0.0],
+            intruder_speed: 10.0,
+            epsilon: 0.001,
+            gamma: 0.0,
+            guard: 0.5,
+            max_speed: 8.5,
+            position: None,
+        });
+        assert_eq!(lease.validate(), Err(InvalidMessage::NotPositive { field: "Grant.gamma", value: 0.0 }));
+    }
+}

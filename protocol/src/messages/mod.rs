@@ -1,0 +1,28 @@
+//! The wire messages, grouped by who sends them. Units are SI: metres, seconds, m/s; times on
+//! the run's clock are in seconds; points are `[x, y]`.
+//!
+//! | sender | messages |
+//! |---|---|
+//! | tracker, robot driver or sim bridge ([`from_sensors`]) | [`IntruderSample`], [`Pose`] |
+//! | agent ([`from_agent`]) | [`Announce`], [`LeaseAck`], [`Command`], [`AgentState`] |
+//! | coordinator ([`from_coordinator`], [`status`]) | [`Lease`] (with [`Grant`] and [`Epoch`]), [`PlanAnnouncement`], [`Alarms`], [`StatusReport`] |
+//! | sim bridge ([`from_sim`]) | [`SimClock`], [`SimReportMsg`] |
+//!
+//! Each message has a `validate()` that refuses numbers a receiver must not act on (NaN,
+//! infinities, non-positive speeds); `codec::decode` calls it. The field order of every type
+//! is part of the wire format: reordering fields changes the bytes (the golden tests catch
+//! it) and needs a new `codec::PROTOCOL_VERSION`.
+
+mod checks;
+pub mod from_agent;
+pub mod from_coordinator;
+pub mod from_sensors;
+pub mod from_sim;
+pub mod status;
+
+pub use checks::InvalidMessage;
+pub use from_agent::{AgentState, Announce, Command, LeaseAck};
+pub use from_coordinator::{Alarms, Epoch, Grant, Lease, PlanAnnouncement, PlannedStretch, StretchMsg};
+pub use from_sensors::{IntruderSample, Pose};
+pub use from_sim::{SimClock, SimReportMsg};
+pub use status::{DefenderStatus, LeaseSummary, StatusReport};

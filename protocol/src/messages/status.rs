@@ -1,0 +1,153 @@
+//! The coordinator's reply to a status query on `keys::status`: what `perimeter status`
+//! prints.
+//!
+//! These types are the contract's `status --json` (design Part B) as well as a wire message:
+//! serialized with `serde_json` they give exactly the contract's field names, with `null` for
+//! absent options and epochs as `[term, seq]`. Fields beyond the contract (`uncovered`,
+//! `dropped`) are additions, which the contract allows. Never put a `serde` attribute that
+//! changes the shape (`skip_serializing_if`, `flatten`, ...) on these types: postcard needs
+//! every field, in order.
+
+use serde::{Deserialize, Serialize};
+
+use super::checks::{non_negative, optional_point, point, InvalidMessage};
+use super::from_coordinator::{Epoch, PlannedStretch, StretchMsg};
+use crate::names::DefenderId;
+
+/// The coordinator's view of the whole site.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StatusReport {
+    /// The coordinator's current term (see `Epoch`).
+    pub term: u64,
+    /// The sequence number of its current plan.
+    pub seq: u64,
+    /// Every defender the coordinator knows of.
+    pub defenders: Vec<DefenderStatus>,
+    /// The stretches no defender covers with the guarantee right now.
+    pub alarms: Vec<StretchMsg>,
+    /// Stretches planned for a defender that has not acknowledged its lease yet.
+    pub pending: Vec<PlannedStretch>,
+    /// Stretches the plan cannot cover at all.
+    pub uncovered: Vec<StretchMsg>,
+    /// How many undecodable messages the coordinator has received.
+    pub dropped: u64,
+}
+
+/// One defender, as the coordinator sees it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DefenderStatus {
+    /// Who.
+    pub defender: DefenderId,
+    /// Whether its liveliness token is present.
+    pub alive: bool,
+    /// Whether it last reported running without the guarantee.
+    pub degraded: bool,
+    /// The lease it was given, `null` when it holds none.
+    pub lease: Option<LeaseSummary>,
+    /// Whether it accepted that lease.
+    pub acknowledged: bool,
+    /// Its latest barrier values `[h_L, h_R]`, when known.
+    pub h: Option<[f64; 2]>,
+    /// The age of the intruder sample behind its latest command, in seconds, when known.
+    pub sample_age: Option<f64>,
+}
+
+/// A lease without its law parameters: which stretch, under which epoch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LeaseSummary {
+    /// The lease's epoch, `[term, seq]` in JSON.
+    pub epoch: Epoch,
+    /// The polygon side (0-based).
+    pub side: u32,
+    /// The stretch's left end, in metres.
+    pub from: [f64; 2],
+    /// The stretch's right end, in metres.
+    pub to: [f64; 2],
+}
+
+impl StatusReport {
+    /// Refuses non-finite points, barrier values and times, and negative ages.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        self.defenders.iter().try_for_each(DefenderStatus::validate)?;
+        self.alarms.iter().try_for_each(StretchMsg::validate)?;
+        self.pending.iter().try_for_each(PlannedStretch::validate)?;
+        self.uncovered.iter().try_for_each(StretchMsg::validate)
+    }
+}
+
+impl DefenderStatus {
+    fn validate(&self) -> Result<(), InvalidMessage> {
+        if let Some(lease) = &self.lease {
+            point("LeaseSummary.from", &lease.from)?;
+            point("LeaseSummary.to", &lease.to)?;
+        }
+        optional_point("DefenderStatus.h", &self.h)?;
+        self.sample_age.map_or(Ok(()), |age| non_negative("DefenderStatus.sample_age", age))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn id(name: &str) -> DefenderId {
+        DefenderId::new(name).expect("valid id")
+    }
+
+    /// The example of the contract (design Part B), with the two added fields.
+    #[test]
+    fn serializes_to_the_contract_json() {
+        let report = StatusReport {
+            term: 2,
+            seq: 5,
+            defenders: vec![DefenderStatus {
+                defender: id("d1"),
+                alive: true,
+                degraded: false,
+                lease: Some(LeaseSummary {
+                    epoch: Epoch { term: 2, seq: 5 },
+                    side: 0,
+                    from: [-6.0, 5.196152],
+                    to: [-3.0, 0.0],
+                }),
+                acknowledged: true,
+                h: Some([0.41, 0.37]),
+                sample_age: Some(0.002),
+            }],
+            alarms: vec![StretchMsg { side: 3, from: [6.0, 5.196152], to: [3.9, 4.46], since: Some(12.5) }],
+            pending: vec![PlannedStretch { defender: id("d10"), side: 3, from: [0.0, 0.0], to: [0.0, 0.0] }],
+            uncovered: vec![],
+            dropped: 0,
+        };
+        let expected: serde_json::Value = serde_json::from_str(
+            r#"{ "term": 2, "seq": 5,
+              "defenders": [
+                { "defender": "d1", "alive": true, "degraded": false,
+                  "lease": { "epoch": [2, 5], "side": 0, "from": [-6.0, 5.196152], "to": [-3.0, 0.0] },
+                  "acknowledged": true, "h": [0.41, 0.37], "sample_age": 0.002 } ],
+              "alarms": [ { "side": 3, "from": [6.0, 5.196152], "to": [3.9, 4.46], "since": 12.5 } ],
+              "pending": [ { "defender": "d10", "side": 3, "from": [0.0, 0.0], "to": [0.0, 0.0] } ],
+              "uncovered": [], "dropped": 0 }"#,
+        )
+        .expect("the contract example is JSON");
+        assert_eq!(serde_json::to_value(&report).expect("serializes"), expected);
+    }
+
+    #[test]
+    fn a_defender_without_lease_or_readings_has_nulls() {
+        let status = DefenderStatus {
+            defender: id("d2"),
+            alive: false,
+            degraded: true,
+            lease: None,
+            acknowledged: false,
+            h: None,
+            sample_age: None,
+        };
+        let json = serde_json::to_value(&status).expect("serializes");
+        assert_eq!(json["lease"], serde_json::Value::Null);
+        assert_eq!(json["h"], serde_json::Value::Null);
+        assert_eq!(json["sample_age"], serde_json::Value::Null);
+        assert_eq!(status.validate(), Ok(()));
+    }
+}
