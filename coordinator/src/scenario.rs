@@ -1,7 +1,67 @@
 //! The scenario file of the interface contract (`shared/design.md`, Part B), parsed and
 //! validated.
+//!
+//! Parsing is in two steps so that each error can say exactly what is wrong: [`raw`] reads
+//! the TOML into structs that mirror the file (unknown keys, missing fields, wrong types and
+//! syntax errors come out with their line and column), then [`validate`] turns those into a
+//! [`Scenario`] (non-finite numbers, the paper's assumptions, geometry), naming the field and
+//! the defender at fault.
+//!
+//! Placements are checked with the contract's absolute tolerance of 1e-3
+//! ([`COORDINATE_TOLERANCE`]): both points of a `segment` must be that close to one side;
+//! they are then projected onto it, snapped to a vertex that is that close, and ordered like
+//! the side. A `position` must be that close to its segment and is projected onto it.
+
+mod raw;
+mod validate;
+
+use std::path::Path;
 
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
+
+/// The absolute tolerance of the contract for coordinates that must lie on a side or on a
+/// segment.
+pub const COORDINATE_TOLERANCE: f64 = 1e-3;
+
+impl Scenario {
+    /// Parses and validates a scenario file's text. `origin` (a path, or any name) starts
+    /// every error message.
+    pub fn parse(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
+        let in_origin = |message: String| ScenarioError::Invalid(format!("{origin}: {message}"));
+        let raw = raw::from_toml(text).map_err(in_origin)?;
+        validate::scenario(raw).map_err(in_origin)
+    }
+
+    /// Reads and parses the scenario file at `path`.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Invalid(format!("cannot read {}: {e}", path.display())))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+}
+
+impl MotionSpec {
+    /// Where the intruder is at `t = 0`: for a Lissajous curve
+    /// `center + (a_x cos(f_x θ0), a_y sin(f_y θ0))`, else the first waypoint or the position.
+    ///
+    /// # Panics
+    /// On a `Waypoints` motion without points, which [`Scenario::parse`] never produces.
+    pub fn initial_position(&self) -> Vec2 {
+        match self {
+            MotionSpec::Lissajous { amplitude, frequency, center, theta0, .. } => {
+                center
+                    + Vec2::new(
+                        amplitude[0] * (frequency[0] * theta0).cos(),
+                        amplitude[1] * (frequency[1] * theta0).sin(),
+                    )
+            }
+            MotionSpec::Waypoints { points, .. } => {
+                *points.first().expect("a waypoints motion has at least one point (validated)")
+            }
+            MotionSpec::Still { position } => *position,
+        }
+    }
+}
 
 /// A validated scenario.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,6 +101,7 @@ pub enum MotionSpec {
     /// constant (ERRATA 3).
     Lissajous { amplitude: [f64; 2], frequency: [f64; 2], center: Vec2, theta0: f64, speed: f64 },
     /// Straight lines through the points at constant speed; optionally back to the first.
+    /// `points` is never empty (validated).
     Waypoints { points: Vec<Vec2>, speed: f64, repeat: bool },
     /// The intruder stands still.
     Still { position: Vec2 },
@@ -59,3 +120,6 @@ pub enum ScenarioError {
     #[error("{0}")]
     Invalid(String),
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,225 @@
+//! From the file's raw structs to a [`Scenario`]: every number finite, every parameter inside
+//! the paper's assumptions, every placement on one side of the polygon. Each check fails with
+//! one sentence that names the field (and the defender) at fault.
+
+use std::collections::HashMap;
+
+use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
+
+use super::raw::{RawDefender, RawMotion, RawPoint, RawScenario, RawSegment, RawSim};
+use super::{DefenderSpec, MotionSpec, Placement, Scenario, SimSettings, COORDINATE_TOLERANCE};
+
+/// The paper's run (Sec. V): 10 s at a 0.1 ms step.
+const DEFAULT_SIM: SimSettings = SimSettings { duration: 10.0, dt: 0.0001 };
+
+pub(super) fn scenario(raw: RawScenario) -> Result<Scenario, String> {
+    let limits = intruder_limits(raw.intruder.max_speed, raw.intruder.epsilon)?;
+    let motion = raw.intruder.motion.map(|m| motion(m, &limits)).transpose()?;
+    let vertices = raw
+        .perimeter
+        .vertices
+        .iter()
+        .enumerate()
+        .map(|(k, v)| point(&format!("perimeter.vertices[{k}]"), *v))
+        .collect::<Result<Vec<_>, _>>()?;
+    let polygon = Polygon::new(vertices).map_err(|e| format!("perimeter.vertices: {e}"))?;
+    check_unique_ids(&raw.defenders)?;
+    let defenders =
+        raw.defenders.iter().map(|d| defender(d, &polygon, &limits)).collect::<Result<Vec<_>, _>>()?;
+    let sim = raw.sim.map_or(Ok(DEFAULT_SIM), sim)?;
+    Ok(Scenario { name: raw.name, limits, motion, polygon, defenders, sim })
+}
+
+fn finite(field: &str, value: f64) -> Result<f64, String> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(format!("{field} must be a finite number, got {value}"))
+    }
+}
+
+fn positive(field: &str, value: f64) -> Result<f64, String> {
+    if finite(field, value)? > 0.0 {
+        Ok(value)
+    } else {
+        Err(format!("{field} must be positive, got {value}"))
+    }
+}
+
+fn point(field: &str, RawPoint([x, y]): RawPoint) -> Result<Vec2, String> {
+    if x.is_finite() && y.is_finite() {
+        Ok(Vec2::new(x, y))
+    } else {
+        Err(format!("{field} must be a finite point, got [{x}, {y}]"))
+    }
+}
+
+fn intruder_limits(max_speed: f64, epsilon: f64) -> Result<IntruderLimits, String> {
+    positive("intruder.max_speed", max_speed)?;
+    finite("intruder.epsilon", epsilon)?;
+    IntruderLimits::new(max_speed, epsilon).map_err(|e| format!("intruder: {e}"))
+}
+
+fn motion(raw: RawMotion, limits: &IntruderLimits) -> Result<MotionSpec, String> {
+    let speed = |value: f64| -> Result<f64, String> {
+        positive("intruder.motion.speed", value)?;
+        if value > limits.v_a() {
+            return Err(format!(
+                "intruder.motion.speed = {value} exceeds intruder.max_speed = {} (the guarantee assumes it never does)",
+                limits.v_a()
+            ));
+        }
+        Ok(value)
+    };
+    match raw {
+        RawMotion::Lissajous { amplitude, frequency, center, theta0, speed: v } => {
+            let a = point("intruder.motion.amplitude", amplitude)?;
+            let f = point("intruder.motion.frequency", frequency)?;
+            if a.x * f.x == 0.0 && a.y * f.y == 0.0 {
+                return Err(
+                    "intruder.motion: amplitude * frequency is zero on both axes, the curve does not move"
+                        .to_string(),
+                );
+            }
+            Ok(MotionSpec::Lissajous {
+                amplitude: [a.x, a.y],
+                frequency: [f.x, f.y],
+                center: point("intruder.motion.center", center)?,
+                theta0: finite("intruder.motion.theta0", theta0)?,
+                speed: speed(v)?,
+            })
+        }
+        RawMotion::Waypoints { points, speed: v, repeat } => {
+            if points.is_empty() {
+                return Err("intruder.motion.points needs at least 1 waypoint, got none".to_string());
+            }
+            let points = points
+                .iter()
+                .enumerate()
+                .map(|(k, p)| point(&format!("intruder.motion.points[{k}]"), *p))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(MotionSpec::Waypoints { points, speed: speed(v)?, repeat })
+        }
+        RawMotion::Still { position } => {
+            Ok(MotionSpec::Still { position: point("intruder.motion.position", position)? })
+        }
+    }
+}
+
+fn check_unique_ids(defenders: &[RawDefender]) -> Result<(), String> {
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    for (k, d) in defenders.iter().enumerate() {
+        if d.id.trim().is_empty() {
+            return Err(format!("defender #{}: id is empty", k + 1));
+        }
+        if let Some(first) = seen.insert(d.id.as_str(), k) {
+            return Err(format!(
+                "defender id {} is used twice (defenders #{} and #{})",
+                d.id,
+                first + 1,
+                k + 1
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn defender(raw: &RawDefender, polygon: &Polygon, limits: &IntruderLimits) -> Result<DefenderSpec, String> {
+    let id = &raw.id;
+    let in_defender = |e: String| format!("defender {id}: {e}");
+    positive("max_speed", raw.max_speed).map_err(in_defender)?;
+    positive("guard", raw.guard).map_err(in_defender)?;
+    let params =
+        DefenderParams::new(raw.max_speed, raw.guard, limits).map_err(|e| in_defender(e.to_string()))?;
+    let placement = match (raw.segment, raw.position) {
+        (None, None) => None,
+        (None, Some(_)) => {
+            return Err(in_defender(
+                "position needs a segment (the planner chooses the position of a defender it places)"
+                    .to_string(),
+            ))
+        }
+        (Some(segment), position) => Some(placement(polygon, segment, position).map_err(in_defender)?),
+    };
+    Ok(DefenderSpec { id: id.clone(), params, placement })
+}
+
+/// Finds the side that holds both points (within the tolerance), projects them onto it,
+/// snaps them to a vertex within the tolerance, and orients the segment like the side.
+fn placement(
+    polygon: &Polygon,
+    RawSegment([p, q]): RawSegment,
+    position: Option<RawPoint>,
+) -> Result<Placement, String> {
+    let (p, q) = (point("segment start", p)?, point("segment end", q)?);
+    if (p - q).norm() <= COORDINATE_TOLERANCE {
+        return Err(format!(
+            "segment [{}, {}] has zero length (its ends are within the tolerance {COORDINATE_TOLERANCE})",
+            show(&p),
+            show(&q)
+        ));
+    }
+    let side = polygon.side_containing(&p, &q, COORDINATE_TOLERANCE).ok_or_else(|| {
+        format!(
+            "segment [{}, {}] does not lie on one side of the perimeter (tolerance {COORDINATE_TOLERANCE})",
+            show(&p),
+            show(&q)
+        )
+    })?;
+    let edge = polygon.side(side);
+    let (a, b) = (snapped_along(&edge, &p), snapped_along(&edge, &q));
+    let segment = Segment::new(point_on(&edge, a.min(b)), point_on(&edge, a.max(b)));
+    let position = position
+        .map(|raw| {
+            let x = point("position", raw)?;
+            if segment.distance_to(&x) > COORDINATE_TOLERANCE {
+                return Err(format!(
+                    "position {} is not on its segment [{}, {}] (tolerance {COORDINATE_TOLERANCE})",
+                    show(&x),
+                    show(&segment.left),
+                    show(&segment.right)
+                ));
+            }
+            Ok(segment.point_at(segment.along(&x).clamp(0.0, segment.length())))
+        })
+        .transpose()?;
+    Ok(Placement { side, segment, position })
+}
+
+/// Arc length of `p`'s projection on `edge`, clamped to it and snapped to an end within the
+/// tolerance.
+fn snapped_along(edge: &Segment, p: &Vec2) -> f64 {
+    let length = edge.length();
+    let along = edge.along(p).clamp(0.0, length);
+    if along <= COORDINATE_TOLERANCE {
+        0.0
+    } else if along >= length - COORDINATE_TOLERANCE {
+        length
+    } else {
+        along
+    }
+}
+
+/// The point at `along` on `edge`, exactly a vertex at either end.
+fn point_on(edge: &Segment, along: f64) -> Vec2 {
+    if along <= 0.0 {
+        edge.left
+    } else if along >= edge.length() {
+        edge.right
+    } else {
+        edge.point_at(along)
+    }
+}
+
+fn show(p: &Vec2) -> String {
+    format!("[{}, {}]", p.x, p.y)
+}
+
+fn sim(raw: RawSim) -> Result<SimSettings, String> {
+    let duration = positive("sim.duration", raw.duration.unwrap_or(DEFAULT_SIM.duration))?;
+    let dt = positive("sim.dt", raw.dt.unwrap_or(DEFAULT_SIM.dt))?;
+    if dt > duration {
+        return Err(format!("sim.dt = {dt} exceeds sim.duration = {duration}"));
+    }
+    Ok(SimSettings { duration, dt })
+}
