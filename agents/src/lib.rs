@@ -1,1 +1,16 @@
-//! placeholder
+//! The defender agent, as plain Rust: it takes events (a lease, an intruder sample, its own
+//! pose, a clock tick, a shutdown) and returns the messages to send. No I/O, no clock of its
+//! own: the network layer in the `perimeter` binary feeds it and publishes what it returns.
+//!
+//! # Layout
+//! - [`lease`]: which leases an agent accepts (addressed to it, newer than the one it holds,
+//!   compatible with its own speed and guard) and the [`lease::HeldLease`] it then acts under.
+//! - [`agent`]: the state machine [`Agent`] with its [`AgentEvent`]s and [`AgentAction`]s.
+//! - [`ages`]: sample-age statistics (median and maximum) for the status report.
+
+pub mod agent;
+pub mod ages;
+pub mod lease;
+
+pub use agent::{Agent, AgentAction, AgentConfig, AgentEvent};
+pub use lease::{HeldLease, LeaseDecision};

@@ -1,0 +1,240 @@
+//! The agent's state machine: events in, messages out.
+//!
+//! The agent acts on the newest intruder sample with its latest pose, under the lease it
+//! holds. When its intruder data is older than `stale_after` it stops trusting it: it steers
+//! to the neutral point of its subsegment (the midpoint, the best place against an intruder
+//! of unknown position) and marks its commands degraded, until a fresh sample arrives.
+
+use barrier::{Barriers, Vec2};
+use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease, LeaseAck, Pose};
+use protocol::DefenderId;
+
+use crate::ages::SampleAges;
+use crate::lease::{decide, HeldLease, LeaseDecision};
+
+/// Who the agent is and how long it trusts intruder data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentConfig {
+    pub id: DefenderId,
+    /// `v_D`.
+    pub max_speed: f64,
+    /// `s`.
+    pub guard: f64,
+    /// Seconds without a fresh intruder sample after which the agent degrades.
+    pub stale_after: f64,
+}
+
+/// What happens to an agent.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AgentEvent {
+    /// The agent has started: it announces itself.
+    Started,
+    /// A lease arrived (possibly not addressed to this agent).
+    Lease(Lease),
+    /// An intruder sample arrived at local time `now` (seconds, monotonic); `age` is how old
+    /// it was on arrival, from its timestamp.
+    Intruder { sample: IntruderSample, age: f64, now: f64 },
+    /// This defender's own pose.
+    Pose(Pose),
+    /// A periodic clock tick at local time `now`: staleness is checked here.
+    Tick { now: f64 },
+    /// The process is stopping.
+    Shutdown,
+}
+
+/// What the agent asks the network layer to send.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AgentAction {
+    Announce(Announce),
+    Ack(LeaseAck),
+    Command(Command),
+}
+
+/// Counters of things the agent refused or ignored, for its status.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AgentCounters {
+    pub leases_refused: u64,
+    pub leases_not_addressed: u64,
+    pub poses_not_addressed: u64,
+}
+
+/// One defender agent.
+#[derive(Debug, Clone)]
+pub struct Agent {
+    config: AgentConfig,
+    held: Option<HeldLease>,
+    pose: Option<Vec2>,
+    intruder: Option<IntruderSample>,
+    last_sample_at: Option<f64>,
+    degraded: bool,
+    last_barriers: Option<Barriers>,
+    ages: SampleAges,
+    counters: AgentCounters,
+}
+
+impl Agent {
+    pub fn new(config: AgentConfig) -> Self {
+        Self {
+            config,
+            held: None,
+            pose: None,
+            intruder: None,
+            last_sample_at: None,
+            degraded: false,
+            last_barriers: None,
+            ages: SampleAges::default(),
+            counters: AgentCounters::default(),
+        }
+    }
+
+    pub fn id(&self) -> &DefenderId {
+        &self.config.id
+    }
+
+    /// The lease the agent acts under.
+    pub fn held(&self) -> Option<&HeldLease> {
+        self.held.as_ref()
+    }
+
+    pub fn degraded(&self) -> bool {
+        self.degraded
+    }
+
+    pub fn counters(&self) -> AgentCounters {
+        self.counters
+    }
+
+    /// Handles one event and returns what to send.
+    pub fn handle(&mut self, event: AgentEvent) -> Vec<AgentAction> {
+        match event {
+            AgentEvent::Started => vec![AgentAction::Announce(self.announce(false))],
+            AgentEvent::Shutdown => vec![AgentAction::Announce(self.announce(true))],
+            AgentEvent::Lease(lease) => self.on_lease(lease),
+            AgentEvent::Pose(pose) => self.on_pose(pose),
+            AgentEvent::Intruder { sample, age, now } => self.on_intruder(sample, age, now),
+            AgentEvent::Tick { now } => self.on_tick(now),
+        }
+    }
+
+    /// The agent's state, as it answers a state query.
+    pub fn state(&self, dropped: u64) -> AgentState {
+        AgentState {
+            defender: self.config.id.clone(),
+            max_speed: self.config.max_speed,
+            guard: self.config.guard,
+            lease: self.held.as_ref().map(|h| h.lease.clone()),
+            degraded: self.degraded,
+            h: self.last_barriers.map(|b| [b.h_l, b.h_r]),
+            sample_age_p50: self.ages.median(),
+            sample_age_max: self.ages.max(),
+            dropped,
+        }
+    }
+
+    fn announce(&self, leaving: bool) -> Announce {
+        Announce {
+            defender: self.config.id.clone(),
+            max_speed: self.config.max_speed,
+            guard: self.config.guard,
+            leaving,
+        }
+    }
+
+    fn on_lease(&mut self, lease: Lease) -> Vec<AgentAction> {
+        let c = &self.config;
+        let decision = decide(&c.id, c.max_speed, c.guard, self.held.as_ref(), &lease);
+        let (accepted, reason) = match decision {
+            LeaseDecision::NotAddressed => {
+                self.counters.leases_not_addressed += 1;
+                return Vec::new();
+            }
+            LeaseDecision::Accept(held) => {
+                self.held = Some(held);
+                (true, None)
+            }
+            LeaseDecision::Repeat => (true, None),
+            LeaseDecision::Refuse(reason) => {
+                self.counters.leases_refused += 1;
+                (false, Some(reason))
+            }
+        };
+        vec![AgentAction::Ack(LeaseAck { defender: lease.defender, epoch: lease.epoch, accepted, reason })]
+    }
+
+    fn on_pose(&mut self, pose: Pose) -> Vec<AgentAction> {
+        if pose.defender != self.config.id {
+            self.counters.poses_not_addressed += 1;
+            return Vec::new();
+        }
+        self.pose = Some(Vec2::from(pose.position));
+        Vec::new()
+    }
+
+    fn on_intruder(&mut self, sample: IntruderSample, age: f64, now: f64) -> Vec<AgentAction> {
+        if self.intruder.as_ref().is_some_and(|last| sample.tick < last.tick) {
+            // Out of order: a newer sample is already in hand.
+            return Vec::new();
+        }
+        self.ages.record(age.max(0.0));
+        self.last_sample_at = Some(now);
+        self.degraded = false;
+        let tick = sample.tick;
+        self.intruder = Some(sample);
+        self.command(tick, age.max(0.0)).into_iter().map(AgentAction::Command).collect()
+    }
+
+    fn on_tick(&mut self, now: f64) -> Vec<AgentAction> {
+        let stale = match self.last_sample_at {
+            Some(at) => now - at > self.config.stale_after,
+            None => self.held.as_ref().is_some_and(|h| h.law.is_some()),
+        };
+        if !stale {
+            return Vec::new();
+        }
+        self.degraded = true;
+        let tick = self.intruder.as_ref().map_or(0, |s| s.tick);
+        // Time since the last sample, or since the agent started if none ever came.
+        let age = now - self.last_sample_at.unwrap_or(0.0);
+        self.command(tick, age.max(0.0)).into_iter().map(AgentAction::Command).collect()
+    }
+
+    /// The command for the current state, if the agent holds a lease and knows its pose.
+    fn command(&mut self, tick: u64, sample_age: f64) -> Option<Command> {
+        let held = self.held.as_ref()?;
+        let x_d = self.pose?;
+        let epoch = Some(held.epoch());
+        let (u, barriers) = match (&held.law, &self.intruder, self.degraded) {
+            (None, _, _) => (0.0, None),
+            (Some(law), Some(sample), false) => {
+                let b = law.barriers(&x_d, &Vec2::from(sample.position));
+                (law.control(&b), Some(b))
+            }
+            (Some(law), _, _) => (hold_neutral(law, &x_d), None),
+        };
+        if barriers.is_some() {
+            self.last_barriers = barriers;
+        }
+        let b = barriers.or(self.last_barriers).unwrap_or(Barriers { h_l: 0.0, h_r: 0.0 });
+        Some(Command {
+            defender: self.config.id.clone(),
+            tick,
+            u,
+            h_l: b.h_l,
+            h_r: b.h_r,
+            epoch,
+            degraded: self.degraded,
+            sample_age,
+        })
+    }
+}
+
+/// Steers towards the neutral point of the subsegment at up to `v_D`, with the law's own gain
+/// `γ` as the proportional gain (so the approach is as fast as the law's reactions).
+fn hold_neutral(law: &barrier::GuardLaw, x_d: &Vec2) -> f64 {
+    let seg = law.segment();
+    let error = seg.along(&law.neutral_position()) - seg.along(x_d);
+    barrier::equations::clamp_control(law.gamma() * error, law.defender().v_d())
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,161 @@
+//! One test per transition of the agent's state machine.
+
+use super::*;
+use crate::lease::tests::{id, lease};
+use protocol::messages::Epoch;
+
+fn agent() -> Agent {
+    Agent::new(AgentConfig { id: id("d1"), max_speed: 8.5, guard: 0.5, stale_after: 1.0 })
+}
+
+fn pose(name: &str, x: f64) -> AgentEvent {
+    AgentEvent::Pose(Pose { defender: id(name), tick: 0, time: 0.0, position: [x, 0.0] })
+}
+
+fn intruder(tick: u64, position: [f64; 2], now: f64) -> AgentEvent {
+    let sample = IntruderSample { tick, time: now, position, velocity: None, stamp_ns: 0 };
+    AgentEvent::Intruder { sample, age: 0.002, now }
+}
+
+fn commands(actions: Vec<AgentAction>) -> Vec<Command> {
+    actions
+        .into_iter()
+        .filter_map(|a| match a {
+            AgentAction::Command(c) => Some(c),
+            _ => None,
+        })
+        .collect()
+}
+
+fn one(mut commands: Vec<Command>) -> Command {
+    assert_eq!(commands.len(), 1, "{commands:?}");
+    commands.remove(0)
+}
+
+/// An agent holding lease (1, 1) on [0, 6] x {0}, at x = 3.
+fn leased() -> Agent {
+    let mut a = agent();
+    a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
+    a.handle(pose("d1", 3.0));
+    a
+}
+
+#[test]
+fn start_and_shutdown_announce() {
+    let mut a = agent();
+    let started = a.handle(AgentEvent::Started);
+    let [AgentAction::Announce(hello)] = started.as_slice() else { panic!("start announces") };
+    let hello = hello.clone();
+    assert!(!hello.leaving && hello.max_speed == 8.5 && hello.guard == 0.5);
+    let stopped = a.handle(AgentEvent::Shutdown);
+    let [AgentAction::Announce(bye)] = stopped.as_slice() else { panic!("shutdown announces") };
+    let bye = bye.clone();
+    assert!(bye.leaving);
+}
+
+#[test]
+fn a_valid_lease_is_acknowledged_and_held() {
+    let mut a = agent();
+    let actions = a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
+    assert_eq!(
+        actions,
+        vec![AgentAction::Ack(LeaseAck {
+            defender: id("d1"),
+            epoch: Epoch { term: 1, seq: 1 },
+            accepted: true,
+            reason: None
+        })]
+    );
+    assert_eq!(a.held().map(|h| h.epoch()), Some(Epoch { term: 1, seq: 1 }));
+}
+
+#[test]
+fn a_lease_for_another_defender_is_ignored_and_counted() {
+    let mut a = agent();
+    assert!(a.handle(AgentEvent::Lease(lease("d2", 1, 1))).is_empty());
+    assert!(a.held().is_none());
+    assert_eq!(a.counters().leases_not_addressed, 1);
+}
+
+#[test]
+fn an_older_lease_is_refused_and_the_held_one_kept() {
+    let mut a = agent();
+    a.handle(AgentEvent::Lease(lease("d1", 2, 3)));
+    let actions = a.handle(AgentEvent::Lease(lease("d1", 1, 9)));
+    let [AgentAction::Ack(ack)] = actions.as_slice() else { panic!("one ack") };
+    assert!(!ack.accepted && ack.reason.as_deref().is_some_and(|r| r.contains("term")));
+    assert_eq!(a.held().map(|h| h.epoch()), Some(Epoch { term: 2, seq: 3 }));
+    assert_eq!(a.counters().leases_refused, 1);
+}
+
+#[test]
+fn no_command_without_a_lease_or_a_pose() {
+    let mut a = agent();
+    assert!(commands(a.handle(intruder(0, [3.0, 5.0], 0.0))).is_empty(), "no lease");
+    a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
+    assert!(commands(a.handle(intruder(1, [3.0, 5.0], 0.0))).is_empty(), "no pose");
+}
+
+#[test]
+fn a_pose_of_another_defender_is_ignored() {
+    let mut a = agent();
+    a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
+    a.handle(pose("d2", 3.0));
+    assert!(commands(a.handle(intruder(0, [3.0, 5.0], 0.0))).is_empty());
+    assert_eq!(a.counters().poses_not_addressed, 1);
+}
+
+#[test]
+fn each_sample_gets_the_clamped_law_under_the_held_lease() {
+    let mut a = leased();
+    let law = a.held().and_then(|h| h.law).expect("lease has a law");
+    // Intruder close to the right end: the defender must move right.
+    let x_a = [5.9, 0.3];
+    let c = one(commands(a.handle(intruder(7, x_a, 0.1))));
+    let b = law.barriers(&Vec2::new(3.0, 0.0), &Vec2::from(x_a));
+    assert_eq!((c.tick, c.u, c.h_l, c.h_r), (7, law.control(&b), b.h_l, b.h_r));
+    assert!(c.u > 0.0 && c.u <= 8.5);
+    assert_eq!(c.epoch, Some(Epoch { term: 1, seq: 1 }));
+    assert!(!c.degraded);
+}
+
+#[test]
+fn an_out_of_order_sample_is_ignored() {
+    let mut a = leased();
+    assert_eq!(commands(a.handle(intruder(5, [3.0, 5.0], 0.0))).len(), 1);
+    assert!(commands(a.handle(intruder(4, [3.0, 5.0], 0.0))).is_empty());
+}
+
+#[test]
+fn stale_data_degrades_to_the_midpoint_and_fresh_data_recovers() {
+    let mut a = leased();
+    a.handle(pose("d1", 1.0));
+    a.handle(intruder(1, [3.0, 5.0], 0.0));
+    assert!(a.handle(AgentEvent::Tick { now: 0.5 }).is_empty(), "still fresh");
+    let c = one(commands(a.handle(AgentEvent::Tick { now: 1.5 })));
+    assert!(c.degraded && a.degraded());
+    assert!(c.u > 0.0, "from x = 1 the midpoint x = 3 is to the right: u = {}", c.u);
+    assert!((c.sample_age - 1.5).abs() < 1e-12);
+    let c = one(commands(a.handle(intruder(2, [3.0, 5.0], 1.6))));
+    assert!(!c.degraded && !a.degraded());
+}
+
+#[test]
+fn a_revoked_lease_holds_still() {
+    let mut a = leased();
+    let revoke = Lease { defender: id("d1"), epoch: Epoch { term: 1, seq: 2 }, grant: None };
+    a.handle(AgentEvent::Lease(revoke));
+    let c = one(commands(a.handle(intruder(3, [5.9, 0.3], 0.0))));
+    assert_eq!(c.u, 0.0);
+    assert_eq!(c.epoch, Some(Epoch { term: 1, seq: 2 }));
+}
+
+#[test]
+fn state_reports_lease_barriers_and_ages() {
+    let mut a = leased();
+    a.handle(intruder(1, [3.0, 5.0], 0.0));
+    let s = a.state(4);
+    assert_eq!(s.lease.map(|l| l.epoch), Some(Epoch { term: 1, seq: 1 }));
+    assert!(s.h.is_some() && !s.degraded);
+    assert_eq!((s.sample_age_p50, s.sample_age_max, s.dropped), (0.002, 0.002, 4));
+}

@@ -1,0 +1,187 @@
+//! Which leases an agent accepts, and the law it then acts under.
+//!
+//! A lease is accepted only when it is addressed to this agent, newer than the one it holds,
+//! and granted for this agent's own speed and guard; its parameters must pass every check of
+//! `barrier::GuardLaw::new` (Proposition 8). Anything else is refused with a reason, and the
+//! agent keeps acting under the lease it already holds.
+
+use barrier::{DefenderParams, GuardLaw, IntruderLimits, Segment, Vec2};
+use protocol::messages::{Epoch, Grant, Lease};
+use protocol::DefenderId;
+
+/// A lease the agent holds, with the law it grants (`None` for a revocation: no stretch).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldLease {
+    pub lease: Lease,
+    pub law: Option<GuardLaw>,
+}
+
+impl HeldLease {
+    pub fn epoch(&self) -> Epoch {
+        self.lease.epoch
+    }
+}
+
+/// What to do with a received lease.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LeaseDecision {
+    /// A newer, valid lease: act under it from now on.
+    Accept(HeldLease),
+    /// The lease already held, received again: acknowledge it again, change nothing.
+    Repeat,
+    /// Refused; the reason goes back in the acknowledgement.
+    Refuse(String),
+    /// Addressed to another defender: not ours to answer.
+    NotAddressed,
+}
+
+/// Decides on `lease` for the agent `me` with parameters `v_d`, `s`, holding `held`.
+pub fn decide(me: &DefenderId, v_d: f64, s: f64, held: Option<&HeldLease>, lease: &Lease) -> LeaseDecision {
+    if &lease.defender != me {
+        return LeaseDecision::NotAddressed;
+    }
+    if let Some(held) = held {
+        let current = held.epoch();
+        if lease.epoch == current {
+            return if held.lease == *lease {
+                LeaseDecision::Repeat
+            } else {
+                LeaseDecision::Refuse(format!("epoch {current} is already held with other terms"))
+            };
+        }
+        if lease.epoch.term < current.term {
+            return LeaseDecision::Refuse(format!(
+                "term {} is older than the term {} of the lease held",
+                lease.epoch.term, current.term
+            ));
+        }
+        if lease.epoch < current {
+            return LeaseDecision::Refuse(format!(
+                "epoch {} is older than the epoch {current} held",
+                lease.epoch
+            ));
+        }
+    }
+    match &lease.grant {
+        None => LeaseDecision::Accept(HeldLease { lease: lease.clone(), law: None }),
+        Some(grant) => match law_of(grant, v_d, s) {
+            Ok(law) => LeaseDecision::Accept(HeldLease { lease: lease.clone(), law: Some(law) }),
+            Err(reason) => LeaseDecision::Refuse(reason),
+        },
+    }
+}
+
+/// The law a grant describes, for a defender of speed `v_d` and guard `s`.
+pub fn law_of(grant: &Grant, v_d: f64, s: f64) -> Result<GuardLaw, String> {
+    if grant.max_speed != v_d || grant.guard != s {
+        return Err(format!(
+            "granted for v_D = {}, s = {} but this defender has v_D = {v_d}, s = {s}",
+            grant.max_speed, grant.guard
+        ));
+    }
+    let limits = IntruderLimits::new(grant.intruder_speed, grant.epsilon).map_err(|e| e.to_string())?;
+    let params = DefenderParams::new(v_d, s, &limits).map_err(|e| e.to_string())?;
+    let segment = Segment::new(Vec2::from(grant.from), Vec2::from(grant.to));
+    GuardLaw::new(segment, params, limits, Some(grant.gamma)).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    pub fn id(name: &str) -> DefenderId {
+        DefenderId::new(name).expect("valid test id")
+    }
+
+    pub fn grant() -> Grant {
+        Grant {
+            side: 0,
+            from: [0.0, 0.0],
+            to: [6.0, 0.0],
+            intruder_speed: 10.0,
+            epsilon: 0.001,
+            gamma: 200.0,
+            guard: 0.5,
+            max_speed: 8.5,
+            position: Some([3.0, 0.0]),
+        }
+    }
+
+    pub fn lease(name: &str, term: u64, seq: u64) -> Lease {
+        Lease { defender: id(name), epoch: Epoch { term, seq }, grant: Some(grant()) }
+    }
+
+    fn held(term: u64, seq: u64) -> HeldLease {
+        match decide(&id("d1"), 8.5, 0.5, None, &lease("d1", term, seq)) {
+            LeaseDecision::Accept(h) => h,
+            other => panic!("expected accept, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn accepts_a_first_valid_lease() {
+        assert!(held(1, 1).law.is_some());
+    }
+
+    #[test]
+    fn ignores_leases_for_others() {
+        assert_eq!(decide(&id("d1"), 8.5, 0.5, None, &lease("d2", 1, 1)), LeaseDecision::NotAddressed);
+    }
+
+    #[test]
+    fn accepts_only_newer_epochs() {
+        let h = held(2, 5);
+        assert!(matches!(
+            decide(&id("d1"), 8.5, 0.5, Some(&h), &lease("d1", 2, 6)),
+            LeaseDecision::Accept(_)
+        ));
+        assert!(matches!(
+            decide(&id("d1"), 8.5, 0.5, Some(&h), &lease("d1", 3, 0)),
+            LeaseDecision::Accept(_)
+        ));
+        assert_eq!(decide(&id("d1"), 8.5, 0.5, Some(&h), &lease("d1", 2, 5)), LeaseDecision::Repeat);
+        let LeaseDecision::Refuse(reason) = decide(&id("d1"), 8.5, 0.5, Some(&h), &lease("d1", 2, 4)) else {
+            panic!("an older seq must be refused")
+        };
+        assert!(reason.contains("older"), "{reason}");
+        let LeaseDecision::Refuse(reason) = decide(&id("d1"), 8.5, 0.5, Some(&h), &lease("d1", 1, 9)) else {
+            panic!("an older term must be refused")
+        };
+        assert!(reason.contains("term 1"), "{reason}");
+    }
+
+    #[test]
+    fn refuses_a_conflicting_lease_with_the_same_epoch() {
+        let h = held(2, 5);
+        let mut other = lease("d1", 2, 5);
+        other.grant.as_mut().expect("has grant").to = [5.0, 0.0];
+        assert!(matches!(decide(&id("d1"), 8.5, 0.5, Some(&h), &other), LeaseDecision::Refuse(_)));
+    }
+
+    #[test]
+    fn refuses_grants_for_another_robot_or_outside_the_theory() {
+        let LeaseDecision::Refuse(reason) = decide(&id("d1"), 7.0, 0.5, None, &lease("d1", 1, 1)) else {
+            panic!("a grant for other parameters must be refused")
+        };
+        assert!(reason.contains("v_D = 7"), "{reason}");
+        let mut too_long = lease("d1", 1, 1);
+        too_long.grant.as_mut().expect("has grant").to = [7.0, 0.0];
+        let LeaseDecision::Refuse(reason) = decide(&id("d1"), 8.5, 0.5, None, &too_long) else {
+            panic!("an over-capacity grant must be refused")
+        };
+        assert!(reason.contains("capacity"), "{reason}");
+        let mut weak = lease("d1", 1, 1);
+        weak.grant.as_mut().expect("has grant").gamma = 1.0;
+        assert!(matches!(decide(&id("d1"), 8.5, 0.5, None, &weak), LeaseDecision::Refuse(_)));
+    }
+
+    #[test]
+    fn a_revocation_is_accepted_and_grants_nothing() {
+        let h = held(1, 1);
+        let revoke = Lease { defender: id("d1"), epoch: Epoch { term: 1, seq: 2 }, grant: None };
+        let LeaseDecision::Accept(now) = decide(&id("d1"), 8.5, 0.5, Some(&h), &revoke) else {
+            panic!("a newer revocation is accepted")
+        };
+        assert!(now.law.is_none());
+    }
+}
