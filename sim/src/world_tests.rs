@@ -1,0 +1,98 @@
+use super::*;
+use crate::testing::{bottom_plan, square, v};
+use coordinator::MotionSpec;
+
+fn straight(from: Vec2, to: Vec2, speed: f64) -> IntruderMotion {
+    IntruderMotion::new(&MotionSpec::Waypoints { points: vec![from, to], speed, repeat: false })
+        .expect("a valid straight motion")
+}
+
+/// Runs the law for `steps` ticks.
+fn run_law(sim: &mut Simulation, steps: usize) {
+    for _ in 0..steps {
+        let u = sim.law_controls();
+        sim.advance(&u).expect("the law's controls are valid");
+    }
+}
+
+#[test]
+fn controls_are_held_over_the_step_along_the_side() {
+    let intruder = straight(v(2.0, -5.0), v(2.0, -6.0), 1.0);
+    let mut sim = Simulation::new(&square(), &bottom_plan(1.0), intruder, 0.1).unwrap();
+    for _ in 0..10 {
+        sim.advance(&[2.0]).unwrap();
+    }
+    let obs = sim.observe();
+    assert_eq!(obs.tick, 10);
+    assert!((obs.time - 1.0).abs() < 1e-15);
+    assert!((obs.defenders[0].position - v(3.0, 0.0)).norm() < 1e-12, "{:?}", obs.defenders[0].position);
+    let stats = sim.final_statistics();
+    assert!((stats.defenders[0].max_u_ratio - 2.0 / 8.5).abs() < 1e-15);
+    assert!((stats.max_intruder_speed - 1.0).abs() < 1e-12);
+    assert_eq!(stats.steps, 10);
+}
+
+#[test]
+fn observations_carry_the_laws_barriers() {
+    let intruder = straight(v(3.5, -3.0), v(3.5, 2.0), 10.0);
+    let plan = bottom_plan(2.0);
+    let sim = Simulation::new(&square(), &plan, intruder, 1e-3).unwrap();
+    let obs = sim.observe();
+    let expected = plan.assignments[0].law.barriers(&v(2.0, 0.0), &v(3.5, -3.0));
+    assert_eq!(obs.defenders[0].barriers, expected);
+    assert_eq!(sim.law_controls(), vec![plan.assignments[0].law.control(&expected)]);
+}
+
+#[test]
+fn the_law_intercepts_a_crossing_it_can_reach() {
+    // The intruder crosses at (3.5, 0) at t = 0.3; the defender starts at the midpoint, in C.
+    let intruder = straight(v(3.5, -3.0), v(3.5, 2.0), 10.0);
+    let mut sim = Simulation::new(&square(), &bottom_plan(2.0), intruder, 1e-4).unwrap();
+    run_law(&mut sim, 5_000);
+    let stats = sim.final_statistics();
+    assert!(stats.initially_safe);
+    assert_eq!((stats.crossings, stats.intercepted, stats.missed()), (1, 1, 0));
+    assert_eq!(stats.defenders[0].interceptions, 1);
+    assert!(stats.defenders[0].min_h >= 0.0, "{:?}", stats.defenders[0]);
+    assert!(stats.defenders[0].max_u_ratio <= 1.0);
+    let c = sim.crossings()[0];
+    assert!((c.time - 0.3).abs() < 1e-9 && (c.point - v(3.5, 0.0)).norm() < 1e-9, "{c:?}");
+}
+
+#[test]
+fn a_defender_placed_too_far_misses() {
+    // Crossing at (3.9, 0) at t = 0.3; from x = 0.5 at full speed the guard's right edge only
+    // reaches 3.9 after (3.4 - 0.5) / 8.5 = 0.341 s.
+    let intruder = straight(v(3.9, -3.0), v(3.9, 2.0), 10.0);
+    let mut sim = Simulation::new(&square(), &bottom_plan(0.5), intruder, 1e-4).unwrap();
+    run_law(&mut sim, 5_000);
+    let stats = sim.final_statistics();
+    assert!(!stats.initially_safe);
+    assert_eq!((stats.crossings, stats.missed_unexpected, stats.missed_expected), (1, 1, 0));
+    assert!(stats.defenders[0].min_h < 0.0);
+    assert!(stats.defenders[0].max_u_ratio <= 1.0, "the offline law is saturated");
+}
+
+#[test]
+fn a_crossing_of_an_unguarded_side_is_an_expected_miss() {
+    let intruder = straight(v(5.0, 2.0), v(3.0, 2.0), 10.0);
+    let mut sim = Simulation::new(&square(), &bottom_plan(2.0), intruder, 1e-3).unwrap();
+    run_law(&mut sim, 300);
+    let stats = sim.final_statistics();
+    assert_eq!((stats.crossings, stats.missed_expected, stats.missed_unexpected), (1, 1, 0));
+}
+
+#[test]
+fn refuses_bad_steps_and_bad_controls() {
+    let intruder = || straight(v(2.0, -5.0), v(2.0, -6.0), 1.0);
+    for dt in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(matches!(
+            Simulation::new(&square(), &bottom_plan(1.0), intruder(), dt),
+            Err(SimError::BadStep(_))
+        ));
+    }
+    let mut sim = Simulation::new(&square(), &bottom_plan(1.0), intruder(), 0.1).unwrap();
+    assert_eq!(sim.advance(&[]), Err(SimError::ControlCount { expected: 1, got: 0 }));
+    assert!(matches!(sim.advance(&[f64::NAN]), Err(SimError::NonFiniteControl { .. })));
+    assert_eq!(sim.tick(), 0, "a refused step changes nothing");
+}
