@@ -149,7 +149,7 @@ impl Agent {
                 return Vec::new();
             }
             LeaseDecision::Accept(held) => {
-                self.held = Some(held);
+                self.held = Some(*held);
                 (true, None)
             }
             LeaseDecision::Repeat => (true, None),

@@ -26,7 +26,7 @@ impl HeldLease {
 #[derive(Debug, Clone, PartialEq)]
 pub enum LeaseDecision {
     /// A newer, valid lease: act under it from now on.
-    Accept(HeldLease),
+    Accept(Box<HeldLease>),
     /// The lease already held, received again: acknowledge it again, change nothing.
     Repeat,
     /// Refused; the reason goes back in the acknowledgement.
@@ -63,9 +63,9 @@ pub fn decide(me: &DefenderId, v_d: f64, s: f64, held: Option<&HeldLease>, lease
         }
     }
     match &lease.grant {
-        None => LeaseDecision::Accept(HeldLease { lease: lease.clone(), law: None }),
+        None => LeaseDecision::Accept(Box::new(HeldLease { lease: lease.clone(), law: None })),
         Some(grant) => match law_of(grant, v_d, s) {
-            Ok(law) => LeaseDecision::Accept(HeldLease { lease: lease.clone(), law: Some(law) }),
+            Ok(law) => LeaseDecision::Accept(Box::new(HeldLease { lease: lease.clone(), law: Some(law) })),
             Err(reason) => LeaseDecision::Refuse(reason),
         },
     }
@@ -113,7 +113,7 @@ pub(crate) mod tests {
 
     fn held(term: u64, seq: u64) -> HeldLease {
         match decide(&id("d1"), 8.5, 0.5, None, &lease("d1", term, seq)) {
-            LeaseDecision::Accept(h) => h,
+            LeaseDecision::Accept(h) => *h,
             other => panic!("expected accept, got {other:?}"),
         }
     }
