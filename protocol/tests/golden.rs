@@ -1,0 +1,68 @@
+//! The exact bytes of one fixed value of every message type.
+//!
+//! These pin the wire format: a dependency bump, a field reordered or retyped, or a kind
+//! renumbered changes a frame, and this test fails. When the format changes on purpose, bump
+//! `protocol::PROTOCOL_VERSION` (and its changelog) and update the frames here in the same
+//! commit; never update a frame without bumping the version.
+
+mod common;
+
+use common::{decode_and_reencode, sample_frames};
+use protocol::MessageKind;
+
+/// The layout, read by hand for `SimClock { tick: 100_000, time: 10.0, done: true }`:
+/// `0100` version 1 (u16 little-endian), `0b` kind 11, `a08d06` the varint 100000,
+/// `0000000000002440` the `f64` 10.0 little-endian, `01` true.
+#[test]
+fn the_sim_clock_frame_reads_as_documented() {
+    let frame = protocol::encode(&common::sample_clock());
+    assert_eq!(hex(&frame), ["0100", "0b", "a08d06", "0000000000002440", "01"].concat());
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+const GOLDEN: [(MessageKind, &str); 12] = [
+    (MessageKind::IntruderSample, "010001ac02b81e85eb51b89e3f0000000000001440083d9b559f2b064001000000000000f8bf0000000000002240808080808020"),
+    (MessageKind::Pose, "01000202643107c7bab88d06f0463f00000000000012c0122ee411dcc80440"),
+    (MessageKind::Announce, "0100030264310000000000002140000000000000e03f00"),
+    (MessageKind::Lease, "0100040264310205010000000000000018c0122ee411dcc8144000000000000008c000000000000000000000000000002440fca9f1d24d62503fae47e17a149e6540000000000000e03f00000000000021400100000000000012c0122ee411dcc80440"),
+    (MessageKind::LeaseAck, "010005026432020500010d6f766572206361706163697479"),
+    (MessageKind::Command, "010006026431ac0200000000000021c03d0ad7a3703dda3fae47e17a14aed73f01020500fca9f1d24d62603f"),
+    (MessageKind::AgentState, "0100070264310000000000002140000000000000e03f010264310205010000000000000018c0122ee411dcc8144000000000000008c000000000000000000000000000002440fca9f1d24d62503fae47e17a149e6540000000000000e03f00000000000021400100000000000012c0122ee411dcc804400100fca9f1d24d62503f000000000000d03f03"),
+    (MessageKind::PlanAnnouncement, "01000802050103643130030000000000000000c710001c7bb60b400000000000001840122ee411dcc8144001030000000000001840122ee411dcc814403333333333330f40d7a3703d0ad7114000"),
+    (MessageKind::Alarms, "010009020601030000000000001840122ee411dcc814403333333333330f40d7a3703d0ad71140010000000000002940"),
+    (MessageKind::StatusReport, "01000a02050102643101000102050000000000000018c0122ee411dcc8144000000000000008c0000000000000000001013d0ad7a3703dda3fae47e17a14aed73f01fca9f1d24d62603f01030000000000001840122ee411dcc814403333333333330f40d7a3703d0ad711400100000000000029400103643130030000000000000000c710001c7bb60b400000000000001840122ee411dcc814400001"),
+    (MessageKind::SimClock, "01000ba08d06000000000000244001"),
+    (MessageKind::SimReport, "01000c0c7b226d6973736564223a307d"),
+];
+
+#[test]
+fn every_message_type_has_its_pinned_bytes() {
+    let frames = sample_frames();
+    assert_eq!(frames.len(), GOLDEN.len(), "one golden frame per message kind");
+    // The current frames, in the table's form (see them with `-- --nocapture`).
+    for (kind, frame) in &frames {
+        println!("    (MessageKind::{kind:?}, \"{}\"),", hex(frame));
+    }
+    for ((kind, frame), (golden_kind, golden)) in frames.iter().zip(GOLDEN) {
+        assert_eq!(*kind, golden_kind);
+        assert_eq!(hex(frame), golden, "the wire format of {kind:?} changed");
+    }
+}
+
+#[test]
+fn every_golden_frame_decodes_to_its_sample() {
+    for ((kind, frame), (_, golden)) in sample_frames().into_iter().zip(GOLDEN) {
+        let bytes = unhex(golden);
+        assert_eq!(decode_and_reencode(kind, &bytes), Ok(frame), "{kind:?}");
+    }
+}
+
+fn unhex(text: &str) -> Vec<u8> {
+    (0..text.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&text[i..i + 2], 16).expect("golden frames are hex"))
+        .collect()
+}
