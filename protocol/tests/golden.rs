@@ -60,6 +60,17 @@ fn every_golden_frame_decodes_to_its_sample() {
     }
 }
 
+/// The fuzz target's seeds (`protocol/fuzz/seeds/{Kind}`) are the golden frames.
+#[test]
+fn fuzz_seeds_are_the_golden_frames() {
+    let seeds = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/seeds");
+    for (kind, golden) in GOLDEN {
+        let path = seeds.join(format!("{kind:?}"));
+        let seed = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(hex(&seed), golden, "{} is stale (see protocol/fuzz/README.md)", path.display());
+    }
+}
+
 fn unhex(text: &str) -> Vec<u8> {
     (0..text.len())
         .step_by(2)
