@@ -4,5 +4,9 @@ pub mod oracle;
 pub mod stats;
 pub mod world;
 
+pub mod plots;
+pub mod report;
+pub mod run;
 #[cfg(test)]
 mod testing;
+pub mod trace;

@@ -2,7 +2,7 @@
 //! planner.
 
 use barrier::{DefenderParams, GuardLaw, IntruderLimits, Polygon, Segment, Vec2};
-use coordinator::{Assignment, Plan};
+use coordinator::{Assignment, MotionSpec, Plan};
 
 pub fn v(x: f64, y: f64) -> Vec2 {
     Vec2::new(x, y)
@@ -48,4 +48,45 @@ pub fn plan(assignments: Vec<Assignment>) -> Plan {
 /// The square's bottom side held by one defender (`v_D = 8.5`, `s = 0.5`) starting at `x`.
 pub fn bottom_plan(x: f64) -> Plan {
     plan(vec![assignment("d1", 0, v(0.0, 0.0), v(4.0, 0.0), (8.5, 0.5), v(x, 0.0))])
+}
+
+/// The Fig. 2 polygon (ERRATA 1).
+pub fn paper_polygon() -> Polygon {
+    Polygon::new(vec![v(-6.0, 5.196152), v(-3.0, 0.0), v(3.0, 0.0), v(6.0, 5.196152), v(0.0, 3.464102)])
+        .expect("the corrected Fig. 2 polygon is valid")
+}
+
+/// The paper's assignment of Table I (ERRATA 2), each defender at the midpoint of its
+/// subsegment, as in the caption of Fig. 2.
+pub fn paper_plan() -> Plan {
+    let p = paper_polygon();
+    let vertex = |k: usize| p.vertices()[k];
+    let on = |k: usize, along: f64| p.side(k).point_at(along);
+    let piece = |id: &str, k: usize, from: f64, to: f64, params: (f64, f64)| {
+        let (a, b) = (on(k, from), on(k, to));
+        assignment(id, k, a, b, params, (a + b) / 2.0)
+    };
+    let side3 = p.side(3).length();
+    plan(vec![
+        assignment("d1", 0, vertex(0), vertex(1), (8.5, 0.5), (vertex(0) + vertex(1)) / 2.0),
+        piece("d2", 1, 0.0, 3.0, (7.0, 0.5)),
+        piece("d3", 1, 3.0, 6.0, (7.0, 0.5)),
+        piece("d4", 2, 0.0, 2.0, (5.5, 0.5)),
+        piece("d5", 2, 2.0, 4.0, (5.5, 0.5)),
+        piece("d6", 2, 4.0, 6.0, (5.5, 0.5)),
+        assignment("d7", 4, vertex(4), vertex(0), (5.5, 1.5), (vertex(4) + vertex(0)) / 2.0),
+        piece("d8", 3, side3 - 4.2, side3, (5.5, 1.0)),
+        piece("d9", 3, 0.0, side3 - 4.2, (5.5, 0.5)),
+    ])
+}
+
+/// The paper's intruder (ERRATA 3).
+pub fn paper_intruder() -> MotionSpec {
+    MotionSpec::Lissajous {
+        amplitude: [5.0, 5.0],
+        frequency: [5.0, 6.0],
+        center: v(0.0, 2.7713),
+        theta0: 0.23,
+        speed: 10.0,
+    }
 }
