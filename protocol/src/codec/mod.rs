@@ -3,9 +3,9 @@
 //!
 //! # Frame
 //! ```text
-//! +----------------------+-------------+------------------------+
+//! +----------------------+--------------+-----------------------+
 //! | version: u16, LE (2) | kind: u8 (1) | body: postcard (rest) |
-//! +----------------------+-------------+------------------------+
+//! +----------------------+--------------+-----------------------+
 //! ```
 //! The version is [`PROTOCOL_VERSION`]; the kind is the message type's [`MessageKind`], so a
 //! frame published on the wrong key, or by a process of another version, is refused with a
