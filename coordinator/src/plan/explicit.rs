@@ -1,0 +1,124 @@
+//! The placements a scenario fixes: checked against (64), against each other, and turned
+//! into the *gaps* (intervals of sides) they leave for the planner.
+
+use barrier::{GuardLaw, IntruderLimits, ParamError, Polygon, Segment};
+
+use super::{fmt_num, PlanError};
+use crate::scenario::COORDINATE_TOLERANCE;
+use crate::DefenderSpec;
+
+/// Part of side `side` from arc length `from` to `to` (from vertex `side`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Gap {
+    pub side: usize,
+    pub from: f64,
+    pub to: f64,
+}
+
+impl Gap {
+    pub fn length(&self) -> f64 {
+        self.to - self.from
+    }
+}
+
+/// A fixed placement, validated: fleet index, side, and the law on its subsegment.
+#[derive(Debug, Clone)]
+pub(crate) struct Fixed {
+    pub index: usize,
+    pub side: usize,
+    pub law: GuardLaw,
+}
+
+/// Validates every explicit placement of `fleet` and returns them with the gaps they leave.
+/// Ends closer than a billionth of the side's length count as shared (rounding), so two
+/// placements given with the same endpoint leave no gap.
+pub(crate) fn fixed(
+    polygon: &Polygon,
+    limits: &IntruderLimits,
+    fleet: &[DefenderSpec],
+) -> Result<(Vec<Fixed>, Vec<Gap>), PlanError> {
+    let mut fixed = Vec::new();
+    let mut per_side: Vec<Vec<(f64, f64, usize)>> = vec![Vec::new(); polygon.side_count()];
+    for (index, spec) in fleet.iter().enumerate() {
+        let Some(placement) = &spec.placement else { continue };
+        let (side, from, to, segment) = on_side(polygon, spec, placement.side, &placement.segment)?;
+        let law =
+            GuardLaw::new(segment, spec.params, *limits, None).map_err(|e| length_error(spec, limits, &e))?;
+        per_side[side].push((from, to, index));
+        fixed.push(Fixed { index, side, law });
+    }
+    let mut gaps = Vec::new();
+    for (side, intervals) in per_side.iter_mut().enumerate() {
+        intervals.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let length = polygon.side(side).length();
+        let rounding = 1e-9 * length.max(1.0);
+        let mut reached = 0.0;
+        let mut last: Option<usize> = None;
+        for &(from, to, index) in intervals.iter() {
+            if from < reached - rounding {
+                let previous = last.map_or("", |i| fleet[i].id.as_str());
+                return Err(PlanError::Invalid(format!(
+                    "defenders {previous} and {} overlap on side {side} (from {} to {} along it)",
+                    fleet[index].id,
+                    fmt_num(from),
+                    fmt_num(reached)
+                )));
+            }
+            if from - reached > rounding {
+                gaps.push(Gap { side, from: reached, to: from });
+            }
+            reached = to;
+            last = Some(index);
+        }
+        if length - reached > rounding {
+            gaps.push(Gap { side, from: reached, to: length });
+        }
+    }
+    Ok((fixed, gaps))
+}
+
+/// The placement's side, its ends' arc lengths on it, and the segment oriented like it.
+fn on_side(
+    polygon: &Polygon,
+    spec: &DefenderSpec,
+    side: usize,
+    segment: &Segment,
+) -> Result<(usize, f64, f64, Segment), PlanError> {
+    let id = &spec.id;
+    if side >= polygon.side_count() {
+        return Err(PlanError::Invalid(format!(
+            "defender {id}: placement side {side} does not exist (the perimeter has {} sides)",
+            polygon.side_count()
+        )));
+    }
+    let edge = polygon.side(side);
+    let off = [segment.left, segment.right].iter().any(|p| edge.distance_to(p) > COORDINATE_TOLERANCE);
+    if off {
+        return Err(PlanError::Invalid(format!("defender {id}: placement segment is not on side {side}")));
+    }
+    let (a, b) = (edge.along(&segment.left), edge.along(&segment.right));
+    let oriented = if a <= b { *segment } else { Segment::new(segment.right, segment.left) };
+    Ok((side, a.min(b), a.max(b), oriented))
+}
+
+/// The message for a subsegment that (64) refuses, naming the defender, `ℓ` and `ℓ*`.
+fn length_error(spec: &DefenderSpec, limits: &IntruderLimits, err: &ParamError) -> PlanError {
+    let id = &spec.id;
+    let message = match *err {
+        ParamError::OverCapacity { length, capacity } => format!(
+            "defender {id}: subsegment length {} is not below its capacity l* = {} (64); shorten it or add a defender",
+            fmt_num(length),
+            fmt_num(capacity)
+        ),
+        ParamError::SubsegmentTooShort { length, min } => format!(
+            "defender {id}: subsegment length {} is shorter than its span 2s = {} (64)",
+            fmt_num(length),
+            fmt_num(min)
+        ),
+        _ => format!(
+            "defender {id}: {err} (capacity l* = {})",
+            spec.params.capacity(limits).map_or("unbounded".to_string(), fmt_num)
+        ),
+    };
+    PlanError::Invalid(message)
+}
