@@ -74,9 +74,10 @@ pub fn run_offline(
     let mut trace = Trace::new(&sim, steps);
     let every = (steps / 100).max(1);
     for tick in 0..steps {
-        let observation = sim.observe();
         let controls = sim.law_controls();
-        trace.record(&observation, &controls);
+        if trace.samples(tick) {
+            trace.record(&sim.observe(), &controls);
+        }
         for crossing in sim.advance(&controls)? {
             tracing::debug!(
                 time = crossing.time,

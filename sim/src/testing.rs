@@ -38,11 +38,21 @@ pub fn assignment(
         position,
         capacity: params.capacity(&limits),
         explicit: true,
+        // The planner's verdict; the simulator judges initial safety from the barriers itself.
+        initially_safe: true,
     }
 }
 
 pub fn plan(assignments: Vec<Assignment>) -> Plan {
-    Plan { feasible: true, limits: limits(), assignments, uncovered: vec![], unused: vec![] }
+    Plan {
+        feasible: true,
+        limits: limits(),
+        assignments,
+        uncovered: vec![],
+        unused: vec![],
+        intruder_at: None,
+        search: None,
+    }
 }
 
 /// The square's bottom side held by one defender (`v_D = 8.5`, `s = 0.5`) starting at `x`.

@@ -65,9 +65,14 @@ impl Trace {
         self.time.is_empty()
     }
 
+    /// Whether tick `tick` is one of the samples.
+    pub fn samples(&self, tick: u64) -> bool {
+        tick % self.stride == 0
+    }
+
     /// Records the observation and the controls applied from it, if its tick is sampled.
     pub fn record(&mut self, observation: &Observation, controls: &[f64]) {
-        if observation.tick % self.stride != 0 {
+        if !self.samples(observation.tick) {
             return;
         }
         self.time.push(observation.time);
