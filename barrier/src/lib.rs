@@ -21,7 +21,9 @@ pub mod equations;
 pub mod geometry;
 pub mod law;
 pub mod params;
+pub mod robust;
 
 pub use geometry::{Polygon, PolygonError, Segment, Vec2};
 pub use law::{Barriers, GuardLaw};
 pub use params::{DefenderParams, IntruderLimits, ParamError};
+pub use robust::{Budget, RobustError, RobustGuardLaw};
