@@ -1,0 +1,160 @@
+//! `perimeter simulate` as a user runs it: the paper's scenario is defended as the paper
+//! claims, a defender placed too late is seen to miss, the figures are written, and bad
+//! input is a one-line error with exit status 1.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn perimeter(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_perimeter")).args(args).output().expect("the binary runs")
+}
+
+fn paper() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml").display().to_string()
+}
+
+/// A fresh directory for one test.
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("perimeter-cli-simulate-{tag}-{}", std::process::id()));
+    // A leftover of an earlier run with the same pid is not an error.
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("the temp dir is creatable");
+    dir
+}
+
+fn json_report(output: &Output) -> Value {
+    assert!(output.status.success(), "stderr: {}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_slice(&output.stdout).expect("stdout is the JSON report")
+}
+
+/// Asserts a failure with exit status 1 and a single-line message containing `needle`.
+fn assert_one_line_error(output: &Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "stderr: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(needle), "{needle:?} in {stderr}");
+    assert!(output.stdout.is_empty(), "no report on failure");
+}
+
+#[test]
+fn the_papers_scenario_is_defended_for_ten_seconds() {
+    let report = json_report(&perimeter(&["simulate", &paper(), "--duration", "10", "--json"]));
+    assert_eq!(report["steps"], 100_000, "10 s at the scenario's dt = 1e-4");
+    assert_eq!(report["initially_safe"], true);
+    assert!(report["crossings"].as_u64().unwrap() > 0, "{report}");
+    assert_eq!(report["missed"], 0, "{report}");
+    assert_eq!(report["intercepted"], report["crossings"]);
+    let speed = report["max_intruder_speed"].as_f64().unwrap();
+    assert!((speed - 10.0).abs() < 1e-6, "max intruder speed {speed}");
+    let defenders = report["defenders"].as_array().unwrap();
+    assert_eq!(defenders.len(), 9);
+    for d in defenders {
+        assert!(d["min_h"].as_f64().unwrap() >= 0.0, "{d}");
+        assert!(d["max_u_ratio"].as_f64().unwrap() <= 1.0, "{d}");
+    }
+    let interceptions: u64 = defenders.iter().map(|d| d["interceptions"].as_u64().unwrap()).sum();
+    assert_eq!(Some(interceptions), report["intercepted"].as_u64());
+}
+
+#[test]
+fn the_text_report_lists_every_defender() {
+    let output = perimeter(&["simulate", &paper(), "--duration", "1"]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("initially safe:     yes"), "{text}");
+    for k in 1..=9 {
+        assert!(text.lines().any(|l| l.starts_with(&format!("d{k} "))), "d{k} in {text}");
+    }
+}
+
+#[test]
+fn plots_writes_the_three_figures() {
+    let dir = temp_dir("plots").join("figures");
+    let output = perimeter(&["simulate", &paper(), "--duration", "2", "--plots", &dir.display().to_string()]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    for name in ["perimeter.svg", "barriers.svg", "controls.svg"] {
+        let svg = std::fs::read_to_string(dir.join(name)).expect("the figure exists");
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{name} is an SVG document");
+        assert!(svg.contains("d9"), "{name} shows the ninth defender");
+    }
+}
+
+/// The square with a defender on its bottom side, placed at the far end of the side from
+/// where the intruder crosses: from x = 0.5 at 8.5 m/s its guard reaches x = 3.9 only after
+/// 0.34 s, the intruder is there after 0.3 s.
+const TOO_LATE: &str = r#"
+name = "too-late"
+[intruder]
+max_speed = 10.0
+epsilon = 0.001
+[intruder.motion]
+kind = "waypoints"
+points = [[3.9, -3.0], [3.9, 2.0]]
+speed = 10.0
+[perimeter]
+vertices = [[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]]
+[[defender]]
+id = "late"
+max_speed = 8.5
+guard = 0.5
+segment = [[0.0, 0.0], [4.0, 0.0]]
+position = [0.5, 0.0]
+[sim]
+duration = 1.0
+dt = 0.0001
+"#;
+
+#[test]
+fn a_defender_that_starts_too_far_misses() {
+    let path = temp_dir("too-late").join("too-late.toml");
+    std::fs::write(&path, TOO_LATE).unwrap();
+    let output = perimeter(&["simulate", &path.display().to_string(), "--json"]);
+    let stderr = String::from_utf8_lossy(&output.stderr).to_string();
+    assert!(stderr.contains("infeasible"), "the infeasible plan is announced: {stderr}");
+    let report = json_report(&output);
+    assert_eq!(report["initially_safe"], false);
+    assert_eq!(report["crossings"], 1, "{report}");
+    assert_eq!(report["missed"], 1, "{report}");
+    assert_eq!(report["missed_unexpected"], 1, "the miss is on a covered stretch");
+    assert!(report["defenders"][0]["min_h"].as_f64().unwrap() < 0.0);
+}
+
+#[test]
+fn a_scenario_without_motion_is_refused() {
+    let path = temp_dir("no-motion").join("still.toml");
+    let text = TOO_LATE.replace(
+        "[intruder.motion]\nkind = \"waypoints\"\npoints = [[3.9, -3.0], [3.9, 2.0]]\nspeed = 10.0\n",
+        "",
+    );
+    assert!(!text.contains("motion"));
+    std::fs::write(&path, text).unwrap();
+    assert_one_line_error(&perimeter(&["simulate", &path.display().to_string()]), "intruder.motion");
+}
+
+#[test]
+fn bad_durations_and_steps_are_one_line_errors() {
+    let paper = paper();
+    let cases: [(&[&str], &str); 6] = [
+        (&["--dt", "0"], "--dt"),
+        (&["--dt", "-0.001"], "--dt"),
+        (&["--dt", "NaN"], "--dt"),
+        (&["--duration", "-1"], "--duration"),
+        (&["--duration", "inf"], "--duration"),
+        (&["--duration", "0.5", "--dt", "1"], "exceeds the duration"),
+    ];
+    for (flags, needle) in cases {
+        let mut args = vec!["simulate", paper.as_str()];
+        args.extend_from_slice(flags);
+        assert_one_line_error(&perimeter(&args), needle);
+    }
+}
+
+#[test]
+fn a_missing_scenario_file_is_a_one_line_error() {
+    assert_one_line_error(
+        &perimeter(&["simulate", "/nonexistent/scenario.toml"]),
+        "/nonexistent/scenario.toml",
+    );
+}
