@@ -1,12 +1,29 @@
-//! The offline simulator: intruder motion, defender kinematics, the interception oracle.
+//! The world the defenders guard, simulated: the intruder's motion, the defenders'
+//! kinematics, the interception oracle that judges every perimeter crossing, the report of
+//! the interface contract, and the paper's figures.
+//!
+//! The stepping ([`world::Simulation`]) takes the controls from its caller, so that one piece
+//! of code serves both the offline simulator ([`run::run_offline`], which computes them with
+//! the law in-process) and the networked sim bridge (whose controls come from agent
+//! processes). The oracle ([`oracle`]) knows nothing of the law: it decides from positions
+//! alone whether a guard was under the intruder when it crossed.
+//!
+//! # Layout
+//! - [`motion`]: the intruder's motion models (lissajous at constant speed by RK4, waypoints,
+//!   still).
+//! - [`oracle`]: crossings of the perimeter and whether each was intercepted.
+//! - [`world`]: the state, one control period at a time; [`stats`]: what a run is judged by.
+//! - [`run`]: the offline simulator; [`report`]: its report (JSON and text).
+//! - [`trace`]: a decimated record of a run; [`plots`]: Figs. 2-4 as SVG.
+
 pub mod motion;
 pub mod oracle;
-pub mod stats;
-pub mod world;
-
 pub mod plots;
 pub mod report;
 pub mod run;
+pub mod stats;
+pub mod trace;
+pub mod world;
+
 #[cfg(test)]
 mod testing;
-pub mod trace;
