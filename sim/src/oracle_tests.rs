@@ -168,3 +168,33 @@ fn a_clockwise_ring_has_the_same_directions() {
     let c = step(&mut oracle, v(1.0, -1.0), v(1.0, 1.0), &[])[0];
     assert_eq!((c.side, c.direction), (3, Direction::In));
 }
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn point() -> impl Strategy<Value = Vec2> {
+        (-8.0..8.0f64, -3.0..8.0f64).prop_map(|(x, y)| v(x, y))
+    }
+
+    proptest! {
+        /// Along any path, the crossings alternate in and out, starting with the way out of
+        /// where the path starts and ending where it ends, as the even-odd rule of
+        /// `Polygon::contains` (an independent test) says.
+        #[test]
+        fn crossings_alternate_and_agree_with_containment(path in prop::collection::vec(point(), 2..40)) {
+            let polygon = paper_polygon();
+            let mut oracle = Oracle::new(&polygon, vec![]);
+            let mut inside = polygon.contains(&path[0]);
+            for (k, step) in path.windows(2).enumerate() {
+                for c in oracle.observe(k as f64, 1.0, &step[0], &step[1], &[], &[]) {
+                    let expected = if inside { Direction::Out } else { Direction::In };
+                    prop_assert_eq!(c.direction, expected, "step {} at {:?}", k, c.point);
+                    prop_assert!(c.time >= k as f64 && c.time <= k as f64 + 1.0);
+                    inside = !inside;
+                }
+                prop_assert_eq!(inside, polygon.contains(&step[1]), "after step {}", k);
+            }
+        }
+    }
+}
