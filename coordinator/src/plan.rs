@@ -179,9 +179,10 @@ pub fn plan_fleet(
         let along = |x: &Assignment| polygon.side(x.side).along(&x.law.segment().left);
         a.side.cmp(&b.side).then(along(a).total_cmp(&along(b)))
     });
+    let assigned: std::collections::HashSet<&str> = assignments.iter().map(|a| a.defender.as_str()).collect();
     let unused = fleet
         .iter()
-        .filter(|spec| !assignments.iter().any(|a| a.defender == spec.id))
+        .filter(|spec| !assigned.contains(spec.id.as_str()))
         .map(|spec| spec.id.clone())
         .collect();
     let feasible = uncovered.is_empty() && assignments.iter().all(|a| a.initially_safe);
@@ -199,7 +200,8 @@ fn allocate(problem: &Problem) -> (Allocation, Option<Search>) {
         let pool = (0..problem.candidates.len()).collect();
         return (Allocation { loads: Vec::new(), pool }, None);
     }
-    let mut allocation = heuristic::solve(problem);
+    let bound = heuristic::upper_bound(problem);
+    let mut allocation = heuristic::solve(problem, bound);
     let mut method = Method::Heuristic { exact_gave_up: false };
     let mut exhaustive = false;
     if problem.candidates.len() <= EXACT_LIMIT {
@@ -217,7 +219,7 @@ fn allocate(problem: &Problem) -> (Allocation, Option<Search>) {
     // Filling never lowers a margin, and cannot beat the optimum.
     fill(problem, &mut allocation);
     let reached = allocation.min_margin(problem);
-    let bound = if exhaustive { reached.max(0.0) } else { heuristic::upper_bound(problem) };
+    let bound = if exhaustive { reached.max(0.0) } else { bound };
     let search = Search {
         method,
         gaps: problem.lengths.len(),

@@ -6,12 +6,18 @@
 //!    longest stretch among equals). A binary heap keeps the stretches by supply, so this is
 //!    `O(n log K)`; a candidate that fits none of the [`GREEDY_TRIES`] least supplied
 //!    stretches goes to the pool.
-//! 2. **Local moves** on the weakest stretch `b` (smallest margin), while one raises it: drop
-//!    a member whose own `1 - 2s/ℓ*` holds it down; take a candidate from the pool; take a
-//!    member from one of the [`DONORS`] best stretches; or swap one member with such a donor.
-//!    A move is kept only if both stretches it touches end above `b`'s old margin, so the
-//!    smallest margin never falls. At most `4 K + 64` moves.
-//! 3. **Bound** ([`upper_bound`]): no allocation can beat it, so `bound - margin` is how
+//! 2. **Thresholds.** A stretch's margin never exceeds its members' own `1 - 2s/ℓ*`, so a
+//!    defender with a poor one drags down whichever stretch gets it. The greedy is rerun
+//!    with only the candidates whose `1 - 2s/ℓ*` reaches a threshold, the threshold
+//!    bisected between the margin reached and the bound (at most [`THRESHOLD_ROUNDS`]
+//!    rounds); the best allocation is kept.
+//! 3. **Local moves** on the weakest stretch `b` (smallest margin), while one raises it:
+//!    drop a member (to the pool); take a candidate from the pool (or trade one for a
+//!    member); take a member from one of the [`DONORS`] best stretches (or swap one, or
+//!    trade one for a member that goes to the pool). A move is kept only if both stretches
+//!    it touches end above `b`'s old margin, so the smallest margin never falls. At most
+//!    `4 K + 64` moves.
+//! 4. **Bound** ([`upper_bound`]): no allocation can beat it, so `bound - margin` is how
 //!    much the heuristic may have left on the table.
 
 use std::cmp::Ordering;
@@ -23,14 +29,37 @@ use super::model::{Allocation, Candidate, Load, Problem};
 pub(crate) const GREEDY_TRIES: usize = 32;
 /// How many of the best stretches the local moves draw on.
 pub(crate) const DONORS: usize = 8;
+/// How many thresholds the bisection tries at most, and when it stops.
+pub(crate) const THRESHOLD_ROUNDS: usize = 8;
+const THRESHOLD_PRECISION: f64 = 1e-4;
 /// How many pool candidates (largest first) a move looks at.
 const POOL_SCAN: usize = 64;
 
-/// Greedy, then local moves.
-pub(crate) fn solve(problem: &Problem) -> Allocation {
-    let mut allocation = greedy(problem);
-    improve(problem, &mut allocation);
-    allocation
+/// Greedy, thresholds and local moves; `bound` is [`upper_bound`] of the problem.
+pub(crate) fn solve(problem: &Problem, bound: f64) -> Allocation {
+    let order = by_capacity(problem.candidates);
+    let mut best = greedy(problem, &order, f64::NEG_INFINITY);
+    improve(problem, &mut best);
+    let mut best_margin = best.min_margin(problem);
+    let (mut lo, mut hi) = (best_margin.max(0.0), bound.min(1.0));
+    for _ in 0..THRESHOLD_ROUNDS {
+        if hi - lo <= THRESHOLD_PRECISION {
+            break;
+        }
+        let threshold = (lo + hi) / 2.0;
+        let allocation = greedy(problem, &order, threshold);
+        let margin = allocation.min_margin(problem);
+        if margin > best_margin {
+            (best, best_margin) = (allocation, margin);
+        }
+        if margin >= threshold {
+            lo = threshold;
+        } else {
+            hi = threshold;
+        }
+    }
+    improve(problem, &mut best);
+    best
 }
 
 /// Candidate indices by capacity, largest first (ties: shortest `2s` first).
@@ -69,7 +98,9 @@ impl PartialOrd for Supply {
     }
 }
 
-fn greedy(problem: &Problem) -> Allocation {
+/// The greedy over `order` (by capacity), with only the candidates whose best margin
+/// reaches `threshold` (the others start in the pool).
+fn greedy(problem: &Problem, order: &[usize], threshold: f64) -> Allocation {
     let Problem { lengths, candidates } = *problem;
     let mut loads = vec![Load::default(); lengths.len()];
     let mut heap: BinaryHeap<Supply> = lengths
@@ -79,8 +110,12 @@ fn greedy(problem: &Problem) -> Allocation {
         .collect();
     let mut pool = Vec::new();
     let mut skipped = Vec::with_capacity(GREEDY_TRIES);
-    for index in by_capacity(candidates) {
+    for &index in order {
         let candidate = &candidates[index];
+        if candidate.best_margin() < threshold {
+            pool.push(index);
+            continue;
+        }
         let mut placed = false;
         while skipped.len() < GREEDY_TRIES {
             let Some(top) = heap.pop() else { break };
@@ -130,6 +165,10 @@ enum Move {
     Shift { donor: usize, member: usize },
     /// Exchange `give` (of `b`) with `take` (of `donor`).
     Swap { donor: usize, give: usize, take: usize },
+    /// Put `give` (of `b`) in the pool and take `take` from `donor`.
+    Replace { donor: usize, give: usize, take: usize },
+    /// Put `give` (of `b`) in the pool and take the pool's candidate at `at`.
+    Trade { give: usize, at: usize },
 }
 
 struct Search<'a> {
@@ -180,6 +219,9 @@ impl Search<'_> {
         }
         for (at, &index) in self.allocation.pool.iter().enumerate().take(POOL_SCAN) {
             consider(self.margin_after(weakest, None, Some(index)), Move::Take { at });
+            for &give in members {
+                consider(self.margin_after(weakest, Some(give), Some(index)), Move::Trade { give, at });
+            }
         }
         for &Ranked(_, donor) in self.ranked.iter().rev().take(DONORS).filter(|r| r.1 != weakest) {
             for &take in &self.allocation.loads[donor].members {
@@ -188,42 +230,62 @@ impl Search<'_> {
                 consider(both(weakest_after, donor_after), Move::Shift { donor, member: take });
                 for &give in members {
                     let weakest_after = self.margin_after(weakest, Some(give), Some(take));
-                    let donor_after = self.margin_after(donor, Some(take), Some(give));
-                    consider(both(weakest_after, donor_after), Move::Swap { donor, give, take });
+                    let swapped = self.margin_after(donor, Some(take), Some(give));
+                    consider(both(weakest_after, swapped), Move::Swap { donor, give, take });
+                    consider(both(weakest_after, donor_after), Move::Replace { donor, give, take });
                 }
             }
         }
         best.map(|(_, found)| found)
     }
 
+    /// Puts `index` in the pool, which stays sorted by capacity, largest first.
+    fn put_in_pool(&mut self, index: usize) {
+        let candidates = self.problem.candidates;
+        let capacity = candidates[index].capacity;
+        let at = self.allocation.pool.partition_point(|&p| candidates[p].capacity >= capacity);
+        self.allocation.pool.insert(at, index);
+    }
+
     fn apply(&mut self, weakest: usize, found: Move) {
         let candidates = self.problem.candidates;
-        let loads = &mut self.allocation.loads;
+        let shift = |search: &mut Self, from: usize, to: Option<usize>, index: usize| {
+            search.allocation.loads[from].remove(index, &candidates[index]);
+            match to {
+                Some(to) => search.allocation.loads[to].add(index, &candidates[index]),
+                None => search.put_in_pool(index),
+            }
+        };
+        let from_pool = |search: &mut Self, at: usize| {
+            let index = search.allocation.pool.remove(at);
+            search.allocation.loads[weakest].add(index, &candidates[index]);
+        };
         let touched = match found {
             Move::Drop { member } => {
-                loads[weakest].remove(member, &candidates[member]);
-                let at = self
-                    .allocation
-                    .pool
-                    .partition_point(|&p| candidates[p].capacity >= candidates[member].capacity);
-                self.allocation.pool.insert(at, member);
+                shift(self, weakest, None, member);
                 None
             }
             Move::Take { at } => {
-                let index = self.allocation.pool.remove(at);
-                loads[weakest].add(index, &candidates[index]);
+                from_pool(self, at);
+                None
+            }
+            Move::Trade { give, at } => {
+                from_pool(self, at);
+                shift(self, weakest, None, give);
                 None
             }
             Move::Shift { donor, member } => {
-                loads[donor].remove(member, &candidates[member]);
-                loads[weakest].add(member, &candidates[member]);
+                shift(self, donor, Some(weakest), member);
                 Some(donor)
             }
             Move::Swap { donor, give, take } => {
-                loads[donor].remove(take, &candidates[take]);
-                loads[weakest].remove(give, &candidates[give]);
-                loads[donor].add(give, &candidates[give]);
-                loads[weakest].add(take, &candidates[take]);
+                shift(self, donor, Some(weakest), take);
+                shift(self, weakest, Some(donor), give);
+                Some(donor)
+            }
+            Move::Replace { donor, give, take } => {
+                shift(self, donor, Some(weakest), take);
+                shift(self, weakest, None, give);
                 Some(donor)
             }
         };
@@ -328,7 +390,7 @@ mod tests {
         let candidates = [cand(4.0, 0.5), cand(3.0, 0.5), cand(3.0, 0.5)];
         let lengths = [3.5, 5.0];
         let problem = Problem { lengths: &lengths, candidates: &candidates };
-        let allocation = solve(&problem);
+        let allocation = solve(&problem, upper_bound(&problem));
         // The greedy gives 4 + 3 to the 5 and a lone 3 to the 3.5 (which cannot hold it); a
         // swap ends with the 4 alone on 3.5 (1 - 3.5/4 = 0.125) and 3 + 3 on 5 (0.167), the
         // optimum.
@@ -351,7 +413,7 @@ mod tests {
         let lengths = [10.0, 2.0];
         let problem = Problem { lengths: &lengths, candidates: &candidates };
         assert!((upper_bound(&problem) - 0.5).abs() < 1e-12);
-        assert!((solve(&problem).min_margin(&problem) - 0.5).abs() < 1e-12);
+        assert!((solve(&problem, upper_bound(&problem)).min_margin(&problem) - 0.5).abs() < 1e-12);
     }
 
     #[test]
@@ -361,7 +423,7 @@ mod tests {
         let candidates = [cand(4.0, 0.5), cand(1.0, 0.9)];
         let lengths = [2.0];
         let problem = Problem { lengths: &lengths, candidates: &candidates };
-        let allocation = solve(&problem);
+        let allocation = solve(&problem, upper_bound(&problem));
         assert_eq!(allocation.loads[0].members, vec![0]);
         assert_eq!(allocation.pool, vec![1]);
     }

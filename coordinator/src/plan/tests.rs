@@ -48,16 +48,14 @@ pub(super) fn check_cover(plan: &Plan, polygon: &Polygon) {
         assert!(a.capacity.is_none_or(|c| a.law.length() < c), "{}: over capacity", a.defender);
         assert!(!plan.unused.contains(&a.defender));
     }
-    for side in 0..polygon.side_count() {
+    let mut per_side: Vec<Vec<(f64, f64)>> = vec![Vec::new(); polygon.side_count()];
+    let segments = plan.assignments.iter().map(|a| (a.side, a.law.segment()));
+    for (side, s) in segments.chain(plan.uncovered.iter().map(|s| (s.side, &s.segment))) {
         let edge = polygon.side(side);
-        let mut pieces: Vec<(f64, f64)> = plan
-            .assignments
-            .iter()
-            .filter(|a| a.side == side)
-            .map(|a| a.law.segment())
-            .chain(plan.uncovered.iter().filter(|s| s.side == side).map(|s| &s.segment))
-            .map(|s| (edge.along(&s.left), edge.along(&s.right)))
-            .collect();
+        per_side[side].push((edge.along(&s.left), edge.along(&s.right)));
+    }
+    for (side, mut pieces) in per_side.into_iter().enumerate() {
+        let edge = polygon.side(side);
         pieces.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut reached = 0.0;
         for (from, to) in pieces {
@@ -298,4 +296,135 @@ fn numbers_are_printed_short() {
     assert_eq!(fmt_num(-0.00001), "-1.00e-5");
     assert_eq!(fmt_num(-0.00000), "0");
     assert_eq!(fmt_num(3.0), "3");
+}
+
+#[test]
+fn ten_thousand_sides_and_fifty_thousand_defenders_get_a_valid_cover() {
+    let instance = synthetic::instance(2024, 10_000, 50_000, 1.5).unwrap();
+    let plan = plan_fleet(&instance.polygon, &instance.limits, &instance.fleet, None).unwrap();
+    check_cover(&plan, &instance.polygon);
+    assert!(plan.feasible, "{} stretches uncovered", plan.uncovered.len());
+    let search = plan.search.as_ref().unwrap();
+    assert_eq!(search.method, Method::Heuristic { exact_gave_up: false });
+    let (margin, bound) = (search.margin.unwrap(), search.bound.unwrap());
+    assert!(0.0 < margin && margin <= bound, "{search:?}");
+    assert_eq!(plan.assignments.len() + plan.unused.len(), 50_000);
+}
+
+/// Every allocation of `problem`, by brute force: the largest smallest margin.
+fn brute_force_optimum(problem: &Problem) -> f64 {
+    let (k, n) = (problem.lengths.len(), problem.candidates.len());
+    let mut best = f64::NEG_INFINITY;
+    for code in 0..(k + 1).pow(n as u32) {
+        let mut loads = vec![model::Load::default(); k];
+        let mut c = code;
+        let mut fits = true;
+        for i in 0..n {
+            let choice = c % (k + 1);
+            c /= k + 1;
+            if choice < k {
+                fits &= loads[choice].fits(problem.lengths[choice], &problem.candidates[i]);
+                loads[choice].add(i, &problem.candidates[i]);
+            }
+        }
+        if fits {
+            let allocation = Allocation { loads, pool: Vec::new() };
+            best = best.max(allocation.min_margin(problem));
+        }
+    }
+    best
+}
+
+mod properties {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    fn star_polygon(points: &[(f64, f64)]) -> Option<Polygon> {
+        let n = points.len() as f64;
+        let vertices = points
+            .iter()
+            .enumerate()
+            .map(|(k, &(jitter, radius))| {
+                let angle = std::f64::consts::TAU * (k as f64 + jitter) / n;
+                Vec2::new(angle.cos(), angle.sin()) * radius
+            })
+            .collect();
+        Polygon::new(vertices).ok()
+    }
+
+    fn fleet_strategy(max: usize) -> impl Strategy<Value = Vec<(f64, f64, bool)>> {
+        prop::collection::vec((3.0..9.99f64, 0.05..1.0f64, prop::bool::weighted(0.1)), 0..max)
+    }
+
+    fn fleet(specs: &[(f64, f64, bool)]) -> Vec<DefenderSpec> {
+        specs
+            .iter()
+            .enumerate()
+            .map(|(k, &(v_d, s, unbounded))| {
+                defender(&format!("r{k}"), if unbounded { 10.0 } else { v_d }, s)
+            })
+            .collect()
+    }
+
+    fn candidates_strategy(max: usize) -> impl Strategy<Value = Vec<Candidate>> {
+        prop::collection::vec((0.5..6.0f64, 0.05..0.9f64, prop::bool::weighted(0.1)), 1..max).prop_map(|v| {
+            v.into_iter()
+                .map(|(capacity, share, unbounded)| Candidate {
+                    capacity: if unbounded { f64::INFINITY } else { capacity },
+                    min_length: share * capacity.min(2.0),
+                })
+                .collect()
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// Whatever the polygon and fleet, the plan partitions every side into adjacent
+        /// subsegments within (64) and uncovered stretches, each defender at most once.
+        #[test]
+        fn every_plan_is_a_valid_cover(
+            points in prop::collection::vec((0.1..0.9f64, 2.0..8.0f64), 3..8),
+            specs in fleet_strategy(30),
+            intruder in (-20.0..20.0f64, -20.0..20.0f64),
+        ) {
+            let Some(polygon) = star_polygon(&points) else { return Ok(()) };
+            let fleet = fleet(&specs);
+            let plan = plan_fleet(&polygon, &limits(), &fleet, Some(Vec2::new(intruder.0, intruder.1))).unwrap();
+            check_cover(&plan, &polygon);
+            prop_assert_eq!(plan.assignments.len() + plan.unused.len(), fleet.len());
+            if let Some(search) = &plan.search {
+                prop_assert_eq!(search.margin.is_some(), plan.uncovered.is_empty());
+                if let (Some(m), Some(b)) = (search.margin, search.bound) {
+                    prop_assert!(m <= b + 1e-12, "margin {} above bound {}", m, b);
+                }
+            }
+        }
+
+        /// The exact search reaches at least the heuristic's margin, both stay below the
+        /// bound, and the exact search finds the brute-force optimum.
+        #[test]
+        fn exact_beats_heuristic_and_matches_brute_force(
+            lengths in prop::collection::vec(0.5..6.0f64, 1..4),
+            candidates in candidates_strategy(7),
+        ) {
+            let problem = Problem { lengths: &lengths, candidates: &candidates };
+            let heuristic_margin = heuristic::solve(&problem, heuristic::upper_bound(&problem)).min_margin(&problem);
+            let outcome = exact::search(&problem, 0.0, NODE_BUDGET);
+            prop_assert!(outcome.complete);
+            let exact_margin = outcome.better.as_ref().map_or(f64::NEG_INFINITY, |a| a.min_margin(&problem));
+            let optimum = brute_force_optimum(&problem);
+            if optimum > 0.0 {
+                prop_assert!((exact_margin - optimum).abs() < 1e-9, "exact {} brute force {}", exact_margin, optimum);
+            } else {
+                prop_assert!(outcome.better.is_none());
+            }
+            if heuristic_margin > 0.0 {
+                prop_assert!(exact_margin >= heuristic_margin - 1e-12);
+            }
+            let bound = heuristic::upper_bound(&problem);
+            prop_assert!(optimum <= bound + 1e-12, "optimum {} above bound {}", optimum, bound);
+        }
+    }
 }
