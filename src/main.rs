@@ -5,6 +5,8 @@
 //! parses flags, reads files, runs the network layer and prints.
 
 mod cmd;
+mod net;
+mod supervise;
 
 use std::process::ExitCode;
 
@@ -23,6 +25,18 @@ enum Command {
     Plan(cmd::plan::Args),
     /// Offline, deterministic simulation of plan + law + intruder.
     Simulate(cmd::simulate::Args),
+    /// A Zenoh router in this process.
+    Router(cmd::router::Args),
+    /// The coordinator: roster, plan, leases, status.
+    Coordinator(cmd::coordinator::Args),
+    /// One defender agent.
+    Agent(cmd::agent::Args),
+    /// The sim bridge: intruder motion, defender kinematics and the interception oracle.
+    Sim(cmd::sim::Args),
+    /// The roster, leases and coverage as the coordinator sees them.
+    Status(cmd::status::Args),
+    /// Router, coordinator, one process per defender and the sim bridge, together.
+    Demo(cmd::demo::Args),
 }
 
 /// How a command ended, mapped to the process exit status.
@@ -35,10 +49,19 @@ pub enum Outcome {
 
 fn main() -> ExitCode {
     init_tracing();
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(err) => return usage_error(err),
+    };
     let result = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Router(args) => networked(cmd::router::run(args)),
+        Command::Coordinator(args) => networked(cmd::coordinator::run(args)),
+        Command::Agent(args) => networked(cmd::agent::run(args)),
+        Command::Sim(args) => networked(cmd::sim::run(args)),
+        Command::Status(args) => networked(cmd::status::run(args)),
+        Command::Demo(args) => networked(cmd::demo::run(args)),
     };
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
@@ -48,6 +71,34 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Help and version go to stdout with exit 0; a bad command line is one line on stderr and
+/// exit 1, like every other invalid input.
+fn usage_error(err: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        err.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        print!("{err}");
+        return ExitCode::SUCCESS;
+    }
+    let text = err.to_string();
+    let first = text.lines().next().unwrap_or("invalid command line");
+    eprintln!("{} (see --help)", first.trim_end());
+    ExitCode::FAILURE
+}
+
+/// Runs a networked command on a multi-thread runtime (Zenoh refuses a current-thread one).
+fn networked(command: impl std::future::Future<Output = anyhow::Result<Outcome>>) -> anyhow::Result<Outcome> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|err| anyhow::anyhow!("cannot start the async runtime: {err}"))?;
+    runtime.block_on(command)
 }
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default: `warn`), so stdout stays a clean

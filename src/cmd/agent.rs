@@ -1,0 +1,136 @@
+//! `perimeter agent`: one defender, as its own process.
+//!
+//! It declares a liveliness token (its presence in the roster), announces its speed and guard,
+//! and then feeds its state machine ([`agents::Agent`]) with the leases addressed to it, the
+//! intruder samples and its own pose, publishing the commands, acknowledgements and state the
+//! machine returns. On SIGINT/SIGTERM it announces that it is leaving, undeclares and exits.
+
+use std::time::{Duration, Instant};
+
+use agents::{Agent, AgentAction, AgentConfig, AgentEvent};
+use anyhow::{anyhow, bail};
+use protocol::messages::{IntruderSample, Lease, Pose};
+use protocol::{encode, keys, DefenderId, Site};
+use zenoh::config::WhatAmI;
+use zenoh::Session;
+
+use crate::net::wire::{age_of, put};
+use crate::net::{shutdown, Inbox, NetArgs};
+use crate::Outcome;
+
+/// How often the agent checks the freshness of its intruder data.
+const TICK: Duration = Duration::from_millis(20);
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The defender's id (letters, digits, '_' and '-'); `$HOSTNAME`-style ids work in containers.
+    #[arg(long, env = "PERIMETER_AGENT_ID")]
+    pub id: String,
+    /// Top speed `v_D`, m/s.
+    #[arg(long, env = "PERIMETER_MAX_SPEED")]
+    pub max_speed: f64,
+    /// Guard half-length `s`, m.
+    #[arg(long, env = "PERIMETER_GUARD")]
+    pub guard: f64,
+    /// Seconds without a fresh intruder sample after which the agent stops trusting its data
+    /// and holds the midpoint of its subsegment.
+    #[arg(long, default_value_t = 1.0)]
+    pub stale_after: f64,
+    #[command(flatten)]
+    pub net: NetArgs,
+}
+
+impl Args {
+    fn config(&self) -> anyhow::Result<AgentConfig> {
+        let id = DefenderId::new(self.id.as_str()).map_err(|err| anyhow!("--id: {err}"))?;
+        for (flag, value) in
+            [("--max-speed", self.max_speed), ("--guard", self.guard), ("--stale-after", self.stale_after)]
+        {
+            if !(value.is_finite() && value > 0.0) {
+                bail!("{flag} must be a positive number, got {value}");
+            }
+        }
+        Ok(AgentConfig { id, max_speed: self.max_speed, guard: self.guard, stale_after: self.stale_after })
+    }
+}
+
+pub async fn run(args: Args) -> anyhow::Result<Outcome> {
+    let config = args.config()?;
+    let site = args.net.site()?;
+    let session = args.net.open(WhatAmI::Peer).await?;
+    let result = serve(&session, &site, config).await;
+    session.close().await.map_err(|err| anyhow!("closing the session: {err}"))?;
+    result.map(|_| Outcome::Success)
+}
+
+async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::Result<()> {
+    let id = config.id.clone();
+    let started = Instant::now();
+    let (inbox, mut events) = Inbox::new(4096);
+    // Subscriptions first, then the token: whoever sees the token can already reach us.
+    let _leases = inbox
+        .subscribe(session, keys::lease(site, &id), |lease: Lease, _| Some(AgentEvent::Lease(lease)))
+        .await?;
+    let _poses =
+        inbox.subscribe(session, keys::pose(site, &id), |pose: Pose, _| Some(AgentEvent::Pose(pose))).await?;
+    let _intruder = inbox
+        .subscribe(session, keys::intruder(site), move |sample: IntruderSample, _| {
+            let age = age_of(sample.stamp_ns);
+            Some(AgentEvent::Intruder { sample, age, now: started.elapsed().as_secs_f64() })
+        })
+        .await?;
+    let state_key = keys::agent_state(site, &id);
+    let queries = session
+        .declare_queryable(state_key.clone())
+        .await
+        .map_err(|err| anyhow!("cannot serve {state_key}: {err}"))?;
+    let token = session
+        .liveliness()
+        .declare_token(keys::alive_agent(site, &id))
+        .await
+        .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
+    let mut agent = Agent::new(config);
+    tracing::info!(defender = %id, "agent up");
+    execute(session, site, agent.handle(AgentEvent::Started)).await?;
+    let mut tick = tokio::time::interval(TICK);
+    let stop = shutdown::signal();
+    tokio::pin!(stop);
+    loop {
+        tokio::select! {
+            Some(event) = events.recv() => execute(session, site, agent.handle(event)).await?,
+            Ok(query) = queries.recv_async() => {
+                let state = agent.state(inbox.dropped());
+                if let Err(err) = query.reply(state_key.as_str(), encode(&state)).await {
+                    tracing::warn!(error = %err, "cannot answer a state query");
+                }
+            }
+            _ = tick.tick() => {
+                let now = started.elapsed().as_secs_f64();
+                execute(session, site, agent.handle(AgentEvent::Tick { now })).await?;
+            }
+            _ = &mut stop => break,
+        }
+    }
+    execute(session, site, agent.handle(AgentEvent::Shutdown)).await?;
+    token.undeclare().await.map_err(|err| anyhow!("cannot undeclare liveliness: {err}"))?;
+    tracing::info!(defender = %id, "agent left");
+    Ok(())
+}
+
+async fn execute(session: &Session, site: &Site, actions: Vec<AgentAction>) -> anyhow::Result<()> {
+    for action in actions {
+        match action {
+            AgentAction::Announce(a) => put(session, &keys::agent_announce(site, &a.defender), &a).await?,
+            AgentAction::Ack(ack) => {
+                if ack.accepted {
+                    tracing::info!(epoch = %ack.epoch, "lease accepted");
+                } else {
+                    tracing::warn!(epoch = %ack.epoch, reason = ack.reason.as_deref().unwrap_or(""), "lease refused");
+                }
+                put(session, &keys::agent_ack(site, &ack.defender), &ack).await?
+            }
+            AgentAction::Command(c) => put(session, &keys::agent_command(site, &c.defender), &c).await?,
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! `perimeter sim`: the sim bridge. It stands in for the world: it integrates the intruder's
+//! motion and each defender's kinematics from the commands the agent processes send, publishes
+//! the intruder state and each defender's pose, and judges every crossing with the same
+//! interception oracle as `perimeter simulate`. At the end it prints the same report.
+//!
+//! It learns the assignment from the coordinator (its plan, and the leases the agents hold),
+//! so it simulates exactly what the agents act under. In a deployment, a tracker and the
+//! robots' drivers take its place; the agents cannot tell the difference.
+
+mod ready;
+mod stepping;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{anyhow, bail, Context};
+use coordinator::Scenario;
+use protocol::keys;
+use protocol::messages::{SimClock, SimReportMsg};
+use sim::motion::IntruderMotion;
+use sim::run::RunSettings;
+use zenoh::config::WhatAmI;
+
+use crate::net::wire::put;
+use crate::net::NetArgs;
+use crate::Outcome;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The scenario file (polygon, intruder motion, `[sim]` settings).
+    pub scenario: PathBuf,
+    /// Tick by tick: wait for every leased defender's command for each tick (deterministic).
+    /// Without it the bridge runs in real time with a zero-order hold of the latest commands.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Simulated seconds (default: the scenario's `[sim] duration`).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Integration step, s (default: the scenario's `[sim] dt`).
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Real-time mode: the period at which samples are published and commands applied, s.
+    #[arg(long, default_value_t = 0.001)]
+    pub period: f64,
+    /// Lockstep: how long to wait for the commands of one tick before holding the last ones.
+    #[arg(long, default_value_t = 2.0)]
+    pub tick_timeout: f64,
+    /// How long to wait for the coordinator's plan and the agents' leases before starting.
+    #[arg(long, default_value_t = 60.0)]
+    pub ready_timeout: f64,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write perimeter.svg, barriers.svg and controls.svg into this directory.
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+    #[command(flatten)]
+    pub net: NetArgs,
+}
+
+/// The timing of one bridge run, validated.
+pub struct Timing {
+    pub settings: RunSettings,
+    pub period: f64,
+    pub tick_timeout: Duration,
+}
+
+impl Args {
+    fn timing(&self, scenario: &Scenario) -> anyhow::Result<Timing> {
+        let duration = self.duration.unwrap_or(scenario.sim.duration);
+        let dt = self.dt.unwrap_or(scenario.sim.dt);
+        let settings = RunSettings::new(duration, dt).map_err(|err| anyhow!("--duration/--dt: {err}"))?;
+        for (flag, value) in [
+            ("--period", self.period),
+            ("--tick-timeout", self.tick_timeout),
+            ("--ready-timeout", self.ready_timeout),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                bail!("{flag} must be a positive number of seconds, got {value}");
+            }
+        }
+        if self.period < dt {
+            bail!("--period {} is shorter than the integration step dt = {dt}", self.period);
+        }
+        Ok(Timing { settings, period: self.period, tick_timeout: Duration::from_secs_f64(self.tick_timeout) })
+    }
+}
+
+pub async fn run(args: Args) -> anyhow::Result<Outcome> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let timing = args.timing(&scenario)?;
+    let motion =
+        scenario.motion.as_ref().context("intruder.motion: the sim bridge needs an intruder motion")?;
+    let intruder = IntruderMotion::new(motion).map_err(|err| anyhow!("intruder.motion: {err}"))?;
+    let site = args.net.site()?;
+    let session = args.net.open(WhatAmI::Peer).await?;
+    let _token = session
+        .liveliness()
+        .declare_token(keys::alive_sim(&site))
+        .await
+        .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
+    let expected: Vec<String> = scenario.defenders.iter().map(|d| d.id.clone()).collect();
+    let plan = ready::wait_for_leases(
+        &session,
+        &site,
+        &scenario,
+        &expected,
+        Duration::from_secs_f64(args.ready_timeout),
+    )
+    .await?;
+    tracing::info!(defenders = plan.assignments.len(), lockstep = args.lockstep, "starting the run");
+    let bridge = stepping::Bridge::new(&session, &site, &scenario.polygon, &plan, intruder, &timing).await?;
+    let outcome = if args.lockstep { bridge.lockstep().await? } else { bridge.realtime().await? };
+    let mut value = serde_json::to_value(&outcome.report).context("serializing the report")?;
+    if let Some(map) = value.as_object_mut() {
+        map.insert(
+            "bridge".into(),
+            serde_json::to_value(&outcome.stats).context("serializing the bridge stats")?,
+        );
+    }
+    let json = serde_json::to_string_pretty(&value).context("serializing the report")?;
+    put(&session, &keys::sim_report(&site), &SimReportMsg { json: json.clone() }).await?;
+    let done = SimClock {
+        tick: outcome.report.steps,
+        time: outcome.report.steps as f64 * outcome.report.dt,
+        done: true,
+    };
+    put(&session, &keys::sim_clock(&site), &done).await?;
+    if let Some(dir) = &args.plots {
+        sim::plots::write_all(dir, &scenario.polygon, &plan, &outcome.trace)
+            .map_err(|err| anyhow!("--plots {}: {err}", dir.display()))?;
+    }
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{}", outcome.report);
+        let s = &outcome.stats;
+        println!(
+            "bridge: {} mode, {:.2} s wall time, {} tick timeouts ({} commands missing), lag {:.3} s, {} undecodable messages",
+            s.mode, s.wall_time, s.tick_timeouts, s.missing_commands, s.lag, s.dropped
+        );
+    }
+    session.close().await.map_err(|err| anyhow!("closing the session: {err}"))?;
+    Ok(Outcome::Success)
+}

@@ -1,0 +1,101 @@
+//! `perimeter status`: the roster, each defender's lease and last barrier values, the alarms
+//! and the uncovered stretches, as the coordinator sees them.
+
+use std::time::Duration;
+
+use anyhow::{anyhow, bail, Context};
+use protocol::keys;
+use protocol::messages::StatusReport;
+use zenoh::config::WhatAmI;
+
+use crate::net::query::query_all;
+use crate::net::NetArgs;
+use crate::Outcome;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Print the contract's JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// How long to wait for the coordinator's answer, s.
+    #[arg(long, default_value_t = 3.0)]
+    pub timeout: f64,
+    #[command(flatten)]
+    pub net: NetArgs,
+}
+
+pub async fn run(args: Args) -> anyhow::Result<Outcome> {
+    if !(args.timeout.is_finite() && args.timeout > 0.0) {
+        bail!("--timeout must be a positive number of seconds, got {}", args.timeout);
+    }
+    let site = args.net.site()?;
+    let session = args.net.open(WhatAmI::Peer).await?;
+    let replies =
+        query_all::<StatusReport>(&session, &keys::status(&site), Duration::from_secs_f64(args.timeout))
+            .await;
+    session.close().await.map_err(|err| anyhow!("closing the session: {err}"))?;
+    let Some(report) = replies?.into_iter().max_by_key(|r| (r.term, r.seq)) else {
+        bail!("no coordinator answered on {} within {} s", keys::status(&site), args.timeout);
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).context("serializing the status")?);
+    } else {
+        print!("{}", table(&report));
+    }
+    Ok(Outcome::Success)
+}
+
+fn pair(p: [f64; 2]) -> String {
+    format!("({:.3}, {:.3})", p[0], p[1])
+}
+
+/// The status as a readable table.
+pub fn table(r: &StatusReport) -> String {
+    let mut out = format!("epoch {}.{}  ({} undecodable messages dropped)\n", r.term, r.seq, r.dropped);
+    out += &format!(
+        "{:<10} {:>5} {:>8} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8}\n",
+        "defender", "alive", "degraded", "epoch", "side", "from", "to", "ack", "h_L", "h_R", "age"
+    );
+    for d in &r.defenders {
+        let (epoch, side, from, to) = match &d.lease {
+            Some(l) => (l.epoch.to_string(), l.side.to_string(), pair(l.from), pair(l.to)),
+            None => ("-".into(), "-".into(), "-".into(), "-".into()),
+        };
+        let (h_l, h_r) =
+            d.h.map_or(("-".into(), "-".into()), |h| (format!("{:.4}", h[0]), format!("{:.4}", h[1])));
+        let age = d.sample_age.map_or("-".into(), |a| format!("{:.4}", a));
+        out += &format!(
+            "{:<10} {:>5} {:>8} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8}\n",
+            d.defender.as_str(),
+            d.alive,
+            d.degraded,
+            epoch,
+            side,
+            from,
+            to,
+            d.acknowledged,
+            h_l,
+            h_r,
+            age
+        );
+    }
+    for (title, list) in [("alarm", &r.alarms), ("uncovered", &r.uncovered)] {
+        for s in list.iter() {
+            let since = s.since.map_or(String::new(), |t| format!(" since {t:.3} s"));
+            out += &format!("{title}: side {} from {} to {}{since}\n", s.side, pair(s.from), pair(s.to));
+        }
+    }
+    for p in &r.pending {
+        out += &format!(
+            "pending: {} -> side {} from {} to {}\n",
+            p.defender.as_str(),
+            p.side,
+            pair(p.from),
+            pair(p.to)
+        );
+    }
+    if r.alarms.is_empty() && r.uncovered.is_empty() {
+        out += "every stretch is covered with the guarantee\n";
+    }
+    out
+}

@@ -1,0 +1,131 @@
+//! Zenoh session configuration from the flags Zenoh users know (`-e/--connect`,
+//! `-l/--listen`, `-c/--config`, `--no-multicast-scouting`, `--cfg KEY:VALUE`), plus the
+//! project's `--site`.
+
+use std::path::PathBuf;
+
+use anyhow::{anyhow, Context};
+use protocol::keys::Site;
+use zenoh::config::{Config, WhatAmI};
+
+/// Network flags shared by every networked command.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct NetArgs {
+    /// Endpoint of a router to connect to (e.g. `tcp/127.0.0.1:7447`); repeatable. With one, the
+    /// process runs in client mode.
+    #[arg(short = 'e', long = "connect", value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Endpoint to listen on; repeatable.
+    #[arg(short = 'l', long = "listen", value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// A Zenoh JSON5 configuration file (TLS, credentials, lease, ...); flags override it.
+    #[arg(short = 'c', long = "config", value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Disable multicast scouting (always do so for tests on one host).
+    #[arg(long)]
+    pub no_multicast_scouting: bool,
+    /// A Zenoh configuration override, `KEY:VALUE` with VALUE in JSON5; repeatable.
+    #[arg(long = "cfg", value_name = "KEY:VALUE")]
+    pub cfg: Vec<String>,
+    /// The site name: every key of this deployment lives under `perimeter/{site}/`.
+    #[arg(long, default_value = "default")]
+    pub site: String,
+}
+
+impl NetArgs {
+    /// The validated site.
+    pub fn site(&self) -> anyhow::Result<Site> {
+        Site::new(&self.site).map_err(|err| anyhow!("--site: {err}"))
+    }
+
+    /// The Zenoh configuration these flags describe. `mode` is the process's role when the
+    /// config file does not set one: `Client` for processes that connect to a router.
+    pub fn zenoh_config(&self, default_mode: WhatAmI) -> anyhow::Result<Config> {
+        let mut config = match &self.config {
+            Some(path) => Config::from_file(path)
+                .map_err(|err| anyhow!("--config {}: {}", path.display(), one_line(&err.to_string())))?,
+            None => Config::default(),
+        };
+        let file_sets_mode = self.config.is_some() && config.get_json("mode").is_ok_and(|m| m != "null");
+        let mode = if default_mode == WhatAmI::Router {
+            WhatAmI::Router
+        } else if !self.connect.is_empty() {
+            WhatAmI::Client
+        } else {
+            default_mode
+        };
+        if !file_sets_mode || default_mode == WhatAmI::Router {
+            insert(&mut config, "mode", &format!("\"{mode}\""))?;
+        }
+        if !self.connect.is_empty() {
+            insert(&mut config, "connect/endpoints", &json_list(&self.connect))
+                .context("--connect: not a valid endpoint list")?;
+        }
+        if !self.listen.is_empty() {
+            insert(&mut config, "listen/endpoints", &json_list(&self.listen))
+                .context("--listen: not a valid endpoint list")?;
+        }
+        if self.no_multicast_scouting {
+            insert(&mut config, "scouting/multicast/enabled", "false")?;
+        }
+        for item in &self.cfg {
+            let (key, value) =
+                item.split_once(':').ok_or_else(|| anyhow!("--cfg {item}: expected KEY:VALUE"))?;
+            insert(&mut config, key.trim_start_matches('/'), value)
+                .with_context(|| format!("--cfg {item}"))?;
+        }
+        Ok(config)
+    }
+
+    /// Opens a session in the given role.
+    pub async fn open(&self, default_mode: WhatAmI) -> anyhow::Result<zenoh::Session> {
+        let config = self.zenoh_config(default_mode)?;
+        zenoh::open(config)
+            .await
+            .map_err(|err| anyhow!("cannot open a Zenoh session: {}", one_line(&err.to_string())))
+    }
+}
+
+fn insert(config: &mut Config, key: &str, value: &str) -> anyhow::Result<()> {
+    config.insert_json5(key, value).map_err(|err| anyhow!("{key} = {value}: {}", one_line(&err.to_string())))
+}
+
+fn json_list(items: &[String]) -> String {
+    let quoted: Vec<String> = items.iter().map(|e| format!("{e:?}")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+/// Zenoh's errors can span lines; the command line reports one.
+pub fn one_line(text: &str) -> String {
+    text.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flags_become_config() {
+        let args = NetArgs {
+            connect: vec!["tcp/127.0.0.1:7447".into()],
+            no_multicast_scouting: true,
+            cfg: vec!["transport/link/tx/lease:1000".into()],
+            site: "lab".into(),
+            ..NetArgs::default()
+        };
+        let config = args.zenoh_config(WhatAmI::Peer).unwrap();
+        assert_eq!(config.get_json("mode").unwrap(), "\"client\"");
+        assert_eq!(config.get_json("scouting/multicast/enabled").unwrap(), "false");
+        assert_eq!(config.get_json("transport/link/tx/lease").unwrap(), "1000");
+        assert!(config.get_json("connect/endpoints").unwrap().contains("127.0.0.1:7447"));
+    }
+
+    #[test]
+    fn bad_flags_are_one_line_errors() {
+        let args = NetArgs { cfg: vec!["nocolon".into()], ..NetArgs::default() };
+        let err = args.zenoh_config(WhatAmI::Peer).unwrap_err().to_string();
+        assert!(err.contains("KEY:VALUE"), "{err}");
+        let args = NetArgs { site: "a/b".into(), ..NetArgs::default() };
+        assert!(args.site().is_err());
+    }
+}
