@@ -360,7 +360,7 @@ fn nominal_law_fails_under_the_delay_the_robust_law_survives() {
 }
 
 /// The tightening is tight: against the straight run at full speed with samples exactly τ old,
-/// the robust law keeps the true h_R barely above zero, and a law tightened for τ/2 fails.
+/// the robust law keeps the true h_R barely above zero, and a law tightened for τ/2 misses.
 #[test]
 fn tightening_by_the_latency_is_needed_and_enough() {
     let (seg, d, lim) = robot_one();
@@ -372,6 +372,7 @@ fn tightening_by_the_latency_is_needed_and_enough() {
     let half = RobustGuardLaw::new(seg, d, lim, Budget::new(TAU / 2.0, DT).unwrap(), None).unwrap();
     let short = straight_run(&|x_d, x_a| half.command(x_d, x_a), half.nominal(), delayed(TAU, DT), start);
     assert!(short.min_h < -0.4 * TAU, "{short:?}");
+    assert_eq!((short.crossings, short.missed), (1, 1), "{short:?}");
 }
 
 /// γ Δt <= 1 is needed even without delay: with γ = 3/Δt the held command overshoots and the
