@@ -176,7 +176,7 @@ mod tests {
         let (seg, d, lim) = parts(6.0);
         let budget = Budget::new(0.002, 0.001).unwrap();
         let law = RobustGuardLaw::new(seg, d, lim, budget, None).unwrap();
-        assert!(law.gamma() > law.nominal().gamma() - 1e-9 && law.gamma() * 0.001 <= 1.0);
+        assert!(law.gamma() * 0.001 <= 1.0, "the default gain is inside the window");
         assert!(law.gamma() > GuardLaw::new(seg, d, lim, None).unwrap().gamma());
         assert!(matches!(
             RobustGuardLaw::new(seg, d, lim, budget, Some(law.gamma() * 0.99)),
