@@ -35,12 +35,14 @@ use barrier::{GuardLaw, IntruderLimits, Polygon, Segment, Vec2};
 use crate::{DefenderSpec, Scenario};
 use model::{Allocation, Candidate, Problem};
 
-/// Fleets of at most this many defenders to place are planned by the exact search: its
-/// cost grows like `(stretches + 1)^n` before pruning, and twelve keeps the worst cases
-/// measured under a second.
+/// Fleets of at most this many defenders to place are planned by the exact search. Its
+/// cost grows like `(gaps + 1)^n` before pruning: on 600 random fleets of twelve with one to
+/// twelve gaps the worst took 1.2 million nodes (0.4 s in release); [`NODE_BUDGET`] caps
+/// the rest.
 pub const EXACT_LIMIT: usize = 12;
 
-/// The exact search gives up (and the heuristic's answer stands) after this many nodes.
+/// The exact search gives up after this many nodes (about 0.7 s in release), and the
+/// heuristic's answer stands, with its bound.
 pub const NODE_BUDGET: u64 = 2_000_000;
 
 /// How many of the weakest gaps a leftover defender is offered to.

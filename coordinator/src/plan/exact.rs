@@ -8,7 +8,11 @@
 //! ones whose `2s` fits the stretch's room must hold enough. And, with the `d` deficits
 //! largest first and the `r` capacities left largest first: the `k` largest deficits can
 //! draw on at most `r - (d - k)` candidates (each other deficit needs one), so their sum
-//! cannot exceed the `r - d + k` largest capacities. A node that fails any of these is cut.
+//! cannot exceed the `r - d + k` largest capacities; and those candidates must be able to
+//! make up `k` stretches each short of the `k`-th deficit, one per candidate at least that
+//! large and at least two per stretch for the smaller ones (pooled). This last count makes
+//! the bound exact when every stretch needs exactly one more defender (a bottleneck
+//! assignment). A node that fails any of these is cut.
 //!
 //! **Symmetry.** Identical candidates take stretches in non-decreasing order, and among
 //! empty stretches of one length only the first is tried: each allocation is then reached
@@ -167,12 +171,12 @@ impl Tree<'_> {
                 deficits.push(deficit);
             }
         }
-        prefix_condition(&mut deficits, &left)
+        enough_left(&mut deficits, &left)
     }
 }
 
-/// The counting condition of the module doc, on `left` sorted by capacity, largest first.
-fn prefix_condition(deficits: &mut [f64], left: &[&Candidate]) -> bool {
+/// The counting conditions of the module doc, on `left` sorted by capacity, largest first.
+fn enough_left(deficits: &mut [f64], left: &[&Candidate]) -> bool {
     let (d, r) = (deficits.len(), left.len());
     if d > r {
         return false;
@@ -180,14 +184,24 @@ fn prefix_condition(deficits: &mut [f64], left: &[&Candidate]) -> bool {
     deficits.sort_by(|a, b| b.total_cmp(a));
     let mut capacity: f64 = left[..r - d].iter().map(|c| c.capacity).sum();
     let mut needed = 0.0;
-    for (k, deficit) in deficits.iter().enumerate() {
+    for (k, &deficit) in deficits.iter().enumerate() {
         needed += deficit;
         capacity += left[r - d + k].capacity;
-        if needed > capacity {
+        if needed > capacity || coverable(deficit, &left[..r - d + k + 1]) <= k {
             return false;
         }
     }
     true
+}
+
+/// How many stretches, each short of `deficit`, the candidates `usable` (largest first)
+/// could make up at most: one per candidate of at least `deficit`, and the smaller ones
+/// pooled, at least two per stretch.
+fn coverable(deficit: f64, usable: &[&Candidate]) -> usize {
+    let large = usable.partition_point(|c| c.capacity >= deficit);
+    let small = &usable[large..];
+    let pooled = (small.iter().map(|c| c.capacity).sum::<f64>() / deficit).floor() as usize;
+    large + pooled.min(small.len() / 2)
 }
 
 #[cfg(test)]
@@ -233,11 +247,16 @@ mod tests {
     }
 
     #[test]
-    fn the_prefix_condition_matches_deficits_to_capacities() {
+    fn the_counting_conditions_match_deficits_to_capacities() {
         let (a, b) = (cand(2.0, 0.1), cand(2.0, 0.1));
         // Deficits 3 and 0.5 with two capacities of 2: the deficit of 3 gets one of them only.
-        assert!(!prefix_condition(&mut [0.5, 3.0], &[&a, &b]));
-        assert!(prefix_condition(&mut [1.5, 2.0], &[&a, &b]));
-        assert!(!prefix_condition(&mut [0.1, 0.1, 0.1], &[&a, &b]));
+        assert!(!enough_left(&mut [0.5, 3.0], &[&a, &b]));
+        assert!(enough_left(&mut [1.5, 2.0], &[&a, &b]));
+        assert!(!enough_left(&mut [0.1, 0.1, 0.1], &[&a, &b]));
+        // Two deficits of 2.5: the sums (5 <= 5.4) pass, but only one candidate reaches 2.5
+        // and the two small ones pooled (2.4) cannot make up the second.
+        let (big, small) = (cand(3.0, 0.1), cand(1.2, 0.1));
+        assert!(!enough_left(&mut [2.5, 2.5], &[&big, &small, &small]));
+        assert!(enough_left(&mut [2.5, 2.5], &[&big, &big, &small]));
     }
 }

@@ -298,7 +298,9 @@ fn numbers_are_printed_short() {
     assert_eq!(fmt_num(3.0), "3");
 }
 
+/// About 0.2 s in release, half a minute in debug: CI runs the tests in release.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "slow without optimisation; run with --release (as CI does)")]
 fn ten_thousand_sides_and_fifty_thousand_defenders_get_a_valid_cover() {
     let instance = synthetic::instance(2024, 10_000, 50_000, 1.5).unwrap();
     let plan = plan_fleet(&instance.polygon, &instance.limits, &instance.fleet, None).unwrap();
