@@ -238,7 +238,7 @@ impl Coordinator {
                 sample_age: None,
             })
             .collect();
-        let uncovered = self.plan.as_ref().map(|p| uncovered_of(p)).unwrap_or_default();
+        let uncovered = self.plan.as_ref().map(uncovered_of).unwrap_or_default();
         StatusReport {
             term: self.term,
             seq: self.seq,

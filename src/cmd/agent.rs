@@ -97,7 +97,11 @@ async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::R
     tokio::pin!(stop);
     loop {
         tokio::select! {
-            Some(event) = events.recv() => execute(session, site, agent.handle(event)).await?,
+            Some(event) = events.recv() => {
+                for event in newest_samples_only(event, &mut events) {
+                    execute(session, site, agent.handle(event)).await?;
+                }
+            }
             Ok(query) = queries.recv_async() => {
                 let state = agent.state(inbox.dropped());
                 if let Err(err) = query.reply(state_key.as_str(), encode(&state)).await {
@@ -115,6 +119,35 @@ async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::R
     token.undeclare().await.map_err(|err| anyhow!("cannot undeclare liveliness: {err}"))?;
     tracing::info!(defender = %id, "agent left");
     Ok(())
+}
+
+/// `first` and every event already queued behind it, in order, except intruder samples that a
+/// newer queued sample supersedes: an agent that fell behind acts on the newest sample rather
+/// than working through stale ones (in lockstep there is never more than one to answer).
+fn newest_samples_only(
+    first: AgentEvent,
+    events: &mut tokio::sync::mpsc::Receiver<AgentEvent>,
+) -> Vec<AgentEvent> {
+    let mut batch = vec![first];
+    while let Ok(event) = events.try_recv() {
+        batch.push(event);
+    }
+    let last_sample = batch.iter().rposition(|e| matches!(e, AgentEvent::Intruder { .. }));
+    let mut skipped = 0usize;
+    let kept: Vec<AgentEvent> = batch
+        .into_iter()
+        .enumerate()
+        .filter(|(i, e)| {
+            let superseded = matches!(e, AgentEvent::Intruder { .. }) && Some(*i) != last_sample;
+            skipped += usize::from(superseded);
+            !superseded
+        })
+        .map(|(_, e)| e)
+        .collect();
+    if skipped > 0 {
+        tracing::debug!(skipped, "skipped superseded intruder samples");
+    }
+    kept
 }
 
 async fn execute(session: &Session, site: &Site, actions: Vec<AgentAction>) -> anyhow::Result<()> {

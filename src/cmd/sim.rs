@@ -40,7 +40,9 @@ pub struct Args {
     #[arg(long)]
     pub dt: Option<f64>,
     /// Real-time mode: the period at which samples are published and commands applied, s.
-    #[arg(long, default_value_t = 0.001)]
+    /// Two milliseconds keep 9 agents, a router and the bridge on two cores well inside the
+    /// paper fleet's latency budget (see docs/robust-control.md); 1 ms saturates them.
+    #[arg(long, default_value_t = 0.002)]
     pub period: f64,
     /// Lockstep: how long to wait for the commands of one tick before holding the last ones.
     #[arg(long, default_value_t = 2.0)]
@@ -139,6 +141,12 @@ pub async fn run(args: Args) -> anyhow::Result<Outcome> {
             "bridge: {} mode, {:.2} s wall time, {} tick timeouts ({} commands missing), lag {:.3} s, {} undecodable messages",
             s.mode, s.wall_time, s.tick_timeouts, s.missing_commands, s.lag, s.dropped
         );
+        if let Some(l) = &s.command_latency {
+            println!(
+                "sample -> all commands: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} samples ({} unanswered)",
+                l.p50 * 1e3, l.p99 * 1e3, l.max * 1e3, l.samples, s.unanswered_samples
+            );
+        }
     }
     session.close().await.map_err(|err| anyhow!("closing the session: {err}"))?;
     Ok(Outcome::Success)

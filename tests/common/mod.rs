@@ -108,10 +108,18 @@ impl Proc {
                     }
                 }
                 Err(RecvTimeoutError::Timeout) => {
-                    panic!("{}: no matching line within {timeout:?}; stderr tail:\n{}", self.name, self.stderr_tail())
+                    panic!(
+                        "{}: no matching line within {timeout:?}; stderr tail:\n{}",
+                        self.name,
+                        self.stderr_tail()
+                    )
                 }
                 Err(RecvTimeoutError::Disconnected) => {
-                    panic!("{}: exited before a matching line; stderr tail:\n{}", self.name, self.stderr_tail())
+                    panic!(
+                        "{}: exited before a matching line; stderr tail:\n{}",
+                        self.name,
+                        self.stderr_tail()
+                    )
                 }
             }
         }
@@ -128,7 +136,11 @@ impl Proc {
                     return (status.code(), self.seen.join("\n"));
                 }
                 None if Instant::now() >= deadline => {
-                    panic!("{}: still running after {timeout:?}; stderr tail:\n{}", self.name, self.stderr_tail())
+                    panic!(
+                        "{}: still running after {timeout:?}; stderr tail:\n{}",
+                        self.name,
+                        self.stderr_tail()
+                    )
                 }
                 None => std::thread::sleep(Duration::from_millis(10)),
             }
@@ -189,11 +201,9 @@ pub fn zenohd_path() -> String {
         .map(|d| Path::new(d).join("zenohd"))
         .chain(std::env::var("HOME").ok().map(|h| Path::new(&h).join(".cargo/bin/zenohd")))
         .collect::<Vec<_>>();
-    candidates
-        .into_iter()
-        .find(|p| p.is_file())
-        .map(|p| p.to_string_lossy().into_owned())
-        .expect("zenohd 1.10.2 is not installed: run `cargo install zenohd --version 1.10.2 --locked` (.ci/run does)")
+    candidates.into_iter().find(|p| p.is_file()).map(|p| p.to_string_lossy().into_owned()).expect(
+        "zenohd 1.10.2 is not installed: run `cargo install zenohd --version 1.10.2 --locked` (.ci/run does)",
+    )
 }
 
 /// Starts a router on a free port with multicast scouting off and waits until it accepts
@@ -235,4 +245,81 @@ pub fn client_flags(endpoint: &str) -> Vec<String> {
 /// Converts string slices to owned arguments.
 pub fn args(items: &[&str]) -> Vec<String> {
     items.iter().map(|s| s.to_string()).collect()
+}
+
+/// A router, a coordinator and one agent process per defender of a scenario.
+pub struct Fleet {
+    pub router: Router,
+    pub coordinator: Proc,
+    pub agents: Vec<Proc>,
+}
+
+/// The defenders of a scenario file: `(id, v_D, s)`.
+pub fn defenders_of(scenario: &Path) -> Vec<(String, f64, f64)> {
+    let s = coordinator::Scenario::load(scenario).expect("the test scenario is valid");
+    s.defenders.iter().map(|d| (d.id.clone(), d.params.v_d(), d.params.s())).collect()
+}
+
+/// The arguments of `perimeter agent` for one defender.
+pub fn agent_args(endpoint: &str, id: &str, v_d: f64, s: f64, extra: &[String]) -> Vec<String> {
+    let mut a = args(&["agent", "--id", id, "--max-speed", &v_d.to_string(), "--guard", &s.to_string()]);
+    a.extend(client_flags(endpoint));
+    a.extend_from_slice(extra);
+    a
+}
+
+/// Starts a router of `kind`, the coordinator for `scenario` and every defender's agent.
+pub fn start_fleet(kind: RouterKind, scenario: &Path, agent_extra: &[String]) -> Fleet {
+    let router = start_router(kind, &[]);
+    let mut c = args(&["coordinator", &scenario.to_string_lossy()]);
+    c.extend(client_flags(&router.endpoint));
+    let coordinator = Proc::spawn("coordinator", perimeter_bin(), &c);
+    let agents = defenders_of(scenario)
+        .iter()
+        .map(|(id, v, s)| {
+            Proc::spawn(
+                &format!("agent-{id}"),
+                perimeter_bin(),
+                &agent_args(&router.endpoint, id, *v, *s, agent_extra),
+            )
+        })
+        .collect();
+    Fleet { router, coordinator, agents }
+}
+
+/// Runs `perimeter` with `args` to completion (up to `timeout`): (exit code, stdout, stderr).
+pub fn run(args_: &[String], timeout: Duration) -> (Option<i32>, String, String) {
+    let mut p = Proc::spawn("run", perimeter_bin(), args_);
+    let (code, out) = p.wait_exit(timeout);
+    (code, out, p.stderr_tail())
+}
+
+/// `perimeter status --json` against `endpoint`, parsed; `None` while no coordinator answers.
+pub fn status(endpoint: &str) -> Option<serde_json::Value> {
+    let mut a = args(&["status", "--json", "--timeout", "2"]);
+    a.extend(client_flags(endpoint));
+    let (code, out, _) = run(&a, Duration::from_secs(20));
+    if code != Some(0) {
+        return None;
+    }
+    serde_json::from_str(&out).ok()
+}
+
+/// Waits until the coordinator reports `n` defenders alive, each holding an acknowledged lease.
+pub fn wait_all_leased(endpoint: &str, n: usize, timeout: Duration) -> serde_json::Value {
+    let deadline = Instant::now() + timeout;
+    let mut last = None;
+    while Instant::now() < deadline {
+        if let Some(s) = status(endpoint) {
+            let defenders = s["defenders"].as_array().cloned().unwrap_or_default();
+            let ready =
+                defenders.iter().filter(|d| d["acknowledged"] == true && !d["lease"].is_null()).count();
+            if defenders.len() == n && ready == n {
+                return s;
+            }
+            last = Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    panic!("not all {n} defenders leased after {timeout:?}; last status: {last:?}");
 }

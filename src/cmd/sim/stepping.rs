@@ -37,10 +37,62 @@ pub struct BridgeStats {
     pub missing_commands: u64,
     /// Real time: how far the simulation fell behind the wall clock at the end, s.
     pub lag: f64,
+    /// Real time: from publishing an intruder sample to holding every defender's command for
+    /// it, s (median, 99th percentile, maximum), over the samples every defender answered.
+    pub command_latency: Option<Latency>,
+    /// Real time: samples that some defender never answered (it answered a newer one).
+    pub unanswered_samples: u64,
     /// Wall-clock seconds the run took.
     pub wall_time: f64,
     /// Undecodable messages received.
     pub dropped: u64,
+}
+
+/// Percentiles of a latency, s.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Latency {
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+    pub samples: usize,
+}
+
+impl Latency {
+    pub fn of(mut values: Vec<f64>) -> Option<Latency> {
+        if values.is_empty() {
+            return None;
+        }
+        values.sort_by(f64::total_cmp);
+        let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+        Some(Latency { p50: at(0.5), p99: at(0.99), max: at(1.0), samples: values.len() })
+    }
+}
+
+/// When each recent sample was published and how many defenders have answered it.
+#[derive(Default)]
+struct Answers {
+    pending: std::collections::VecDeque<(u64, Instant, usize)>,
+    latencies: Vec<f64>,
+    unanswered: u64,
+}
+
+impl Answers {
+    fn published(&mut self, tick: u64) {
+        self.pending.push_back((tick, Instant::now(), 0));
+    }
+
+    /// Counts an answer to `tick`; when all `n` defenders have answered, its latency is kept
+    /// and older samples still pending are counted as unanswered.
+    fn answered(&mut self, tick: u64, arrived: Instant, n: usize) {
+        let Some(pos) = self.pending.iter().position(|(t, _, _)| *t == tick) else { return };
+        self.pending[pos].2 += 1;
+        if self.pending[pos].2 == n {
+            let (_, at, _) = self.pending[pos];
+            self.latencies.push(arrived.saturating_duration_since(at).as_secs_f64());
+            self.unanswered += pos as u64;
+            self.pending.drain(..=pos);
+        }
+    }
 }
 
 /// What a run produces.
@@ -61,8 +113,9 @@ pub struct Bridge<'a> {
     steps: u64,
     duration: f64,
     timing: &'a Timing,
-    inbox: Inbox<Command>,
-    commands: mpsc::Receiver<Command>,
+    inbox: Inbox<(Command, Instant)>,
+    /// Each command with the instant it arrived (stamped in Zenoh's callback).
+    commands: mpsc::Receiver<(Command, Instant)>,
     _subscriber: Subscriber<()>,
 }
 
@@ -88,8 +141,9 @@ impl<'a> Bridge<'a> {
         let steps = timing.settings.steps();
         let trace = Trace::new(&sim, steps);
         let (inbox, commands) = Inbox::new(1 << 16);
-        let subscriber =
-            inbox.subscribe(session, keys::agent_commands(site), |c: Command, _| Some(c)).await?;
+        let subscriber = inbox
+            .subscribe(session, keys::agent_commands(site), |c: Command, _| Some((c, Instant::now())))
+            .await?;
         let duration = timing.settings.duration();
         Ok(Bridge {
             session,
@@ -133,14 +187,17 @@ impl<'a> Bridge<'a> {
         let period = Duration::from_secs_f64(self.timing.period);
         let substeps = ((self.timing.period / self.sim.dt()).round() as u64).max(1);
         let mut controls = vec![0.0; self.ids.len()];
+        let mut answers = Answers::default();
         let mut clock = tokio::time::interval(period);
         clock.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
         while self.sim.tick() < self.steps {
             self.publish_state().await?;
+            answers.published(self.sim.tick());
             clock.tick().await;
-            while let Ok(command) = self.commands.try_recv() {
+            while let Ok((command, arrived)) = self.commands.try_recv() {
                 if let Some(&i) = self.index.get(&command.defender) {
                     controls[i] = command.u;
+                    answers.answered(command.tick, arrived, self.ids.len());
                 }
             }
             for _ in 0..substeps.min(self.steps - self.sim.tick()) {
@@ -149,6 +206,8 @@ impl<'a> Bridge<'a> {
         }
         stats.wall_time = started.elapsed().as_secs_f64();
         stats.lag = (stats.wall_time - self.duration).max(0.0);
+        stats.unanswered_samples = answers.unanswered + answers.pending.len() as u64;
+        stats.command_latency = Latency::of(answers.latencies);
         Ok(self.finish(stats))
     }
 
@@ -179,7 +238,7 @@ impl<'a> Bridge<'a> {
         let deadline = tokio::time::Instant::now() + self.timing.tick_timeout;
         while left > 0 {
             match tokio::time::timeout_at(deadline, self.commands.recv()).await {
-                Ok(Some(command)) => {
+                Ok(Some((command, _))) => {
                     let Some(&i) = self.index.get(&command.defender) else { continue };
                     if command.tick == tick && !fresh[i] {
                         fresh[i] = true;
