@@ -145,6 +145,10 @@ pub fn plan_fleet(
     fleet: &[DefenderSpec],
     intruder_at: Option<Vec2>,
 ) -> Result<Plan, PlanError> {
+    let mut ids = std::collections::HashSet::new();
+    if let Some(twice) = fleet.iter().find(|spec| !ids.insert(spec.id.as_str())) {
+        return Err(PlanError::Invalid(format!("defender id {} appears twice in the fleet", twice.id)));
+    }
     let (fixed, gaps) = explicit::fixed(polygon, limits, fleet)?;
     let mut assignments = Vec::with_capacity(fleet.len());
     for f in &fixed {

@@ -176,6 +176,27 @@ fn gaps_between_placements_are_filled() {
 }
 
 #[test]
+fn a_gap_nobody_can_fill_is_uncovered() {
+    // Only side 0 of a 4-square is guarded, by hand; nobody is left for the other sides.
+    let fleet = [placed("a", 9.0, 0.5, 0, Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0))];
+    let polygon = square(4.0);
+    let plan = plan_fleet(&polygon, &limits(), &fleet, None).unwrap();
+    check_cover(&plan, &polygon);
+    assert!(!plan.feasible);
+    let sides: Vec<usize> = plan.uncovered.iter().map(|s| s.side).collect();
+    assert_eq!(sides, vec![1, 2, 3]);
+    assert!(plan.uncovered.iter().all(|s| (s.shortfall - 4.0).abs() < 1e-12));
+    assert_eq!(plan.search.unwrap().candidates, 0);
+}
+
+#[test]
+fn a_fleet_with_a_repeated_id_is_refused() {
+    let fleet = [defender("a", 9.0, 0.5), defender("a", 8.0, 0.5)];
+    let err = message(plan_fleet(&square(4.0), &limits(), &fleet, None).unwrap_err());
+    assert_eq!(err, "defender id a appears twice in the fleet");
+}
+
+#[test]
 fn an_infeasible_fleet_reports_what_is_missing() {
     // Two defenders of capacity 3.3287 for a 4-square (perimeter 16).
     let polygon = square(4.0);
