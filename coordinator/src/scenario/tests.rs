@@ -305,3 +305,9 @@ fn a_missing_table_is_named() {
     let text = replaced("[perimeter]\nvertices = [[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]]\n", "");
     assert_error(&text, "missing field `perimeter`");
 }
+
+#[test]
+fn multi_line_toml_messages_are_folded_into_one() {
+    assert_error("[intruder\nmax_speed = 1", "line 1, column 10: invalid table header; expected `.`, `]`");
+    assert_error("a = 1\na = 2", "line 2, column 1: duplicate key `a`");
+}
