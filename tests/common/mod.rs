@@ -91,6 +91,11 @@ impl Proc {
         Proc { name: name.to_string(), child, lines, stderr_path, seen: Vec::new() }
     }
 
+    /// Whether the process is still running.
+    pub fn is_running(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+
     pub fn pid(&self) -> u32 {
         self.child.id()
     }
