@@ -37,6 +37,14 @@ pub struct Guard {
     pub s: f64,
 }
 
+impl Guard {
+    /// The guard of a defender that holds no stretch any more (its agent was lost or its
+    /// lease revoked): it is on no side, so it neither covers nor intercepts anything.
+    pub fn unassigned(s: f64, at: Vec2) -> Self {
+        Self { side: usize::MAX, stretch: Segment::new(at, at), s }
+    }
+}
+
 /// Which way the intruder passed through the perimeter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -105,6 +113,12 @@ impl Oracle {
 
     pub fn guards(&self) -> &[Guard] {
         &self.guards
+    }
+
+    /// Replaces the guards when assignments change during a run (a defender joins, leaves or
+    /// switches stretch), keeping what the oracle remembers of the intruder's side of each line.
+    pub fn set_guards(&mut self, guards: Vec<Guard>) {
+        self.guards = guards;
     }
 
     /// The crossings of the intruder's step `x_a0 -> x_a1` over `[t0, t0 + dt]`, in time

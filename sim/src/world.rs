@@ -196,6 +196,8 @@ impl Simulation {
     }
 }
 
+mod membership;
+
 #[cfg(test)]
 #[path = "world_tests.rs"]
 mod tests;

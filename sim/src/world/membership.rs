@@ -1,0 +1,107 @@
+//! Assignments that change during a run. The distributed runtime's sim bridge adds a defender
+//! when a spare agent is given a stretch, switches one to a new stretch when the coordinator
+//! re-plans, and retires one whose agent was lost (its body stays where it is, guarding
+//! nothing). Indices never change, so crossings keep naming the right defender.
+
+use barrier::{GuardLaw, Vec2};
+
+use super::Simulation;
+use crate::oracle::Guard;
+use crate::stats::DefenderStats;
+
+impl Simulation {
+    /// The index of the defender called `id`.
+    pub fn index_of(&self, id: &str) -> Option<usize> {
+        self.defenders.iter().position(|d| d.id == id)
+    }
+
+    /// A new defender at `position`, under `law`, on `side`; returns its index.
+    pub fn add_defender(&mut self, id: String, side: usize, law: GuardLaw, position: Vec2) -> usize {
+        let barriers = law.barriers(&position, &self.intruder.position());
+        self.defenders.push(super::Defender { id, law, position });
+        self.barriers.push(barriers);
+        self.stats.defenders.push(DefenderStats {
+            min_h: barriers.min(),
+            max_u_ratio: 0.0,
+            interceptions: 0,
+        });
+        let mut guards = self.oracle.guards().to_vec();
+        guards.push(Guard { side, stretch: *law.segment(), s: law.defender().s() });
+        self.oracle.set_guards(guards);
+        self.defenders.len() - 1
+    }
+
+    /// Defender `index` switches to `law` on `side`, from where it stands.
+    pub fn reassign(&mut self, index: usize, side: usize, law: GuardLaw) {
+        let Some(defender) = self.defenders.get_mut(index) else { return };
+        defender.law = law;
+        self.barriers[index] = law.barriers(&defender.position, &self.intruder.position());
+        let mut guards = self.oracle.guards().to_vec();
+        guards[index] = Guard { side, stretch: *law.segment(), s: law.defender().s() };
+        self.oracle.set_guards(guards);
+    }
+
+    /// Defender `index` guards nothing from now on; returns its statistics up to now (what
+    /// its record should stay at: from now on its barriers say nothing).
+    pub fn retire(&mut self, index: usize) -> Option<DefenderStats> {
+        let defender = self.defenders.get(index)?;
+        let mut guards = self.oracle.guards().to_vec();
+        guards[index] = Guard::unassigned(defender.law.defender().s(), defender.position);
+        self.oracle.set_guards(guards);
+        self.stats.defenders.get(index).copied()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::motion::IntruderMotion;
+    use crate::testing::{bottom_plan, square, v};
+    use crate::world::Simulation;
+    use coordinator::MotionSpec;
+
+    fn crossing_sim() -> Simulation {
+        // Straight up through the bottom side at x = 3.5, crossing at t = 0.3 s.
+        let points = vec![v(3.5, -3.0), v(3.5, 2.0)];
+        let intruder =
+            IntruderMotion::new(&MotionSpec::Waypoints { points, speed: 10.0, repeat: false }).unwrap();
+        Simulation::new(&square(), &bottom_plan(2.0), intruder, 1e-3).unwrap()
+    }
+
+    fn run(sim: &mut Simulation, steps: usize) {
+        for _ in 0..steps {
+            let u = sim.law_controls();
+            sim.advance(&u).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_retired_defender_neither_covers_nor_intercepts() {
+        let mut sim = crossing_sim();
+        let stats = sim.retire(0).expect("defender 0 exists");
+        run(&mut sim, 500);
+        let crossing = sim.crossings()[0];
+        assert!(crossing.defender.is_none() && !crossing.covered, "{crossing:?}");
+        assert_eq!(stats.interceptions, 0);
+    }
+
+    #[test]
+    fn an_added_defender_guards_its_stretch() {
+        let mut sim = crossing_sim();
+        let law = sim.defenders()[0].law;
+        let position = sim.defenders()[0].position;
+        sim.retire(0);
+        let index = sim.add_defender("spare".into(), 0, law, position);
+        assert_eq!(sim.index_of("spare"), Some(index));
+        run(&mut sim, 500);
+        assert_eq!(sim.crossings()[0].defender, Some(index));
+    }
+
+    #[test]
+    fn a_reassigned_defender_acts_under_its_new_law() {
+        let mut sim = crossing_sim();
+        let law = sim.defenders()[0].law;
+        sim.reassign(0, 0, law);
+        run(&mut sim, 500);
+        assert_eq!(sim.crossings()[0].defender, Some(0));
+    }
+}
