@@ -11,15 +11,14 @@ use std::time::Duration;
 use anyhow::{anyhow, Context};
 use coordinator::service::{Coordinator, CoordinatorAction, CoordinatorEvent};
 use coordinator::Scenario;
-use protocol::messages::{
-    AgentState, Announce, IntruderSample, Lease, LeaseAck, PlanAnnouncement, StatusReport,
-};
+use protocol::messages::{Announce, IntruderSample, Lease, LeaseAck, PlanAnnouncement, StatusReport};
 use protocol::{encode, keys, DefenderId, Site};
 use zenoh::config::WhatAmI;
 use zenoh::query::Query;
 use zenoh::Session;
 
-use crate::net::query::query_all;
+use crate::net::inbox::on_own_key;
+use crate::net::query::query_states;
 use crate::net::wire::put;
 use crate::net::{shutdown, Inbox, NetArgs};
 use crate::Outcome;
@@ -57,11 +56,17 @@ struct Published {
 async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Result<()> {
     let (inbox, mut events) = Inbox::new(4096);
     let latest_intruder: Arc<Mutex<Option<[f64; 2]>>> = Arc::default();
+    // An agent speaks only for itself: a message naming another defender than its key does
+    // is dropped.
     let _announces = inbox
-        .subscribe(session, keys::agent_announces(site), |a: Announce, _| Some(CoordinatorEvent::Announce(a)))
+        .subscribe(session, keys::agent_announces(site), |a: Announce, s| {
+            on_own_key(s, &a.defender).then_some(CoordinatorEvent::Announce(a))
+        })
         .await?;
     let _acks = inbox
-        .subscribe(session, keys::agent_acks(site), |a: LeaseAck, _| Some(CoordinatorEvent::Ack(a)))
+        .subscribe(session, keys::agent_acks(site), |a: LeaseAck, s| {
+            on_own_key(s, &a.defender).then_some(CoordinatorEvent::Ack(a))
+        })
         .await?;
     let store = latest_intruder.clone();
     let _intruder = inbox
@@ -140,7 +145,7 @@ fn coordinator_name() -> anyhow::Result<protocol::CoordinatorName> {
 fn learn_parameters(session: &Session, site: &Site, id: &DefenderId, inbox: &Inbox<CoordinatorEvent>) {
     let (session, key, inbox, id) = (session.clone(), keys::agent_state(site, id), inbox.clone(), id.clone());
     tokio::spawn(async move {
-        match query_all::<AgentState>(&session, &key, AGENT_QUERY_TIMEOUT).await {
+        match query_states(&session, &key, AGENT_QUERY_TIMEOUT).await {
             Ok(states) => {
                 for s in states.into_iter().filter(|s| s.defender == id) {
                     let (max_speed, guard) = (s.max_speed, s.guard);
@@ -209,9 +214,8 @@ fn reply_all(query: Query, replies: Vec<(String, Vec<u8>)>) {
 
 /// The status, completed with what the agents themselves report (barriers, degraded, ages).
 async fn answer_status(session: &Session, site: &Site, query: Query, mut status: StatusReport, dropped: u64) {
-    let states = query_all::<AgentState>(session, &keys::agent_states(site), AGENT_QUERY_TIMEOUT)
-        .await
-        .unwrap_or_default();
+    let states =
+        query_states(session, &keys::agent_states(site), AGENT_QUERY_TIMEOUT).await.unwrap_or_default();
     for d in &mut status.defenders {
         if let Some(s) = states.iter().find(|s| s.defender == d.defender) {
             d.degraded = s.degraded;

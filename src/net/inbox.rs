@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use anyhow::anyhow;
-use protocol::{decode, DropCounter, Message};
+use protocol::{decode, keys, DefenderId, DropCounter, Message};
 use tokio::sync::mpsc;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::{Sample, SampleKind};
@@ -126,4 +126,12 @@ impl<E: Send + 'static> Inbox<E> {
     pub fn dropped(&self) -> u64 {
         self.drops.lock().map(|d| d.total()).unwrap_or(0)
     }
+}
+
+/// Whether `sample` arrived on one of defender `id`'s own keys. A secured router lets only
+/// defender `id` publish on its keys (`deploy/zenoh/make-router-config.sh`), so the defender a
+/// message names counts only when its key names the same one: receivers drop the others, or
+/// any agent could speak for another from its own keys.
+pub fn on_own_key(sample: &Sample, id: &DefenderId) -> bool {
+    keys::defender_of(sample.key_expr().as_str()).as_ref() == Some(id)
 }

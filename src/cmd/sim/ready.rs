@@ -12,7 +12,7 @@ use protocol::messages::{AgentState, Lease, PlanAnnouncement};
 use protocol::{keys, Site};
 use zenoh::Session;
 
-use crate::net::query::query_all;
+use crate::net::query::{query_all, query_states};
 
 /// How long one round of queries waits for replies.
 const QUERY_TIMEOUT: Duration = Duration::from_millis(500);
@@ -33,7 +33,7 @@ pub async fn wait_for_leases(
     loop {
         let plans = query_all::<PlanAnnouncement>(session, &keys::plan(site), QUERY_TIMEOUT).await?;
         if let Some(plan) = plans.into_iter().max_by_key(|p| p.epoch) {
-            let states = query_all::<AgentState>(session, &keys::agent_states(site), QUERY_TIMEOUT).await?;
+            let states = query_states(session, &keys::agent_states(site), QUERY_TIMEOUT).await?;
             match held_leases(&plan, &states, &expected) {
                 Ok(leases) => return plan_of(scenario, &plan, &leases),
                 Err(reason) => waiting_for = reason,

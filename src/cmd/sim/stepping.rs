@@ -21,6 +21,7 @@ use zenoh::pubsub::Subscriber;
 use zenoh::Session;
 
 use super::Timing;
+use crate::net::inbox::on_own_key;
 use crate::net::wire::{put, unix_now_ns};
 use crate::net::Inbox;
 
@@ -142,7 +143,10 @@ impl<'a> Bridge<'a> {
         let trace = Trace::new(&sim, steps);
         let (inbox, commands) = Inbox::new(1 << 16);
         let subscriber = inbox
-            .subscribe(session, keys::agent_commands(site), |c: Command, _| Some((c, Instant::now())))
+            .subscribe(session, keys::agent_commands(site), |c: Command, s| {
+                // A command counts only on its own defender's key.
+                on_own_key(s, &c.defender).then(|| (c, Instant::now()))
+            })
             .await?;
         let duration = timing.settings.duration();
         Ok(Bridge {
