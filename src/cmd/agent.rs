@@ -23,9 +23,11 @@ const TICK: Duration = Duration::from_millis(20);
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The defender's id (letters, digits, '_' and '-'); `$HOSTNAME`-style ids work in containers.
+    /// The defender's id (letters, digits, '_' and '-'). Default: `$HOSTNAME`, which a
+    /// container or a pod sets to its own name (so `docker compose --scale` gives each agent
+    /// its own id).
     #[arg(long, env = "PERIMETER_AGENT_ID")]
-    pub id: String,
+    pub id: Option<String>,
     /// Top speed `v_D`, m/s.
     #[arg(long, env = "PERIMETER_MAX_SPEED")]
     pub max_speed: f64,
@@ -42,7 +44,13 @@ pub struct Args {
 
 impl Args {
     fn config(&self) -> anyhow::Result<AgentConfig> {
-        let id = DefenderId::new(self.id.as_str()).map_err(|err| anyhow!("--id: {err}"))?;
+        let id = match &self.id {
+            Some(id) => id.clone(),
+            None => std::env::var("HOSTNAME").map_err(|_| {
+                anyhow!("--id is required (or PERIMETER_AGENT_ID, or HOSTNAME as in a container)")
+            })?,
+        };
+        let id = DefenderId::new(id.as_str()).map_err(|err| anyhow!("--id {id:?}: {err}"))?;
         for (flag, value) in
             [("--max-speed", self.max_speed), ("--guard", self.guard), ("--stale-after", self.stale_after)]
         {
