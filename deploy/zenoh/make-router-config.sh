@@ -1,0 +1,199 @@
+#!/usr/bin/env bash
+# The secured router's Zenoh configuration (JSON5), for `zenohd -c` and `perimeter router -c`.
+#
+# TLS on the listening endpoint, username/password authentication against a dictionary file,
+# and access control with default deny and one role per kind of process. Zenoh's rules have no
+# variables, so every defender gets its own subject and rules (its user name is its defender
+# id); this script writes them from the users of the credentials file, which is the single list
+# of who may connect:
+#
+#   coordinator   may put leases, plans and alarms; hears announcements, acks, the intruder,
+#                 poses, the run clock, the agents' and coordinators' liveliness; serves plan,
+#                 leases, status; asks the agents' state (and its own status, for health checks)
+#   sim           (the sim bridge) may put the intruder, every pose, the run clock and report;
+#                 hears commands, acks, leases, alarms and the agents' liveliness; asks the
+#                 plan, leases, status and agents' state
+#   tracker       may put the intruder only (a real tracker in place of the sim bridge)
+#   observer      read-only: hears everything of the site, asks status, plan, leases, states
+#   fleet         (optional) interchangeable agents, e.g. `docker compose --scale`: the agent
+#                 role with any defender id (weaker: one fleet member can speak for another)
+#   any other     an agent whose defender id is the user name: may put only its own announce,
+#   user          ack and command, declare only its own state queryable and liveliness token,
+#                 and hears only its own lease, its own pose and the intruder
+#
+# Usage: make-router-config.sh --certs DIR [--path-prefix DIR] [--site NAME]
+#                              [--listen ENDPOINT]... [--mtls] [-o FILE]
+#   --certs DIR        where make-dev-certs.sh wrote ca.pem, router.{pem,key}, credentials.txt
+#   --path-prefix DIR  the directory those files have where the router runs (default: DIR,
+#                      absolute), e.g. /etc/perimeter/certs in a container
+#   --site NAME        the key prefix perimeter/NAME/ (default: default)
+#   --listen ENDPOINT  default tls/0.0.0.0:7447
+#   --mtls             also require a client certificate whose CN is the user name
+set -euo pipefail
+set -f # key expressions contain * and **: never glob them
+
+certs=""
+prefix=""
+site="default"
+listens=()
+mtls=false
+output="-"
+
+die() { echo "make-router-config.sh: $*" >&2; exit 1; }
+
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --certs) certs="${2:?--certs needs a directory}"; shift 2 ;;
+    --path-prefix) prefix="${2:?--path-prefix needs a directory}"; shift 2 ;;
+    --site) site="${2:?--site needs a name}"; shift 2 ;;
+    --listen) listens+=("${2:?--listen needs an endpoint}"); shift 2 ;;
+    --mtls) mtls=true; shift ;;
+    -o|--output) output="${2:?-o needs a file}"; shift 2 ;;
+    -h|--help) sed -n '2,/^set -e/{/^set -e/!p}' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) die "unknown argument '$1' (see --help)" ;;
+  esac
+done
+
+[ -n "$certs" ] || die "--certs DIR is required (the output of make-dev-certs.sh)"
+credentials="$certs/credentials.txt"
+[ -r "$credentials" ] || die "cannot read $credentials"
+[[ "$site" =~ ^[A-Za-z0-9_-]{1,64}$ ]] || die "--site '$site' is not a valid name (letters, digits, '_' and '-')"
+[ -n "$prefix" ] || prefix="$(cd "$certs" && pwd)"
+[ ${#listens[@]} -gt 0 ] || listens=("tls/0.0.0.0:7447")
+
+roles=" coordinator sim tracker observer fleet "
+users=()
+while IFS= read -r line || [ -n "$line" ]; do
+  [ -n "$line" ] || continue
+  user="${line%%:*}"
+  [[ "$user" =~ ^[A-Za-z0-9_-]{1,64}$ ]] || die "$credentials: user '$user' is not a valid name"
+  users+=("$user")
+done <"$credentials"
+[ ${#users[@]} -gt 0 ] || die "$credentials lists no user"
+
+P="perimeter/$site"
+rules=""
+subjects=""
+policies=""
+
+# rule ID FLOW "MESSAGE..." "KEY..." : one allow rule, keys relative to perimeter/SITE/.
+rule() {
+  local id="$1" flow="$2" messages="" keys="" m k
+  for m in $3; do messages="$messages\"$m\", "; done
+  for k in $4; do keys="$keys\"$P/$k\", "; done
+  rules="$rules      { id: \"$id\", permission: \"allow\", flows: [\"$flow\"], messages: [${messages%, }], key_exprs: [${keys%, }] },
+"
+}
+
+# role USER RULE-ID... : the subject (the authenticated user, over TLS) and its policy.
+role() {
+  local user="$1" ids="" id
+  shift
+  for id in "$@"; do ids="$ids\"$id\", "; done
+  local cn=""
+  [ "$mtls" = true ] && cn=" cert_common_names: [\"$user\"],"
+  subjects="$subjects      { id: \"$user\", usernames: [\"$user\"],$cn link_protocols: [\"tls\"] },
+"
+  policies="$policies      { id: \"$user\", subjects: [\"$user\"], rules: [${ids%, }] },
+"
+}
+
+# The agent role for defender ID (or "*" for the fleet role), rules named after USER.
+agent_role() {
+  local user="$1" id="$2"
+  rule "$user-put" ingress "put" "agent/$id/announce agent/$id/ack agent/$id/command"
+  rule "$user-hear" ingress "declare_subscriber" "lease/$id pose/$id intruder"
+  rule "$user-heard" egress "put" "lease/$id pose/$id intruder"
+  rule "$user-serve" ingress "declare_queryable reply" "agent/$id/state"
+  rule "$user-asked" egress "query" "agent/*/state"
+  rule "$user-alive" ingress "liveliness_token" "alive/agent/$id"
+  role "$user" "$user-put" "$user-hear" "$user-heard" "$user-serve" "$user-asked" "$user-alive"
+}
+
+for user in "${users[@]}"; do
+  case "$user" in
+    coordinator)
+      rule coordinator-put ingress "put" "lease/* plan alarms"
+      rule coordinator-hear ingress "declare_subscriber" "agent/*/announce agent/*/ack intruder pose/* sim/clock"
+      rule coordinator-heard egress "put" "agent/*/announce agent/*/ack intruder pose/* sim/clock"
+      rule coordinator-serve ingress "declare_queryable reply" "plan lease/* status"
+      rule coordinator-asked egress "query" "plan lease/* status"
+      rule coordinator-ask ingress "query" "agent/*/state status"
+      rule coordinator-answered egress "reply" "agent/*/state status"
+      rule coordinator-watch ingress "declare_liveliness_subscriber liveliness_query" \
+        "alive/agent/* alive/coordinator/*"
+      rule coordinator-watched egress "liveliness_token" "alive/agent/* alive/coordinator/*"
+      rule coordinator-alive ingress "liveliness_token" "alive/coordinator/*"
+      role coordinator coordinator-put coordinator-hear coordinator-heard coordinator-serve \
+        coordinator-asked coordinator-ask coordinator-answered coordinator-watch coordinator-watched \
+        coordinator-alive
+      ;;
+    sim)
+      rule sim-put ingress "put" "intruder pose/* sim/clock sim/report"
+      rule sim-hear ingress "declare_subscriber" "agent/*/command agent/*/ack lease/* alarms"
+      rule sim-heard egress "put" "agent/*/command agent/*/ack lease/* alarms"
+      rule sim-ask ingress "query" "plan lease/* status agent/*/state"
+      rule sim-answered egress "reply" "plan lease/* status agent/*/state"
+      rule sim-watch ingress "declare_liveliness_subscriber liveliness_query" "alive/agent/*"
+      rule sim-watched egress "liveliness_token" "alive/agent/*"
+      rule sim-alive ingress "liveliness_token" "alive/sim"
+      role sim sim-put sim-hear sim-heard sim-ask sim-answered sim-watch sim-watched sim-alive
+      ;;
+    tracker)
+      rule tracker-put ingress "put" "intruder"
+      role tracker tracker-put
+      ;;
+    observer)
+      rule observer-hear ingress "declare_subscriber" "**"
+      rule observer-heard egress "put" "**"
+      rule observer-ask ingress "query" "status plan lease/* agent/*/state"
+      rule observer-answered egress "reply" "status plan lease/* agent/*/state"
+      rule observer-watch ingress "declare_liveliness_subscriber liveliness_query" "alive/**"
+      rule observer-watched egress "liveliness_token" "alive/**"
+      role observer observer-hear observer-heard observer-ask observer-answered observer-watch \
+        observer-watched
+      ;;
+    fleet) agent_role fleet "*" ;;
+    *) case "$roles" in *" $user "*) ;; *) agent_role "$user" "$user" ;; esac ;;
+  esac
+done
+
+endpoints=""
+for l in "${listens[@]}"; do endpoints="$endpoints\"$l\", "; done
+
+config="// Generated by deploy/zenoh/make-router-config.sh for site \"$site\" and the users of
+// credentials.txt: regenerate it rather than editing it (docs/deploy.md).
+{
+  mode: \"router\",
+  listen: { endpoints: [${endpoints%, }] },
+  scouting: { multicast: { enabled: false } },
+  transport: {
+    link: {
+      // Clients notice a lost router within 3 s and reconnect by themselves.
+      tx: { lease: 3000, keep_alive: 4 },
+      tls: {
+        root_ca_certificate: \"$prefix/ca.pem\",
+        listen_certificate: \"$prefix/router.pem\",
+        listen_private_key: \"$prefix/router.key\",
+        enable_mtls: $mtls,
+      },
+    },
+    auth: { usrpwd: { dictionary_file: \"$prefix/credentials.txt\" } },
+  },
+  access_control: {
+    enabled: true,
+    default_permission: \"deny\",
+    rules: [
+$rules    ],
+    subjects: [
+$subjects    ],
+    policies: [
+$policies    ],
+  },
+}"
+
+if [ "$output" = "-" ]; then
+  printf '%s\n' "$config"
+else
+  printf '%s\n' "$config" >"$output"
+fi
