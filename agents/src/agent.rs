@@ -4,13 +4,21 @@
 //! holds. When its intruder data is older than `stale_after` it stops trusting it: it steers
 //! to the neutral point of its subsegment (the midpoint, the best place against an intruder
 //! of unknown position) and marks its commands degraded, until a fresh sample arrives.
+//!
+//! Under a lease with a timing budget (the robust law of `docs/robust-control.md`) the
+//! guarantee holds only for samples at most `τ` old. A sample that arrives older than that
+//! raises the budget alarm ([`AgentState::budget_exceeded`], counted in
+//! `over_budget_samples`) and is treated like stale data: the agent holds the neutral point,
+//! degraded, until a sample within the budget arrives. The age is the one measured on
+//! arrival, from the sample's timestamp; the time the agent itself takes to answer is not in
+//! it, so the budget should leave room for it (robust-control.md (A3)).
 
 use barrier::{Barriers, Vec2};
 use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease, LeaseAck, Pose};
 use protocol::DefenderId;
 
 use crate::ages::SampleAges;
-use crate::lease::{decide, HeldLease, LeaseDecision};
+use crate::lease::{decide, HeldLease, LeaseDecision, LeaseLaw};
 
 /// Who the agent is and how long it trusts intruder data.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,6 +78,9 @@ pub struct Agent {
     last_barriers: Option<Barriers>,
     ages: SampleAges,
     counters: AgentCounters,
+    /// The newest sample was older on arrival than the lease's latency budget.
+    budget_exceeded: bool,
+    over_budget_samples: u64,
 }
 
 impl Agent {
@@ -84,6 +95,8 @@ impl Agent {
             last_barriers: None,
             ages: SampleAges::default(),
             counters: AgentCounters::default(),
+            budget_exceeded: false,
+            over_budget_samples: 0,
         }
     }
 
@@ -98,6 +111,11 @@ impl Agent {
 
     pub fn degraded(&self) -> bool {
         self.degraded
+    }
+
+    /// Whether the newest intruder sample arrived older than the lease's latency budget.
+    pub fn budget_exceeded(&self) -> bool {
+        self.budget_exceeded
     }
 
     pub fn counters(&self) -> AgentCounters {
@@ -128,6 +146,8 @@ impl Agent {
             sample_age_p50: self.ages.median(),
             sample_age_max: self.ages.max(),
             dropped,
+            budget_exceeded: self.budget_exceeded,
+            over_budget_samples: self.over_budget_samples,
         }
     }
 
@@ -175,12 +195,22 @@ impl Agent {
             // Out of order: a newer sample is already in hand.
             return Vec::new();
         }
-        self.ages.record(age.max(0.0));
+        let age = age.max(0.0);
+        self.ages.record(age);
         self.last_sample_at = Some(now);
-        self.degraded = false;
+        self.budget_exceeded = self.over_budget(age);
+        self.over_budget_samples += u64::from(self.budget_exceeded);
+        self.degraded = self.budget_exceeded;
         let tick = sample.tick;
         self.intruder = Some(sample);
-        self.command(tick, age.max(0.0)).into_iter().map(AgentAction::Command).collect()
+        self.command(tick, age).into_iter().map(AgentAction::Command).collect()
+    }
+
+    /// Whether a sample of `age` is older than the held lease's latency budget (never for a
+    /// lease without one).
+    fn over_budget(&self, age: f64) -> bool {
+        let budget = self.held.as_ref().and_then(|h| h.law.as_ref()).and_then(LeaseLaw::latency_budget);
+        budget.is_some_and(|tau| age > tau)
     }
 
     fn on_tick(&mut self, now: f64) -> Vec<AgentAction> {
@@ -206,10 +236,10 @@ impl Agent {
         let (u, barriers) = match (&held.law, &self.intruder, self.degraded) {
             (None, _, _) => (0.0, None),
             (Some(law), Some(sample), false) => {
-                let b = law.barriers(&x_d, &Vec2::from(sample.position));
-                (law.control(&b), Some(b))
+                let (u, b) = law.command(&x_d, &Vec2::from(sample.position));
+                (u, Some(b))
             }
-            (Some(law), _, _) => (hold_neutral(law, &x_d), None),
+            (Some(law), _, _) => (hold_neutral(law.nominal(), &x_d), None),
         };
         if barriers.is_some() {
             self.last_barriers = barriers;
@@ -229,7 +259,8 @@ impl Agent {
 }
 
 /// Steers towards the neutral point of the subsegment at up to `v_D`, with the law's own gain
-/// `γ` as the proportional gain (so the approach is as fast as the law's reactions).
+/// `γ` as the proportional gain (so the approach is as fast as the law's reactions; with a
+/// budget `γ Δt <= 1`, so one held command does not overshoot).
 fn hold_neutral(law: &barrier::GuardLaw, x_d: &Vec2) -> f64 {
     let seg = law.segment();
     let error = seg.along(&law.neutral_position()) - seg.along(x_d);
@@ -238,3 +269,6 @@ fn hold_neutral(law: &barrier::GuardLaw, x_d: &Vec2) -> f64 {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod budget_tests;

@@ -2,10 +2,13 @@
 //!
 //! A lease is accepted only when it is addressed to this agent, newer than the one it holds,
 //! and granted for this agent's own speed and guard; its parameters must pass every check of
-//! `barrier::GuardLaw::new` (Proposition 8). Anything else is refused with a reason, and the
-//! agent keeps acting under the lease it already holds.
+//! `barrier::GuardLaw::new` (Proposition 8), and, when the grant carries a timing budget,
+//! every check of `barrier::RobustGuardLaw::new` (the budget within the subsegment's
+//! tolerance, the gain inside the window of `docs/robust-control.md` section 4). Anything
+//! else is refused with a reason, and the agent keeps acting under the lease it already holds.
 
-use barrier::{DefenderParams, GuardLaw, IntruderLimits, Segment, Vec2};
+use barrier::robust::{Budget, RobustGuardLaw};
+use barrier::{Barriers, DefenderParams, GuardLaw, IntruderLimits, Segment, Vec2};
 use protocol::messages::{Epoch, Grant, Lease};
 use protocol::DefenderId;
 
@@ -13,7 +16,50 @@ use protocol::DefenderId;
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeldLease {
     pub lease: Lease,
-    pub law: Option<GuardLaw>,
+    pub law: Option<LeaseLaw>,
+}
+
+/// The law a grant describes: the paper's (67), or with a timing budget the robust law of
+/// `docs/robust-control.md` (R3), which tightens the barriers by the latency budget.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LeaseLaw {
+    Nominal(GuardLaw),
+    Robust(RobustGuardLaw),
+}
+
+impl LeaseLaw {
+    /// The subsegment, defender, limits and gain (for the robust law, its nominal part).
+    pub fn nominal(&self) -> &GuardLaw {
+        match self {
+            LeaseLaw::Nominal(law) => law,
+            LeaseLaw::Robust(law) => law.nominal(),
+        }
+    }
+
+    /// The timing budget the law was granted for, if any.
+    pub fn budget(&self) -> Option<&Budget> {
+        match self {
+            LeaseLaw::Nominal(_) => None,
+            LeaseLaw::Robust(law) => Some(law.budget()),
+        }
+    }
+
+    /// The largest sample age `τ` the law is guaranteed for (`None`: the nominal law, which
+    /// assumes fresh data).
+    pub fn latency_budget(&self) -> Option<f64> {
+        self.budget().map(Budget::latency)
+    }
+
+    /// The command to hold for the pose `x_d` and the intruder sample `x_a`, with the
+    /// barriers (59)/(60) on them (untightened, as the agent reports them).
+    pub fn command(&self, x_d: &Vec2, x_a: &Vec2) -> (f64, Barriers) {
+        let barriers = self.nominal().barriers(x_d, x_a);
+        let u = match self {
+            LeaseLaw::Nominal(law) => law.control(&barriers),
+            LeaseLaw::Robust(law) => law.command(x_d, x_a),
+        };
+        (u, barriers)
+    }
 }
 
 impl HeldLease {
@@ -71,8 +117,9 @@ pub fn decide(me: &DefenderId, v_d: f64, s: f64, held: Option<&HeldLease>, lease
     }
 }
 
-/// The law a grant describes, for a defender of speed `v_d` and guard `s`.
-pub fn law_of(grant: &Grant, v_d: f64, s: f64) -> Result<GuardLaw, String> {
+/// The law a grant describes, for a defender of speed `v_d` and guard `s`: the robust law
+/// when the grant has a timing budget, the nominal one otherwise.
+pub fn law_of(grant: &Grant, v_d: f64, s: f64) -> Result<LeaseLaw, String> {
     if grant.max_speed != v_d || grant.guard != s {
         return Err(format!(
             "granted for v_D = {}, s = {} but this defender has v_D = {v_d}, s = {s}",
@@ -82,7 +129,19 @@ pub fn law_of(grant: &Grant, v_d: f64, s: f64) -> Result<GuardLaw, String> {
     let limits = IntruderLimits::new(grant.intruder_speed, grant.epsilon).map_err(|e| e.to_string())?;
     let params = DefenderParams::new(v_d, s, &limits).map_err(|e| e.to_string())?;
     let segment = Segment::new(Vec2::from(grant.from), Vec2::from(grant.to));
-    GuardLaw::new(segment, params, limits, Some(grant.gamma)).map_err(|e| e.to_string())
+    let gamma = Some(grant.gamma);
+    match (grant.period, grant.latency_budget) {
+        (None, None) => {
+            GuardLaw::new(segment, params, limits, gamma).map(LeaseLaw::Nominal).map_err(|e| e.to_string())
+        }
+        (Some(period), Some(latency)) => {
+            let budget = Budget::new(latency, period).map_err(|e| format!("grant budget: {e}"))?;
+            RobustGuardLaw::new(segment, params, limits, budget, gamma)
+                .map(LeaseLaw::Robust)
+                .map_err(|e| e.to_string())
+        }
+        _ => Err("the grant gives only one of period and latency_budget".to_string()),
+    }
 }
 
 #[cfg(test)]
@@ -104,7 +163,20 @@ pub(crate) mod tests {
             guard: 0.5,
             max_speed: 8.5,
             position: Some([3.0, 0.0]),
+            period: None,
+            latency_budget: None,
         }
+    }
+
+    /// The grant of [`grant`] with a budget of `latency` s at a 1 ms period and the lowest
+    /// gain of the robust window (R4) for it.
+    pub fn robust_grant(latency: f64) -> Grant {
+        let limits = IntruderLimits::new(10.0, 0.001).expect("valid limits");
+        let params = DefenderParams::new(8.5, 0.5, &limits).expect("valid defender");
+        let segment = Segment::new(Vec2::new(0.0, 0.0), Vec2::new(6.0, 0.0));
+        let budget = Budget::new(latency, 0.001).expect("valid budget");
+        let law = RobustGuardLaw::new(segment, params, limits, budget, None).expect("within the tolerance");
+        Grant { gamma: law.gamma(), period: Some(0.001), latency_budget: Some(latency), ..grant() }
     }
 
     pub fn lease(name: &str, term: u64, seq: u64) -> Lease {
@@ -120,7 +192,39 @@ pub(crate) mod tests {
 
     #[test]
     fn accepts_a_first_valid_lease() {
-        assert!(held(1, 1).law.is_some());
+        assert!(matches!(held(1, 1).law, Some(LeaseLaw::Nominal(_))));
+    }
+
+    #[test]
+    fn a_grant_with_a_budget_gives_the_robust_law() {
+        let law = law_of(&robust_grant(0.004), 8.5, 0.5).expect("a valid robust grant");
+        let LeaseLaw::Robust(robust) = law else { panic!("expected the robust law, got {law:?}") };
+        assert_eq!(robust.budget(), &Budget::new(0.004, 0.001).expect("valid"));
+        assert_eq!(law.latency_budget(), Some(0.004));
+        assert_eq!(law.nominal().gamma(), robust.gamma());
+        let (x_d, x_a) = (Vec2::new(3.0, 0.0), Vec2::new(5.9, 0.3));
+        let (u, barriers) = law.command(&x_d, &x_a);
+        assert_eq!(u, robust.command(&x_d, &x_a));
+        assert_eq!(barriers, robust.nominal().barriers(&x_d, &x_a), "the reported barriers are untightened");
+    }
+
+    #[test]
+    fn a_budget_the_subsegment_cannot_take_or_a_gain_outside_the_window_is_refused() {
+        // δ_max(6) = 5.78 ms for this defender: 5 ms of latency plus 1 ms of period is too much.
+        let over = Grant { latency_budget: Some(0.005), ..robust_grant(0.004) };
+        let reason = law_of(&over, 8.5, 0.5).expect_err("over the tolerance");
+        assert!(reason.contains("exceeds the tolerance"), "{reason}");
+        let weak = Grant { gamma: 200.0, ..robust_grant(0.004) };
+        let reason = law_of(&weak, 8.5, 0.5).expect_err("below the robust bound");
+        assert!(reason.contains("below the robust bound"), "{reason}");
+        let hot = Grant { gamma: 1001.0, ..robust_grant(0.004) };
+        let reason = law_of(&hot, 8.5, 0.5).expect_err("gamma * period > 1");
+        assert!(reason.contains("overshoot"), "{reason}");
+        let half = Grant { latency_budget: None, ..robust_grant(0.004) };
+        assert!(law_of(&half, 8.5, 0.5).is_err());
+        let negative = Grant { latency_budget: Some(-0.001), ..robust_grant(0.004) };
+        let reason = law_of(&negative, 8.5, 0.5).expect_err("a negative latency");
+        assert!(reason.contains("latency must be non-negative"), "{reason}");
     }
 
     #[test]

@@ -4,7 +4,9 @@
 //!
 //! # Layout
 //! - [`lease`]: which leases an agent accepts (addressed to it, newer than the one it holds,
-//!   compatible with its own speed and guard) and the [`lease::HeldLease`] it then acts under.
+//!   compatible with its own speed and guard) and the [`lease::HeldLease`] it then acts under,
+//!   with its [`lease::LeaseLaw`]: the paper's law, or the robust law when the grant carries a
+//!   timing budget.
 //! - [`agent`]: the state machine [`Agent`] with its [`AgentEvent`]s and [`AgentAction`]s.
 //! - [`ages`]: sample-age statistics (median and maximum) for the status report.
 
@@ -13,4 +15,4 @@ pub mod ages;
 pub mod lease;
 
 pub use agent::{Agent, AgentAction, AgentConfig, AgentEvent};
-pub use lease::{HeldLease, LeaseDecision};
+pub use lease::{HeldLease, LeaseDecision, LeaseLaw};

@@ -20,8 +20,17 @@
 //!    infeasible.
 //!
 //! The gain is the bound (63) itself.
+//!
+//! 5. **A timing budget** (the scenario's `[control]`, [`control`]): with one, every capacity
+//!    above is the robust capacity `ℓ*(v_D, s, τ + Δt)` of `docs/robust-control.md` (R11), the
+//!    gain is the lower end of the window (R4)-(R5) instead of (63), a placement or a
+//!    defender the law cannot run at the period on is refused, and each assignment reports
+//!    the largest latency it tolerates (R15) at the plan's period. Without one the latencies
+//!    are reported for `Δt -> 0`, where (R15) is `δ_max(ℓ) = (23)/2` (R14): the sum
+//!    `τ + Δt` the subsegment tolerates, from which the period of a deployment is subtracted.
 
 mod build;
+mod control;
 mod exact;
 mod explicit;
 mod heuristic;
@@ -30,6 +39,7 @@ pub mod report;
 pub mod synthetic;
 pub mod table;
 
+use barrier::robust::Budget;
 use barrier::{GuardLaw, IntruderLimits, Polygon, Segment, Vec2};
 
 use crate::{DefenderSpec, Scenario};
@@ -61,6 +71,9 @@ pub struct Plan {
     /// How the defenders without a placement were allocated; `None` when the explicit
     /// placements left nothing to cover.
     pub search: Option<Search>,
+    /// The timing budget the plan was made for (the scenario's `[control]`); `None`: the
+    /// paper's continuous-time law.
+    pub control: Option<Budget>,
 }
 
 /// One defender on one subsegment.
@@ -68,7 +81,9 @@ pub struct Plan {
 pub struct Assignment {
     pub defender: String,
     pub side: usize,
-    /// The subsegment, the defender's parameters and the gain in use.
+    /// The subsegment, the defender's parameters and the gain in use (with a budget, the
+    /// lower end of the robust window (R4)-(R5), and the law is `barrier::RobustGuardLaw`
+    /// with [`Assignment::budget`]).
     pub law: GuardLaw,
     /// The initial position.
     pub position: Vec2,
@@ -79,12 +94,37 @@ pub struct Assignment {
     /// Whether both barriers are non-negative at `t = 0` against the intruder's initial
     /// position (the detection condition (53)-(54)); `true` when that position is unknown.
     pub initially_safe: bool,
+    /// The timing budget this subsegment was planned with (the plan's), `None` for the
+    /// paper's continuous-time law. The lease carries it to the agent.
+    pub budget: Option<Budget>,
 }
 
 impl Assignment {
-    /// `1 - ℓ/ℓ*`: how far below its capacity the defender works (1 when unbounded).
+    /// The capacity the plan respects: the robust `ℓ*(v_D, s, τ + Δt)` (R11) with a budget,
+    /// `ℓ*` (25) without; `None` when unbounded.
+    pub fn robust_capacity(&self) -> Option<f64> {
+        control::capacity(self.law.defender(), self.law.limits(), self.budget.as_ref())
+    }
+
+    /// `1 - ℓ/ℓ*` with the capacity the plan respects ([`Assignment::robust_capacity`]): how
+    /// far below it the defender works (1 when unbounded).
     pub fn margin(&self) -> f64 {
-        self.capacity.map_or(1.0, |c| 1.0 - self.law.length() / c)
+        self.robust_capacity().map_or(1.0, |c| 1.0 - self.law.length() / c)
+    }
+
+    /// The largest intruder-sample age this subsegment tolerates, (R15) of robust-control.md
+    /// with an exact pose, at the budget's period, or as `Δt -> 0` without a budget (then it
+    /// is `δ_max(ℓ)` (R14), the sum `τ + Δt` it tolerates). In seconds.
+    pub fn max_latency(&self) -> f64 {
+        control::max_latency(&self.law, self.budget.as_ref())
+    }
+}
+
+impl Plan {
+    /// The largest intruder-sample age every assignment tolerates (the minimum of
+    /// [`Assignment::max_latency`]), with the assignment that sets it; `None` without any.
+    pub fn max_latency(&self) -> Option<(f64, &Assignment)> {
+        self.assignments.iter().map(|a| (a.max_latency(), a)).min_by(|a, b| a.0.total_cmp(&b.0))
     }
 }
 
@@ -132,36 +172,64 @@ pub enum PlanError {
     Invalid(String),
 }
 
-/// Plans `scenario`, with the intruder where its motion starts (if it has one).
+/// Plans `scenario`, with the intruder where its motion starts (if it has one), for the
+/// timing budget of its `[control]` (if it has one).
 pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
     let intruder_at = scenario.motion.as_ref().map(|m| m.initial_position());
-    plan_fleet(&scenario.polygon, &scenario.limits, &scenario.defenders, intruder_at)
+    plan_fleet_with_control(
+        &scenario.polygon,
+        &scenario.limits,
+        &scenario.defenders,
+        intruder_at,
+        scenario.control,
+    )
 }
 
-/// Plans `fleet` on `polygon`; `intruder_at` is the intruder's position at `t = 0`, if known.
+/// Plans `fleet` on `polygon` for the paper's continuous-time law; `intruder_at` is the
+/// intruder's position at `t = 0`, if known.
 pub fn plan_fleet(
     polygon: &Polygon,
     limits: &IntruderLimits,
     fleet: &[DefenderSpec],
     intruder_at: Option<Vec2>,
 ) -> Result<Plan, PlanError> {
+    plan_fleet_with_control(polygon, limits, fleet, intruder_at, None)
+}
+
+/// Plans `fleet` on `polygon` for agents with the timing budget `control` (`None`: the
+/// paper's continuous-time law, as [`plan_fleet`]).
+pub fn plan_fleet_with_control(
+    polygon: &Polygon,
+    limits: &IntruderLimits,
+    fleet: &[DefenderSpec],
+    intruder_at: Option<Vec2>,
+    control: Option<Budget>,
+) -> Result<Plan, PlanError> {
     let mut ids = std::collections::HashSet::new();
     if let Some(twice) = fleet.iter().find(|spec| !ids.insert(spec.id.as_str())) {
         return Err(PlanError::Invalid(format!("defender id {} appears twice in the fleet", twice.id)));
     }
-    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet)?;
+    let budget = control.as_ref();
+    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet, budget)?;
     let mut assignments = Vec::with_capacity(fleet.len());
     for f in &fixed {
         let given = fleet[f.index].placement.and_then(|p| p.position);
-        assignments.push(assignment(&fleet[f.index], f.side, f.law, given, true, limits, intruder_at));
+        assignments.push(assignment(&fleet[f.index], f.side, f.law, given, true, intruder_at, control));
     }
     let auto: Vec<usize> = (0..fleet.len()).filter(|&i| fleet[i].placement.is_none()).collect();
+    for &i in &auto {
+        control::check_span(&fleet[i], limits, budget)?;
+    }
     let absolute_guard = 1e-12 * polygon_scale(polygon);
     let lengths: Vec<f64> = gaps.iter().map(|g| g.length()).collect();
     let longest = lengths.iter().copied().fold(0.0, f64::max);
+    let candidate = |i: usize| {
+        let capacity = control::capacity(&fleet[i].params, limits, budget);
+        Candidate::new(capacity, fleet[i].params.s(), absolute_guard)
+    };
     let (usable, candidates): (Vec<usize>, Vec<Candidate>) = auto
         .iter()
-        .map(|&i| (i, Candidate::new(fleet[i].params.capacity(limits), fleet[i].params.s(), absolute_guard)))
+        .map(|&i| (i, candidate(i)))
         .filter(|(_, c)| c.best_margin() > 0.0 && c.min_length <= longest)
         .unzip();
     let problem = Problem { lengths: &lengths, candidates: &candidates };
@@ -171,13 +239,13 @@ pub fn plan_fleet(
         let (pieces, rest) = build::lay_out(polygon, gap, load, &candidates);
         for piece in pieces {
             let spec = &fleet[usable[piece.candidate]];
-            let law = GuardLaw::new(piece.segment, spec.params, *limits, None).map_err(|e| {
+            let law = control::bind(piece.segment, spec.params, *limits, budget).map_err(|e| {
                 PlanError::Invalid(format!(
                     "defender {}: internal planner error, invalid subsegment: {e}",
                     spec.id
                 ))
             })?;
-            assignments.push(assignment(spec, gap.side, law, None, false, limits, intruder_at));
+            assignments.push(assignment(spec, gap.side, law, None, false, intruder_at, control));
         }
         uncovered.extend(rest);
     }
@@ -192,7 +260,7 @@ pub fn plan_fleet(
         .map(|spec| spec.id.clone())
         .collect();
     let feasible = uncovered.is_empty() && assignments.iter().all(|a| a.initially_safe);
-    Ok(Plan { feasible, limits: *limits, assignments, uncovered, unused, intruder_at, search })
+    Ok(Plan { feasible, limits: *limits, assignments, uncovered, unused, intruder_at, search, control })
 }
 
 /// The size of the polygon's coordinates, for the rounding guard.
@@ -270,8 +338,8 @@ fn assignment(
     law: GuardLaw,
     given: Option<Vec2>,
     explicit: bool,
-    limits: &IntruderLimits,
     intruder_at: Option<Vec2>,
+    budget: Option<Budget>,
 ) -> Assignment {
     let position = given.unwrap_or_else(|| match intruder_at {
         Some(x_a) => law.best_position(&x_a),
@@ -283,10 +351,16 @@ fn assignment(
         side,
         law,
         position,
-        capacity: spec.params.capacity(limits),
+        capacity: spec.params.capacity(law.limits()),
         explicit,
         initially_safe,
+        budget,
     }
+}
+
+/// A duration in seconds, for a message or a table, in milliseconds (by [`fmt_num`]).
+pub fn fmt_ms(seconds: f64) -> String {
+    format!("{} ms", fmt_num(1e3 * seconds))
 }
 
 /// A number for a message or a table: at most four decimals, trailing zeros dropped (and
@@ -306,3 +380,6 @@ pub fn fmt_num(x: f64) -> String {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod robust_tests;

@@ -17,6 +17,7 @@ mod validate;
 
 use std::path::Path;
 
+use barrier::robust::Budget;
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
 
 /// The absolute tolerance of the contract for coordinates that must lie on a side or on a
@@ -73,6 +74,10 @@ pub struct Scenario {
     pub polygon: Polygon,
     pub defenders: Vec<DefenderSpec>,
     pub sim: SimSettings,
+    /// `[control]`: the agents' control period `Δt` and the largest intruder-sample age `τ`
+    /// they are planned for (`docs/robust-control.md`; the pose is taken as exact). `None`:
+    /// the paper's continuous-time law, planned with the nominal capacity (25).
+    pub control: Option<Budget>,
 }
 
 /// One defender of the fleet.
@@ -123,3 +128,6 @@ pub enum ScenarioError {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod control_tests;

@@ -236,6 +236,7 @@ impl Coordinator {
                 acknowledged: m.acknowledged,
                 h: None,
                 sample_age: None,
+                sample_age_max: None,
             })
             .collect();
         let uncovered = self.plan.as_ref().map(uncovered_of).unwrap_or_default();
@@ -266,6 +267,8 @@ pub fn grant_of(a: &Assignment) -> Grant {
         guard: defender.s(),
         max_speed: defender.v_d(),
         position: Some(a.position.into()),
+        period: a.budget.map(|b| b.period()),
+        latency_budget: a.budget.map(|b| b.latency()),
     }
 }
 

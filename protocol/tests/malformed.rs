@@ -35,7 +35,7 @@ fn one_appended_byte_is_refused_as_trailing() {
 
 #[test]
 fn another_version_is_refused() {
-    for found in [0, 2, 0x0100, u16::MAX] {
+    for found in [0, 1, PROTOCOL_VERSION + 1, 0x0100, u16::MAX] {
         for (kind, mut frame) in sample_frames() {
             frame[..2].copy_from_slice(&u16::to_le_bytes(found));
             let expected = DecodeError::Version { found, expected: PROTOCOL_VERSION };
@@ -97,6 +97,15 @@ fn nonsense_numbers_that_parse_are_refused_by_name() {
     assert!(
         matches!(err, DecodeError::Invalid(InvalidMessage::NotFinite { field: "Grant.gamma", .. })),
         "{err}"
+    );
+
+    let mut half_budget = sample_lease();
+    if let Some(grant) = half_budget.grant.as_mut() {
+        grant.latency_budget = None;
+    }
+    assert_eq!(
+        decode::<Lease>(&encode(&half_budget)).map_err(|e| e.to_string()),
+        Err("message is not valid: Grant.period is given without Grant.latency_budget".to_owned())
     );
 
     let stale = Command { sample_age: -1.0, ..sample_command() };

@@ -108,7 +108,7 @@ fn a_pose_of_another_defender_is_ignored() {
 #[test]
 fn each_sample_gets_the_clamped_law_under_the_held_lease() {
     let mut a = leased();
-    let law = a.held().and_then(|h| h.law).expect("lease has a law");
+    let law = *a.held().and_then(|h| h.law).expect("lease has a law").nominal();
     // Intruder close to the right end: the defender must move right.
     let x_a = [5.9, 0.3];
     let c = one(commands(a.handle(intruder(7, x_a, 0.1))));

@@ -1,9 +1,11 @@
-//! The placements a scenario fixes: checked against (64), against each other, and turned
-//! into the *gaps* (intervals of sides) they leave for the planner.
+//! The placements a scenario fixes: checked against (64) (and, with a `[control]` budget,
+//! against the robust capacity and the gain window, [`super::control`]), against each other,
+//! and turned into the *gaps* (intervals of sides) they leave for the planner.
 
+use barrier::robust::Budget;
 use barrier::{GuardLaw, IntruderLimits, ParamError, Polygon, Segment};
 
-use super::{fmt_num, PlanError};
+use super::{control, fmt_num, PlanError};
 use crate::scenario::COORDINATE_TOLERANCE;
 use crate::DefenderSpec;
 
@@ -36,6 +38,7 @@ pub(crate) fn fixed(
     polygon: &Polygon,
     limits: &IntruderLimits,
     fleet: &[DefenderSpec],
+    budget: Option<&Budget>,
 ) -> Result<(Vec<Fixed>, Vec<Gap>), PlanError> {
     let mut fixed = Vec::new();
     let mut per_side: Vec<Vec<(f64, f64, usize)>> = vec![Vec::new(); polygon.side_count()];
@@ -43,7 +46,12 @@ pub(crate) fn fixed(
         let Some(placement) = &spec.placement else { continue };
         let (side, from, to, segment) = on_side(polygon, spec, placement.side, &placement.segment)?;
         let law =
-            GuardLaw::new(segment, spec.params, *limits, None).map_err(|e| length_error(spec, limits, &e))?;
+            control::bind(segment, spec.params, *limits, budget).map_err(|e| {
+                match control::param_error(&e) {
+                    Some(p) => length_error(spec, limits, p),
+                    None => control::placement_error(spec, limits, budget, segment.length(), &e),
+                }
+            })?;
         per_side[side].push((from, to, index));
         fixed.push(Fixed { index, side, law });
     }

@@ -4,6 +4,7 @@
 //! The contract's fields come first and keep their names; the others are additions the
 //! contract allows (optional for a reader).
 
+use barrier::robust::bounds;
 use serde::{Deserialize, Serialize};
 
 use super::{Assignment, Method, Plan, Search, Stretch};
@@ -20,6 +21,23 @@ pub struct PlanReport {
     pub margin: Option<f64>,
     /// Added: how the planner placed the defenders without a placement.
     pub search: Option<SearchReport>,
+    /// Added: the scenario's `[control]` budget the plan was made for, `null` for the paper's
+    /// continuous-time law.
+    pub control: Option<ControlReport>,
+    /// Added: the largest intruder-sample age, in seconds, that every assignment tolerates
+    /// (the least of their `max_latency`), at `control.period`, or as `Δt -> 0` when
+    /// `control` is `null` (then it is the sum `τ + Δt` tolerated). `null` without any
+    /// assignment.
+    pub max_latency: Option<f64>,
+}
+
+/// The timing budget of a plan, in seconds (`docs/robust-control.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControlReport {
+    /// `Δt`, the largest time between two commands.
+    pub period: f64,
+    /// `τ`, the largest age of an intruder sample a command may be computed from.
+    pub latency_budget: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,7 +57,8 @@ pub struct AssignmentReport {
     pub length: f64,
     /// `ℓ*` (25), `null` when `v_D = v_A`.
     pub capacity: Option<f64>,
-    /// The gain in use: the bound (63).
+    /// The gain in use: the bound (63), or with a `[control]` budget the lower end of the
+    /// robust window `2/((23) - 2τ)` (R4).
     pub gamma: f64,
     /// `d_LR` (55).
     pub detection_distance: f64,
@@ -55,6 +74,14 @@ pub struct AssignmentReport {
     pub initially_safe: bool,
     /// Added: `[h_L, h_R]` at `t = 0`, when the intruder's position is known.
     pub barriers: Option<[f64; 2]>,
+    /// Added: the capacity the plan respects, `ℓ*(v_D, s, τ + Δt)` (R11) for the plan's
+    /// budget; equal to `capacity` without one; `null` when unbounded. `margin` is against it.
+    pub robust_capacity: Option<f64>,
+    /// Added: the upper end `1/Δt` (R5) of the gain window, `null` without a budget.
+    pub gamma_max: Option<f64>,
+    /// Added: the largest intruder-sample age this subsegment tolerates, in seconds, (R15) at
+    /// the plan's period, or as `Δt -> 0` without a budget (then `δ_max(ℓ)` (R14)).
+    pub max_latency: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,6 +119,7 @@ impl From<&Plan> for PlanReport {
         let assignments: Vec<AssignmentReport> =
             plan.assignments.iter().map(|a| AssignmentReport::new(a, plan.intruder_at.as_ref())).collect();
         let margin = assignments.iter().map(|a| a.margin).reduce(f64::min);
+        let max_latency = assignments.iter().map(|a| a.max_latency).reduce(f64::min);
         PlanReport {
             feasible: plan.feasible,
             intruder: IntruderReport {
@@ -104,6 +132,8 @@ impl From<&Plan> for PlanReport {
             unused: plan.unused.clone(),
             margin,
             search: plan.search.as_ref().map(SearchReport::from),
+            control: plan.control.map(|b| ControlReport { period: b.period(), latency_budget: b.latency() }),
+            max_latency,
         }
     }
 }
@@ -131,6 +161,9 @@ impl AssignmentReport {
                 let b = a.law.barriers(&a.position, x_a);
                 [b.h_l, b.h_r]
             }),
+            robust_capacity: a.robust_capacity(),
+            gamma_max: a.budget.map(|b| bounds::gain_upper_bound(b.period())),
+            max_latency: a.max_latency(),
         }
     }
 }

@@ -1,12 +1,13 @@
 //! The plan as a readable table (the default output of `perimeter plan`): the paper's
-//! Table I with the subsegment, margin, gain, detection distance, initial position and
-//! detection check of each defender, then what is uncovered, what is unused, how the
-//! placement was searched, and a one-line verdict.
+//! Table I with the subsegment, margin, gain, detection distance, initial position,
+//! detection check and tolerable latency of each defender, then what is uncovered, what is
+//! unused, how the placement was searched, and a one-line verdict that ends with the plan's
+//! largest tolerable latency.
 
 use std::fmt::Write;
 
-use super::report::{AssignmentReport, PlanReport, SearchReport, StretchReport};
-use super::{fmt_num, Plan};
+use super::report::{AssignmentReport, ControlReport, PlanReport, SearchReport, StretchReport};
+use super::{fmt_ms as ms, fmt_num, Plan};
 
 /// Renders `plan`; `name` is the scenario's name, if it has one.
 pub fn render(plan: &Plan, name: Option<&str>) -> String {
@@ -23,8 +24,9 @@ pub fn render(plan: &Plan, name: Option<&str>) -> String {
         fmt_num(intruder.max_speed),
         intruder.epsilon
     );
+    let _ = writeln!(out, "control: {}", control_line(report.control.as_ref()));
     out.push('\n');
-    out.push_str(&assignments_table(&report.assignments));
+    out.push_str(&assignments_table(&report.assignments, report.control.is_some()));
     out.push('\n');
     out.push_str(&uncovered_lines(&report.uncovered));
     let unused = if report.unused.is_empty() { "none".to_string() } else { report.unused.join(", ") };
@@ -44,19 +46,39 @@ fn percent(x: f64) -> String {
     format!("{:.2}%", 100.0 * x)
 }
 
-fn assignments_table(rows: &[AssignmentReport]) -> String {
-    let header = [
-        "defender", "v_D", "s", "l*", "side", "from", "to", "length", "margin", "gamma", "d_LR", "position",
-        "h_L, h_R", "safe",
-    ];
+fn control_line(control: Option<&ControlReport>) -> String {
+    match control {
+        Some(c) => format!(
+            "period {}, latency budget {}: the robust law of docs/robust-control.md, capacities l*(v_D, s, latency + period)",
+            ms(c.period),
+            ms(c.latency_budget)
+        ),
+        None => "none: the paper's continuous-time law; tau_max is for a period -> 0 (the latency + period a subsegment tolerates)".to_string(),
+    }
+}
+
+fn assignments_table(rows: &[AssignmentReport], robust: bool) -> String {
+    let mut header = vec!["defender", "v_D", "s", "l*"];
+    if robust {
+        header.push("l* robust");
+    }
+    header.extend([
+        "side", "from", "to", "length", "margin", "gamma", "d_LR", "position", "h_L, h_R", "safe", "tau_max",
+    ]);
+    let capacity = |c: Option<f64>| c.map_or("none".to_string(), fmt_num);
     let cells: Vec<Vec<String>> = rows
         .iter()
         .map(|a| {
-            vec![
+            let mut row = vec![
                 format!("{}{}", a.defender, if a.explicit { "" } else { "*" }),
                 fmt_num(a.max_speed),
                 fmt_num(a.guard),
-                a.capacity.map_or("none".to_string(), fmt_num),
+                capacity(a.capacity),
+            ];
+            if robust {
+                row.push(capacity(a.robust_capacity));
+            }
+            row.extend([
                 a.side.to_string(),
                 point(a.from),
                 point(a.to),
@@ -67,7 +89,9 @@ fn assignments_table(rows: &[AssignmentReport]) -> String {
                 point(a.position),
                 a.barriers.map_or("-".to_string(), |[l, r]| format!("{}, {}", fmt_num(l), fmt_num(r))),
                 if a.initially_safe { "yes" } else { "NO" }.to_string(),
-            ]
+                ms(a.max_latency),
+            ]);
+            row
         })
         .collect();
     let mut widths: Vec<usize> = header.iter().map(|h| h.len()).collect();
@@ -80,7 +104,7 @@ fn assignments_table(rows: &[AssignmentReport]) -> String {
         let padded: Vec<String> = row.iter().zip(&widths).map(|(c, &w)| format!("{c:<w$}")).collect();
         padded.join("  ").trim_end().to_string() + "\n"
     };
-    let mut out = line(&header.map(String::from));
+    let mut out = line(&header.iter().map(|h| h.to_string()).collect::<Vec<_>>());
     if cells.is_empty() {
         out.push_str("(no defender assigned)\n");
     }
@@ -135,7 +159,19 @@ fn search_line(s: &SearchReport) -> String {
     }
 }
 
+/// `; largest tolerable latency ...` for the verdict, empty without assignments.
+fn latency_clause(report: &PlanReport) -> String {
+    let weakest = report.assignments.iter().min_by(|a, b| a.max_latency.total_cmp(&b.max_latency));
+    let Some(a) = weakest else { return String::new() };
+    let at = match &report.control {
+        Some(c) => format!("at the {} period", ms(c.period)),
+        None => "for a period -> 0, less the control period".to_string(),
+    };
+    format!("; largest tolerable latency {} {at} ({})", ms(a.max_latency), a.defender)
+}
+
 fn verdict(report: &PlanReport) -> String {
+    let latency = latency_clause(report);
     let unsafe_ids: Vec<&str> =
         report.assignments.iter().filter(|a| !a.initially_safe).map(|a| a.defender.as_str()).collect();
     if report.feasible {
@@ -143,7 +179,7 @@ fn verdict(report: &PlanReport) -> String {
         let margin = weakest
             .map_or(String::new(), |a| format!(", smallest margin {} ({})", percent(a.margin), a.defender));
         return format!(
-            "feasible: {} defender(s) guard the whole perimeter{margin}, every one initially safe",
+            "feasible: {} defender(s) guard the whole perimeter{margin}, every one initially safe{latency}",
             report.assignments.len()
         );
     }
@@ -158,5 +194,5 @@ fn verdict(report: &PlanReport) -> String {
             unsafe_ids.join(", ")
         ));
     }
-    format!("INFEASIBLE: {}", reasons.join("; "))
+    format!("INFEASIBLE: {}{latency}", reasons.join("; "))
 }

@@ -48,6 +48,7 @@ pub(super) struct RawScenario {
     #[serde(default, rename = "defender")]
     pub defenders: Vec<RawDefender>,
     pub sim: Option<RawSim>,
+    pub control: Option<RawControl>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -100,6 +101,14 @@ pub(super) struct RawDefender {
 pub(super) struct RawSim {
     pub duration: Option<f64>,
     pub dt: Option<f64>,
+}
+
+/// `[control]`: the agents' timing, in seconds (both keys required when the table is given).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawControl {
+    pub period: f64,
+    pub latency_budget: f64,
 }
 
 /// Deserializes `text`, or says in one line where and why it is not a scenario file.

@@ -4,9 +4,10 @@
 
 use std::collections::HashMap;
 
+use barrier::robust::Budget;
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
 
-use super::raw::{RawDefender, RawMotion, RawPoint, RawScenario, RawSegment, RawSim};
+use super::raw::{RawControl, RawDefender, RawMotion, RawPoint, RawScenario, RawSegment, RawSim};
 use super::{DefenderSpec, MotionSpec, Placement, Scenario, SimSettings, COORDINATE_TOLERANCE};
 
 /// The paper's run (Sec. V): 10 s at a 0.1 ms step.
@@ -27,7 +28,8 @@ pub(super) fn scenario(raw: RawScenario) -> Result<Scenario, String> {
     let defenders =
         raw.defenders.iter().map(|d| defender(d, &polygon, &limits)).collect::<Result<Vec<_>, _>>()?;
     let sim = raw.sim.map_or(Ok(DEFAULT_SIM), sim)?;
-    Ok(Scenario { name: raw.name, limits, motion, polygon, defenders, sim })
+    let control = raw.control.map(control).transpose()?;
+    Ok(Scenario { name: raw.name, limits, motion, polygon, defenders, sim, control })
 }
 
 fn finite(field: &str, value: f64) -> Result<f64, String> {
@@ -222,4 +224,14 @@ fn sim(raw: RawSim) -> Result<SimSettings, String> {
         return Err(format!("sim.dt = {dt} exceeds sim.duration = {duration}"));
     }
     Ok(SimSettings { duration, dt })
+}
+
+/// `[control]`: `period > 0` and `latency_budget >= 0`, finite, in seconds.
+fn control(raw: RawControl) -> Result<Budget, String> {
+    let period = positive("control.period", raw.period)?;
+    let latency = finite("control.latency_budget", raw.latency_budget)?;
+    if latency < 0.0 {
+        return Err(format!("control.latency_budget must not be negative, got {latency}"));
+    }
+    Budget::new(latency, period).map_err(|e| format!("control: {e}"))
 }

@@ -46,7 +46,10 @@ pub use drop_counter::DropCounter;
 ///
 /// Changelog:
 /// - 1: the first format (`IntruderSample` .. `SimReportMsg`, kinds 1 to 12).
-pub const PROTOCOL_VERSION: u16 = 1;
+/// - 2: the robust law's timing budget: `Grant` gains `period` and `latency_budget`,
+///   `AgentState` gains `budget_exceeded` and `over_budget_samples`, `DefenderStatus` gains
+///   `sample_age_max`.
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// Bytes before the body: the version (2) and the kind (1).
 pub const HEADER_LEN: usize = 3;
@@ -226,7 +229,7 @@ mod tests {
     #[test]
     fn frame_starts_with_version_and_kind() {
         let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
-        assert_eq!(frame[..HEADER_LEN], [0x01, 0x00, MessageKind::SimClock.byte()]);
+        assert_eq!(frame[..HEADER_LEN], [0x02, 0x00, MessageKind::SimClock.byte()]);
     }
 
     #[test]
@@ -235,8 +238,8 @@ mod tests {
         assert_eq!(kind.to_string(), "frame holds message kind 2 (Pose), expected kind 6 (Command)");
         let unknown = DecodeError::Kind { found: 200, expected: MessageKind::Pose };
         assert_eq!(unknown.to_string(), "frame holds message kind 200 (unknown), expected kind 2 (Pose)");
-        let version = DecodeError::Version { found: 7, expected: 1 };
-        assert_eq!(version.to_string(), "frame has protocol version 7, this build speaks version 1");
+        let version = DecodeError::Version { found: 7, expected: 2 };
+        assert_eq!(version.to_string(), "frame has protocol version 7, this build speaks version 2");
     }
 
     #[test]

@@ -13,6 +13,9 @@ pub enum InvalidMessage {
     NotPositive { field: &'static str, value: f64 },
     #[error("{field} must not be negative, got {value}")]
     Negative { field: &'static str, value: f64 },
+    /// A field that only makes sense with another one came without it.
+    #[error("{field} is given without {missing}")]
+    Unpaired { field: &'static str, missing: &'static str },
     /// A name inside the message (a defender id) is not 1 to 64 characters of
     /// `[A-Za-z0-9_-]`. The decoder cannot say which value: postcard drops the text of such
     /// errors.

@@ -103,6 +103,12 @@ pub struct AgentState {
     pub sample_age_max: f64,
     /// How many undecodable messages the agent has received.
     pub dropped: u64,
+    /// The alarm of the robust law: the latest intruder sample was older on arrival than the
+    /// latency budget of the lease, so the agent runs degraded (holds its neutral point)
+    /// until a sample within the budget arrives.
+    pub budget_exceeded: bool,
+    /// How many intruder samples arrived older than the lease's latency budget.
+    pub over_budget_samples: u64,
 }
 
 impl AgentState {

@@ -47,6 +47,10 @@ impl<'de> Deserialize<'de> for Epoch {
 
 /// Everything an agent needs to run the law (67) on one stretch, with the parameters it was
 /// planned for, so the agent can check the plan against what it knows of itself.
+///
+/// With a timing budget (`period` and `latency_budget`, both or neither) the agent runs the
+/// robust law of `docs/robust-control.md` instead: it tightens the barriers by the latency
+/// budget, and the gain lies in the window `2/((23) - 2τ) <= γ <= 1/Δt`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Grant {
     /// The polygon side holding the stretch (0-based: side `k` runs from vertex `k` to
@@ -68,12 +72,19 @@ pub struct Grant {
     pub max_speed: f64,
     /// Where the planner would like the defender to start, if it chose a place.
     pub position: Option<[f64; 2]>,
+    /// The control period `Δt` the plan assumed, in seconds (`None`: the paper's
+    /// continuous-time law). Given together with `latency_budget`.
+    pub period: Option<f64>,
+    /// The largest intruder-sample age `τ` the plan assumed, in seconds. Given together
+    /// with `period`.
+    pub latency_budget: Option<f64>,
 }
 
 impl Grant {
-    /// Refuses non-finite points and speeds, gains or guards that are not positive, and a
-    /// negative `ε`. (Whether the stretch suits the defender is the agent's to check, with
-    /// `barrier`.)
+    /// Refuses non-finite points and speeds, gains, guards or periods that are not positive,
+    /// a negative `ε` or latency budget, and a period without a latency budget or the other
+    /// way round. (Whether the stretch and the budget suit the defender is the agent's to
+    /// check, with `barrier`.)
     pub fn validate(&self) -> Result<(), InvalidMessage> {
         point("Grant.from", &self.from)?;
         point("Grant.to", &self.to)?;
@@ -82,7 +93,25 @@ impl Grant {
         positive("Grant.gamma", self.gamma)?;
         positive("Grant.guard", self.guard)?;
         positive("Grant.max_speed", self.max_speed)?;
-        optional_point("Grant.position", &self.position)
+        optional_point("Grant.position", &self.position)?;
+        match (self.period, self.latency_budget) {
+            (None, None) => Ok(()),
+            (Some(period), Some(latency)) => {
+                positive("Grant.period", period)?;
+                non_negative("Grant.latency_budget", latency)
+            }
+            (Some(_), None) => {
+                Err(InvalidMessage::Unpaired { field: "Grant.period", missing: "Grant.latency_budget" })
+            }
+            (None, Some(_)) => {
+                Err(InvalidMessage::Unpaired { field: "Grant.latency_budget", missing: "Grant.period" })
+            }
+        }
+    }
+
+    /// The timing budget `(period, latency_budget)`, when the grant has one.
+    pub fn budget(&self) -> Option<(f64, f64)> {
+        self.period.zip(self.latency_budget)
     }
 }
 
@@ -227,7 +256,57 @@ mod tests {
             guard: 0.5,
             max_speed: 8.5,
             position: None,
+            period: None,
+            latency_budget: None,
         });
         assert_eq!(lease.validate(), Err(InvalidMessage::NotPositive { field: "Grant.gamma", value: 0.0 }));
+    }
+
+    #[test]
+    fn a_budget_needs_both_halves_and_sane_numbers() {
+        let nominal = Grant {
+            side: 0,
+            from: [0.0, 0.0],
+            to: [6.0, 0.0],
+            intruder_speed: 10.0,
+            epsilon: 0.001,
+            gamma: 561.0,
+            guard: 0.5,
+            max_speed: 8.5,
+            position: None,
+            period: None,
+            latency_budget: None,
+        };
+        assert_eq!(nominal.validate(), Ok(()));
+        assert_eq!(nominal.budget(), None);
+        let robust = Grant { period: Some(0.001), latency_budget: Some(0.004), ..nominal.clone() };
+        assert_eq!(robust.validate(), Ok(()));
+        assert_eq!(robust.budget(), Some((0.001, 0.004)));
+        let no_latency = Grant { latency_budget: Some(0.0), ..robust.clone() };
+        assert_eq!(no_latency.validate(), Ok(()), "a zero latency budget is a budget");
+        let cases = [
+            (Some(0.0), Some(0.004), InvalidMessage::NotPositive { field: "Grant.period", value: 0.0 }),
+            (
+                Some(0.001),
+                Some(-1e-3),
+                InvalidMessage::Negative { field: "Grant.latency_budget", value: -1e-3 },
+            ),
+            (
+                Some(0.001),
+                None,
+                InvalidMessage::Unpaired { field: "Grant.period", missing: "Grant.latency_budget" },
+            ),
+            (
+                None,
+                Some(0.004),
+                InvalidMessage::Unpaired { field: "Grant.latency_budget", missing: "Grant.period" },
+            ),
+        ];
+        for (period, latency_budget, expected) in cases {
+            let grant = Grant { period, latency_budget, ..nominal.clone() };
+            assert_eq!(grant.validate(), Err(expected), "{period:?} {latency_budget:?}");
+        }
+        let nan = Grant { period: Some(f64::NAN), ..robust };
+        assert!(matches!(nan.validate(), Err(InvalidMessage::NotFinite { field: "Grant.period", .. })));
     }
 }

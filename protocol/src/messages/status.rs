@@ -4,7 +4,7 @@
 //! These types are the contract's `status --json` (design Part B) as well as a wire message:
 //! serialized with `serde_json` they give exactly the contract's field names, with `null` for
 //! absent options and epochs as `[term, seq]`. Fields beyond the contract (`uncovered`,
-//! `dropped`) are additions, which the contract allows. Never put a `serde` attribute that
+//! `dropped`, `sample_age_max`) are additions, which the contract allows. Never put a `serde` attribute that
 //! changes the shape (`skip_serializing_if`, `flatten`, ...) on these types: postcard needs
 //! every field, in order.
 
@@ -50,6 +50,10 @@ pub struct DefenderStatus {
     pub h: Option<[f64; 2]>,
     /// The age of the intruder sample behind its latest command, in seconds, when known.
     pub sample_age: Option<f64>,
+    /// The largest age of the intruder samples it received, in seconds, when known (its
+    /// `AgentState.sample_age_max`). `#[serde(default)]` lets a reader take JSON without it.
+    #[serde(default)]
+    pub sample_age_max: Option<f64>,
 }
 
 /// A lease without its law parameters: which stretch, under which epoch.
@@ -82,7 +86,8 @@ impl DefenderStatus {
             point("LeaseSummary.to", &lease.to)?;
         }
         optional_point("DefenderStatus.h", &self.h)?;
-        self.sample_age.map_or(Ok(()), |age| non_negative("DefenderStatus.sample_age", age))
+        self.sample_age.map_or(Ok(()), |age| non_negative("DefenderStatus.sample_age", age))?;
+        self.sample_age_max.map_or(Ok(()), |age| non_negative("DefenderStatus.sample_age_max", age))
     }
 }
 
@@ -113,6 +118,7 @@ mod tests {
                 acknowledged: true,
                 h: Some([0.41, 0.37]),
                 sample_age: Some(0.002),
+                sample_age_max: Some(0.004),
             }],
             alarms: vec![StretchMsg { side: 3, from: [6.0, 5.196152], to: [3.9, 4.46], since: Some(12.5) }],
             pending: vec![PlannedStretch { defender: id("d10"), side: 3, from: [0.0, 0.0], to: [0.0, 0.0] }],
@@ -124,7 +130,8 @@ mod tests {
               "defenders": [
                 { "defender": "d1", "alive": true, "degraded": false,
                   "lease": { "epoch": [2, 5], "side": 0, "from": [-6.0, 5.196152], "to": [-3.0, 0.0] },
-                  "acknowledged": true, "h": [0.41, 0.37], "sample_age": 0.002 } ],
+                  "acknowledged": true, "h": [0.41, 0.37], "sample_age": 0.002,
+                  "sample_age_max": 0.004 } ],
               "alarms": [ { "side": 3, "from": [6.0, 5.196152], "to": [3.9, 4.46], "since": 12.5 } ],
               "pending": [ { "defender": "d10", "side": 3, "from": [0.0, 0.0], "to": [0.0, 0.0] } ],
               "uncovered": [], "dropped": 0 }"#,
@@ -143,11 +150,26 @@ mod tests {
             acknowledged: false,
             h: None,
             sample_age: None,
+            sample_age_max: None,
         };
         let json = serde_json::to_value(&status).expect("serializes");
         assert_eq!(json["lease"], serde_json::Value::Null);
         assert_eq!(json["h"], serde_json::Value::Null);
         assert_eq!(json["sample_age"], serde_json::Value::Null);
+        assert_eq!(json["sample_age_max"], serde_json::Value::Null);
         assert_eq!(status.validate(), Ok(()));
+    }
+
+    #[test]
+    fn json_without_the_largest_age_still_reads_and_a_negative_one_is_refused() {
+        let old = r#"{ "defender": "d3", "alive": true, "degraded": false, "lease": null,
+                       "acknowledged": false, "h": null, "sample_age": 0.001 }"#;
+        let status: DefenderStatus = serde_json::from_str(old).expect("an older reader's JSON parses");
+        assert_eq!(status.sample_age_max, None);
+        let bad = DefenderStatus { sample_age_max: Some(-0.5), ..status };
+        assert_eq!(
+            bad.validate(),
+            Err(InvalidMessage::Negative { field: "DefenderStatus.sample_age_max", value: -0.5 })
+        );
     }
 }

@@ -26,6 +26,8 @@ pub fn grant() -> Grant {
         guard: 0.5,
         max_speed: 8.5,
         position: Some([-4.5, 2.598076]),
+        period: Some(0.001),
+        latency_budget: Some(0.004),
     }
 }
 
@@ -79,6 +81,8 @@ pub fn sample_agent_state() -> AgentState {
         sample_age_p50: 0.001,
         sample_age_max: 0.25,
         dropped: 3,
+        budget_exceeded: true,
+        over_budget_samples: 17,
     }
 }
 
@@ -119,6 +123,7 @@ pub fn sample_status() -> StatusReport {
             acknowledged: true,
             h: Some([0.41, 0.37]),
             sample_age: Some(0.002),
+            sample_age_max: Some(0.004),
         }],
         alarms: vec![stretch()],
         pending: vec![planned()],
@@ -239,10 +244,23 @@ pub fn grants() -> impl Strategy<Value = Grant> {
         point(),
         (positive(), non_negative(), positive(), positive(), positive()),
         prop::option::of(point()),
+        prop::option::of((positive(), non_negative())),
     )
-        .prop_map(|(side, from, to, (intruder_speed, epsilon, gamma, guard, max_speed), position)| {
-            Grant { side, from, to, intruder_speed, epsilon, gamma, guard, max_speed, position }
-        })
+        .prop_map(
+            |(side, from, to, (intruder_speed, epsilon, gamma, guard, max_speed), position, budget)| Grant {
+                side,
+                from,
+                to,
+                intruder_speed,
+                epsilon,
+                gamma,
+                guard,
+                max_speed,
+                position,
+                period: budget.map(|b| b.0),
+                latency_budget: budget.map(|b| b.1),
+            },
+        )
 }
 
 pub fn leases() -> impl Strategy<Value = Lease> {
@@ -287,19 +305,25 @@ pub fn agent_states() -> impl Strategy<Value = AgentState> {
         any::<bool>(),
         prop::option::of(point()),
         (non_negative(), non_negative()),
-        any::<u64>(),
+        (any::<u64>(), any::<bool>(), any::<u64>()),
     )
-        .prop_map(|(defender, (max_speed, guard), lease, degraded, h, (p50, max), dropped)| AgentState {
-            defender,
-            max_speed,
-            guard,
-            lease,
-            degraded,
-            h,
-            sample_age_p50: p50,
-            sample_age_max: max,
-            dropped,
-        })
+        .prop_map(
+            |(defender, (max_speed, guard), lease, degraded, h, (p50, max), (dropped, exceeded, over))| {
+                AgentState {
+                    defender,
+                    max_speed,
+                    guard,
+                    lease,
+                    degraded,
+                    h,
+                    sample_age_p50: p50,
+                    sample_age_max: max,
+                    dropped,
+                    budget_exceeded: exceeded,
+                    over_budget_samples: over,
+                }
+            },
+        )
 }
 
 pub fn planned_stretches() -> impl Strategy<Value = PlannedStretch> {
@@ -334,17 +358,22 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
         (any::<bool>(), any::<bool>(), any::<bool>()),
         prop::option::of(summary),
         prop::option::of(point()),
-        prop::option::of(non_negative()),
+        (prop::option::of(non_negative()), prop::option::of(non_negative())),
     )
-        .prop_map(|(defender, (alive, degraded, acknowledged), lease, h, sample_age)| DefenderStatus {
-            defender,
-            alive,
-            degraded,
-            lease,
-            acknowledged,
-            h,
-            sample_age,
-        })
+        .prop_map(
+            |(defender, (alive, degraded, acknowledged), lease, h, (sample_age, sample_age_max))| {
+                DefenderStatus {
+                    defender,
+                    alive,
+                    degraded,
+                    lease,
+                    acknowledged,
+                    h,
+                    sample_age,
+                    sample_age_max,
+                }
+            },
+        )
 }
 
 pub fn status_reports() -> impl Strategy<Value = StatusReport> {
