@@ -14,4 +14,4 @@ pub mod scenario;
 pub mod service;
 
 pub use plan::{Assignment, Plan, PlanError, Stretch};
-pub use scenario::{DefenderSpec, MotionSpec, Placement, Scenario, ScenarioError, SimSettings};
+pub use scenario::{DefenderSpec, MotionSpec, Placement, Scenario, ScenarioError, SimSettings, TrackPoint};

@@ -13,9 +13,10 @@
 //! the side. A `position` must be that close to its segment and is projected onto it.
 
 mod raw;
+mod track;
 mod validate;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use barrier::robust::Budget;
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
@@ -26,11 +27,13 @@ pub const COORDINATE_TOLERANCE: f64 = 1e-3;
 
 impl Scenario {
     /// Parses and validates a scenario file's text. `origin` (a path, or any name) starts
-    /// every error message.
+    /// every error message, and the files the scenario names (a `replay` motion's track) are
+    /// read relative to `origin`'s directory.
     pub fn parse(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
         let in_origin = |message: String| ScenarioError::Invalid(format!("{origin}: {message}"));
         let raw = raw::from_toml(text).map_err(in_origin)?;
-        validate::scenario(raw).map_err(in_origin)
+        let base = Path::new(origin).parent().unwrap_or(Path::new(""));
+        validate::scenario(raw, base).map_err(in_origin)
     }
 
     /// Reads and parses the scenario file at `path`.
@@ -43,10 +46,12 @@ impl Scenario {
 
 impl MotionSpec {
     /// Where the intruder is at `t = 0`: for a Lissajous curve
-    /// `center + (a_x cos(f_x θ0), a_y sin(f_y θ0))`, else the first waypoint or the position.
+    /// `center + (a_x cos(f_x θ0), a_y sin(f_y θ0))`, else the first waypoint, the position,
+    /// the adversary's start or the track's first sample.
     ///
     /// # Panics
-    /// On a `Waypoints` motion without points, which [`Scenario::parse`] never produces.
+    /// On a `Waypoints` motion without points or a `Replay` without samples, which
+    /// [`Scenario::parse`] never produces.
     pub fn initial_position(&self) -> Vec2 {
         match self {
             MotionSpec::Lissajous { amplitude, frequency, center, theta0, .. } => {
@@ -60,6 +65,10 @@ impl MotionSpec {
                 *points.first().expect("a waypoints motion has at least one point (validated)")
             }
             MotionSpec::Still { position } => *position,
+            MotionSpec::Adversarial { start, .. } => *start,
+            MotionSpec::Replay { track, .. } => {
+                track.first().expect("a replay track has at least one sample (validated)").position
+            }
         }
     }
 }
@@ -110,6 +119,28 @@ pub enum MotionSpec {
     Waypoints { points: Vec<Vec2>, speed: f64, repeat: bool },
     /// The intruder stands still.
     Still { position: Vec2 },
+    /// An intruder that tries: from `start`, at `speed` (at most `v_A`), always heading for the
+    /// point of the perimeter where the defenders are weakest (the largest deficit between
+    /// the time a defender needs to get its guard over it and the time the intruder needs to
+    /// reach it), re-aimed every `reaim_every` integration steps; after each crossing it runs
+    /// `depth` on past the perimeter before it attacks again. Ties are broken by a random
+    /// generator seeded with `seed`, so runs are reproducible (the simulator's
+    /// `sim::adversary`).
+    Adversarial { start: Vec2, speed: f64, seed: u64, reaim_every: u32, depth: f64 },
+    /// Timestamped positions, as a tracker logs them, linearly interpolated; `t = 0` of the
+    /// run is the first sample's time, and the intruder stays at the last sample after it.
+    /// `track` is never empty, its times increase strictly and no two consecutive samples
+    /// are further apart than `v_A` allows (validated). `file` is the track's path, as
+    /// resolved against the scenario file's directory.
+    Replay { file: PathBuf, track: Vec<TrackPoint> },
+}
+
+/// One sample of a replayed track: where the intruder was at `time` (s, on the tracker's
+/// clock).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackPoint {
+    pub time: f64,
+    pub position: Vec2,
 }
 
 /// `[sim]`: duration and integration step (also the control period), in seconds.
@@ -131,3 +162,6 @@ mod tests;
 
 #[cfg(test)]
 mod control_tests;
+
+#[cfg(test)]
+mod motion_tests;

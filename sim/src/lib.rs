@@ -10,18 +10,28 @@
 //!
 //! # Layout
 //! - [`motion`]: the intruder's motion models (lissajous at constant speed by RK4, waypoints,
-//!   still).
+//!   still, and the two below); [`adversary`]: an intruder that goes for the defenders'
+//!   weakest point; [`replay`]: a logged track.
 //! - [`oracle`]: crossings of the perimeter and whether each was intercepted.
 //! - [`world`]: the state, one control period at a time; [`stats`]: what a run is judged by.
 //! - [`run`]: the offline simulator; [`report`]: its report (JSON and text).
 //! - [`trace`]: a decimated record of a run; [`plots`]: Figs. 2-4 as SVG.
+//! - [`impair`]: a link's delay, jitter, loss and reordering, as a pure seeded model;
+//!   [`control`]: the offline run with the control at its own period (zero-order hold) over
+//!   impaired links, with the paper's law or the robust one; [`sweep`]: that run over a
+//!   range of latencies and periods.
 
+pub mod adversary;
+pub mod control;
+pub mod impair;
 pub mod motion;
 pub mod oracle;
 pub mod plots;
+pub mod replay;
 pub mod report;
 pub mod run;
 pub mod stats;
+pub mod sweep;
 pub mod trace;
 pub mod world;
 

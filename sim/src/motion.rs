@@ -1,6 +1,12 @@
 //! The intruder's motion models of the scenario file (`[intruder.motion]`), as deterministic
 //! state machines: `position()`, `velocity()`, `advance(dt)`.
 //!
+//! The contract's kinds (lissajous, waypoints, still) move on their own. The two added kinds
+//! are in their own modules: [`crate::adversary`] reacts to the defenders, so it is stepped
+//! with [`IntruderMotion::advance_watching`], which shows it the field (the
+//! [`crate::world::Simulation`] does that for every motion; the others ignore the view), and
+//! [`crate::replay`] follows a logged track.
+//!
 //! The lissajous curve is traversed at constant speed (ERRATA 3): its parameter obeys
 //! `θ̇ = speed / |dx/dθ|`, which has no closed form and is integrated with RK4. Where the
 //! curve has a cusp or a turning point (`|dx/dθ| = 0`), `θ̇` is unbounded while the position
@@ -10,6 +16,9 @@
 
 use barrier::Vec2;
 use coordinator::MotionSpec;
+
+use crate::adversary::{Adversary, AdversaryError, View};
+use crate::replay::{Replay, ReplayError};
 
 /// Position error (m) accepted for one RK4 step of the lissajous parameter.
 const STEP_TOLERANCE: f64 = 1e-12;
@@ -29,6 +38,10 @@ pub enum MotionError {
     DegenerateCurve,
     #[error("intruder.motion.points must hold at least one point")]
     NoWaypoints,
+    #[error(transparent)]
+    Adversary(#[from] AdversaryError),
+    #[error(transparent)]
+    Replay(#[from] ReplayError),
 }
 
 /// The intruder, moving along one of the contract's motion kinds.
@@ -42,6 +55,9 @@ enum Model {
     Lissajous(Lissajous),
     Waypoints(Waypoints),
     Still(Vec2),
+    /// Boxed: its random generator makes it six times the size of the others.
+    Adversarial(Box<Adversary>),
+    Replay(Replay),
 }
 
 impl IntruderMotion {
@@ -58,6 +74,10 @@ impl IntruderMotion {
                 finite_point("position", position)?;
                 Model::Still(*position)
             }
+            MotionSpec::Adversarial { start, speed, seed, reaim_every, depth } => {
+                Model::Adversarial(Box::new(Adversary::new(*start, *speed, *seed, *reaim_every, *depth)?))
+            }
+            MotionSpec::Replay { track, .. } => Model::Replay(Replay::new(track)?),
         };
         Ok(Self { model })
     }
@@ -68,6 +88,8 @@ impl IntruderMotion {
             Model::Lissajous(l) => l.position(),
             Model::Waypoints(w) => w.position(),
             Model::Still(p) => *p,
+            Model::Adversarial(a) => a.position(),
+            Model::Replay(r) => r.position(),
         }
     }
 
@@ -77,15 +99,30 @@ impl IntruderMotion {
             Model::Lissajous(l) => l.velocity(),
             Model::Waypoints(w) => w.velocity(),
             Model::Still(_) => Vec2::zeros(),
+            Model::Adversarial(a) => a.velocity(),
+            Model::Replay(r) => r.velocity(),
         }
     }
 
-    /// Moves the intruder forward by `dt` seconds.
+    /// Moves the intruder forward by `dt` seconds. An adversary stepped this way sees no
+    /// defenders: it keeps going for its last target, or stands still before it has one.
     pub fn advance(&mut self, dt: f64) {
+        self.step(dt, None);
+    }
+
+    /// Moves the intruder forward by `dt` seconds, showing it the field and where the
+    /// defenders are at the start of the step (only an adversary looks).
+    pub fn advance_watching(&mut self, dt: f64, view: &View) {
+        self.step(dt, Some(view));
+    }
+
+    fn step(&mut self, dt: f64, view: Option<&View>) {
         match &mut self.model {
             Model::Lissajous(l) => l.advance(dt),
             Model::Waypoints(w) => w.advance(dt),
             Model::Still(_) => {}
+            Model::Adversarial(a) => a.advance(dt, view),
+            Model::Replay(r) => r.advance(dt),
         }
     }
 }

@@ -3,12 +3,14 @@
 //!
 //! The contract's fields come first and keep their names; the additions are the split of
 //! the misses (`missed_expected` on stretches no defender is assigned to, `missed_unexpected`
-//! elsewhere) and the list of crossings with time, point, side and interceptor.
+//! elsewhere), the list of crossings with time, point, side and interceptor, and, for a run
+//! with its own control period and impaired links, the `control` section.
 
 use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::report::ControlReport;
 use crate::oracle::{Crossing, Direction};
 use crate::world::Simulation;
 
@@ -34,6 +36,10 @@ pub struct Report {
     pub missed_unexpected: usize,
     /// Every crossing, in time order.
     pub crossing_events: Vec<CrossingRecord>,
+    /// The control loop of a run with its own period and impaired links
+    /// ([`crate::control`]); absent for a run of the law at every step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlReport>,
 }
 
 /// One defender's line of the report.
@@ -90,6 +96,7 @@ impl Report {
             missed_expected: stats.missed_expected,
             missed_unexpected: stats.missed_unexpected,
             crossing_events: sim.crossings().iter().map(|c| CrossingRecord::new(c, &ids)).collect(),
+            control: None,
         }
     }
 }
@@ -135,6 +142,9 @@ impl fmt::Display for Report {
             self.crossings, self.intercepted, self.missed, self.missed_expected, self.missed_unexpected
         )?;
         writeln!(f, "max intruder speed: {:.6}", self.max_intruder_speed)?;
+        if let Some(control) = &self.control {
+            write!(f, "{control}")?;
+        }
         writeln!(f)?;
         writeln!(f, "{:<12} {:>12} {:>12} {:>14}", "defender", "min h", "max |u|/v_D", "interceptions")?;
         for d in &self.defenders {

@@ -40,6 +40,7 @@ pub fn assignment(
         explicit: true,
         // The planner's verdict; the simulator judges initial safety from the barriers itself.
         initially_safe: true,
+        budget: None,
     }
 }
 
@@ -52,6 +53,7 @@ pub fn plan(assignments: Vec<Assignment>) -> Plan {
         unused: vec![],
         intruder_at: None,
         search: None,
+        control: None,
     }
 }
 

@@ -5,12 +5,14 @@
 //! stepping serves the offline simulator, which computes them with the law in the same
 //! process, and a networked bridge, whose controls come from agent processes. One step is:
 //! record the statistics of the current state, hold each `u` over the step
-//! (`x_D += u dt l̂`, the kinematics `ẋ_D = u l̂` of (58)), move the intruder, and let the
-//! oracle judge the step.
+//! (`x_D += u dt l̂`, the kinematics `ẋ_D = u l̂` of (58)), move the intruder (showing it
+//! where the defenders were at the start of the step: an adversarial intruder reacts to
+//! them, as the defenders react to it), and let the oracle judge the step.
 
 use barrier::{Barriers, GuardLaw, Polygon, Vec2};
 use coordinator::Plan;
 
+use crate::adversary::{Field, FieldGuard, View};
 use crate::motion::IntruderMotion;
 use crate::oracle::{Crossing, Guard, Oracle};
 use crate::stats::Statistics;
@@ -63,6 +65,8 @@ pub struct Simulation {
     /// The barriers of the current state, kept in step with the positions.
     barriers: Vec<Barriers>,
     intruder: IntruderMotion,
+    /// The perimeter and the subsegments, as an adversarial intruder sees them.
+    field: Field,
     dt: f64,
     tick: u64,
     oracle: Oracle,
@@ -82,11 +86,12 @@ impl Simulation {
             .iter()
             .map(|a| Defender { id: a.defender.clone(), law: a.law, position: a.position })
             .collect();
-        let guards = plan
+        let guards: Vec<Guard> = plan
             .assignments
             .iter()
             .map(|a| Guard { side: a.side, stretch: *a.law.segment(), s: a.law.defender().s() })
             .collect();
+        let field = Field::new(polygon, field_guards(&guards, &defenders));
         let x_a = intruder.position();
         let barriers: Vec<Barriers> = defenders.iter().map(|d| d.law.barriers(&d.position, &x_a)).collect();
         let stats = Statistics::new(&barriers);
@@ -94,6 +99,7 @@ impl Simulation {
             defenders,
             barriers,
             intruder,
+            field,
             dt,
             tick: 0,
             oracle: Oracle::new(polygon, guards),
@@ -121,6 +127,11 @@ impl Simulation {
 
     pub fn intruder(&self) -> &IntruderMotion {
         &self.intruder
+    }
+
+    /// The perimeter and the subsegments, as the adversary sees them.
+    pub fn field(&self) -> &Field {
+        &self.field
     }
 
     /// Every crossing so far, in time order.
@@ -163,7 +174,8 @@ impl Simulation {
         }
         let after: Vec<Vec2> = self.defenders.iter().map(|d| d.position).collect();
         let (t0, x_a0) = (self.time(), self.intruder.position());
-        self.intruder.advance(self.dt);
+        self.sync_field();
+        self.intruder.advance_watching(self.dt, &View { field: &self.field, defenders: &before });
         let x_a1 = self.intruder.position();
         self.stats.record_intruder_speed((x_a1 - x_a0).norm() / self.dt);
         let step = self.oracle.observe(t0, self.dt, &x_a0, &x_a1, &before, &after);
@@ -179,6 +191,17 @@ impl Simulation {
         let mut stats = self.stats.clone();
         stats.record_state(&self.barriers);
         stats
+    }
+
+    /// Keeps the adversary's field in step with the oracle's guards, which change when the
+    /// assignments do during a run (`membership`).
+    fn sync_field(&mut self) {
+        let (ours, theirs) = (self.field.guards(), self.oracle.guards());
+        let same = ours.len() == theirs.len()
+            && ours.iter().zip(theirs).all(|(f, g)| (f.side, f.stretch, f.s) == (g.side, g.stretch, g.s));
+        if !same {
+            self.field.set_guards(field_guards(theirs, &self.defenders));
+        }
     }
 
     fn ratios(&self, controls: &[f64]) -> Vec<f64> {
@@ -197,6 +220,15 @@ impl Simulation {
 }
 
 mod membership;
+
+/// The adversary's view of the oracle's guards, with each defender's top speed.
+fn field_guards(guards: &[Guard], defenders: &[Defender]) -> Vec<FieldGuard> {
+    guards
+        .iter()
+        .zip(defenders)
+        .map(|(g, d)| FieldGuard { side: g.side, stretch: g.stretch, s: g.s, v_d: d.law.defender().v_d() })
+        .collect()
+}
 
 #[cfg(test)]
 #[path = "world_tests.rs"]

@@ -78,6 +78,18 @@ pub(super) enum RawMotion {
     Still {
         position: RawPoint,
     },
+    Adversarial {
+        start: RawPoint,
+        speed: Option<f64>,
+        /// Signed, so that a negative value is refused by [`super::validate`] naming the key
+        /// (serde's message inside an internally tagged enum does not).
+        seed: Option<i64>,
+        reaim_every: Option<i64>,
+        depth: Option<f64>,
+    },
+    Replay {
+        file: String,
+    },
 }
 
 #[derive(Debug, Deserialize)]

@@ -3,6 +3,7 @@
 //! one sentence that names the field (and the defender) at fault.
 
 use std::collections::HashMap;
+use std::path::Path;
 
 use barrier::robust::Budget;
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
@@ -13,9 +14,14 @@ use super::{DefenderSpec, MotionSpec, Placement, Scenario, SimSettings, COORDINA
 /// The paper's run (Sec. V): 10 s at a 0.1 ms step.
 const DEFAULT_SIM: SimSettings = SimSettings { duration: 10.0, dt: 0.0001 };
 
-pub(super) fn scenario(raw: RawScenario) -> Result<Scenario, String> {
+/// How far (m) an adversarial intruder runs on past the perimeter after a crossing, unless
+/// the file says.
+const DEFAULT_ADVERSARY_DEPTH: f64 = 1.0;
+
+/// `base` is the directory the files a scenario names are relative to.
+pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String> {
     let limits = intruder_limits(raw.intruder.max_speed, raw.intruder.epsilon)?;
-    let motion = raw.intruder.motion.map(|m| motion(m, &limits)).transpose()?;
+    let motion = raw.intruder.motion.map(|m| motion(m, &limits, base)).transpose()?;
     let vertices = raw
         .perimeter
         .vertices
@@ -62,7 +68,7 @@ fn intruder_limits(max_speed: f64, epsilon: f64) -> Result<IntruderLimits, Strin
     IntruderLimits::new(max_speed, epsilon).map_err(|e| format!("intruder: {e}"))
 }
 
-fn motion(raw: RawMotion, limits: &IntruderLimits) -> Result<MotionSpec, String> {
+fn motion(raw: RawMotion, limits: &IntruderLimits, base: &Path) -> Result<MotionSpec, String> {
     let speed = |value: f64| -> Result<f64, String> {
         positive("intruder.motion.speed", value)?;
         if value > limits.v_a() {
@@ -104,6 +110,30 @@ fn motion(raw: RawMotion, limits: &IntruderLimits) -> Result<MotionSpec, String>
         }
         RawMotion::Still { position } => {
             Ok(MotionSpec::Still { position: point("intruder.motion.position", position)? })
+        }
+        RawMotion::Adversarial { start, speed: v, seed, reaim_every, depth } => {
+            let seed = seed.unwrap_or(0);
+            let seed = u64::try_from(seed)
+                .map_err(|_| format!("intruder.motion.seed must be a non-negative integer, got {seed}"))?;
+            let reaim_every = reaim_every.unwrap_or(1);
+            let reaim_every = u32::try_from(reaim_every).ok().filter(|&k| k >= 1).ok_or_else(|| {
+                format!("intruder.motion.reaim_every must be a whole number of steps, at least 1, got {reaim_every}")
+            })?;
+            Ok(MotionSpec::Adversarial {
+                start: point("intruder.motion.start", start)?,
+                speed: speed(v.unwrap_or(limits.v_a()))?,
+                seed,
+                reaim_every,
+                depth: positive("intruder.motion.depth", depth.unwrap_or(DEFAULT_ADVERSARY_DEPTH))?,
+            })
+        }
+        RawMotion::Replay { file } => {
+            let path = base.join(&file);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("intruder.motion.file: cannot read {}: {e}", path.display()))?;
+            let track = super::track::parse(&text, limits.v_a())
+                .map_err(|e| format!("intruder.motion.file {file}: {e}"))?;
+            Ok(MotionSpec::Replay { file: path, track })
         }
     }
 }

@@ -1,0 +1,180 @@
+//! The agents of a controlled run: per defender, its law, its two impaired links, what its
+//! controller last heard of the intruder and what its actuator holds.
+
+use barrier::{GuardLaw, RobustGuardLaw, Vec2};
+use coordinator::Plan;
+
+use super::report::{BudgetReport, ControlReport, LinkReport, Observed, Tolerance};
+use super::{fleet_max_latency, ControlError, ControlSettings, Controller};
+use crate::impair::{Link, LinkCounts};
+use crate::world::{Defender, Simulation};
+
+/// An intruder sample: where the tracker saw it, and when.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Sample {
+    time: f64,
+    position: Vec2,
+}
+
+/// A command, with when it was computed and the time of the sample it was computed from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Command {
+    computed_at: f64,
+    sample_time: f64,
+    u: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum AgentLaw {
+    Nominal(GuardLaw),
+    Robust(RobustGuardLaw),
+}
+
+impl AgentLaw {
+    fn command(&self, x_d: &Vec2, x_a_sample: &Vec2) -> f64 {
+        match self {
+            AgentLaw::Nominal(law) => law.control(&law.barriers(x_d, x_a_sample)),
+            AgentLaw::Robust(law) => law.command(x_d, x_a_sample),
+        }
+    }
+}
+
+/// One defender's loop.
+#[derive(Debug)]
+struct Agent {
+    law: AgentLaw,
+    samples: Link<Sample>,
+    commands: Link<Command>,
+    /// The newest sample the controller has.
+    newest: Sample,
+    /// The command the actuator holds, and since when.
+    applied: Option<(Command, f64)>,
+}
+
+/// Every defender's loop, in the plan's order, and what they saw.
+#[derive(Debug)]
+pub(super) struct Agents {
+    agents: Vec<Agent>,
+    observed: Observed,
+}
+
+/// A distinct seed per defender and link, from the run's seed.
+fn link_seed(seed: u64, defender: usize, link: u64) -> u64 {
+    seed.wrapping_add((2 * defender as u64 + link).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+impl Agents {
+    /// The agents of `sim`'s defenders, each knowing the intruder's initial position.
+    pub(super) fn new(sim: &Simulation, control: &ControlSettings) -> Result<Self, ControlError> {
+        let links = control.links;
+        let start = Sample { time: sim.time(), position: sim.intruder().position() };
+        let agents = sim
+            .defenders()
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                Ok(Agent {
+                    law: law(d, &control.controller)?,
+                    samples: Link::new(links.samples, link_seed(links.seed, i, 0)),
+                    commands: Link::new(links.commands, link_seed(links.seed, i, 1)),
+                    newest: start,
+                    applied: None,
+                })
+            })
+            .collect::<Result<Vec<_>, ControlError>>()?;
+        Ok(Self { agents, observed: Observed::default() })
+    }
+
+    /// The tracker's sample of this tick goes into every sample link.
+    pub(super) fn sense(&mut self, now: f64, intruder: Vec2) {
+        for agent in &mut self.agents {
+            agent.samples.send(now, Sample { time: now, position: intruder });
+        }
+    }
+
+    /// Every agent computes its command from its newest sample and its own position.
+    pub(super) fn command(&mut self, now: f64, defenders: &[Defender]) {
+        for (agent, defender) in self.agents.iter_mut().zip(defenders) {
+            for sample in agent.samples.deliver(now) {
+                if sample.time > agent.newest.time {
+                    agent.newest = sample;
+                }
+            }
+            let u = agent.law.command(&defender.position, &agent.newest.position);
+            agent.commands.send(now, Command { computed_at: now, sample_time: agent.newest.time, u });
+        }
+    }
+
+    /// The controls held over this tick's step: each actuator takes the newest command due.
+    pub(super) fn actuate(&mut self, now: f64) -> Vec<f64> {
+        let observed = &mut self.observed;
+        self.agents
+            .iter_mut()
+            .map(|agent| {
+                for command in agent.commands.deliver(now) {
+                    let newer = agent.applied.is_none_or(|(held, _)| command.computed_at > held.computed_at);
+                    if newer {
+                        if let Some((_, since)) = agent.applied {
+                            observed.max_hold = observed.max_hold.max(now - since);
+                        }
+                        observed.max_sample_age = observed.max_sample_age.max(now - command.sample_time);
+                        agent.applied = Some((command, now));
+                    }
+                }
+                agent.applied.map_or(0.0, |(command, _)| command.u)
+            })
+            .collect()
+    }
+
+    /// The control part of the report, at the end of a run at time `end`.
+    pub(super) fn report(&self, plan: &Plan, control: &ControlSettings, end: f64) -> ControlReport {
+        let mut observed = self.observed;
+        for (_, since) in self.agents.iter().filter_map(|a| a.applied) {
+            observed.max_hold = observed.max_hold.max(end - since);
+        }
+        let sum = |counts: fn(&Agent) -> LinkCounts| {
+            self.agents.iter().map(counts).fold(LinkCounts::default(), |total, c| total + c)
+        };
+        let links = &control.links;
+        let budget = match control.controller {
+            Controller::Robust(budget) => Some(BudgetReport::new(&budget, &self.robust_laws(plan))),
+            Controller::Nominal => None,
+        };
+        ControlReport {
+            law: control.controller.law(),
+            control_period: control.period,
+            samples: LinkReport::new(&links.samples, sum(|a| a.samples.counts())),
+            commands: LinkReport::new(&links.commands, sum(|a| a.commands.counts())),
+            seed: links.seed,
+            tolerance: fleet_max_latency(plan, control.period)
+                .map(|(max_latency, bottleneck)| Tolerance { max_latency, bottleneck }),
+            budget,
+            observed,
+        }
+    }
+
+    /// Each robust law with its defender's id.
+    fn robust_laws<'p>(&self, plan: &'p Plan) -> Vec<(&'p str, RobustGuardLaw)> {
+        self.agents
+            .iter()
+            .zip(&plan.assignments)
+            .filter_map(|(agent, a)| match agent.law {
+                AgentLaw::Robust(law) => Some((a.defender.as_str(), law)),
+                AgentLaw::Nominal(_) => None,
+            })
+            .collect()
+    }
+}
+
+/// The law of one defender: its assignment's, or the robust law on the same subsegment.
+fn law(defender: &Defender, controller: &Controller) -> Result<AgentLaw, ControlError> {
+    let nominal = defender.law;
+    match controller {
+        Controller::Nominal => Ok(AgentLaw::Nominal(nominal)),
+        Controller::Robust(budget) => {
+            RobustGuardLaw::new(*nominal.segment(), *nominal.defender(), *nominal.limits(), *budget, None)
+                .map(AgentLaw::Robust)
+                .map_err(|source| ControlError::Robust { defender: defender.id.clone(), source })
+        }
+    }
+}
