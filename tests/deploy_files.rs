@@ -1,0 +1,513 @@
+//! The deployment files of `deploy/`, checked without a container engine or a cluster: the
+//! Dockerfile, `compose.yaml`, the Kubernetes manifests and the systemd units are parsed, and
+//! every `perimeter` command they start is run by the real binary, with the files they mount
+//! made by the deployment's own scripts. A client command must get as far as opening its
+//! Zenoh session (so its flags, its scenario and its configuration files were all accepted)
+//! and fail only there, for want of a router; a router command must come up.
+//!
+//! Where the tools exist, `docker compose config`, `kubectl kustomize` and `systemd-analyze
+//! verify` check the files too.
+
+mod common;
+#[path = "deploy_files/launch.rs"]
+mod launch;
+mod secured;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::{perimeter_bin, repo_root, temp_dir};
+use launch::{expect_runs, Mount, Secrets};
+use serde_yaml::Value;
+
+fn deploy(path: &str) -> PathBuf {
+    repo_root().join("deploy").join(path)
+}
+
+fn yaml_documents(path: &Path) -> Vec<Value> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut docs = Vec::new();
+    for doc in serde_yaml::Deserializer::from_str(&text) {
+        let mut value: Value = serde::Deserialize::deserialize(doc)
+            .unwrap_or_else(|e| panic!("{}: not YAML: {e}", path.display()));
+        // Twice: a merged anchor may itself merge another (compose.yaml's x-client).
+        for _ in 0..2 {
+            value.apply_merge().unwrap_or_else(|e| panic!("{}: bad merge key: {e}", path.display()));
+        }
+        if !value.is_null() {
+            docs.push(value);
+        }
+    }
+    docs
+}
+
+fn strings(v: &Value) -> Vec<String> {
+    v.as_sequence()
+        .map(|s| s.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+        .unwrap_or_default()
+}
+
+fn tool_works(program: &str, args: &[&str]) -> bool {
+    Command::new(program).args(args).output().is_ok_and(|o| o.status.success())
+}
+
+// ---------------------------------------------------------------- Dockerfile
+
+/// The Dockerfile's instructions, continuation lines joined: (INSTRUCTION, arguments).
+fn dockerfile() -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(deploy("Dockerfile")).expect("deploy/Dockerfile exists");
+    let mut out = Vec::new();
+    let mut current = String::new();
+    for line in text.lines().filter(|l| !l.trim_start().starts_with('#')) {
+        let line = line.trim_end();
+        match line.strip_suffix('\\') {
+            Some(head) => current.push_str(head),
+            None => {
+                current.push_str(line);
+                if let Some((op, rest)) = current.trim().split_once(char::is_whitespace) {
+                    out.push((op.to_uppercase(), rest.trim().to_string()));
+                }
+                current.clear();
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_image_builds_in_two_stages_and_runs_the_binary_unprivileged_with_a_health_check() {
+    let instructions = dockerfile();
+    let stages: Vec<usize> =
+        instructions.iter().enumerate().filter(|(_, (op, _))| op == "FROM").map(|(i, _)| i).collect();
+    assert!(stages.len() >= 2, "a multi-stage build: {stages:?}");
+    let runtime = &instructions[*stages.last().expect("a stage")..];
+    let last = |op: &str| runtime.iter().rev().find(|(o, _)| o == op).map(|(_, a)| a.clone());
+    let entrypoint: Vec<String> =
+        serde_json::from_str(&last("ENTRYPOINT").expect("an ENTRYPOINT")).expect("ENTRYPOINT in exec form");
+    assert_eq!(entrypoint, ["/usr/local/bin/perimeter"], "the binary is the entrypoint");
+    let user = last("USER").expect("a USER");
+    assert!(!["root", "0", "0:0"].contains(&user.as_str()), "the runtime user is not root: {user}");
+    assert_eq!(user, "10001:10001", "the uid the manifests' securityContext and docs expect");
+    let health = last("HEALTHCHECK").expect("a HEALTHCHECK");
+    assert!(health.contains("CMD"), "{health}");
+    assert!(last("EXPOSE").is_some_and(|e| e.contains("7447")), "the router's port is exposed");
+    let build = instructions[..*stages.last().expect("a stage")]
+        .iter()
+        .find(|(op, a)| op == "RUN" && a.contains("cargo build"));
+    let build = build.expect("the build stage compiles the binary").1.clone();
+    assert!(
+        build.contains("--release") && build.contains("--locked") && build.contains("--bin perimeter"),
+        "{build}"
+    );
+    assert!(
+        runtime.iter().any(|(op, a)| op == "COPY"
+            && a.contains("--from=build")
+            && a.ends_with("/usr/local/bin/perimeter")),
+        "the runtime stage gets the binary from the build stage"
+    );
+    for (_, args) in runtime.iter().filter(|(op, a)| op == "COPY" && !a.contains("--from")) {
+        let source = args.split_whitespace().next().expect("a COPY source");
+        let pattern = source.trim_end_matches('/');
+        let found = match pattern.strip_suffix("*.json5") {
+            Some(dir) => std::fs::read_dir(repo_root().join(dir.trim_end_matches("client-"))).is_ok(),
+            None => repo_root().join(pattern).exists(),
+        };
+        assert!(found, "COPY source {source} exists in the repository");
+    }
+    let ignore = std::fs::read_to_string(deploy("Dockerfile.dockerignore")).expect("Dockerfile.dockerignore");
+    for must in ["target/", "deploy/secrets/"] {
+        assert!(ignore.lines().any(|l| l.trim() == must), "the build context leaves out {must}");
+    }
+}
+
+// ---------------------------------------------------------------- compose
+
+/// `${NAME:-default}` and `${NAME}` of compose's interpolation, with the defaults.
+fn interpolate(text: &str) -> String {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(start) = rest.find("${") {
+        out.push_str(&rest[..start]);
+        let end = rest[start..].find('}').expect("a closed ${...}") + start;
+        let inner = &rest[start + 2..end];
+        out.push_str(inner.split_once(":-").map_or("", |(_, default)| default));
+        rest = &rest[end + 1..];
+    }
+    out + rest
+}
+
+/// A compose service's bind mounts, sources resolved against `deploy/` and the secrets.
+fn compose_mounts(service: &Value, secrets: &Secrets) -> Vec<Mount> {
+    strings(&service["volumes"])
+        .iter()
+        .map(|v| {
+            let v = interpolate(v);
+            let mut parts = v.split(':');
+            let (source, target) = (parts.next().expect("a source"), parts.next().expect("a target"));
+            let host = match source.strip_prefix("./secrets") {
+                Some(rest) => secrets.dir.join(rest.trim_start_matches('/')),
+                None => deploy(source),
+            };
+            Mount::new(target, host)
+        })
+        .collect()
+}
+
+fn compose_environment(service: &Value) -> Vec<(String, String)> {
+    service["environment"]
+        .as_mapping()
+        .map(|m| {
+            m.iter()
+                .filter_map(|(k, v)| {
+                    let value =
+                        v.as_str().map(str::to_string).or_else(|| v.as_f64().map(|f| f.to_string()))?;
+                    Some((k.as_str()?.to_string(), interpolate(&value)))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn compose_services_start_real_commands_with_the_files_they_mount() {
+    let path = deploy("compose.yaml");
+    let docs = yaml_documents(&path);
+    let services = docs[0]["services"].as_mapping().expect("compose.yaml has services").clone();
+    let names: Vec<&str> = services.keys().filter_map(|k| k.as_str()).collect();
+    for must in ["router", "coordinator", "agent", "sim", "status"] {
+        assert!(names.contains(&must), "service {must} in {names:?}");
+    }
+    let router = &docs[0]["services"]["router"];
+    assert_eq!(router["build"]["dockerfile"].as_str(), Some("deploy/Dockerfile"));
+    assert_eq!(router["build"]["context"].as_str(), Some(".."));
+    let agent = &docs[0]["services"]["agent"];
+    for fixed in ["container_name", "hostname", "ports"] {
+        assert!(agent[fixed].is_null(), "the agent service sets {fixed}: it could not be scaled");
+    }
+    assert!(
+        !strings(&agent["command"]).iter().any(|a| a == "--id"),
+        "scaled agents take their hostname as id"
+    );
+
+    let secrets = Secrets::new("compose");
+    for (name, service) in &services {
+        let name = name.as_str().expect("a service name");
+        assert!(
+            interpolate(service["image"].as_str().unwrap_or_default()).starts_with("perimeter"),
+            "{name}'s image"
+        );
+        let mounts = compose_mounts(service, &secrets);
+        let mut env = compose_environment(service);
+        if name == "agent" {
+            env.push(("HOSTNAME".into(), "3f2a9c81d0e4".into())); // what a container sets
+        }
+        let command: Vec<String> = strings(&service["command"]).iter().map(|a| interpolate(a)).collect();
+        expect_runs(&format!("compose service {name}"), &command, &mounts, &env, &secrets);
+        let health = strings(&service["healthcheck"]["test"]);
+        if let Some(("CMD", [program, args @ ..])) = health.split_first().map(|(k, r)| (k.as_str(), r)) {
+            assert_eq!(program, "perimeter", "{name}'s health check runs the binary");
+            let args: Vec<String> = args.iter().map(|a| interpolate(a)).collect();
+            expect_runs(&format!("compose service {name}'s health check"), &args, &mounts, &env, &secrets);
+        }
+    }
+    if tool_works("docker", &["compose", "version"]) {
+        let out =
+            Command::new("docker").args(["compose", "-f"]).arg(&path).args(["config", "--quiet"]).output();
+        let out = out.expect("docker compose runs");
+        assert!(out.status.success(), "docker compose config: {}", String::from_utf8_lossy(&out.stderr));
+    } else {
+        eprintln!("docker compose is not installed: compose.yaml was checked by parsing only");
+    }
+}
+
+// ---------------------------------------------------------------- Kubernetes
+
+fn kubernetes_objects() -> Vec<Value> {
+    let kustomization = &yaml_documents(&deploy("k8s/kustomization.yaml"))[0];
+    strings(&kustomization["resources"]).iter().flat_map(|r| yaml_documents(&deploy("k8s").join(r))).collect()
+}
+
+fn labels_match(selector: &Value, labels: &Value) -> bool {
+    selector.as_mapping().is_some_and(|s| !s.is_empty() && s.iter().all(|(k, v)| labels.get(k) == Some(v)))
+}
+
+/// What each volume of a pod holds, as the docs' `kubectl create secret/configmap` make it.
+fn pod_mounts(pod: &Value, container: &Value, secrets: &Secrets) -> Vec<Mount> {
+    let volumes = pod["volumes"].as_sequence().cloned().unwrap_or_default();
+    let mut mounts = Vec::new();
+    for mount in container["volumeMounts"].as_sequence().cloned().unwrap_or_default() {
+        let name = mount["name"].as_str().expect("a volume name");
+        let target = mount["mountPath"].as_str().expect("a mountPath");
+        let volume = volumes.iter().find(|v| v["name"].as_str() == Some(name));
+        let volume = volume.unwrap_or_else(|| panic!("volume {name} is mounted but not declared"));
+        let host = if let Some(secret) = volume["secret"]["secretName"].as_str() {
+            secrets.kubernetes_secret(secret)
+        } else if volume["configMap"]["name"].as_str() == Some("perimeter-scenario") {
+            let dir = temp_dir("k8s-scenario");
+            std::fs::copy(deploy("scenarios/paper-fleet.toml"), dir.join("scenario.toml")).expect("copy");
+            dir
+        } else if volume["emptyDir"].is_mapping() {
+            // Filled by the init container with the pod's own client file.
+            secrets.own_credentials_dir("perimeter-agent-0")
+        } else {
+            panic!("volume {name}: a kind this test does not know");
+        };
+        mounts.push(Mount::new(target, host));
+    }
+    mounts
+}
+
+fn container_environment(container: &Value) -> Vec<(String, String)> {
+    let mut env = Vec::new();
+    for e in container["env"].as_sequence().cloned().unwrap_or_default() {
+        let name = e["name"].as_str().expect("an env name").to_string();
+        let value = match (e["value"].as_str(), e["valueFrom"]["fieldRef"]["fieldPath"].as_str()) {
+            (Some(v), _) => v.to_string(),
+            (None, Some("metadata.name")) => "perimeter-agent-0".to_string(),
+            other => panic!("env {name}: {other:?}"),
+        };
+        env.push((name, value));
+    }
+    env
+}
+
+/// Kubernetes' `$(VAR)` expansion in command and args.
+fn expand(arg: &str, env: &[(String, String)]) -> String {
+    env.iter().fold(arg.to_string(), |a, (k, v)| a.replace(&format!("$({k})"), v))
+}
+
+#[test]
+fn kubernetes_manifests_are_consistent_and_start_real_commands() {
+    let objects = kubernetes_objects();
+    let secrets = Secrets::new("k8s");
+    let kinds: Vec<String> =
+        objects.iter().map(|o| o["kind"].as_str().unwrap_or_default().to_string()).collect();
+    for must in ["Namespace", "Deployment", "Service", "StatefulSet"] {
+        assert!(kinds.iter().any(|k| k == must), "a {must} in {kinds:?}");
+    }
+    let workloads: Vec<&Value> =
+        objects.iter().filter(|o| matches!(o["kind"].as_str(), Some("Deployment" | "StatefulSet"))).collect();
+    let services: Vec<&Value> = objects.iter().filter(|o| o["kind"].as_str() == Some("Service")).collect();
+    for o in &objects {
+        assert!(
+            o["apiVersion"].is_string() && o["metadata"]["name"].is_string(),
+            "apiVersion and name: {o:?}"
+        );
+    }
+    let mut ran = BTreeMap::new();
+    for w in &workloads {
+        let name = w["metadata"]["name"].as_str().expect("a name");
+        let template = &w["spec"]["template"];
+        assert!(
+            labels_match(&w["spec"]["selector"]["matchLabels"], &template["metadata"]["labels"]),
+            "{name}: selector"
+        );
+        let pod = &template["spec"];
+        assert_eq!(pod["securityContext"]["runAsNonRoot"].as_bool(), Some(true), "{name}: non-root");
+        assert_eq!(pod["securityContext"]["runAsUser"].as_u64(), Some(10001), "{name}: the image's user");
+        let inits = pod["initContainers"].as_sequence().cloned().unwrap_or_default();
+        for c in pod["containers"].as_sequence().expect("containers").iter().chain(&inits) {
+            let sc = &c["securityContext"];
+            assert_eq!(sc["allowPrivilegeEscalation"].as_bool(), Some(false), "{name}/{:?}", c["name"]);
+            assert_eq!(sc["readOnlyRootFilesystem"].as_bool(), Some(true), "{name}/{:?}", c["name"]);
+        }
+        if w["kind"].as_str() == Some("StatefulSet") {
+            let service = w["spec"]["serviceName"].as_str().expect("a StatefulSet names its service");
+            let headless = services.iter().find(|s| s["metadata"]["name"].as_str() == Some(service));
+            let headless = headless.unwrap_or_else(|| panic!("{name}: no Service {service}"));
+            assert_eq!(headless["spec"]["clusterIP"].as_str(), Some("None"), "{service} is headless");
+            let init = inits.first().expect("the agents' init container copies the pod's own credentials");
+            let script = strings(&init["command"]).join(" ");
+            assert!(
+                script.contains("client-$(POD_NAME).json5") && script.contains("/run/perimeter/client.json5"),
+                "{script}"
+            );
+        }
+        for c in pod["containers"].as_sequence().expect("containers") {
+            assert_eq!(c["image"].as_str(), Some("perimeter"), "{name}: the image kustomization.yaml sets");
+            let env = container_environment(c);
+            let mounts = pod_mounts(pod, c, &secrets);
+            let args: Vec<String> = strings(&c["args"]).iter().map(|a| expand(a, &env)).collect();
+            expect_runs(name, &args, &mounts, &env, &secrets);
+            ran.insert(name.to_string(), args[0].clone());
+            let probe = strings(&c["readinessProbe"]["exec"]["command"]);
+            if let Some((program, args)) = probe.split_first() {
+                assert_eq!(program, "perimeter", "{name}'s probe runs the binary");
+                expect_runs(&format!("{name}'s readiness probe"), args, &mounts, &env, &secrets);
+            }
+        }
+    }
+    for s in &services {
+        let selected = workloads
+            .iter()
+            .any(|w| labels_match(&s["spec"]["selector"], &w["spec"]["template"]["metadata"]["labels"]));
+        assert!(selected, "Service {:?} selects a workload", s["metadata"]["name"]);
+    }
+    let roles: Vec<&str> = ran.values().map(String::as_str).collect();
+    assert_eq!(roles, ["agent", "coordinator", "router"], "one workload per role: {ran:?}");
+    if tool_works("kubectl", &["version", "--client"]) {
+        let out = Command::new("kubectl").arg("kustomize").arg(deploy("k8s")).output().expect("kubectl runs");
+        assert!(out.status.success(), "kubectl kustomize: {}", String::from_utf8_lossy(&out.stderr));
+    } else {
+        eprintln!("kubectl is not installed: the manifests were checked by parsing only");
+    }
+}
+
+// ---------------------------------------------------------------- systemd
+
+/// `KEY=VALUE` settings of a unit's `[Service]` section, in order.
+fn unit_settings(text: &str) -> Vec<(String, String)> {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.starts_with('#') && !l.starts_with('[') && l.contains('='))
+        .filter_map(|l| l.split_once('=').map(|(k, v)| (k.to_string(), v.to_string())))
+        .collect()
+}
+
+#[test]
+fn systemd_units_start_real_commands_as_an_unprivileged_user() {
+    let secrets = Secrets::new("systemd");
+    let units = ["perimeter-router.service", "perimeter-coordinator.service", "perimeter-agent@.service"];
+    let verify_dir = temp_dir("units");
+    for unit in units {
+        let text =
+            std::fs::read_to_string(deploy("systemd").join(unit)).unwrap_or_else(|e| panic!("{unit}: {e}"));
+        let text = text.replace("%i", "d1");
+        let settings = unit_settings(&text);
+        let get =
+            |k: &str| settings.iter().filter(|(key, _)| key == k).map(|(_, v)| v.clone()).collect::<Vec<_>>();
+        assert_eq!(get("User"), ["perimeter"], "{unit} runs as the perimeter user");
+        let mut env: Vec<(String, String)> = get("Environment")
+            .iter()
+            .flat_map(|e| {
+                e.split_whitespace()
+                    .map(|kv| kv.split_once('=').expect("KEY=VALUE"))
+                    .map(|(k, v)| (k.into(), v.into()))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        if unit.starts_with("perimeter-agent") {
+            // /etc/perimeter/agents/d1.env, as docs/deploy.md writes it.
+            env.extend([
+                ("PERIMETER_MAX_SPEED".into(), "8.5".into()),
+                ("PERIMETER_GUARD".into(), "0.5".into()),
+            ]);
+        }
+        let exec = get("ExecStart").pop().expect("an ExecStart");
+        let words: Vec<String> = exec
+            .split_whitespace()
+            .map(|w| env.iter().fold(w.to_string(), |a, (k, v)| a.replace(&format!("${{{k}}}"), v)))
+            .collect();
+        assert_eq!(words[0], "/usr/local/bin/perimeter", "{unit} starts the installed binary");
+        let mounts = [
+            Mount::new("/etc/perimeter/certs", secrets.dir.clone()),
+            Mount::new("/etc/perimeter/zenoh", secrets.dir.join("zenoh")),
+            Mount::new("/etc/perimeter/scenario.toml", common::scenario("paper.toml")),
+        ];
+        expect_runs(unit, &words[1..], &mounts, &env, &secrets);
+        let installed = if unit.contains('@') { unit.replace('@', "@d1") } else { unit.to_string() };
+        std::fs::write(verify_dir.join(installed), text.replace("/usr/local/bin/perimeter", perimeter_bin()))
+            .expect("write the unit");
+    }
+    if tool_works("systemd-analyze", &["--version"]) {
+        let out = Command::new("systemd-analyze")
+            .arg("verify")
+            .args(["perimeter-router.service", "perimeter-coordinator.service", "perimeter-agent@d1.service"])
+            .current_dir(&verify_dir)
+            .output()
+            .expect("systemd-analyze runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "systemd-analyze verify: {stderr}");
+        assert!(!stderr.contains("Unknown key"), "systemd-analyze verify: {stderr}");
+    } else {
+        eprintln!("systemd-analyze is not installed: the units were checked by parsing only");
+    }
+}
+
+// ---------------------------------------------------------------- Zenoh configurations
+
+#[test]
+fn the_router_config_is_tls_login_and_default_deny_with_one_policy_per_user() {
+    let secrets = Secrets::new("acl");
+    let text = std::fs::read_to_string(secrets.dir.join("router.json5")).expect("router.json5");
+    let config: serde_json::Value = json5::from_str(&text).expect("router.json5 is JSON5");
+    assert_eq!(config["mode"], "router");
+    assert!(config["listen"]["endpoints"]
+        .as_array()
+        .is_some_and(|e| e.iter().all(|e| e.as_str().is_some_and(|e| e.starts_with("tls/")))));
+    assert!(config["transport"]["auth"]["usrpwd"]["dictionary_file"].is_string());
+    let acl = &config["access_control"];
+    assert_eq!((acl["enabled"].as_bool(), acl["default_permission"].as_str()), (Some(true), Some("deny")));
+    let users = secrets.users();
+    let policies = acl["policies"].as_array().expect("policies");
+    assert_eq!(policies.len(), users.len(), "one policy per user of credentials.txt");
+    let rules = acl["rules"].as_array().expect("rules");
+    let rule = |id: &str| rules.iter().find(|r| r["id"] == id).unwrap_or_else(|| panic!("rule {id}"));
+    for r in rules {
+        assert_eq!(r["permission"], "allow", "only allow rules under default deny: {r}");
+    }
+    // What each role may put, and nothing else.
+    let puts = |user: &str| -> Vec<String> {
+        let policy = policies.iter().find(|p| p["id"] == user).unwrap_or_else(|| panic!("policy {user}"));
+        let mut keys = Vec::new();
+        for id in policy["rules"].as_array().expect("rule ids") {
+            let r = rule(id.as_str().expect("an id"));
+            if r["flows"] == serde_json::json!(["ingress"])
+                && r["messages"].as_array().is_some_and(|m| m.iter().any(|m| m == "put"))
+            {
+                keys.extend(
+                    r["key_exprs"]
+                        .as_array()
+                        .expect("keys")
+                        .iter()
+                        .map(|k| k.as_str().expect("a key").to_string()),
+                );
+            }
+        }
+        keys
+    };
+    let p = "perimeter/default";
+    assert_eq!(puts("tracker"), [format!("{p}/intruder")]);
+    assert_eq!(puts("coordinator"), [format!("{p}/lease/*"), format!("{p}/plan"), format!("{p}/alarms")]);
+    assert!(
+        puts("sim").contains(&format!("{p}/intruder")) && !puts("sim").iter().any(|k| k.contains("lease"))
+    );
+    assert_eq!(puts("observer"), Vec::<String>::new());
+    assert_eq!(
+        puts("d1"),
+        [format!("{p}/agent/d1/announce"), format!("{p}/agent/d1/ack"), format!("{p}/agent/d1/command")]
+    );
+    // Zenoh itself accepts every file the scripts write.
+    for file in
+        std::iter::once(secrets.dir.join("router.json5")).chain(users.iter().map(|u| secrets.client_file(u)))
+    {
+        zenoh::Config::from_file(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    }
+}
+
+#[test]
+fn an_agent_without_an_id_takes_its_hostname_and_says_so_when_there_is_none() {
+    let run = |hostname: Option<&str>| {
+        let mut cmd = Command::new(perimeter_bin());
+        cmd.args(["agent", "--max-speed", "8.5", "--guard", "0.5", "--connect", "tcp/127.0.0.1:1"]);
+        cmd.env_remove("HOSTNAME").env_remove("PERIMETER_AGENT_ID");
+        if let Some(h) = hostname {
+            cmd.env("HOSTNAME", h);
+        }
+        let out = cmd.output().expect("the binary runs");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or_default().to_string(),
+        )
+    };
+    let (code, err) = run(None);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("--id is required"), "{err}");
+    let (code, err) = run(Some("not/a name"));
+    assert_eq!(code, Some(1));
+    assert!(err.contains("--id \"not/a name\""), "{err}");
+    let (code, err) = run(Some("3f2a9c81d0e4"));
+    assert_eq!(code, Some(1));
+    assert!(err.starts_with("error: cannot open a Zenoh session"), "the id was accepted: {err}");
+}
