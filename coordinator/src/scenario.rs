@@ -135,8 +135,8 @@ pub enum MotionSpec {
     Replay { file: PathBuf, track: Vec<TrackPoint> },
 }
 
-/// One sample of a replayed track: where the intruder was at `time` (s, on the tracker's
-/// clock).
+/// One sample of a replayed track: where the intruder was `time` seconds after the track's
+/// first sample (the tracker's own clock offset is dropped; see `scenario/track.rs`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackPoint {
     pub time: f64,

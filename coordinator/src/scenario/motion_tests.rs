@@ -87,7 +87,8 @@ fn replay_reads_its_track_relative_to_the_scenario_file() {
     let Some(MotionSpec::Replay { file, track }) = &s.motion else { panic!("a replay: {:?}", s.motion) };
     assert_eq!(file, &dir.join("tracks/a.csv"));
     assert_eq!(track.len(), 2);
-    assert_eq!(track[0], TrackPoint { time: 100.0, position: Vec2::new(2.0, -3.0) });
+    assert_eq!(track[1].time, 0.5, "times count from the first sample");
+    assert_eq!(track[0], TrackPoint { time: 0.0, position: Vec2::new(2.0, -3.0) });
     assert_eq!(s.motion.as_ref().unwrap().initial_position(), Vec2::new(2.0, -3.0));
     std::fs::remove_dir_all(&dir).unwrap();
 }
