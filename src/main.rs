@@ -25,6 +25,8 @@ enum Command {
     Plan(cmd::plan::Args),
     /// Offline, deterministic simulation of plan + law + intruder.
     Simulate(cmd::simulate::Args),
+    /// The scenario over a range of latencies, the paper's law against the robust one.
+    Sweep(cmd::sweep::Args),
     /// A Zenoh router in this process.
     Router(cmd::router::Args),
     /// The coordinator: roster, plan, leases, status.
@@ -56,6 +58,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Sweep(args) => cmd::sweep::run(args),
         Command::Router(args) => networked(cmd::router::run(args)),
         Command::Coordinator(args) => networked(cmd::coordinator::run(args)),
         Command::Agent(args) => networked(cmd::agent::run(args)),

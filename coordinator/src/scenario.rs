@@ -45,6 +45,16 @@ impl Scenario {
 }
 
 impl MotionSpec {
+    /// How far (m) an adversarial intruder runs on past the perimeter after a crossing, when
+    /// the file does not say.
+    pub const DEFAULT_ADVERSARY_DEPTH: f64 = 1.0;
+
+    /// An adversarial intruder from `start` at `speed`, with the file's defaults for the
+    /// rest (re-aimed every step, [`MotionSpec::DEFAULT_ADVERSARY_DEPTH`]).
+    pub fn adversary_from(start: Vec2, speed: f64, seed: u64) -> MotionSpec {
+        MotionSpec::Adversarial { start, speed, seed, reaim_every: 1, depth: Self::DEFAULT_ADVERSARY_DEPTH }
+    }
+
     /// Where the intruder is at `t = 0`: for a Lissajous curve
     /// `center + (a_x cos(f_x θ0), a_y sin(f_y θ0))`, else the first waypoint, the position,
     /// the adversary's start or the track's first sample.

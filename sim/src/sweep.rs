@@ -72,8 +72,8 @@ pub struct SweepRow {
     pub missed: usize,
     /// Missed on stretches a defender is assigned to.
     pub missed_unexpected: usize,
-    /// The least true barrier of the fleet over the run, s.
-    pub min_h: f64,
+    /// The least true barrier of the fleet over the run, s (`null` when refused).
+    pub min_h: Option<f64>,
     pub min_h_defender: Option<String>,
     /// The largest sample age behind a command when it took effect, s.
     pub max_sample_age: f64,
@@ -201,7 +201,7 @@ impl SweepRow {
             crossings: report.crossings,
             missed: report.missed,
             missed_unexpected: report.missed_unexpected,
-            min_h: least.map_or(f64::INFINITY, |d| d.min_h),
+            min_h: least.map(|d| d.min_h),
             min_h_defender: least.map(|d| d.defender.clone()),
             max_sample_age: report.control.as_ref().map_or(0.0, |c| c.observed.max_sample_age),
         }
@@ -216,7 +216,7 @@ impl SweepRow {
             crossings: 0,
             missed: 0,
             missed_unexpected: 0,
-            min_h: f64::NAN,
+            min_h: None,
             min_h_defender: None,
             max_sample_age: 0.0,
         }
@@ -232,7 +232,10 @@ fn cells(row: Option<&SweepRow>) -> String {
     match row {
         None => format!("{:>28}", "-"),
         Some(r) if r.refused.is_some() => format!("{:>28}", "over budget"),
-        Some(r) => format!("{:>9} {:>7} {:>10}", r.crossings, r.missed, ms(r.min_h)),
+        Some(r) => {
+            let min_h = r.min_h.map_or_else(|| "-".to_string(), ms);
+            format!("{:>9} {:>7} {:>10}", r.crossings, r.missed, min_h)
+        }
     }
 }
 
@@ -335,9 +338,9 @@ mod tests {
             sweep(&square(), &bottom_plan(2.0), &crossing(), &settings(vec![0.02]), &mut |_, _| {}).unwrap();
         let (nominal, robust) = (&report.rows[0], &report.rows[1]);
         assert_eq!((nominal.crossings, nominal.missed), (1, 1), "{nominal:?}");
-        assert!(nominal.min_h < 0.0);
+        assert!(nominal.min_h.unwrap() < 0.0);
         assert_eq!((robust.crossings, robust.missed, robust.refused.as_deref()), (1, 0, None), "{robust:?}");
-        assert!(robust.min_h >= 0.0, "{robust:?}");
+        assert!(robust.min_h.unwrap() >= 0.0, "{robust:?}");
     }
 
     #[test]

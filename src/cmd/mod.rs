@@ -8,3 +8,4 @@ pub mod router;
 pub mod sim;
 pub mod simulate;
 pub mod status;
+pub mod sweep;

@@ -3,17 +3,24 @@
 //!
 //! An infeasible plan is simulated all the same (that is how one sees what goes wrong), with
 //! a warning on stderr; an invalid scenario or flag is a one-line error and exit 1.
+//!
+//! With any of the control flags ([`options::ControlArgs`]) the agents command at their own
+//! period over impaired links, with the paper's law or the robust one (`sim::control`), and
+//! the report gains a `control` section; without them it is the contract's run.
+
+pub mod options;
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{anyhow, Context};
+use anyhow::Context;
 use coordinator::Scenario;
+use sim::control::run_controlled;
 use sim::motion::IntruderMotion;
-use sim::run::{run_offline, RunSettings};
-use sim::world::SimError;
+use sim::run::{run_offline, Outcome as RunOutcome};
 
+use self::options::{ControlArgs, MotionChoice};
 use crate::Outcome;
 
 #[derive(clap::Args)]
@@ -23,7 +30,8 @@ pub struct Args {
     /// Simulated seconds (default: the scenario's `[sim] duration`).
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
-    /// Integration step and control period, s (default: the scenario's `[sim] dt`).
+    /// Integration step (and, without --control-period, control period), s (default: the
+    /// scenario's `[sim] dt`).
     #[arg(long, allow_negative_numbers = true)]
     pub dt: Option<f64>,
     /// Print the report as JSON.
@@ -33,39 +41,22 @@ pub struct Args {
     /// directory, created if needed.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
-}
-
-impl Args {
-    /// The flags over the scenario's `[sim]`, validated; errors name where the bad value
-    /// came from.
-    fn settings(&self, scenario: &Scenario) -> anyhow::Result<RunSettings> {
-        let duration = self.duration.unwrap_or(scenario.sim.duration);
-        let dt = self.dt.unwrap_or(scenario.sim.dt);
-        let origin =
-            |flag: bool, name: &str| if flag { format!("--{name}") } else { format!("[sim] {name}") };
-        RunSettings::new(duration, dt).map_err(|err| {
-            let source = match err {
-                SimError::BadDuration(_) => origin(self.duration.is_some(), "duration"),
-                SimError::BadStep(_) => origin(self.dt.is_some(), "dt"),
-                _ => format!(
-                    "{} and {}",
-                    origin(self.dt.is_some(), "dt"),
-                    origin(self.duration.is_some(), "duration")
-                ),
-            };
-            anyhow!("{source}: {err}")
-        })
-    }
+    /// The intruder: the scenario's motion, or an adversary from where it starts.
+    #[arg(long, value_enum, default_value_t = MotionChoice::Scenario)]
+    pub motion: MotionChoice,
+    /// Seed of the links' impairments and of an adversary's ties from --motion adversarial.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub control: ControlArgs,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let scenario = Scenario::load(&args.scenario)?;
-    let settings = args.settings(&scenario)?;
-    let motion = scenario
-        .motion
-        .as_ref()
-        .context("intruder.motion is missing: the simulator needs the intruder's motion")?;
-    let intruder = IntruderMotion::new(motion)?;
+    let settings = options::run_settings(&scenario, args.duration, args.dt)?;
+    let motion = options::motion(&scenario, args.motion, args.seed)?;
+    let intruder = IntruderMotion::new(&motion).context("intruder.motion")?;
+    let control = args.control.any().then(|| args.control.settings(settings.dt(), args.seed)).transpose()?;
     let plan = coordinator::plan::plan(&scenario)?;
     if !plan.feasible {
         eprintln!(
@@ -75,10 +66,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         );
     }
     let started = Instant::now();
-    let mut progress = Progress::on_terminal();
-    let outcome = run_offline(&scenario.polygon, &plan, intruder, settings, &mut |done, total| {
-        progress.show(done, total)
-    })?;
+    let mut progress = Progress::on_terminal("simulating");
+    let mut show = |done, total| progress.show(done, total);
+    let outcome: RunOutcome = match &control {
+        None => run_offline(&scenario.polygon, &plan, intruder, settings, &mut show)?,
+        Some(control) => run_controlled(&scenario.polygon, &plan, intruder, settings, control, &mut show)
+            .map_err(options::period_error)?,
+    };
     progress.finish();
     let report = &outcome.report;
     tracing::info!(
@@ -103,28 +97,30 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 }
 
 /// A percentage on stderr, only when stderr is a terminal (never in pipes, logs or tests).
-struct Progress {
+pub(crate) struct Progress {
+    what: &'static str,
     enabled: bool,
     shown: Option<u64>,
 }
 
 impl Progress {
-    fn on_terminal() -> Self {
-        Self { enabled: std::io::stderr().is_terminal(), shown: None }
+    /// Progress of `what` ("simulating", "sweeping").
+    pub(crate) fn on_terminal(what: &'static str) -> Self {
+        Self { what, enabled: std::io::stderr().is_terminal(), shown: None }
     }
 
-    fn show(&mut self, done: u64, total: u64) {
+    pub(crate) fn show(&mut self, done: u64, total: u64) {
         let percent = done * 100 / total.max(1);
         if self.enabled && self.shown != Some(percent) {
             self.shown = Some(percent);
             let mut err = std::io::stderr().lock();
             // Progress is best effort: a failed write to the terminal is not worth an error.
-            let _ = write!(err, "\rsimulating: {percent:>3}%");
+            let _ = write!(err, "\r{}: {percent:>3}%", self.what);
             let _ = err.flush();
         }
     }
 
-    fn finish(&mut self) {
+    pub(crate) fn finish(&mut self) {
         if self.enabled && self.shown.is_some() {
             eprint!("\r{:20}\r", "");
         }

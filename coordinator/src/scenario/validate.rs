@@ -14,10 +14,6 @@ use super::{DefenderSpec, MotionSpec, Placement, Scenario, SimSettings, COORDINA
 /// The paper's run (Sec. V): 10 s at a 0.1 ms step.
 const DEFAULT_SIM: SimSettings = SimSettings { duration: 10.0, dt: 0.0001 };
 
-/// How far (m) an adversarial intruder runs on past the perimeter after a crossing, unless
-/// the file says.
-const DEFAULT_ADVERSARY_DEPTH: f64 = 1.0;
-
 /// `base` is the directory the files a scenario names are relative to.
 pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String> {
     let limits = intruder_limits(raw.intruder.max_speed, raw.intruder.epsilon)?;
@@ -124,7 +120,10 @@ fn motion(raw: RawMotion, limits: &IntruderLimits, base: &Path) -> Result<Motion
                 speed: speed(v.unwrap_or(limits.v_a()))?,
                 seed,
                 reaim_every,
-                depth: positive("intruder.motion.depth", depth.unwrap_or(DEFAULT_ADVERSARY_DEPTH))?,
+                depth: positive(
+                    "intruder.motion.depth",
+                    depth.unwrap_or(MotionSpec::DEFAULT_ADVERSARY_DEPTH),
+                )?,
             })
         }
         RawMotion::Replay { file } => {

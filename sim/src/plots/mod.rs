@@ -7,9 +7,12 @@
 //!   red with its start as a red circle.
 //! - `barriers.svg` (Fig. 3): `h_L` (solid) and `h_R` (dashed) of every defender over time.
 //! - `controls.svg` (Fig. 4): one panel per defender, `u_i(t)` with its bounds `±v_D` dashed.
+//!
+//! And the sweep's figure ([`write_sweep`]): missed crossings and true `min h` against latency.
 
 mod perimeter;
 mod series;
+mod sweep;
 
 use std::path::{Path, PathBuf};
 
@@ -17,6 +20,7 @@ use barrier::Polygon;
 use coordinator::Plan;
 use plotters::prelude::*;
 
+use crate::sweep::SweepReport;
 use crate::trace::Trace;
 
 /// The file names written into the plot directory.
@@ -31,6 +35,8 @@ pub enum PlotError {
     Draw { path: PathBuf, message: String },
     #[error("there is nothing to plot: the trace is empty")]
     EmptyTrace,
+    #[error("there is nothing to plot: the sweep has no runs")]
+    EmptySweep,
 }
 
 /// What a drawing function returns: the SVG backend's errors are I/O errors.
@@ -47,6 +53,18 @@ pub fn write_all(dir: &Path, polygon: &Polygon, plan: &Plan, trace: &Trace) -> R
     draw(&fig2, |path| perimeter::draw(path, polygon, plan, trace))?;
     draw(&fig3, |path| series::draw_barriers(path, trace))?;
     draw(&fig4, |path| series::draw_controls(path, trace))
+}
+
+/// Writes the sweep's figure to `path` (its directory is created if needed).
+pub fn write_sweep(path: &Path, report: &SweepReport) -> Result<(), PlotError> {
+    if report.rows.is_empty() {
+        return Err(PlotError::EmptySweep);
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|source| PlotError::Directory { path: dir.to_path_buf(), source })?;
+    }
+    draw(path, |path| sweep::draw(path, report))
 }
 
 fn draw(path: &Path, figure: impl FnOnce(&Path) -> DrawResult) -> Result<(), PlotError> {
@@ -107,5 +125,30 @@ mod tests {
             }
         }
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn writes_the_sweep_figure_and_refuses_an_empty_sweep() {
+        use crate::sweep::{sweep, SweepSettings};
+        let settings = SweepSettings {
+            latencies: vec![0.0, 0.03],
+            periods: vec![1e-3],
+            jitter: 0.0,
+            loss: 0.0,
+            seed: 0,
+            run: RunSettings::new(0.5, 1e-3).unwrap(),
+        };
+        let motion =
+            MotionSpec::Waypoints { points: vec![v(3.9, -3.0), v(3.9, 2.0)], speed: 10.0, repeat: false };
+        let plan = plan(vec![assignment("a", 0, v(0.0, 0.0), v(4.0, 0.0), (8.5, 0.5), v(2.0, 0.0))]);
+        let mut report = sweep(&square(), &plan, &motion, &settings, &mut |_, _| {}).unwrap();
+        let path = std::env::temp_dir().join(format!("sim-sweep-{}", std::process::id())).join("sweep.svg");
+        write_sweep(&path, &report).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.starts_with("<svg") && text.contains("missed crossings"), "{}", &text[..80]);
+        assert!(text.contains("τ_max = 22.429 ms") && text.contains("robust law, Δt = 1.000 ms"), "the legend");
+        std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+        report.rows.clear();
+        assert!(matches!(write_sweep(&path, &report), Err(PlotError::EmptySweep)));
     }
 }

@@ -1,0 +1,151 @@
+//! `perimeter sweep SCENARIO`: the scenario run over a range of intruder-sample latencies (and
+//! control periods) with the paper's law and the robust law (`sim::sweep`), printed as a
+//! table (or JSON) and drawn as a plot of missed crossings and true `min h` against latency.
+//!
+//! Every point is two offline runs through `sim::control`: the same links (latency, the
+//! `--jitter` and `--loss` given, perfect commands), the nominal law, and the robust law with
+//! the budget those links need, refused ("over budget") where the fleet cannot tolerate it.
+//! Exit status 0 once the table is printed; 1 for any invalid input.
+
+use std::path::PathBuf;
+
+use anyhow::{anyhow, bail, Context};
+use coordinator::Scenario;
+use sim::control::ControlError;
+use sim::sweep::{sweep, SweepError, SweepSettings};
+
+use super::simulate::options::{self, seconds, times, MotionChoice, Times};
+use super::simulate::Progress;
+use crate::Outcome;
+
+/// The latencies swept when neither --latencies nor --from/--to/--step is given: 0 to 20 ms
+/// by 1 ms.
+const DEFAULT_RANGE: (f64, f64, f64) = (0.0, 0.02, 0.001);
+/// The most runs a range may ask for.
+const MAX_POINTS: usize = 10_000;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The scenario file (TOML).
+    pub scenario: PathBuf,
+    /// The intruder-sample latencies, comma-separated: 0,1,2,5ms (a unit at the end applies
+    /// to all; bare numbers are seconds). Default: 0 to 20 ms by 1 ms.
+    #[arg(long, value_name = "LIST", value_parser = times, conflicts_with_all = ["from", "to", "step"], allow_hyphen_values = true)]
+    pub latencies: Option<Times>,
+    /// The first latency of a range (with --to and --step).
+    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
+    pub from: Option<f64>,
+    /// The last latency of a range.
+    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
+    pub to: Option<f64>,
+    /// The step of a range.
+    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
+    pub step: Option<f64>,
+    /// The control periods, comma-separated, each a whole number of steps (default: the step).
+    #[arg(long, value_name = "LIST", value_parser = times, allow_hyphen_values = true)]
+    pub periods: Option<Times>,
+    /// Extra random delay of each sample at every point, uniform in [0, TIME].
+    #[arg(long, value_name = "TIME", value_parser = seconds, default_value = "0", allow_hyphen_values = true)]
+    pub jitter: f64,
+    /// Probability that a sample is lost, at every point.
+    #[arg(long, value_name = "P", default_value_t = 0.0, allow_negative_numbers = true)]
+    pub loss: f64,
+    /// Seed of the links' impairments and of an adversary's ties.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Simulated seconds per run (default: the scenario's `[sim] duration`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Integration step, s (default: the scenario's `[sim] dt`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub dt: Option<f64>,
+    /// The intruder: the scenario's motion, or an adversary from where it starts.
+    #[arg(long, value_enum, default_value_t = MotionChoice::Scenario)]
+    pub motion: MotionChoice,
+    /// Write the plot (SVG) of missed crossings and true min h against latency to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// Print the sweep as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl Args {
+    /// The latencies: the list, the range, or the default range.
+    fn latencies(&self) -> anyhow::Result<Vec<f64>> {
+        if let Some(Times(list)) = &self.latencies {
+            return Ok(list.clone());
+        }
+        let (from, to, step) = match (self.from, self.to, self.step) {
+            (Some(from), Some(to), Some(step)) => (from, to, step),
+            (None, None, None) => DEFAULT_RANGE,
+            _ => bail!("--from, --to and --step go together: give all three, or --latencies"),
+        };
+        if !(from.is_finite() && to.is_finite() && from <= to) {
+            bail!("--from {from} and --to {to}: need finite times with --from <= --to");
+        }
+        if !(step.is_finite() && step > 0.0) {
+            bail!("--step must be a positive time, got {step}");
+        }
+        let count = ((to - from) / step + 1e-9).floor() + 1.0;
+        if count > MAX_POINTS as f64 {
+            bail!("--from {from} --to {to} --step {step} asks for {count} latencies, more than {MAX_POINTS}");
+        }
+        Ok((0..count as usize).map(|k| from + k as f64 * step).collect())
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let run = options::run_settings(&scenario, args.duration, args.dt)?;
+    let motion = options::motion(&scenario, args.motion, args.seed)?;
+    let settings = SweepSettings {
+        latencies: args.latencies()?,
+        periods: args.periods.clone().map_or_else(|| vec![run.dt()], |Times(list)| list),
+        jitter: args.jitter,
+        loss: args.loss,
+        seed: args.seed,
+        run,
+    };
+    let plan = coordinator::plan::plan(&scenario)?;
+    if !plan.feasible {
+        eprintln!(
+            "warning: the plan is infeasible ({} uncovered stretch(es)); sweeping it anyway",
+            plan.uncovered.len()
+        );
+    }
+    let mut progress = Progress::on_terminal("sweeping");
+    let mut report = sweep(&scenario.polygon, &plan, &motion, &settings, &mut |done, total| {
+        progress.show(done as u64, total as u64)
+    })
+    .map_err(flag_error)?;
+    progress.finish();
+    report.scenario = scenario.name.clone();
+    tracing::info!(runs = report.rows.len(), "sweep done");
+    if let Some(path) = &args.plot {
+        sim::plots::write_sweep(path, &report)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).context("serializing the sweep")?);
+    } else {
+        print!("{report}");
+    }
+    Ok(Outcome::Success)
+}
+
+/// A sweep error, named after the flag it came from.
+fn flag_error(err: SweepError) -> anyhow::Error {
+    match err {
+        SweepError::Impair(_, e) if e.to_string().starts_with("latency") => {
+            anyhow!("--latencies: {e}")
+        }
+        SweepError::Impair(_, e) => anyhow!("--{e}"),
+        SweepError::Run {
+            source: source @ (ControlError::BadPeriod(_) | ControlError::PeriodNotWholeSteps { .. }),
+            ..
+        } => {
+            anyhow!("--periods: {source}")
+        }
+        other => anyhow!("{other}"),
+    }
+}

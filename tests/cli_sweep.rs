@@ -1,0 +1,203 @@
+//! `perimeter sweep` and the control flags of `perimeter simulate`, as a user runs them:
+//! the paper's fleet against the adversary, with the paper's law and the robust one, short
+//! runs; and every bad flag is a one-line error with exit status 1.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn perimeter(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_perimeter")).args(args).output().expect("the binary runs")
+}
+
+fn paper() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml").display().to_string()
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("perimeter-cli-sweep-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("the temp dir is creatable");
+    dir
+}
+
+fn stdout_of(output: &Output) -> String {
+    assert!(output.status.success(), "stderr: {}", String::from_utf8_lossy(&output.stderr));
+    String::from_utf8_lossy(&output.stdout).to_string()
+}
+
+fn json_of(output: &Output) -> Value {
+    serde_json::from_str(&stdout_of(output)).expect("stdout is JSON")
+}
+
+fn assert_one_line_error(output: &Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "stderr: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(needle), "{needle:?} in {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+/// One second of the paper's scenario against the adversary, at a 1 ms control period.
+fn sweep(extra: &[&str]) -> Output {
+    let paper = paper();
+    let mut args =
+        vec!["sweep", paper.as_str(), "--motion", "adversarial", "--periods", "1ms", "--duration", "1"];
+    args.extend_from_slice(extra);
+    perimeter(&args)
+}
+
+#[test]
+fn the_table_shows_both_laws_and_the_fleets_tolerance() {
+    let text = stdout_of(&sweep(&["--latencies", "0,2,20ms"]));
+    assert!(text.contains("sweep of paper-fig2: adversarial intruder"), "{text}");
+    assert!(
+        text.contains("period 1.000 ms: the fleet tolerates a sample latency up to 4.782 ms (bottleneck d1)")
+    );
+    let row = |latency: &str| {
+        text.lines()
+            .find(|l| l.split_whitespace().nth(1) == Some(latency))
+            .unwrap_or_else(|| panic!("a row for {latency} ms in {text}"))
+            .to_string()
+    };
+    assert!(row("20.000").ends_with("over budget"), "{}", row("20.000"));
+    assert!(!row("2.000").contains("over budget"), "{}", row("2.000"));
+}
+
+#[test]
+fn json_has_a_row_per_law_and_latency() {
+    let report = json_of(&sweep(&["--latencies", "0,2,20ms", "--json"]));
+    let rows = report["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 6);
+    let row = |latency: f64, law: &str| {
+        rows.iter()
+            .find(|r| (r["latency"].as_f64().unwrap() - latency).abs() < 1e-12 && r["law"] == law)
+            .unwrap_or_else(|| panic!("{law} at {latency} in {report}"))
+    };
+    assert_eq!(row(0.0, "nominal")["missed"], 0, "{report}");
+    assert!(row(0.002, "nominal")["missed"].as_u64().unwrap() > 0, "a 2 ms lag is enough: {report}");
+    assert!(row(0.002, "nominal")["min_h"].as_f64().unwrap() < -0.0019);
+    let robust = row(0.002, "robust");
+    assert_eq!(robust["missed"], 0, "{report}");
+    assert!(robust["crossings"].as_u64().unwrap() > 0 && robust["min_h"].as_f64().unwrap() >= -1e-9);
+    assert!(row(0.02, "robust")["refused"].as_str().unwrap().contains("defender d1"), "{report}");
+    assert!(row(0.02, "robust")["min_h"].is_null());
+    let tolerance = &report["tolerances"][0];
+    assert!((tolerance["max_latency"].as_f64().unwrap() - 0.0047824).abs() < 1e-6, "{tolerance}");
+    assert_eq!(tolerance["bottleneck"], "d1");
+}
+
+#[test]
+fn a_range_of_latencies_and_the_plot() {
+    let plot = temp_dir("plot").join("figures").join("sweep.svg");
+    let out = sweep(&["--from", "0", "--to", "2ms", "--step", "1ms", "--plot", &plot.display().to_string()]);
+    let text = stdout_of(&out);
+    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("1.000 ")).count(), 3, "{text}");
+    let svg = std::fs::read_to_string(&plot).expect("the plot is written");
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.contains("missed crossings") && svg.contains("true min h (ms)"), "both panels");
+}
+
+#[test]
+fn bad_sweep_flags_are_one_line_errors() {
+    let paper = paper();
+    let cases: [(&[&str], &str); 8] = [
+        (&["--periods", "0.15ms"], "--periods: the control period 0.00015 s is not a whole number"),
+        (&["--latencies", "1ms,2"], "mixes times with and without units"),
+        (&["--latencies", "-1ms"], "--latencies: latency must be a finite, non-negative"),
+        (&["--jitter", "-1ms"], "--jitter must be a finite, non-negative"),
+        (&["--loss", "1.5"], "--loss must be a probability"),
+        (&["--from", "0", "--to", "1ms"], "--from, --to and --step go together"),
+        (&["--from", "0", "--to", "1ms", "--step", "0"], "--step must be a positive time"),
+        (&["--latencies", "1ms", "--from", "0"], "cannot be used with"),
+    ];
+    for (flags, needle) in cases {
+        let mut args = vec!["sweep", paper.as_str(), "--duration", "0.1"];
+        args.extend_from_slice(flags);
+        assert_one_line_error(&perimeter(&args), needle);
+    }
+    assert_one_line_error(&perimeter(&["sweep", "/nonexistent/s.toml"]), "/nonexistent/s.toml");
+}
+
+/// `simulate` on the paper's scenario with extra flags.
+fn simulate(extra: &[&str]) -> Output {
+    let paper = paper();
+    let mut args = vec!["simulate", paper.as_str(), "--json"];
+    args.extend_from_slice(extra);
+    perimeter(&args)
+}
+
+#[test]
+fn simulate_runs_the_robust_law_against_the_adversary_and_reports_the_loop() {
+    let flags = [
+        "--motion",
+        "adversarial",
+        "--law",
+        "robust",
+        "--latency",
+        "4.7ms",
+        "--control-period",
+        "1ms",
+        "--duration",
+        "1",
+    ];
+    let report = json_of(&simulate(&flags));
+    for field in
+        ["duration", "dt", "steps", "initially_safe", "crossings", "intercepted", "missed", "defenders"]
+    {
+        assert!(report.get(field).is_some(), "the contract's {field} stays: {report}");
+    }
+    assert!(report["crossings"].as_u64().unwrap() > 0);
+    assert_eq!(report["missed"], 0, "{report}");
+    let control = &report["control"];
+    assert_eq!(control["law"], "robust");
+    assert_eq!(control["control_period"], 0.001);
+    assert_eq!(control["samples"]["latency"], 0.0047);
+    assert!((control["budget"]["latency"].as_f64().unwrap() - 0.0047).abs() < 1e-12, "{control}");
+    assert_eq!(control["budget"]["bottleneck"], "d1");
+    assert!((control["observed"]["max_sample_age"].as_f64().unwrap() - 0.0047).abs() < 1e-9, "{control}");
+}
+
+#[test]
+fn simulate_with_the_papers_law_late_lets_the_adversary_through() {
+    let flags =
+        ["--motion", "adversarial", "--latency", "20ms", "--control-period", "1ms", "--duration", "1"];
+    let report = json_of(&simulate(&flags));
+    assert_eq!(report["control"]["law"], "nominal");
+    assert!(report["control"]["budget"].is_null());
+    assert!(report["missed_unexpected"].as_u64().unwrap() > 0, "{report}");
+}
+
+#[test]
+fn simulate_reproduces_errata_seven_through_the_flags() {
+    let flags = ["--dt", "0.001", "--control-period", "50ms", "--latency", "20ms", "--duration", "10"];
+    let report = json_of(&simulate(&flags));
+    assert_eq!((report["crossings"].as_u64(), report["missed"].as_u64()), (Some(14), Some(4)), "{report}");
+    let plain = json_of(&simulate(&["--duration", "0.5"]));
+    assert!(plain.get("control").is_none(), "no control flags, the contract's report: {plain}");
+}
+
+#[test]
+fn bad_simulate_control_flags_are_one_line_errors() {
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &["--law", "robust", "--latency", "10ms", "--control-period", "1ms"],
+            "defender d1: the robust law cannot be used",
+        ),
+        (
+            &["--control-period", "0.15ms"],
+            "--control-period: the control period 0.00015 s is not a whole number",
+        ),
+        (&["--latency", "-2ms"], "--latency must be a finite, non-negative"),
+        (&["--command-loss", "2"], "--command-loss must be a probability"),
+        (&["--budget-latency", "1ms"], "--budget-latency and --budget-period are for --law robust"),
+        (&["--latency", "4xs"], "\"4xs\" is not a time"),
+        (&["--law", "fast"], "invalid value 'fast'"),
+    ];
+    for (flags, needle) in cases {
+        let mut extra = vec!["--duration", "0.1"];
+        extra.extend_from_slice(flags);
+        assert_one_line_error(&simulate(&extra), needle);
+    }
+}
