@@ -33,7 +33,7 @@ fn ms(seconds: f64) -> f64 {
 }
 
 /// The rows of one law at one period that were run, in latency order.
-fn series<'a>(report: &'a SweepReport, law: Law, period: f64) -> Vec<&'a SweepRow> {
+fn series(report: &SweepReport, law: Law, period: f64) -> Vec<&SweepRow> {
     let mut rows: Vec<&SweepRow> =
         report.rows.iter().filter(|r| r.law == law && r.period == period && r.refused.is_none()).collect();
     rows.sort_by(|a, b| a.latency.total_cmp(&b.latency));
