@@ -113,9 +113,24 @@ fn a_robust_run_reports_its_budget_and_the_fleets_tolerance() {
     let tolerance = section.tolerance.as_ref().unwrap();
     let b = section.budget.as_ref().unwrap();
     assert_eq!((b.bottleneck.as_str(), tolerance.bottleneck.as_str()), ("d1", "d1"));
+    assert!(b.held, "no loss: the run kept to the budget");
     // slack = δ_max - τ - Δt and τ_max = δ_max - Δt.
     assert!((b.slack - (tolerance.max_latency - 0.005)).abs() < 1e-12, "{b:?} {tolerance:?}");
     let text = report.to_string();
     assert!(text.contains("law:                robust every 1.000 ms"), "{text}");
     assert!(text.contains("robust budget:      latency 5.000 ms, period 1.000 ms"), "{text}");
+}
+
+#[test]
+fn loss_breaks_the_budget_and_the_report_says_so() {
+    // Half the samples lost: the newest one a command finds is often older than the 5 ms link.
+    let lossy =
+        Links { samples: Impairment::new(0.005, 0.0, 0.5).unwrap(), commands: Impairment::NONE, seed: 3 };
+    let budget = default_budget(1e-3, 1e-3, &lossy).unwrap();
+    let control = ControlSettings::new(1e-3, 1e-3, Controller::Robust(budget), lossy).unwrap();
+    let report = controlled(crossing_intruder(), RunSettings::new(0.5, 1e-3).unwrap(), control).report;
+    let section = report.control.as_ref().unwrap();
+    assert!(section.observed.max_sample_age > budget.latency(), "{:?}", section.observed);
+    assert!(!section.budget.as_ref().unwrap().held);
+    assert!(report.to_string().contains("the run BROKE it: no guarantee"), "{report}");
 }

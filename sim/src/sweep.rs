@@ -77,6 +77,8 @@ pub struct SweepRow {
     pub min_h_defender: Option<String>,
     /// The largest sample age behind a command when it took effect, s.
     pub max_sample_age: f64,
+    /// For the robust law: whether the run kept to its budget (loss can break it).
+    pub budget_held: Option<bool>,
 }
 
 /// Everything a sweep produced.
@@ -204,6 +206,7 @@ impl SweepRow {
             min_h: least.map(|d| d.min_h),
             min_h_defender: least.map(|d| d.defender.clone()),
             max_sample_age: report.control.as_ref().map_or(0.0, |c| c.observed.max_sample_age),
+            budget_held: report.control.as_ref().and_then(|c| c.budget.as_ref()).map(|b| b.held),
         }
     }
 
@@ -219,6 +222,7 @@ impl SweepRow {
             min_h: None,
             min_h_defender: None,
             max_sample_age: 0.0,
+            budget_held: None,
         }
     }
 }
@@ -230,11 +234,12 @@ fn ms(seconds: f64) -> String {
 /// `crossings missed min_h(ms)` of one run, or why it was not run.
 fn cells(row: Option<&SweepRow>) -> String {
     match row {
-        None => format!("{:>28}", "-"),
-        Some(r) if r.refused.is_some() => format!("{:>28}", "over budget"),
+        None => format!("{:>28} ", "-"),
+        Some(r) if r.refused.is_some() => format!("{:>28} ", "over budget"),
         Some(r) => {
             let min_h = r.min_h.map_or_else(|| "-".to_string(), ms);
-            format!("{:>9} {:>7} {:>10}", r.crossings, r.missed, min_h)
+            let broken = if r.budget_held == Some(false) { "!" } else { " " };
+            format!("{:>9} {:>7} {:>10}{broken}", r.crossings, r.missed, min_h)
         }
     }
 }
@@ -264,10 +269,10 @@ impl fmt::Display for SweepReport {
             }
         }
         writeln!(f)?;
-        writeln!(f, "{:>10} {:>12} | {:^28} | {:^28}", "", "", "nominal law", "robust law")?;
+        writeln!(f, "{:>10} {:>12} | {:^28}  | {:^28}", "", "", "nominal law", "robust law")?;
         writeln!(
             f,
-            "{:>10} {:>12} | {:>9} {:>7} {:>10} | {:>9} {:>7} {:>10}",
+            "{:>10} {:>12} | {:>9} {:>7} {:>10}  | {:>9} {:>7} {:>10}",
             "period ms", "latency ms", "crossings", "missed", "min h ms", "crossings", "missed", "min h ms"
         )?;
         for pair in self.rows.chunks(2) {
@@ -280,6 +285,9 @@ impl fmt::Display for SweepReport {
                 cells(find(Law::Nominal)),
                 cells(find(Law::Robust))
             )?;
+        }
+        if self.rows.iter().any(|r| r.budget_held == Some(false)) {
+            writeln!(f, "! the run broke the robust law's budget (loss): no guarantee there")?;
         }
         Ok(())
     }

@@ -137,7 +137,9 @@ impl Agents {
         };
         let links = &control.links;
         let budget = match control.controller {
-            Controller::Robust(budget) => Some(BudgetReport::new(&budget, &self.robust_laws(plan))),
+            Controller::Robust(budget) => {
+                Some(BudgetReport::new(&budget, &self.robust_laws(plan), &observed))
+            }
             Controller::Nominal => None,
         };
         ControlReport {

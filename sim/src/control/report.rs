@@ -69,16 +69,25 @@ pub struct BudgetReport {
     pub slack: f64,
     /// The defender with that least slack.
     pub bottleneck: String,
+    /// Whether the run kept to the budget: every sample age and hold it observed within
+    /// `τ` and `Δt` (loss, or command jitter above the period, can break it). The guarantee
+    /// holds only if it did.
+    pub held: bool,
 }
 
+/// Slack (s) when comparing what a run observed with its budget.
+const OBSERVED_SLACK: f64 = 1e-9;
+
 impl BudgetReport {
-    pub fn new(budget: &Budget, laws: &[(&str, RobustGuardLaw)]) -> Self {
+    pub fn new(budget: &Budget, laws: &[(&str, RobustGuardLaw)], observed: &Observed) -> Self {
         let (slack, bottleneck) = laws
             .iter()
             .map(|(id, law)| (law.slack(), id.to_string()))
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap_or((f64::INFINITY, String::new()));
-        Self { latency: budget.latency(), period: budget.period(), slack, bottleneck }
+        let held = observed.max_sample_age <= budget.latency() + OBSERVED_SLACK
+            && observed.max_hold <= budget.period() + OBSERVED_SLACK;
+        Self { latency: budget.latency(), period: budget.period(), slack, bottleneck, held }
     }
 }
 
@@ -126,11 +135,12 @@ impl fmt::Display for ControlReport {
         if let Some(b) = &self.budget {
             writeln!(
                 f,
-                "robust budget:      latency {}, period {}, slack {} (bottleneck {})",
+                "robust budget:      latency {}, period {}, slack {} (bottleneck {}); {}",
                 ms(b.latency),
                 ms(b.period),
                 ms(b.slack),
-                b.bottleneck
+                b.bottleneck,
+                if b.held { "the run kept to it" } else { "the run BROKE it: no guarantee" }
             )?;
         }
         writeln!(
