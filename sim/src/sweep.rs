@@ -269,7 +269,8 @@ impl fmt::Display for SweepReport {
             }
         }
         writeln!(f)?;
-        writeln!(f, "{:>10} {:>12} | {:^28}  | {:^28}", "", "", "nominal law", "robust law")?;
+        let laws = format!("{:>10} {:>12} | {:^28}  | {:^28}", "", "", "nominal law", "robust law");
+        writeln!(f, "{}", laws.trim_end())?;
         writeln!(
             f,
             "{:>10} {:>12} | {:>9} {:>7} {:>10}  | {:>9} {:>7} {:>10}",
@@ -277,14 +278,14 @@ impl fmt::Display for SweepReport {
         )?;
         for pair in self.rows.chunks(2) {
             let find = |law| pair.iter().find(|r| r.law == law);
-            writeln!(
-                f,
+            let line = format!(
                 "{:>10} {:>12} | {} | {}",
                 ms(pair[0].period),
                 ms(pair[0].latency),
                 cells(find(Law::Nominal)),
                 cells(find(Law::Robust))
-            )?;
+            );
+            writeln!(f, "{}", line.trim_end())?;
         }
         if self.rows.iter().any(|r| r.budget_held == Some(false)) {
             writeln!(f, "! the run broke the robust law's budget (loss): no guarantee there")?;

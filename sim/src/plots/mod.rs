@@ -146,7 +146,10 @@ mod tests {
         write_sweep(&path, &report).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.starts_with("<svg") && text.contains("missed crossings"), "{}", &text[..80]);
-        assert!(text.contains("τ_max = 22.429 ms") && text.contains("robust law, Δt = 1.000 ms"), "the legend");
+        assert!(
+            text.contains("τ_max = 22.429 ms") && text.contains("robust law, Δt = 1.000 ms"),
+            "the legend"
+        );
         std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
         report.rows.clear();
         assert!(matches!(write_sweep(&path, &report), Err(PlotError::EmptySweep)));
