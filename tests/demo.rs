@@ -45,7 +45,8 @@ fn wait_until(timeout: Duration, what: &str, mut done: impl FnMut() -> bool) {
 }
 
 fn start_demo(out: &std::path::Path, duration: &str) -> Proc {
-    let a = args(&["demo", "--duration", duration, "--dt", "0.001", "--out", &out.to_string_lossy(), "--json"]);
+    let a =
+        args(&["demo", "--duration", duration, "--dt", "0.001", "--out", &out.to_string_lossy(), "--json"]);
     Proc::spawn("demo", perimeter_bin(), &a)
 }
 
@@ -56,7 +57,8 @@ fn demo_runs_the_paper_scenario_and_leaves_no_process() {
     let endpoint = demo_endpoint(&mut demo, Duration::from_secs(30));
     let (code, stdout) = demo.wait_exit(Duration::from_secs(180));
     assert_eq!(code, Some(0), "the demo failed: {}", demo.stderr_tail());
-    let report: serde_json::Value = serde_json::from_str(&stdout).expect("the demo prints the report as JSON");
+    let report: serde_json::Value =
+        serde_json::from_str(&stdout).expect("the demo prints the report as JSON");
     assert_eq!(report["defenders"].as_array().map(Vec::len), Some(9));
     assert!(report["crossings"].as_u64().unwrap() > 0);
     assert_eq!(report["missed"], 0);
@@ -64,7 +66,9 @@ fn demo_runs_the_paper_scenario_and_leaves_no_process() {
         assert!(out.join(plot).metadata().is_ok_and(|m| m.len() > 0), "{plot} was not written");
     }
     let port = endpoint.rsplit(':').next().unwrap().to_string();
-    wait_until(Duration::from_secs(5), "the demo's children to be gone", || processes_with(&format!("127.0.0.1:{port}")).is_empty());
+    wait_until(Duration::from_secs(5), "the demo's children to be gone", || {
+        processes_with(&format!("127.0.0.1:{port}")).is_empty()
+    });
 }
 
 /// Starts a long demo and waits until its router, coordinator, nine agents and bridge run.

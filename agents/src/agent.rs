@@ -222,10 +222,13 @@ impl Agent {
             return Vec::new();
         }
         self.degraded = true;
-        let tick = self.intruder.as_ref().map_or(0, |s| s.tick);
-        // Time since the last sample, or since the agent started if none ever came.
-        let age = now - self.last_sample_at.unwrap_or(0.0);
-        self.command(tick, age.max(0.0)).into_iter().map(AgentAction::Command).collect()
+        // A stale-data command is tagged with the tick of the last sample, which nobody waits
+        // for any more (a lockstep bridge waits for the next one). Before the first sample there
+        // is no tick to tag it with, and nothing to answer: the agent is degraded but silent,
+        // and a driver holds the robot still.
+        let (Some(sample), Some(at)) = (&self.intruder, self.last_sample_at) else { return Vec::new() };
+        let tick = sample.tick;
+        self.command(tick, (now - at).max(0.0)).into_iter().map(AgentAction::Command).collect()
     }
 
     /// The command for the current state, if the agent holds a lease and knows its pose.

@@ -1,23 +1,41 @@
-//! The coordinator's state machine: roster events in, leases and plan announcements out.
+//! The coordinator's state machine: roster, poses and acknowledgements in; leases, plans and
+//! alarms out.
 //!
-//! The roster is what liveliness and announcements say: a defender is plannable once its
-//! liveliness token is alive and it has announced its speed and guard. Every change of the
-//! plannable set re-plans with the planner ([`crate::plan::plan_fleet`]): the scenario's
-//! explicit placements for the ids it names, automatic placement for the others. A lease is
-//! (re-)issued only to a defender whose grant changed; an unchanged grant keeps its epoch, so
-//! agents see no lease change when nothing changed.
+//! - **Roster.** A defender is in the roster while its liveliness token is alive and once it
+//!   has announced its speed and guard. Every change of the roster re-plans.
+//! - **Re-planning** ([`replan`]): before the fleet is deployed (no poses yet) the planner
+//!   places everyone, with the scenario's explicit placements for the ids it names. A deployed
+//!   defender keeps its side and stretch; when one is lost, its neighbours stretch over the gap
+//!   as far as their capacity allows; spares are placed on what is left.
+//! - **Safe switching.** A new lease is issued only when switching is safe now: the
+//!   defender's current position, with the current intruder position, is inside the new set
+//!   `C_i` (both barriers non-negative). Until then it keeps the old lease and the switch is
+//!   *pending*; pending switches are retried on every tick, pose and intruder update. An
+//!   unchanged stretch keeps its lease and epoch.
+//! - **Alarms** ([`coverage`]): what no live defender holds an accepted lease for, with the
+//!   run time it became so.
+//! - **Charge.** The machine acts only once in charge ([`CoordinatorEvent::TakeCharge`]),
+//!   after learning from the agents the leases in force; it then takes a term above every term
+//!   it saw, so its leases supersede the old coordinator's and an unchanged plan issues none.
+
+pub mod coverage;
+pub mod replan;
 
 use std::collections::BTreeMap;
 
-use barrier::{DefenderParams, Vec2};
+use barrier::{DefenderParams, GuardLaw, Segment, Vec2};
 use protocol::messages::{
-    Announce, DefenderStatus, Epoch, Grant, Lease, LeaseAck, LeaseSummary, PlanAnnouncement, PlannedStretch,
-    StatusReport, StretchMsg,
+    AgentState, Alarms, Announce, DefenderStatus, Epoch, Grant, Lease, LeaseAck, LeaseSummary,
+    PlanAnnouncement, PlannedStretch, StatusReport, StretchMsg,
 };
 use protocol::DefenderId;
 
-use crate::plan::{plan_fleet, Assignment, Plan};
+use crate::plan::{plan_fleet_with_control, Assignment, Plan};
 use crate::{DefenderSpec, Scenario};
+use replan::Holder;
+
+/// Run seconds after which an unanswered lease is sent again.
+pub const RESEND_AFTER: f64 = 0.5;
 
 /// What happens to the coordinator.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,8 +48,17 @@ pub enum CoordinatorEvent {
     Announce(Announce),
     /// A defender acknowledged (or refused) a lease.
     Ack(LeaseAck),
-    /// The latest intruder position, for initial positions of new plans.
+    /// What an agent says of itself (its answer to a state query): its parameters and the
+    /// lease it acts under.
+    AgentState(Box<AgentState>),
+    /// The latest intruder position.
     Intruder([f64; 2]),
+    /// A defender's latest position: it is deployed on its side.
+    Pose { defender: DefenderId, position: [f64; 2] },
+    /// This coordinator is now in charge, having learnt the agents' states.
+    TakeCharge,
+    /// The run clock, in seconds.
+    Tick { now: f64 },
 }
 
 /// What the coordinator asks the network layer to publish.
@@ -39,19 +66,36 @@ pub enum CoordinatorEvent {
 pub enum CoordinatorAction {
     Lease(Lease),
     Plan(PlanAnnouncement),
+    Alarms(Alarms),
+}
+
+/// A planned stretch: the lease terms and the law they make.
+#[derive(Debug, Clone, PartialEq)]
+struct Target {
+    grant: Grant,
+    law: GuardLaw,
 }
 
 /// One defender as the coordinator knows it.
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Member {
     alive: bool,
-    /// `(v_D, s)` from its announcement.
+    /// `(v_D, s)` from its announcement or its state.
     params: Option<(f64, f64)>,
-    /// The lease in force: the last one issued to it.
-    lease: Option<Lease>,
-    /// Whether the defender acknowledged (accepted) that lease.
-    acknowledged: bool,
-    /// The reason of its last refusal, if it refused.
+    /// The lease it acts under: the last one it accepted.
+    held: Option<Lease>,
+    /// A lease issued to it and not yet answered, and the run time it was (last) sent.
+    offered: Option<Lease>,
+    offered_at: f64,
+    /// What the current plan wants it to hold (`None`: nothing).
+    target: Option<Target>,
+    /// Whether the target waits for switching to be safe.
+    pending: bool,
+    /// Its latest position, once deployed.
+    position: Option<Vec2>,
+    /// Whether it stands on its side (a pose arrived, or it held a lease when this coordinator
+    /// took charge): it cannot be moved to another side.
+    deployed: bool,
     refusal: Option<String>,
 }
 
@@ -67,16 +111,33 @@ pub struct Coordinator {
     scenario: Scenario,
     term: u64,
     seq: u64,
+    in_charge: bool,
     members: BTreeMap<DefenderId, Member>,
     plan: Option<Plan>,
     intruder_at: Option<Vec2>,
+    alarms: coverage::Alarms,
+    now: f64,
+    /// Stretches of deployed defenders lost since the last plan: their neighbours may take
+    /// them over.
+    released: Vec<(usize, Segment)>,
 }
 
 impl Coordinator {
-    /// A coordinator for `scenario`, in charge under `term`.
-    pub fn new(scenario: Scenario, term: u64) -> Self {
+    /// A coordinator for `scenario`, not yet in charge.
+    pub fn new(scenario: Scenario) -> Self {
         let intruder_at = scenario.motion.as_ref().map(|m| m.initial_position());
-        Self { scenario, term, seq: 0, members: BTreeMap::new(), plan: None, intruder_at }
+        Self {
+            scenario,
+            term: 0,
+            seq: 0,
+            in_charge: false,
+            members: BTreeMap::new(),
+            plan: None,
+            intruder_at,
+            alarms: coverage::Alarms::default(),
+            now: 0.0,
+            released: Vec::new(),
+        }
     }
 
     /// The epoch of the latest plan.
@@ -84,146 +145,297 @@ impl Coordinator {
         Epoch { term: self.term, seq: self.seq }
     }
 
+    pub fn in_charge(&self) -> bool {
+        self.in_charge
+    }
+
     /// The current plan, if any.
     pub fn plan(&self) -> Option<&Plan> {
         self.plan.as_ref()
     }
 
-    /// Handles one event and returns what to publish.
+    /// Handles one event and returns what to publish (nothing until in charge).
     pub fn handle(&mut self, event: CoordinatorEvent) -> Vec<CoordinatorAction> {
-        match event {
-            CoordinatorEvent::AgentAlive(id) => {
-                let member = self.members.entry(id).or_default();
-                let was = member.plannable();
-                member.alive = true;
-                let now = member.plannable();
-                self.replan_if(was != now)
+        let replan = match event {
+            CoordinatorEvent::AgentAlive(id) => self.update_member(id, |m| m.alive = true),
+            CoordinatorEvent::AgentGone(id) => self.remove(&id),
+            CoordinatorEvent::Announce(a) if a.leaving => self.remove(&a.defender),
+            CoordinatorEvent::Announce(a) => {
+                let params = Some((a.max_speed, a.guard));
+                self.update_member(a.defender, |m| m.params = params)
             }
-            CoordinatorEvent::AgentGone(id) => {
-                let was = self.members.remove(&id).is_some_and(|m| m.plannable());
-                self.replan_if(was)
-            }
-            CoordinatorEvent::Announce(announce) => self.on_announce(announce),
+            CoordinatorEvent::AgentState(state) => self.learn(*state),
             CoordinatorEvent::Ack(ack) => {
                 self.on_ack(ack);
-                Vec::new()
+                false
             }
             CoordinatorEvent::Intruder(position) => {
                 self.intruder_at = Some(Vec2::from(position));
-                Vec::new()
+                false
             }
-        }
-    }
-
-    fn on_announce(&mut self, announce: Announce) -> Vec<CoordinatorAction> {
-        if announce.leaving {
-            let was = self.members.remove(&announce.defender).is_some_and(|m| m.plannable());
-            return self.replan_if(was);
-        }
-        let member = self.members.entry(announce.defender).or_default();
-        let params = Some((announce.max_speed, announce.guard));
-        if member.params == params {
+            CoordinatorEvent::Pose { defender, position } => {
+                if let Some(m) = self.members.get_mut(&defender) {
+                    m.position = Some(Vec2::from(position));
+                    m.deployed = true;
+                }
+                false
+            }
+            CoordinatorEvent::TakeCharge => self.take_charge(),
+            CoordinatorEvent::Tick { now } => {
+                self.now = now;
+                false
+            }
+        };
+        if !self.in_charge {
             return Vec::new();
         }
-        let was = member.plannable();
-        member.params = params;
-        let now = member.plannable();
-        self.replan_if(was || now)
+        let mut actions = if replan { self.replan() } else { Vec::new() };
+        actions.extend(self.resend_unanswered());
+        actions.extend(self.issue_safe_switches());
+        actions.extend(self.update_alarms());
+        actions
+    }
+
+    /// Applies `change` to the member `id` (creating it); whether its plannability changed.
+    fn update_member(&mut self, id: DefenderId, change: impl FnOnce(&mut Member)) -> bool {
+        let member = self.members.entry(id).or_default();
+        let before = (member.plannable(), member.params);
+        change(member);
+        before != (member.plannable(), member.params) && (before.0 || member.plannable())
+    }
+
+    /// Removes a lost or departed member, releasing its stretch; whether it counted in the
+    /// plan.
+    fn remove(&mut self, id: &DefenderId) -> bool {
+        let Some(member) = self.members.remove(id) else { return false };
+        if let Some(t) = member.target.as_ref().filter(|_| member.deployed) {
+            self.released.push((t.grant.side as usize, *t.law.segment()));
+        }
+        tracing::info!(defender = %id, "left the roster");
+        member.plannable()
+    }
+
+    /// An agent's own account: parameters, and the lease it holds when newer than ours.
+    fn learn(&mut self, state: AgentState) -> bool {
+        let member = self.members.entry(state.defender).or_default();
+        let before = (member.plannable(), member.params);
+        member.params = Some((state.max_speed, state.guard));
+        if let Some(lease) = state.lease {
+            if member.held.as_ref().is_none_or(|h| lease.epoch > h.epoch) {
+                member.deployed |= lease.grant.is_some() && !self.in_charge;
+                member.held = Some(lease);
+            }
+        }
+        before != (member.plannable(), member.params) && (before.0 || member.plannable())
     }
 
     fn on_ack(&mut self, ack: LeaseAck) {
         let Some(member) = self.members.get_mut(&ack.defender) else { return };
-        if member.lease.as_ref().is_some_and(|l| l.epoch == ack.epoch) {
-            member.acknowledged = ack.accepted;
+        if member.offered.as_ref().is_none_or(|l| l.epoch != ack.epoch) {
+            return;
+        }
+        let offered = member.offered.take();
+        if ack.accepted {
+            tracing::info!(defender = %ack.defender, epoch = %ack.epoch, "lease acknowledged");
+            member.held = offered;
+            member.refusal = None;
+        } else {
+            tracing::warn!(defender = %ack.defender, epoch = %ack.epoch, reason = ?ack.reason, "lease refused");
             member.refusal = ack.reason;
         }
     }
 
-    fn replan_if(&mut self, changed: bool) -> Vec<CoordinatorAction> {
-        if changed {
-            self.replan()
-        } else {
-            Vec::new()
+    /// Takes charge with a term above every term seen in the leases in force.
+    fn take_charge(&mut self) -> bool {
+        let seen =
+            self.members.values().filter_map(|m| m.held.as_ref()).map(|l| l.epoch.term).max().unwrap_or(0);
+        self.term = self.term.max(seen) + 1;
+        self.seq = 0;
+        self.in_charge = true;
+        for m in self.members.values_mut() {
+            m.target =
+                m.held.as_ref().and_then(|l| l.grant.clone()).and_then(|g| target_of(g, &self.scenario));
         }
+        tracing::info!(term = self.term, members = self.members.len(), "in charge");
+        self.members.values().any(Member::plannable)
     }
 
-    /// Plans for the plannable members and issues the leases that changed.
+    /// Plans for the plannable members and records each one's target.
     fn replan(&mut self) -> Vec<CoordinatorAction> {
-        let fleet = self.fleet();
-        let polygon = &self.scenario.polygon;
-        let limits = &self.scenario.limits;
-        let plan = match plan_fleet(polygon, limits, &fleet, self.intruder_at) {
+        let plan = match self.make_plan() {
             Ok(plan) => plan,
             Err(err) => {
-                // The scenario's placements do not fit the fleet that announced itself (for
-                // instance a robot with another speed): plan everything automatically.
-                tracing::warn!(error = %err, "explicit placements refused; planning automatically");
-                let auto: Vec<DefenderSpec> =
-                    fleet.into_iter().map(|d| DefenderSpec { placement: None, ..d }).collect();
-                match plan_fleet(polygon, limits, &auto, self.intruder_at) {
-                    Ok(plan) => plan,
-                    Err(err) => {
-                        tracing::error!(error = %err, "no plan can be made; keeping the leases in force");
-                        return Vec::new();
-                    }
-                }
+                tracing::error!(error = %err, "no plan can be made; keeping the leases in force");
+                return Vec::new();
             }
         };
         self.seq += 1;
-        let epoch = self.epoch();
-        let mut actions = Vec::new();
+        self.released.clear();
         for (id, member) in self.members.iter_mut().filter(|(_, m)| m.plannable()) {
-            let grant = plan.assignments.iter().find(|a| a.defender == id.as_str()).map(grant_of);
-            if member.lease.as_ref().map(|l| &l.grant) == Some(&grant) {
-                continue;
+            let target = plan
+                .assignments
+                .iter()
+                .find(|a| a.defender == id.as_str())
+                .map(|a| Target { grant: grant_of(a), law: a.law });
+            let unchanged = match (&member.target, &target) {
+                (Some(a), Some(b)) => same_terms(&a.grant, &b.grant),
+                (None, None) => true,
+                _ => false,
+            };
+            if !unchanged || member.held.is_none() && member.offered.is_none() {
+                member.target = target;
+                member.pending = true;
             }
-            let lease = Lease { defender: id.clone(), epoch, grant };
-            member.lease = Some(lease.clone());
-            member.acknowledged = false;
-            member.refusal = None;
-            actions.push(CoordinatorAction::Lease(lease));
         }
-        tracing::info!(%epoch, feasible = plan.feasible, leases = actions.len(), "re-planned");
-        actions.push(CoordinatorAction::Plan(announcement(epoch, &plan)));
+        tracing::info!(epoch = %self.epoch(), feasible = plan.feasible, uncovered = plan.uncovered.len(), "re-planned");
+        let announcement = announcement(self.epoch(), &plan);
         self.plan = Some(plan);
-        actions
+        vec![CoordinatorAction::Plan(announcement)]
     }
 
-    /// The plannable members as the planner's fleet: the scenario's defenders in file order
-    /// (with their placements), then the others by id.
-    fn fleet(&self) -> Vec<DefenderSpec> {
+    /// The plan for the current roster: deployed defenders stay on their sides.
+    fn make_plan(&self) -> Result<Plan, crate::PlanError> {
         let limits = &self.scenario.limits;
-        let spec = |id: &DefenderId, m: &Member| {
-            let (v_d, s) = m.params?;
-            match DefenderParams::new(v_d, s, limits) {
-                Ok(params) => Some(DefenderSpec { id: id.to_string(), params, placement: None }),
-                Err(err) => {
-                    tracing::warn!(defender = %id, error = %err, "announced parameters unusable; not planned");
-                    None
-                }
-            }
-        };
-        let mut fleet = Vec::new();
-        for named in &self.scenario.defenders {
-            let Some((id, member)) = self.members.iter().find(|(id, _)| id.as_str() == named.id) else {
-                continue;
-            };
-            if member.plannable() {
-                if let Some(d) = spec(id, member) {
-                    fleet.push(DefenderSpec { placement: named.placement, ..d });
-                }
-            }
+        let polygon = &self.scenario.polygon;
+        let roster = self.roster();
+        if !roster.iter().any(|(_, m, _)| m.deployed) {
+            let fleet = self.scenario_fleet(&roster);
+            return plan_fleet_with_control(polygon, limits, &fleet, self.intruder_at, self.scenario.control);
         }
-        for (id, member) in &self.members {
-            let named = self.scenario.defenders.iter().any(|d| d.id == id.as_str());
-            if !named && member.plannable() {
-                fleet.extend(spec(id, member));
-            }
-        }
+        let holders: Vec<Holder> = roster
+            .iter()
+            .map(|(id, m, params)| Holder {
+                id: id.to_string(),
+                params: *params,
+                stretch: m
+                    .target
+                    .as_ref()
+                    .filter(|_| m.deployed)
+                    .map(|t| (t.grant.side as usize, *t.law.segment())),
+                placement: self
+                    .scenario
+                    .defenders
+                    .iter()
+                    .find(|d| d.id == id.as_str())
+                    .and_then(|d| d.placement),
+            })
+            .collect();
+        replan::replan(polygon, limits, &holders, &self.released, self.intruder_at, self.scenario.control)
+    }
+
+    /// The plannable members with their validated parameters, in id order.
+    fn roster(&self) -> Vec<(&DefenderId, &Member, DefenderParams)> {
+        self.members
+            .iter()
+            .filter(|(_, m)| m.plannable())
+            .filter_map(|(id, m)| {
+                let (v_d, s) = m.params?;
+                match DefenderParams::new(v_d, s, &self.scenario.limits) {
+                    Ok(p) => Some((id, m, p)),
+                    Err(err) => {
+                        tracing::warn!(defender = %id, error = %err, "announced parameters unusable; not planned");
+                        None
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// The roster as the planner's fleet before deployment: the scenario's defenders in file
+    /// order with their placements, then the others by id.
+    fn scenario_fleet(&self, roster: &[(&DefenderId, &Member, DefenderParams)]) -> Vec<DefenderSpec> {
+        let named = |id: &DefenderId| self.scenario.defenders.iter().find(|d| d.id == id.as_str());
+        let mut fleet: Vec<DefenderSpec> = self
+            .scenario
+            .defenders
+            .iter()
+            .filter_map(|d| roster.iter().find(|(id, _, _)| id.as_str() == d.id))
+            .map(|(id, _, params)| DefenderSpec {
+                id: id.to_string(),
+                params: *params,
+                placement: named(id).and_then(|d| d.placement),
+            })
+            .collect();
+        fleet.extend(
+            roster.iter().filter(|(id, _, _)| named(id).is_none()).map(|(id, _, params)| DefenderSpec {
+                id: id.to_string(),
+                params: *params,
+                placement: None,
+            }),
+        );
         fleet
     }
 
-    /// The roster, leases and coverage as `perimeter status` shows them.
+    /// Sends again a lease that got no answer within [`RESEND_AFTER`] (it may have been lost
+    /// with the router); an agent that already holds it acknowledges it again.
+    fn resend_unanswered(&mut self) -> Vec<CoordinatorAction> {
+        let now = self.now;
+        self.members
+            .values_mut()
+            .filter(|m| m.alive && m.offered.is_some() && now - m.offered_at > RESEND_AFTER)
+            .filter_map(|m| {
+                m.offered_at = now;
+                m.offered.clone().map(CoordinatorAction::Lease)
+            })
+            .collect()
+    }
+
+    /// Issues every pending switch that is safe now.
+    fn issue_safe_switches(&mut self) -> Vec<CoordinatorAction> {
+        let epoch = self.epoch();
+        let intruder = self.intruder_at;
+        let mut actions = Vec::new();
+        for (id, member) in self.members.iter_mut().filter(|(_, m)| m.pending && m.plannable()) {
+            if member.offered.is_some() {
+                continue;
+            }
+            let grant = member.target.as_ref().map(|t| t.grant.clone());
+            let held_same = match (member.held.as_ref().map(|l| &l.grant), &grant) {
+                (Some(Some(a)), Some(b)) => same_terms(a, b),
+                (Some(None), None) => true,
+                _ => false,
+            };
+            if held_same {
+                member.pending = false;
+                continue;
+            }
+            if !switch_is_safe(member, intruder) {
+                continue;
+            }
+            let lease = Lease { defender: id.clone(), epoch, grant };
+            member.offered = Some(lease.clone());
+            member.offered_at = self.now;
+            member.pending = false;
+            actions.push(CoordinatorAction::Lease(lease));
+        }
+        actions
+    }
+
+    /// Recomputes the alarms; publishes them when they changed.
+    fn update_alarms(&mut self) -> Vec<CoordinatorAction> {
+        let held: Vec<(usize, Segment)> = self
+            .members
+            .values()
+            .filter(|m| m.alive)
+            .filter_map(|m| m.held.as_ref()?.grant.as_ref())
+            .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
+            .collect();
+        let gaps = coverage::uncovered(&self.scenario.polygon, &held);
+        if !self.alarms.update(gaps, self.now) {
+            return Vec::new();
+        }
+        let alarms = self.alarms.messages(&self.scenario.polygon);
+        for a in &alarms {
+            tracing::warn!(side = a.side, from = ?a.from, to = ?a.to, since = ?a.since, "alarm");
+        }
+        if alarms.is_empty() {
+            tracing::info!(now = self.now, "every stretch is covered");
+        }
+        vec![CoordinatorAction::Alarms(Alarms { epoch: self.epoch(), alarms })]
+    }
+
+    /// The roster, leases, pending switches, alarms and coverage as `perimeter status` shows
+    /// them.
     pub fn status(&self) -> StatusReport {
         let defenders = self
             .members
@@ -232,24 +444,57 @@ impl Coordinator {
                 defender: id.clone(),
                 alive: m.alive,
                 degraded: false,
-                lease: m.lease.as_ref().and_then(summary),
-                acknowledged: m.acknowledged,
+                lease: m.held.as_ref().and_then(summary),
+                acknowledged: m.held.is_some() && m.offered.is_none() && !m.pending,
                 h: None,
                 sample_age: None,
                 sample_age_max: None,
             })
             .collect();
-        let uncovered = self.plan.as_ref().map(uncovered_of).unwrap_or_default();
+        let pending = self
+            .members
+            .iter()
+            .filter(|(_, m)| m.pending || m.offered.is_some())
+            .filter_map(|(id, m)| {
+                let g = &m.target.as_ref()?.grant;
+                Some(PlannedStretch { defender: id.clone(), side: g.side, from: g.from, to: g.to })
+            })
+            .collect();
         StatusReport {
             term: self.term,
             seq: self.seq,
             defenders,
-            alarms: uncovered.clone(),
-            pending: Vec::new(),
-            uncovered,
+            alarms: self.alarms.messages(&self.scenario.polygon),
+            pending,
+            uncovered: self.plan.as_ref().map(uncovered_of).unwrap_or_default(),
             dropped: 0,
         }
     }
+}
+
+/// Whether `member` can switch to its target now: a revocation always can; a stretch only
+/// when its barriers are non-negative at the defender's position (its planned position if it
+/// is not deployed yet) and the intruder's.
+fn switch_is_safe(member: &Member, intruder: Option<Vec2>) -> bool {
+    let Some(target) = &member.target else { return true };
+    let Some(x_a) = intruder else { return true };
+    let position = member.position.filter(|_| member.deployed).or(target.grant.position.map(Vec2::from));
+    position.is_some_and(|x_d| target.law.barriers(&x_d, &x_a).in_safe_set())
+}
+
+/// The target a held grant describes, if it is valid for the scenario's intruder.
+fn target_of(grant: Grant, scenario: &Scenario) -> Option<Target> {
+    let limits = scenario.limits;
+    let params = DefenderParams::new(grant.max_speed, grant.guard, &limits).ok()?;
+    let segment = Segment::new(Vec2::from(grant.from), Vec2::from(grant.to));
+    let law = GuardLaw::new(segment, params, limits, Some(grant.gamma)).ok()?;
+    Some(Target { grant, law })
+}
+
+/// Whether two grants give the same stretch under the same law (the planned initial position
+/// does not matter to a defender already deployed).
+fn same_terms(a: &Grant, b: &Grant) -> bool {
+    Grant { position: None, ..a.clone() } == Grant { position: None, ..b.clone() }
 }
 
 /// The lease terms of one assignment.

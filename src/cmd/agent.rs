@@ -107,7 +107,9 @@ async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::R
         tokio::select! {
             Some(event) = events.recv() => {
                 for event in newest_samples_only(event, &mut events) {
+                    let was = agent.degraded();
                     execute(session, site, agent.handle(event)).await?;
+                    log_degradation(was, &agent);
                 }
             }
             Ok(query) = queries.recv_async() => {
@@ -118,7 +120,9 @@ async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::R
             }
             _ = tick.tick() => {
                 let now = started.elapsed().as_secs_f64();
+                let was = agent.degraded();
                 execute(session, site, agent.handle(AgentEvent::Tick { now })).await?;
+                log_degradation(was, &agent);
             }
             _ = &mut stop => break,
         }
@@ -158,7 +162,27 @@ fn newest_samples_only(
     kept
 }
 
+/// Logs the agent's passage into and out of degraded mode.
+fn log_degradation(was: bool, agent: &Agent) {
+    match (was, agent.degraded()) {
+        (false, true) => {
+            tracing::warn!(defender = %agent.id(), "degraded: intruder data is stale; holding the midpoint")
+        }
+        (true, false) => tracing::info!(defender = %agent.id(), "recovered: fresh intruder data"),
+        _ => {}
+    }
+}
+
+/// Publishes what the machine returned. A failed put (the router is gone, say) is logged and
+/// the agent carries on under the lease it holds: its state is its own.
 async fn execute(session: &Session, site: &Site, actions: Vec<AgentAction>) -> anyhow::Result<()> {
+    if let Err(err) = publish(session, site, actions).await {
+        tracing::warn!(error = %err, "cannot publish; carrying on");
+    }
+    Ok(())
+}
+
+async fn publish(session: &Session, site: &Site, actions: Vec<AgentAction>) -> anyhow::Result<()> {
     for action in actions {
         match action {
             AgentAction::Announce(a) => put(session, &keys::agent_announce(site, &a.defender), &a).await?,

@@ -1,19 +1,28 @@
 //! `perimeter coordinator`: the roster, the plan and the leases, as a service.
 //!
-//! It watches the agents' liveliness tokens and announcements, feeds its state machine
-//! ([`coordinator::service::Coordinator`]) and publishes the leases and plans it returns. It
+//! Several coordinators may run; the oldest one alive is in charge ([`leadership`]), the
+//! others wait. The one in charge learns the leases in force from the agents, takes a higher
+//! term, and then feeds its state machine ([`coordinator::service::Coordinator`]) with the
+//! agents' liveliness, announcements and acknowledgements, and the latest poses, intruder
+//! position and run clock; it publishes the leases, plans and alarms the machine returns. It
 //! serves the current plan, the leases in force and the status on queryables, so that a
 //! process that starts later (the sim bridge, `perimeter status`) learns them without waiting.
 
+mod leadership;
+
+use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context};
 use coordinator::service::{Coordinator, CoordinatorAction, CoordinatorEvent};
 use coordinator::Scenario;
-use protocol::messages::{Announce, IntruderSample, Lease, LeaseAck, PlanAnnouncement, StatusReport};
-use protocol::{encode, keys, DefenderId, Site};
+use protocol::messages::{
+    Announce, IntruderSample, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock, StatusReport,
+};
+use protocol::{encode, keys, CoordinatorName, DefenderId, Site};
 use zenoh::config::WhatAmI;
+use zenoh::pubsub::Subscriber;
 use zenoh::query::Query;
 use zenoh::Session;
 
@@ -25,8 +34,11 @@ use crate::Outcome;
 
 /// How long a status query waits for the agents' own state.
 const AGENT_QUERY_TIMEOUT: Duration = Duration::from_millis(300);
-/// How often the latest intruder position is handed to the planner.
-const INTRUDER_REFRESH: Duration = Duration::from_millis(100);
+/// How long a coordinator that takes charge waits for the agents to say what they hold.
+const LEARN_TIMEOUT: Duration = Duration::from_millis(500);
+/// How often the latest poses, intruder position and run clock are handed to the machine
+/// (and pending switches retried).
+const REFRESH: Duration = Duration::from_millis(20);
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -54,50 +66,36 @@ struct Published {
 }
 
 async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Result<()> {
+    let name = coordinator_name()?;
+    let _token = session
+        .liveliness()
+        .declare_token(keys::alive_coordinator(site, &name))
+        .await
+        .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
+    let stop = shutdown::signal();
+    tokio::pin!(stop);
+    tracing::info!(%site, coordinator = %name, "coordinator up; waiting to be in charge");
+    tokio::select! {
+        leader = leadership::wait_until_leader(session, site, &name) => leader?,
+        _ = &mut stop => return Ok(()),
+    }
+    tracing::info!(coordinator = %name, "leader: learning the leases in force");
     let (inbox, mut events) = Inbox::new(4096);
-    let latest_intruder: Arc<Mutex<Option<[f64; 2]>>> = Arc::default();
-    // An agent speaks only for itself: a message naming another defender than its key does
-    // is dropped.
-    let _announces = inbox
-        .subscribe(session, keys::agent_announces(site), |a: Announce, s| {
-            on_own_key(s, &a.defender).then_some(CoordinatorEvent::Announce(a))
-        })
-        .await?;
-    let _acks = inbox
-        .subscribe(session, keys::agent_acks(site), |a: LeaseAck, s| {
-            on_own_key(s, &a.defender).then_some(CoordinatorEvent::Ack(a))
-        })
-        .await?;
-    let store = latest_intruder.clone();
-    let _intruder = inbox
-        .subscribe(session, keys::intruder(site), move |s: IntruderSample, _| {
-            if let Ok(mut latest) = store.lock() {
-                *latest = Some(s.position);
-            }
-            None
-        })
-        .await?;
-    let _roster = inbox
-        .liveliness(session, keys::alive_agents(site), |alive, key| {
-            let id = keys::defender_of(key)?;
-            Some(if alive { CoordinatorEvent::AgentAlive(id) } else { CoordinatorEvent::AgentGone(id) })
-        })
-        .await?;
+    let latest = Arc::new(Mutex::new(Latest::default()));
+    let _subscriptions = subscribe(session, site, &inbox, &latest).await?;
     let plan_queries = queryable(session, keys::plan(site)).await?;
     let lease_queries = queryable(session, keys::leases(site)).await?;
     let status_queries = queryable(session, keys::status(site)).await?;
-    let _token = session
-        .liveliness()
-        .declare_token(keys::alive_coordinator(site, &coordinator_name()?))
-        .await
-        .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
-    let mut machine = Coordinator::new(scenario, 1);
+    let mut machine = Coordinator::new(scenario);
+    for state in query_states(session, &keys::agent_states(site), LEARN_TIMEOUT).await? {
+        machine.handle(CoordinatorEvent::AgentState(Box::new(state)));
+    }
     let published = Arc::new(Mutex::new(Published::default()));
-    tracing::info!(%site, epoch = %machine.epoch(), "coordinator up");
-    let mut refresh = tokio::time::interval(INTRUDER_REFRESH);
-    let mut last_intruder = None;
-    let stop = shutdown::signal();
-    tokio::pin!(stop);
+    let actions = machine.handle(CoordinatorEvent::TakeCharge);
+    execute(session, site, &machine, &published, actions).await?;
+    tracing::info!(epoch = %machine.epoch(), "in charge");
+    let started = Instant::now();
+    let mut refresh = tokio::time::interval(REFRESH);
     loop {
         tokio::select! {
             Some(event) = events.recv() => {
@@ -122,11 +120,12 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
                 }
             }
             _ = refresh.tick() => {
-                let now = latest_intruder.lock().ok().and_then(|l| *l);
-                if now.is_some() && now != last_intruder {
-                    last_intruder = now;
-                    machine.handle(CoordinatorEvent::Intruder(now.unwrap_or_default()));
+                let updates = latest.lock().map(|mut l| l.take(started)).unwrap_or_default();
+                let mut actions = Vec::new();
+                for event in updates {
+                    actions.extend(machine.handle(event));
                 }
+                execute(session, site, &machine, &published, actions).await?;
             }
             _ = &mut stop => break,
         }
@@ -135,35 +134,113 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
     Ok(())
 }
 
-fn coordinator_name() -> anyhow::Result<protocol::CoordinatorName> {
-    let name = format!("c{}", std::process::id());
-    protocol::CoordinatorName::new(name).context("coordinator name")
+/// What arrives too often to handle one by one (the intruder, the poses, the run clock): the
+/// latest of each, handed to the machine on every refresh.
+#[derive(Default)]
+struct Latest {
+    intruder: Option<[f64; 2]>,
+    poses: BTreeMap<DefenderId, [f64; 2]>,
+    clock: Option<f64>,
 }
 
-/// An agent's announcement may have been published before this coordinator subscribed; its
-/// state queryable says the same, so ask it once when its token appears.
+impl Latest {
+    /// The updates since the last call, and the run clock (the sim's, else the wall clock
+    /// since `started`).
+    fn take(&mut self, started: Instant) -> Vec<CoordinatorEvent> {
+        let mut events: Vec<CoordinatorEvent> = std::mem::take(&mut self.poses)
+            .into_iter()
+            .map(|(defender, position)| CoordinatorEvent::Pose { defender, position })
+            .collect();
+        events.extend(self.intruder.take().map(CoordinatorEvent::Intruder));
+        let now = self.clock.unwrap_or_else(|| started.elapsed().as_secs_f64());
+        events.push(CoordinatorEvent::Tick { now });
+        events
+    }
+}
+
+/// The coordinator's subscriptions; dropping them undeclares them.
+async fn subscribe(
+    session: &Session,
+    site: &Site,
+    inbox: &Inbox<CoordinatorEvent>,
+    latest: &Arc<Mutex<Latest>>,
+) -> anyhow::Result<Vec<Subscriber<()>>> {
+    // An agent speaks only for itself: a message naming another defender than its key does
+    // is dropped.
+    let announces = inbox
+        .subscribe(session, keys::agent_announces(site), |a: Announce, s| {
+            on_own_key(s, &a.defender).then_some(CoordinatorEvent::Announce(a))
+        })
+        .await?;
+    let acks = inbox
+        .subscribe(session, keys::agent_acks(site), |a: LeaseAck, s| {
+            on_own_key(s, &a.defender).then_some(CoordinatorEvent::Ack(a))
+        })
+        .await?;
+    let store = latest.clone();
+    let intruder = inbox
+        .subscribe(session, keys::intruder(site), move |s: IntruderSample, _| {
+            store.lock().map(|mut l| l.intruder = Some(s.position)).ok();
+            None
+        })
+        .await?;
+    let store = latest.clone();
+    let poses = inbox
+        .subscribe(session, keys::poses(site), move |p: Pose, s| {
+            if on_own_key(s, &p.defender) {
+                store.lock().map(|mut l| l.poses.insert(p.defender, p.position)).ok();
+            }
+            None
+        })
+        .await?;
+    let store = latest.clone();
+    let clock = inbox
+        .subscribe(session, keys::sim_clock(site), move |c: SimClock, _| {
+            store.lock().map(|mut l| l.clock = Some(c.time)).ok();
+            None
+        })
+        .await?;
+    let roster = inbox
+        .liveliness(session, keys::alive_agents(site), |alive, key| {
+            let id = keys::defender_of(key)?;
+            Some(if alive { CoordinatorEvent::AgentAlive(id) } else { CoordinatorEvent::AgentGone(id) })
+        })
+        .await?;
+    Ok(vec![announces, acks, intruder, poses, clock, roster])
+}
+
+/// `c{start time in ms}-{pid}`: names order coordinators by age, so the oldest one alive
+/// leads and a newcomer never takes charge from it (on hosts with synchronised clocks).
+fn coordinator_name() -> anyhow::Result<CoordinatorName> {
+    let ms = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis())
+        .unwrap_or(0);
+    CoordinatorName::new(format!("c{ms:014}-{}", std::process::id())).context("coordinator name")
+}
+
+/// An agent's announcement may have been published before this coordinator subscribed (or
+/// lost while the router restarted); its state queryable says the same and more (the lease it
+/// holds), so ask it once when its token appears.
 fn learn_parameters(session: &Session, site: &Site, id: &DefenderId, inbox: &Inbox<CoordinatorEvent>) {
     let (session, key, inbox, id) = (session.clone(), keys::agent_state(site, id), inbox.clone(), id.clone());
     tokio::spawn(async move {
         match query_states(&session, &key, AGENT_QUERY_TIMEOUT).await {
             Ok(states) => {
-                for s in states.into_iter().filter(|s| s.defender == id) {
-                    let (max_speed, guard) = (s.max_speed, s.guard);
-                    inbox.push(CoordinatorEvent::Announce(Announce {
-                        defender: id.clone(),
-                        max_speed,
-                        guard,
-                        leaving: false,
-                    }));
+                for state in states.into_iter().filter(|s| s.defender == id) {
+                    inbox.push(CoordinatorEvent::AgentState(Box::new(state)));
                 }
             }
             Err(err) => {
-                tracing::warn!(defender = %id, error = %err, "cannot ask an agent for its parameters")
+                tracing::warn!(defender = %id, error = %err, "cannot ask an agent for its state")
             }
         }
     });
 }
 
+/// Publishes what the machine returned and refreshes what the queryables serve. A failed put
+/// (the router is gone, say) is logged; the machine's state stands, and an unacknowledged
+/// lease is offered again when its defender comes back.
 async fn execute(
     session: &Session,
     site: &Site,
@@ -172,19 +249,22 @@ async fn execute(
     actions: Vec<CoordinatorAction>,
 ) -> anyhow::Result<()> {
     for action in actions {
-        match action {
-            CoordinatorAction::Lease(lease) => {
-                put(session, &keys::lease(site, &lease.defender), &lease).await?;
-                if let Ok(mut p) = published.lock() {
+        let sent = match &action {
+            CoordinatorAction::Lease(lease) => put(session, &keys::lease(site, &lease.defender), lease).await,
+            CoordinatorAction::Plan(plan) => put(session, &keys::plan(site), plan).await,
+            CoordinatorAction::Alarms(alarms) => put(session, &keys::alarms(site), alarms).await,
+        };
+        if let Err(err) = sent {
+            tracing::warn!(error = %err, "cannot publish");
+        }
+        if let Ok(mut p) = published.lock() {
+            match action {
+                CoordinatorAction::Lease(lease) => {
                     p.leases.retain(|l| l.defender != lease.defender);
                     p.leases.push(lease);
                 }
-            }
-            CoordinatorAction::Plan(plan) => {
-                put(session, &keys::plan(site), &plan).await?;
-                if let Ok(mut p) = published.lock() {
-                    p.plan = Some(plan);
-                }
+                CoordinatorAction::Plan(plan) => p.plan = Some(plan),
+                CoordinatorAction::Alarms(_) => {}
             }
         }
     }
@@ -221,6 +301,7 @@ async fn answer_status(session: &Session, site: &Site, query: Query, mut status:
             d.degraded = s.degraded;
             d.h = s.h;
             d.sample_age = Some(s.sample_age_p50);
+            d.sample_age_max = Some(s.sample_age_max);
         }
     }
     status.dropped = dropped;

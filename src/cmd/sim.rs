@@ -8,6 +8,7 @@
 //! robots' drivers take its place; the agents cannot tell the difference.
 
 mod ready;
+mod roster;
 mod stepping;
 
 use std::path::PathBuf;
@@ -44,9 +45,18 @@ pub struct Args {
     /// paper fleet's latency budget (see docs/robust-control.md); 1 ms saturates them.
     #[arg(long, default_value_t = 0.002)]
     pub period: f64,
+    /// Lockstep: the least wall time per tick, s (none: as fast as the fleet answers). With it
+    /// a lockstep run keeps to the wall clock (when the fleet keeps up), so that faults can be
+    /// injected at chosen moments while every tick still waits for every command.
+    #[arg(long)]
+    pub pace: Option<f64>,
     /// Lockstep: how long to wait for the commands of one tick before holding the last ones.
     #[arg(long, default_value_t = 2.0)]
     pub tick_timeout: f64,
+    /// Real time: a defender whose last command is older than this is stopped (u = 0), as a
+    /// robot's driver would when its controller goes silent, s.
+    #[arg(long, default_value_t = 0.25)]
+    pub command_timeout: f64,
     /// How long to wait for the coordinator's plan and the agents' leases before starting.
     #[arg(long, default_value_t = 60.0)]
     pub ready_timeout: f64,
@@ -65,6 +75,8 @@ pub struct Timing {
     pub settings: RunSettings,
     pub period: f64,
     pub tick_timeout: Duration,
+    pub command_timeout: Duration,
+    pub pace: Option<Duration>,
 }
 
 impl Args {
@@ -76,15 +88,25 @@ impl Args {
             ("--period", self.period),
             ("--tick-timeout", self.tick_timeout),
             ("--ready-timeout", self.ready_timeout),
+            ("--command-timeout", self.command_timeout),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 bail!("{flag} must be a positive number of seconds, got {value}");
             }
         }
+        if let Some(pace) = self.pace.filter(|p| !(p.is_finite() && *p > 0.0)) {
+            bail!("--pace must be a positive number of seconds, got {pace}");
+        }
         if self.period < dt {
             bail!("--period {} is shorter than the integration step dt = {dt}", self.period);
         }
-        Ok(Timing { settings, period: self.period, tick_timeout: Duration::from_secs_f64(self.tick_timeout) })
+        Ok(Timing {
+            settings,
+            period: self.period,
+            tick_timeout: Duration::from_secs_f64(self.tick_timeout),
+            command_timeout: Duration::from_secs_f64(self.command_timeout),
+            pace: self.pace.map(Duration::from_secs_f64),
+        })
     }
 }
 
@@ -102,7 +124,7 @@ pub async fn run(args: Args) -> anyhow::Result<Outcome> {
         .await
         .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
     let expected: Vec<String> = scenario.defenders.iter().map(|d| d.id.clone()).collect();
-    let plan = ready::wait_for_leases(
+    let start = ready::wait_for_leases(
         &session,
         &site,
         &scenario,
@@ -110,8 +132,9 @@ pub async fn run(args: Args) -> anyhow::Result<Outcome> {
         Duration::from_secs_f64(args.ready_timeout),
     )
     .await?;
+    let plan = start.plan.clone();
     tracing::info!(defenders = plan.assignments.len(), lockstep = args.lockstep, "starting the run");
-    let bridge = stepping::Bridge::new(&session, &site, &scenario.polygon, &plan, intruder, &timing).await?;
+    let bridge = stepping::Bridge::new(&session, &site, &scenario.polygon, start, intruder, &timing).await?;
     let outcome = if args.lockstep { bridge.lockstep().await? } else { bridge.realtime().await? };
     let mut value = serde_json::to_value(&outcome.report).context("serializing the report")?;
     if let Some(map) = value.as_object_mut() {

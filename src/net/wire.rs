@@ -1,6 +1,8 @@
 //! Sending: every message goes out through the protocol's one `encode`, as an express
-//! (unbatched) put that blocks rather than drops under congestion, because a lost lease,
-//! acknowledgement or command would stall the loop it belongs to.
+//! (unbatched) put. Messages whose loss would stall their loop (leases, acknowledgements,
+//! commands, plans) block rather than drop under congestion ([`put`]); streams where only the
+//! newest matters (intruder samples, poses, the run clock) drop ([`put_latest`]), so that one
+//! hung subscriber cannot hold the router's queue, and every other subscriber, behind it.
 
 use anyhow::anyhow;
 use protocol::{encode, Message};
@@ -9,12 +11,27 @@ use zenoh::Session;
 
 use super::session::one_line;
 
-/// Publishes `msg` on `key`.
+/// Publishes `msg` on `key`, blocking under congestion.
 pub async fn put<M: Message>(session: &Session, key: &str, msg: &M) -> anyhow::Result<()> {
+    put_with(session, key, msg, CongestionControl::Block).await
+}
+
+/// Publishes `msg` on `key`, dropping it under congestion: for streams where the next sample
+/// supersedes this one.
+pub async fn put_latest<M: Message>(session: &Session, key: &str, msg: &M) -> anyhow::Result<()> {
+    put_with(session, key, msg, CongestionControl::Drop).await
+}
+
+async fn put_with<M: Message>(
+    session: &Session,
+    key: &str,
+    msg: &M,
+    cc: CongestionControl,
+) -> anyhow::Result<()> {
     session
         .put(key, encode(msg))
         .express(true)
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(cc)
         .await
         .map_err(|err| anyhow!("cannot publish on {key}: {}", one_line(&err.to_string())))
 }

@@ -161,6 +161,11 @@ impl Proc {
         assert!(status.success(), "kill -{signal} {} failed", self.child.id());
     }
 
+    /// Everything the process wrote on stderr so far.
+    pub fn stderr_text(&self) -> String {
+        std::fs::read_to_string(&self.stderr_path).unwrap_or_default()
+    }
+
     pub fn stderr_tail(&self) -> String {
         let mut text = String::new();
         if let Ok(mut f) = std::fs::File::open(&self.stderr_path) {

@@ -159,3 +159,12 @@ fn state_reports_lease_barriers_and_ages() {
     assert!(s.h.is_some() && !s.degraded);
     assert_eq!((s.sample_age_p50, s.sample_age_max, s.dropped), (0.002, 0.002, 4));
 }
+
+#[test]
+fn before_the_first_sample_the_agent_is_degraded_but_silent() {
+    let mut a = leased();
+    assert!(a.handle(AgentEvent::Tick { now: 5.0 }).is_empty(), "no sample yet: no tick to answer");
+    assert!(a.degraded());
+    let c = one(commands(a.handle(intruder(0, [3.0, 5.0], 5.1))));
+    assert!(!c.degraded && !a.degraded(), "the first sample is answered normally");
+}

@@ -3,7 +3,8 @@
 use super::*;
 use protocol::messages::Epoch;
 
-/// A 6 x 6 square; d1 has an explicit placement on the bottom side, d2 and d3 are free.
+/// A 6 x 6 square; d1 has an explicit placement on the bottom side; d2, d3 and spares are
+/// placed by the planner. Defenders with v_D = 5.5, s = 0.5 have l* = 2.2198.
 const SCENARIO: &str = r#"
 [intruder]
 max_speed = 10.0
@@ -27,19 +28,30 @@ fn id(name: &str) -> DefenderId {
     DefenderId::new(name).expect("valid id")
 }
 
-fn coordinator() -> Coordinator {
-    Coordinator::new(Scenario::parse(SCENARIO, "test").expect("valid scenario"), 1)
+fn in_charge() -> Coordinator {
+    let mut c = Coordinator::new(Scenario::parse(SCENARIO, "test").expect("valid scenario"));
+    assert!(c.handle(CoordinatorEvent::TakeCharge).iter().all(|a| !matches!(a, CoordinatorAction::Lease(_))));
+    c
 }
 
 fn announce(name: &str, v_d: f64) -> CoordinatorEvent {
     CoordinatorEvent::Announce(Announce { defender: id(name), max_speed: v_d, guard: 0.5, leaving: false })
 }
 
-fn leases(actions: &[CoordinatorAction]) -> Vec<&Lease> {
+fn ack(lease: &Lease) -> CoordinatorEvent {
+    CoordinatorEvent::Ack(LeaseAck {
+        defender: lease.defender.clone(),
+        epoch: lease.epoch,
+        accepted: true,
+        reason: None,
+    })
+}
+
+fn leases(actions: &[CoordinatorAction]) -> Vec<Lease> {
     actions
         .iter()
         .filter_map(|a| match a {
-            CoordinatorAction::Lease(l) => Some(l),
+            CoordinatorAction::Lease(l) => Some(l.clone()),
             _ => None,
         })
         .collect()
@@ -55,107 +67,227 @@ fn plans(actions: &[CoordinatorAction]) -> Vec<&PlanAnnouncement> {
         .collect()
 }
 
-/// d1 alive and announced: one plan, one lease.
-fn with_d1() -> (Coordinator, Lease) {
-    let mut c = coordinator();
-    assert!(c.handle(CoordinatorEvent::AgentAlive(id("d1"))).is_empty(), "alive but not announced: nothing");
-    let actions = c.handle(announce("d1", 10.0));
-    let lease = leases(&actions)[0].clone();
-    (c, lease)
+fn alarms(actions: &[CoordinatorAction]) -> Option<&Alarms> {
+    actions.iter().find_map(|a| match a {
+        CoordinatorAction::Alarms(al) => Some(al),
+        _ => None,
+    })
+}
+
+/// Joins `name` (alive + announced) and accepts the lease it is given.
+fn join(c: &mut Coordinator, name: &str, v_d: f64) -> Lease {
+    c.handle(CoordinatorEvent::AgentAlive(id(name)));
+    let actions = c.handle(announce(name, v_d));
+    let lease =
+        leases(&actions).into_iter().find(|l| l.defender == id(name)).expect("a lease for the new defender");
+    c.handle(ack(&lease));
+    lease
+}
+
+fn status_of(c: &Coordinator, name: &str) -> DefenderStatus {
+    c.status().defenders.into_iter().find(|d| d.defender == id(name)).expect("in the roster")
 }
 
 #[test]
-fn a_defender_is_planned_once_alive_and_announced() {
-    let (c, lease) = with_d1();
-    assert_eq!(lease.epoch, Epoch { term: 1, seq: 1 });
-    let grant = lease.grant.expect("d1 gets a stretch");
-    assert_eq!((grant.from, grant.to), ([0.0, 0.0], [6.0, 0.0]), "the scenario's placement");
+fn nothing_is_published_before_taking_charge() {
+    let mut c = Coordinator::new(Scenario::parse(SCENARIO, "test").unwrap());
+    assert!(c.handle(CoordinatorEvent::AgentAlive(id("d1"))).is_empty());
+    assert!(c.handle(announce("d1", 10.0)).is_empty());
+    assert!(!c.in_charge());
+    let actions = c.handle(CoordinatorEvent::TakeCharge);
+    assert_eq!(leases(&actions).len(), 1, "in charge, it plans the roster it learnt");
     assert_eq!(c.epoch(), Epoch { term: 1, seq: 1 });
 }
 
 #[test]
-fn an_announcement_before_liveliness_waits_for_the_token() {
-    let mut c = coordinator();
-    assert!(c.handle(announce("d1", 10.0)).is_empty());
-    let actions = c.handle(CoordinatorEvent::AgentAlive(id("d1")));
-    assert_eq!(leases(&actions).len(), 1);
+fn a_defender_is_planned_once_alive_and_announced() {
+    let mut c = in_charge();
+    assert!(leases(&c.handle(CoordinatorEvent::AgentAlive(id("d1")))).is_empty(), "alive but not announced");
+    let actions = c.handle(announce("d1", 10.0));
+    let lease = &leases(&actions)[0];
+    assert_eq!(lease.epoch, Epoch { term: 1, seq: 1 });
+    let grant = lease.grant.as_ref().expect("d1 gets a stretch");
+    assert_eq!((grant.from, grant.to), ([0.0, 0.0], [6.0, 0.0]), "the scenario's placement");
     assert_eq!(plans(&actions).len(), 1);
 }
 
 #[test]
-fn a_repeated_announcement_changes_nothing() {
-    let (mut c, _) = with_d1();
-    assert!(c.handle(announce("d1", 10.0)).is_empty());
-    assert!(c.handle(CoordinatorEvent::AgentAlive(id("d1"))).is_empty());
+fn an_announcement_before_liveliness_waits_for_the_token() {
+    let mut c = in_charge();
+    assert!(leases(&c.handle(announce("d1", 10.0))).is_empty());
+    assert_eq!(leases(&c.handle(CoordinatorEvent::AgentAlive(id("d1")))).len(), 1);
 }
 
 #[test]
-fn a_new_defender_replans_and_only_changed_grants_are_reissued() {
-    let (mut c, first) = with_d1();
+fn a_repeated_announcement_changes_nothing() {
+    let mut c = in_charge();
+    join(&mut c, "d1", 10.0);
+    assert!(leases(&c.handle(announce("d1", 10.0))).is_empty());
+    assert!(leases(&c.handle(CoordinatorEvent::AgentAlive(id("d1")))).is_empty());
+}
+
+#[test]
+fn only_an_ack_of_the_lease_offered_counts() {
+    let mut c = in_charge();
+    c.handle(CoordinatorEvent::AgentAlive(id("d1")));
+    let lease = leases(&c.handle(announce("d1", 10.0)))[0].clone();
+    let other =
+        LeaseAck { defender: id("d1"), epoch: Epoch { term: 0, seq: 9 }, accepted: true, reason: None };
+    c.handle(CoordinatorEvent::Ack(other));
+    assert!(!status_of(&c, "d1").acknowledged, "an ack of another epoch");
+    let refusal =
+        LeaseAck { defender: id("d1"), epoch: lease.epoch, accepted: false, reason: Some("no".into()) };
+    c.handle(CoordinatorEvent::Ack(refusal));
+    assert!(!status_of(&c, "d1").acknowledged, "a refusal");
+    assert!(status_of(&c, "d1").lease.is_none());
+}
+
+#[test]
+fn an_accepted_lease_clears_the_alarms_it_covers() {
+    let mut c = in_charge();
+    c.handle(CoordinatorEvent::Tick { now: 0.5 });
+    c.handle(CoordinatorEvent::AgentAlive(id("d1")));
+    let lease = leases(&c.handle(announce("d1", 10.0)))[0].clone();
+    assert_eq!(c.status().alarms.len(), 4, "nothing is held yet: every side is alarmed");
+    let actions = c.handle(ack(&lease));
+    let published = alarms(&actions).expect("the alarms changed");
+    assert_eq!(published.alarms.len(), 3, "the bottom side is held now");
+    assert!(
+        published.alarms.iter().all(|a| a.side != 0 && a.since == Some(0.0)),
+        "alarmed since taking charge"
+    );
+    assert!(status_of(&c, "d1").acknowledged);
+}
+
+#[test]
+fn an_unchanged_stretch_keeps_its_lease_when_others_join() {
+    let mut c = in_charge();
+    let first = join(&mut c, "d1", 10.0);
     c.handle(CoordinatorEvent::AgentAlive(id("d2")));
     let actions = c.handle(announce("d2", 10.0));
+    assert!(leases(&actions).iter().all(|l| l.defender == id("d2")), "d1's stretch did not change");
+    assert_eq!(plans(&actions)[0].epoch, Epoch { term: 1, seq: 2 });
+    assert_eq!(status_of(&c, "d1").lease.map(|l| l.epoch), Some(first.epoch));
+}
+
+/// Three slow defenders on the bottom side, deployed (poses known), intruder far away.
+fn deployed_trio() -> (Coordinator, Vec<Lease>) {
+    let text = SCENARIO.replace("segment = [[0.0, 0.0], [6.0, 0.0]]\n", "")
+        + "\n[[defender]]\nid = \"a\"\nmax_speed = 5.5\nguard = 0.5\nsegment = [[0.0, 0.0], [1.5, 0.0]]\n"
+        + "\n[[defender]]\nid = \"b\"\nmax_speed = 5.5\nguard = 0.5\nsegment = [[1.5, 0.0], [2.5, 0.0]]\n"
+        + "\n[[defender]]\nid = \"c\"\nmax_speed = 5.5\nguard = 0.5\nsegment = [[2.5, 0.0], [4.0, 0.0]]\n";
+    let mut c = Coordinator::new(Scenario::parse(&text, "test").unwrap());
+    c.handle(CoordinatorEvent::TakeCharge);
+    let held: Vec<Lease> = [("a", 0.75), ("b", 2.0), ("c", 3.25)]
+        .iter()
+        .map(|(name, x)| {
+            let lease = join(&mut c, name, 5.5);
+            c.handle(CoordinatorEvent::Pose { defender: id(name), position: [*x, 0.0] });
+            lease
+        })
+        .collect();
+    (c, held)
+}
+
+#[test]
+fn a_lost_defender_is_taken_over_by_its_neighbours_as_far_as_they_can() {
+    let (mut c, _) = deployed_trio();
+    c.handle(CoordinatorEvent::Tick { now: 3.0 });
+    let actions = c.handle(CoordinatorEvent::AgentGone(id("b")));
     let issued = leases(&actions);
+    let a = issued.iter().find(|l| l.defender == id("a")).expect("a stretches right");
+    let cc = issued.iter().find(|l| l.defender == id("c")).expect("c stretches left");
+    let (a_to, c_from) = (a.grant.as_ref().unwrap().to[0], cc.grant.as_ref().unwrap().from[0]);
     assert!(
-        issued.iter().all(|l| l.defender == id("d2")),
-        "d1's explicit stretch did not change: {issued:?}"
+        (a_to - 2.0).abs() < 1e-12 && c_from == a_to,
+        "equal capacities meet in the middle of b's stretch: {a_to} {c_from}"
     );
-    assert_eq!(issued[0].epoch, Epoch { term: 1, seq: 2 });
-    let plan = plans(&actions)[0];
-    assert_eq!(plan.epoch, Epoch { term: 1, seq: 2 });
-    assert!(plan.assignments.iter().any(|a| a.defender == id("d1")));
-    assert_eq!(
-        c.status()
-            .defenders
-            .iter()
-            .find(|d| d.defender == id("d1"))
-            .and_then(|d| d.lease.clone())
-            .map(|l| l.epoch),
-        Some(first.epoch)
+    assert_eq!(a.epoch, Epoch { term: 1, seq: 4 }, "three joins, one loss");
+    // Until they accept, b's old stretch is alarmed (nobody holds it), since the loss.
+    let alarm = c.status().alarms.into_iter().find(|s| s.side == 0).expect("b's stretch is alarmed");
+    assert_eq!((alarm.from[0], alarm.to[0], alarm.since), (1.5, 2.5, Some(3.0)));
+    c.handle(ack(a));
+    let actions = c.handle(ack(cc));
+    let cleared = alarms(&actions).expect("the alarms changed");
+    assert!(
+        cleared.alarms.iter().all(|s| s.side != 0 || s.from[0] >= 4.0),
+        "side 0 is covered up to c's end"
     );
 }
 
 #[test]
-fn a_lost_defender_is_removed_and_the_plan_redone() {
-    let (mut c, _) = with_d1();
-    c.handle(CoordinatorEvent::AgentAlive(id("d2")));
-    c.handle(announce("d2", 10.0));
-    let actions = c.handle(CoordinatorEvent::AgentGone(id("d2")));
-    let plan = plans(&actions)[0];
-    assert_eq!(plan.epoch.seq, 3);
-    assert!(!plan.assignments.iter().any(|a| a.defender == id("d2")));
-    assert!(c.status().defenders.iter().all(|d| d.defender != id("d2")));
-    assert!(c.handle(CoordinatorEvent::AgentGone(id("d2"))).is_empty(), "already gone");
+fn a_switch_waits_until_it_is_safe_and_is_reported_pending() {
+    let (mut c, _) = deployed_trio();
+    // The intruder sits at a's new right end: a at x = 0 cannot be inside its stretched set.
+    c.handle(CoordinatorEvent::Pose { defender: id("a"), position: [0.0, 0.0] });
+    c.handle(CoordinatorEvent::Intruder([1.95, 0.05]));
+    let actions = c.handle(CoordinatorEvent::AgentGone(id("b")));
+    assert!(leases(&actions).iter().all(|l| l.defender != id("a")), "a's switch is not safe yet");
+    assert!(c.status().pending.iter().any(|p| p.defender == id("a")));
+    assert!(leases(&c.handle(CoordinatorEvent::Tick { now: 1.0 })).iter().all(|l| l.defender != id("a")));
+    // The intruder moves away: the switch goes out at once.
+    let actions = c.handle(CoordinatorEvent::Intruder([3.0, 20.0]));
+    assert!(leases(&actions).iter().any(|l| l.defender == id("a")), "safe now: issued");
+}
+
+#[test]
+fn a_spare_that_joins_covers_an_alarmed_stretch() {
+    let (mut c, _) = deployed_trio();
+    for lease in leases(&c.handle(CoordinatorEvent::AgentGone(id("b")))) {
+        c.handle(ack(&lease));
+    }
+    let before = c.status().alarms.len();
+    let spare = join(&mut c, "spare", 10.0);
+    let grant = spare.grant.expect("the spare is given a stretch");
+    assert!(c.status().alarms.len() < before, "an alarm the spare covers cleared: {:?}", grant);
 }
 
 #[test]
 fn a_leaving_announcement_is_a_departure() {
-    let (mut c, _) = with_d1();
+    let mut c = in_charge();
+    join(&mut c, "d1", 10.0);
     let leaving = Announce { defender: id("d1"), max_speed: 10.0, guard: 0.5, leaving: true };
     let actions = c.handle(CoordinatorEvent::Announce(leaving));
     assert!(plans(&actions)[0].assignments.is_empty());
-    assert!(!plans(&actions)[0].uncovered.is_empty(), "nobody covers the square any more");
+    assert!(c.status().defenders.is_empty());
+    assert_eq!(alarms(&actions).map(|a| a.alarms.len()), Some(4), "nobody covers the square any more");
 }
 
 #[test]
-fn only_an_ack_of_the_lease_in_force_counts() {
-    let (mut c, lease) = with_d1();
-    let ack = |epoch, accepted| {
-        CoordinatorEvent::Ack(LeaseAck { defender: id("d1"), epoch, accepted, reason: None })
-    };
-    c.handle(ack(Epoch { term: 0, seq: 9 }, true));
-    assert!(!c.status().defenders[0].acknowledged, "an ack of another epoch");
-    c.handle(ack(lease.epoch, true));
-    assert!(c.status().defenders[0].acknowledged);
-    c.handle(ack(lease.epoch, false));
-    assert!(!c.status().defenders[0].acknowledged, "a refusal");
+fn a_new_coordinator_learns_the_leases_takes_a_higher_term_and_changes_nothing() {
+    let (old, held) = deployed_trio();
+    let mut c = Coordinator::new(old.scenario.clone());
+    for (lease, name) in held.iter().zip(["a", "b", "c"]) {
+        c.handle(CoordinatorEvent::AgentAlive(id(name)));
+        let state = AgentState {
+            defender: id(name),
+            max_speed: 5.5,
+            guard: 0.5,
+            lease: Some(lease.clone()),
+            degraded: false,
+            h: None,
+            sample_age_p50: 0.0,
+            sample_age_max: 0.0,
+            dropped: 0,
+            budget_exceeded: false,
+            over_budget_samples: 0,
+        };
+        assert!(c.handle(CoordinatorEvent::AgentState(Box::new(state))).is_empty(), "not in charge yet");
+    }
+    let actions = c.handle(CoordinatorEvent::TakeCharge);
+    assert!(leases(&actions).is_empty(), "nothing changed: no lease is issued");
+    assert_eq!(c.epoch().term, 2, "a term above the leases' term 1");
+    assert!(c.status().defenders.iter().all(|d| d.acknowledged));
 }
 
 #[test]
 fn status_shows_the_roster_and_the_uncovered_stretches() {
-    let (c, _) = with_d1();
+    let mut c = in_charge();
+    join(&mut c, "d1", 10.0);
     let status = c.status();
     assert_eq!((status.term, status.seq), (1, 1));
     assert_eq!(status.defenders.len(), 1);
     assert!(status.defenders[0].alive);
     assert_eq!(status.uncovered.len(), 3, "one defender holds only the bottom side");
+    assert_eq!(status.alarms.len(), 3);
 }

@@ -50,6 +50,14 @@ impl Simulation {
         self.oracle.set_guards(guards);
         self.stats.defenders.get(index).copied()
     }
+
+    /// Puts back the statistics of defender `index` as they were when it was retired, so that
+    /// its record covers only the time it guarded.
+    pub fn restore_stats(&mut self, index: usize, stats: DefenderStats) {
+        if let Some(s) = self.stats.defenders.get_mut(index) {
+            *s = stats;
+        }
+    }
 }
 
 #[cfg(test)]

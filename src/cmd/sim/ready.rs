@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, bail};
 use barrier::{Segment, Vec2};
 use coordinator::{Assignment, Plan, Scenario, Stretch};
-use protocol::messages::{AgentState, Lease, PlanAnnouncement};
+use protocol::messages::{AgentState, Lease, PlanAnnouncement, StatusReport, StretchMsg};
 use protocol::{keys, Site};
 use zenoh::Session;
 
@@ -19,6 +19,14 @@ const QUERY_TIMEOUT: Duration = Duration::from_millis(500);
 /// Pause between rounds while the roster is still forming.
 const RETRY: Duration = Duration::from_millis(100);
 
+/// What the run starts from: the plan the held leases make, the leases, and the alarms in
+/// force.
+pub struct Start {
+    pub plan: Plan,
+    pub leases: Vec<Lease>,
+    pub alarms: Vec<StretchMsg>,
+}
+
 /// Waits for the leases and returns the plan they make.
 pub async fn wait_for_leases(
     session: &Session,
@@ -26,7 +34,7 @@ pub async fn wait_for_leases(
     scenario: &Scenario,
     expected: &[String],
     timeout: Duration,
-) -> anyhow::Result<Plan> {
+) -> anyhow::Result<Start> {
     let expected = expected_defenders(scenario, expected);
     let deadline = Instant::now() + timeout;
     let mut waiting_for = String::from("no plan from a coordinator yet");
@@ -35,7 +43,16 @@ pub async fn wait_for_leases(
         if let Some(plan) = plans.into_iter().max_by_key(|p| p.epoch) {
             let states = query_states(session, &keys::agent_states(site), QUERY_TIMEOUT).await?;
             match held_leases(&plan, &states, &expected) {
-                Ok(leases) => return plan_of(scenario, &plan, &leases),
+                Ok(leases) => {
+                    let status =
+                        query_all::<StatusReport>(session, &keys::status(site), QUERY_TIMEOUT).await?;
+                    let alarms = status
+                        .into_iter()
+                        .max_by_key(|s| (s.term, s.seq))
+                        .map(|s| s.alarms)
+                        .unwrap_or_default();
+                    return Ok(Start { plan: plan_of(scenario, &plan, &leases)?, leases, alarms });
+                }
                 Err(reason) => waiting_for = reason,
             }
         }
@@ -101,14 +118,16 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
         unused: Vec::new(),
         intruder_at: scenario.motion.as_ref().map(|m| m.initial_position()),
         search: None,
+        control: scenario.control,
     })
 }
 
 /// The assignment a lease describes.
 pub fn assignment_of(lease: &Lease) -> anyhow::Result<Assignment> {
     let grant = lease.grant.as_ref().ok_or_else(|| anyhow!("{} holds a revoked lease", lease.defender))?;
-    let law = agents::lease::law_of(grant, grant.max_speed, grant.guard)
+    let granted = agents::lease::law_of(grant, grant.max_speed, grant.guard)
         .map_err(|reason| anyhow!("the lease of {} is unusable: {reason}", lease.defender))?;
+    let law = *granted.nominal();
     let position = grant.position.map(Vec2::from).unwrap_or_else(|| law.neutral_position());
     Ok(Assignment {
         defender: lease.defender.to_string(),
@@ -118,5 +137,6 @@ pub fn assignment_of(lease: &Lease) -> anyhow::Result<Assignment> {
         position,
         explicit: false,
         initially_safe: true,
+        budget: granted.budget().copied(),
     })
 }

@@ -1,7 +1,12 @@
 //! The bridge's two clocks. **Lockstep**: publish tick k (every pose, then the intruder),
 //! wait for every leased defender's command for tick k, integrate one step; deterministic.
 //! **Real time**: every `period` of wall time, apply the latest command of each defender
-//! (zero-order hold), integrate, publish; commands arrive with real network delay.
+//! (zero-order hold), integrate, publish; commands arrive with real network delay, and a
+//! defender whose commands stop for longer than the command timeout is stopped (u = 0), as a
+//! robot's driver would.
+//!
+//! In both, the fleet may change during the run ([`super::roster`]): leases accepted,
+//! agents lost and back, alarms raised and cleared.
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -9,7 +14,7 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, bail};
 use barrier::Polygon;
 use coordinator::Plan;
-use protocol::messages::{Command, IntruderSample, Pose, SimClock};
+use protocol::messages::{Alarms, Command, IntruderSample, Lease, LeaseAck, Pose, SimClock};
 use protocol::{keys, DefenderId, Site};
 use serde::Serialize;
 use sim::motion::IntruderMotion;
@@ -20,10 +25,21 @@ use tokio::sync::mpsc;
 use zenoh::pubsub::Subscriber;
 use zenoh::Session;
 
+use super::roster::Roster;
 use super::Timing;
 use crate::net::inbox::on_own_key;
-use crate::net::wire::{put, unix_now_ns};
+use crate::net::wire::{put_latest, unix_now_ns};
 use crate::net::Inbox;
+
+/// What reaches the bridge, in arrival order.
+enum BridgeEvent {
+    /// A command, with the instant it arrived (stamped in Zenoh's callback).
+    Command(Command, Instant),
+    Lease(Lease),
+    Ack(LeaseAck),
+    Liveliness(DefenderId, bool),
+    Alarms(Alarms),
+}
 
 /// How often (in simulated seconds) the run clock is published.
 const CLOCK_EVERY: f64 = 0.01;
@@ -47,6 +63,8 @@ pub struct BridgeStats {
     pub wall_time: f64,
     /// Undecodable messages received.
     pub dropped: u64,
+    /// Joins, switches, departures and returns during the run.
+    pub changes: Vec<super::roster::Change>,
 }
 
 /// Percentiles of a latency, s.
@@ -107,17 +125,15 @@ pub struct RunOutcome {
 pub struct Bridge<'a> {
     session: &'a Session,
     site: &'a Site,
-    ids: Vec<DefenderId>,
-    index: HashMap<DefenderId, usize>,
     sim: Simulation,
+    roster: Roster,
     trace: Trace,
     steps: u64,
     duration: f64,
     timing: &'a Timing,
-    inbox: Inbox<(Command, Instant)>,
-    /// Each command with the instant it arrived (stamped in Zenoh's callback).
-    commands: mpsc::Receiver<(Command, Instant)>,
-    _subscriber: Subscriber<()>,
+    inbox: Inbox<BridgeEvent>,
+    events: mpsc::Receiver<BridgeEvent>,
+    _subscribers: Vec<Subscriber<()>>,
 }
 
 impl<'a> Bridge<'a> {
@@ -125,10 +141,11 @@ impl<'a> Bridge<'a> {
         session: &'a Session,
         site: &'a Site,
         polygon: &Polygon,
-        plan: &Plan,
+        start: super::ready::Start,
         intruder: IntruderMotion,
         timing: &'a Timing,
     ) -> anyhow::Result<Bridge<'a>> {
+        let plan: &Plan = &start.plan;
         let sim =
             Simulation::new(polygon, plan, intruder, timing.settings.dt()).map_err(|err| anyhow!("{err}"))?;
         let ids = plan
@@ -138,39 +155,37 @@ impl<'a> Bridge<'a> {
                 DefenderId::new(a.defender.as_str()).map_err(|err| anyhow!("defender {}: {err}", a.defender))
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
-        let index = ids.iter().cloned().enumerate().map(|(i, id)| (id, i)).collect();
+        let roster = Roster::new(&ids, start.leases, start.alarms);
         let steps = timing.settings.steps();
         let trace = Trace::new(&sim, steps);
-        let (inbox, commands) = Inbox::new(1 << 16);
-        let subscriber = inbox
-            .subscribe(session, keys::agent_commands(site), |c: Command, s| {
-                // A command counts only on its own defender's key.
-                on_own_key(s, &c.defender).then(|| (c, Instant::now()))
-            })
-            .await?;
+        let (inbox, events) = Inbox::new(1 << 16);
+        let subscribers = subscribe(session, site, &inbox).await?;
         let duration = timing.settings.duration();
         Ok(Bridge {
             session,
             site,
-            ids,
-            index,
             sim,
+            roster,
             trace,
             steps,
             duration,
             timing,
             inbox,
-            commands,
-            _subscriber: subscriber,
+            events,
+            _subscribers: subscribers,
         })
     }
 
-    /// Tick by tick, waiting for every command of each tick.
+    /// Tick by tick, waiting for the command of every guarding defender for each tick.
     pub async fn lockstep(mut self) -> anyhow::Result<RunOutcome> {
         let started = Instant::now();
         let mut stats = BridgeStats { mode: "lockstep", ..BridgeStats::default() };
-        let mut controls = vec![0.0; self.ids.len()];
+        let mut controls = Vec::new();
+        let mut pace = self.timing.pace.map(tokio::time::interval);
         for tick in 0..self.steps {
+            if let Some(pace) = pace.as_mut() {
+                pace.tick().await;
+            }
             self.publish_state().await?;
             let missing = self.collect(tick, &mut controls).await?;
             if missing > 0 {
@@ -178,7 +193,7 @@ impl<'a> Bridge<'a> {
                 stats.missing_commands += missing;
                 tracing::warn!(tick, missing, "commands missing at the tick timeout; holding the last ones");
             }
-            self.step(&controls).await?;
+            self.step(&mut controls).await?;
         }
         stats.wall_time = started.elapsed().as_secs_f64();
         Ok(self.finish(stats))
@@ -190,7 +205,8 @@ impl<'a> Bridge<'a> {
         let mut stats = BridgeStats { mode: "realtime", ..BridgeStats::default() };
         let period = Duration::from_secs_f64(self.timing.period);
         let substeps = ((self.timing.period / self.sim.dt()).round() as u64).max(1);
-        let mut controls = vec![0.0; self.ids.len()];
+        let mut controls = Vec::new();
+        let mut last_command: HashMap<usize, Instant> = HashMap::new();
         let mut answers = Answers::default();
         let mut clock = tokio::time::interval(period);
         clock.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
@@ -198,14 +214,23 @@ impl<'a> Bridge<'a> {
             self.publish_state().await?;
             answers.published(self.sim.tick());
             clock.tick().await;
-            while let Ok((command, arrived)) = self.commands.try_recv() {
-                if let Some(&i) = self.index.get(&command.defender) {
-                    controls[i] = command.u;
-                    answers.answered(command.tick, arrived, self.ids.len());
+            while let Ok(event) = self.events.try_recv() {
+                if let Some((command, arrived)) = self.apply(event) {
+                    if let Some(i) = self.roster.guarding(&command.defender) {
+                        set(&mut controls, i, command.u);
+                        last_command.insert(i, arrived);
+                        answers.answered(command.tick, arrived, self.roster.guarding_count());
+                    }
+                }
+            }
+            // The driver's watchdog: no fresh command, no motion.
+            for (&i, at) in &last_command {
+                if at.elapsed() > self.timing.command_timeout {
+                    set(&mut controls, i, 0.0);
                 }
             }
             for _ in 0..substeps.min(self.steps - self.sim.tick()) {
-                self.step(&controls).await?;
+                self.step(&mut controls).await?;
             }
         }
         stats.wall_time = started.elapsed().as_secs_f64();
@@ -215,14 +240,34 @@ impl<'a> Bridge<'a> {
         Ok(self.finish(stats))
     }
 
-    /// Publishes every pose of the current tick, then the intruder sample (in this order, so
-    /// an agent answering the sample has its pose of the same tick).
+    /// Applies a fleet event to the world; hands back a command for the caller to use.
+    fn apply(&mut self, event: BridgeEvent) -> Option<(Command, Instant)> {
+        match event {
+            BridgeEvent::Command(c, at) => return Some((c, at)),
+            BridgeEvent::Lease(lease) => self.roster.on_lease(lease),
+            BridgeEvent::Ack(ack) => self.roster.on_ack(&ack, &mut self.sim),
+            BridgeEvent::Liveliness(id, alive) => self.roster.on_liveliness(&id, alive, &mut self.sim),
+            BridgeEvent::Alarms(alarms) => self.roster.on_alarms(alarms, self.sim.time()),
+        }
+        None
+    }
+
+    /// Publishes the pose of every guarding defender for the current tick, then the intruder
+    /// sample (in this order, so an agent answering the sample has its pose of the same tick).
+    /// The world goes on when the network does not: a failed put is logged.
     async fn publish_state(&self) -> anyhow::Result<()> {
+        if let Err(err) = self.try_publish_state().await {
+            tracing::warn!(error = %err, "cannot publish the state");
+        }
+        Ok(())
+    }
+
+    async fn try_publish_state(&self) -> anyhow::Result<()> {
         let obs = self.sim.observe();
-        for (id, d) in self.ids.iter().zip(&obs.defenders) {
-            let pose =
-                Pose { defender: id.clone(), tick: obs.tick, time: obs.time, position: d.position.into() };
-            put(self.session, &keys::pose(self.site, id), &pose).await?;
+        for (i, id) in self.roster.guarding_ids() {
+            let position = obs.defenders[i].position.into();
+            let pose = Pose { defender: id.clone(), tick: obs.tick, time: obs.time, position };
+            put_latest(self.session, &keys::pose(self.site, &id), &pose).await?;
         }
         let velocity = self.sim.intruder().velocity();
         let sample = IntruderSample {
@@ -232,45 +277,100 @@ impl<'a> Bridge<'a> {
             velocity: Some(velocity.into()),
             stamp_ns: unix_now_ns(),
         };
-        put(self.session, &keys::intruder(self.site), &sample).await
+        put_latest(self.session, &keys::intruder(self.site), &sample).await
     }
 
-    /// Waits for the commands of `tick`; returns how many were missing at the timeout.
-    async fn collect(&mut self, tick: u64, controls: &mut [f64]) -> anyhow::Result<u64> {
-        let mut fresh = vec![false; self.ids.len()];
-        let mut left = self.ids.len();
+    /// Waits for the commands of `tick` from every guarding defender (the set may change while
+    /// waiting); returns how many were missing at the timeout.
+    async fn collect(&mut self, tick: u64, controls: &mut Vec<f64>) -> anyhow::Result<u64> {
+        let mut answered: Vec<usize> = Vec::new();
         let deadline = tokio::time::Instant::now() + self.timing.tick_timeout;
-        while left > 0 {
-            match tokio::time::timeout_at(deadline, self.commands.recv()).await {
-                Ok(Some((command, _))) => {
-                    let Some(&i) = self.index.get(&command.defender) else { continue };
-                    if command.tick == tick && !fresh[i] {
-                        fresh[i] = true;
-                        controls[i] = command.u;
-                        left -= 1;
+        loop {
+            let waiting = self.roster.guarding_ids().iter().filter(|(i, _)| !answered.contains(i)).count();
+            if waiting == 0 {
+                return Ok(0);
+            }
+            match tokio::time::timeout_at(deadline, self.events.recv()).await {
+                Ok(Some(event)) => {
+                    let Some((command, _)) = self.apply(event) else { continue };
+                    let Some(i) = self.roster.guarding(&command.defender) else { continue };
+                    if command.tick == tick && !answered.contains(&i) {
+                        answered.push(i);
+                        set(controls, i, command.u);
                     }
                 }
-                Ok(None) => bail!("the command subscription closed"),
-                Err(_) => break,
+                Ok(None) => bail!("the bridge's subscriptions closed"),
+                Err(_) => return Ok(waiting as u64),
             }
         }
-        Ok(left as u64)
     }
 
-    async fn step(&mut self, controls: &[f64]) -> anyhow::Result<()> {
+    /// One step under `controls` (a defender that does not guard does not move).
+    async fn step(&mut self, controls: &mut Vec<f64>) -> anyhow::Result<()> {
+        controls.resize(self.sim.defenders().len(), 0.0);
+        let guarding = self.roster.guarding_ids();
+        for (i, u) in controls.iter_mut().enumerate() {
+            if !guarding.iter().any(|(j, _)| *j == i) {
+                *u = 0.0;
+            }
+        }
         let obs = self.sim.observe();
         self.trace.record(&obs, controls);
         self.sim.advance(controls).map_err(|err| anyhow!("{err}"))?;
         let every = (CLOCK_EVERY / self.sim.dt()).round().max(1.0) as u64;
         if self.sim.tick() % every == 0 {
             let clock = SimClock { tick: self.sim.tick(), time: self.sim.time(), done: false };
-            put(self.session, &keys::sim_clock(self.site), &clock).await?;
+            if let Err(err) = put_latest(self.session, &keys::sim_clock(self.site), &clock).await {
+                tracing::warn!(error = %err, "cannot publish the run clock");
+            }
         }
         Ok(())
     }
 
     fn finish(self, mut stats: BridgeStats) -> RunOutcome {
         stats.dropped = self.inbox.dropped();
-        RunOutcome { report: Report::from_simulation(&self.sim, self.duration), trace: self.trace, stats }
+        stats.changes = self.roster.changes.clone();
+        let report = self.roster.finish(Report::from_simulation(&self.sim, self.duration));
+        RunOutcome { report, trace: self.trace, stats }
     }
+}
+
+/// `controls[i] = u`, growing the vector for defenders that joined.
+fn set(controls: &mut Vec<f64>, i: usize, u: f64) {
+    if controls.len() <= i {
+        controls.resize(i + 1, 0.0);
+    }
+    controls[i] = u;
+}
+
+/// The bridge's subscriptions, all into one inbox so that their order is kept.
+async fn subscribe(
+    session: &Session,
+    site: &Site,
+    inbox: &Inbox<BridgeEvent>,
+) -> anyhow::Result<Vec<Subscriber<()>>> {
+    Ok(vec![
+        // A command counts only on its own defender's key.
+        inbox
+            .subscribe(session, keys::agent_commands(site), |c: Command, s| {
+                on_own_key(s, &c.defender).then(|| BridgeEvent::Command(c, Instant::now()))
+            })
+            .await?,
+        inbox
+            .subscribe(session, keys::leases(site), |l: Lease, s| {
+                on_own_key(s, &l.defender).then_some(BridgeEvent::Lease(l))
+            })
+            .await?,
+        inbox
+            .subscribe(session, keys::agent_acks(site), |a: LeaseAck, s| {
+                on_own_key(s, &a.defender).then_some(BridgeEvent::Ack(a))
+            })
+            .await?,
+        inbox.subscribe(session, keys::alarms(site), |a: Alarms, _| Some(BridgeEvent::Alarms(a))).await?,
+        inbox
+            .liveliness(session, keys::alive_agents(site), |alive, key| {
+                keys::defender_of(key).map(|id| BridgeEvent::Liveliness(id, alive))
+            })
+            .await?,
+    ])
 }
