@@ -1,14 +1,18 @@
 //! Simulator throughput on the paper's Fig. 2 scenario (`scenarios/paper.toml`, planned by
-//! the coordinator): steps per second of the world under the law, and the cost of one
-//! oracle step (with and without a crossing).
+//! the coordinator): steps per second of the world under the law, the cost of one oracle
+//! step (with and without a crossing), of the adversary's choice of target, and steps per
+//! second of the control loop (robust law, 4 ms links) against the adversary.
 
 use std::hint::black_box;
 
 use barrier::Vec2;
 use coordinator::{Plan, Scenario};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use sim::control::{default_budget, run_controlled, ControlSettings, Controller, Links};
+use sim::impair::Impairment;
 use sim::motion::IntruderMotion;
 use sim::oracle::{Guard, Oracle};
+use sim::run::RunSettings;
 use sim::world::Simulation;
 
 const STEPS: u64 = 1_000;
@@ -68,5 +72,36 @@ fn oracle_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, simulator_steps, oracle_step);
+fn adversary_and_control(c: &mut Criterion) {
+    let (scenario, plan) = paper();
+    let start = scenario.motion.as_ref().expect("the paper's scenario has a motion").initial_position();
+    let spec = coordinator::MotionSpec::adversary_from(start, 10.0, 0);
+    let intruder = IntruderMotion::new(&spec).expect("a valid adversary");
+    let sim =
+        Simulation::new(&scenario.polygon, &plan, intruder.clone(), scenario.sim.dt).expect("dt is valid");
+    let defenders: Vec<Vec2> = plan.assignments.iter().map(|a| a.position).collect();
+    let mut group = c.benchmark_group("adversary");
+    group.bench_function("candidates_paper_fleet", |b| {
+        b.iter(|| black_box(sim.field().candidates(&black_box(start), 10.0, &defenders)))
+    });
+    let links = Links {
+        samples: Impairment::new(0.004, 0.0, 0.0).expect("valid"),
+        commands: Impairment::NONE,
+        seed: 0,
+    };
+    let budget = default_budget(1e-4, 1e-3, &links).expect("a valid budget");
+    let control =
+        ControlSettings::new(1e-4, 1e-3, Controller::Robust(budget), links).expect("valid settings");
+    let settings = RunSettings::new(STEPS as f64 * 1e-4, 1e-4).expect("valid settings");
+    group.throughput(Throughput::Elements(STEPS));
+    group.bench_function("controlled_robust_steps", |b| {
+        b.iter(|| {
+            run_controlled(&scenario.polygon, &plan, intruder.clone(), settings, &control, &mut |_, _| {})
+                .expect("the robust law is within budget")
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, simulator_steps, oracle_step, adversary_and_control);
 criterion_main!(benches);

@@ -152,3 +152,41 @@ fn the_field_follows_the_assignments_during_a_run() {
     };
     assert!((target - v(0.0, 1.0)).norm() < 1e-9, "straight up into the bottom side now: {target:?}");
 }
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// From anywhere, against defenders anywhere on their subsegments, every step is a
+        /// straight move of exactly `speed · dt`, and the same seed replays the same path.
+        #[test]
+        fn every_step_is_exactly_its_speed_and_reproducible(
+            start in (-8.0..12.0f64, -8.0..12.0f64),
+            along in prop::collection::vec(0.0..4.0f64, 4),
+            seed in any::<u64>(),
+            reaim_every in 1u32..5,
+        ) {
+            let field = guarded_square();
+            let corners = [v(0.0, 0.0), v(4.0, 0.0), v(4.0, 4.0), v(0.0, 4.0)];
+            let defenders: Vec<Vec2> = (0..4)
+                .map(|k| corners[k] + (corners[(k + 1) % 4] - corners[k]).normalize() * along[k])
+                .collect();
+            let view = View { field: &field, defenders: &defenders };
+            let run = || {
+                let mut a = Adversary::new(v(start.0, start.1), 7.0, seed, reaim_every, 0.5).unwrap();
+                let mut path = vec![a.position()];
+                for _ in 0..300 {
+                    a.advance(1e-3, Some(&view));
+                    path.push(a.position());
+                }
+                path
+            };
+            let path = run();
+            for step in path.windows(2) {
+                prop_assert!(((step[1] - step[0]).norm() - 7e-3).abs() < 1e-12);
+            }
+            prop_assert_eq!(path, run());
+        }
+    }
+}

@@ -318,6 +318,47 @@ mod tests {
         assert!(!in_order(&above), "jitter 5 ms > 1 ms interval: some overtake");
     }
 
+    mod properties {
+        use super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            /// Whatever the settings and the send times, every message not lost is delivered
+            /// exactly once, no earlier than `latency` and no later than `latency + jitter`
+            /// after it was sent, and the deliveries come out in due-time order.
+            #[test]
+            fn every_message_arrives_once_within_its_delay(
+                latency in 0.0..0.05f64,
+                jitter in 0.0..0.05f64,
+                loss in 0.0..1.0f64,
+                seed in any::<u64>(),
+                gaps in prop::collection::vec(0.0..0.01f64, 1..200),
+            ) {
+                let mut link = Link::new(Impairment::new(latency, jitter, loss).unwrap(), seed);
+                let mut sent_at = Vec::new();
+                let mut due = Vec::new();
+                let mut t = 0.0;
+                for (k, gap) in gaps.iter().enumerate() {
+                    t += gap;
+                    sent_at.push(t);
+                    if let Fate::Due(at) = link.send(t, k) {
+                        due.push((k, at));
+                    }
+                }
+                let arrivals = link.deliver(t + latency + jitter + 1.0);
+                prop_assert_eq!(arrivals.len(), due.len());
+                prop_assert_eq!(link.counts().lost as usize, gaps.len() - due.len());
+                let mut expected: Vec<(usize, f64)> = due.clone();
+                expected.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                prop_assert_eq!(arrivals, expected.iter().map(|e| e.0).collect::<Vec<_>>());
+                for (k, at) in due {
+                    let delay = at - sent_at[k];
+                    prop_assert!(delay >= latency - 1e-15 && delay <= latency + jitter + 1e-15);
+                }
+            }
+        }
+    }
+
     #[test]
     fn counts_the_reordered_deliveries() {
         let mut link = Link::new(Impairment::NONE, 0);
