@@ -38,7 +38,13 @@ const AGENT_QUERY_TIMEOUT: Duration = Duration::from_millis(300);
 const LEARN_TIMEOUT: Duration = Duration::from_millis(500);
 /// How often the latest poses, intruder position and run clock are handed to the machine
 /// (and pending switches retried).
-const REFRESH: Duration = Duration::from_millis(20);
+const REFRESH: Duration = Duration::from_millis(10);
+/// How long a vanished liveliness token is given to come back before its defender counts as
+/// lost: a token also vanishes when a link flaps and reconnects (seen under heavy load on
+/// zenoh 1.10.2's TLS links, where the flap lasts up to a few hundred milliseconds). A crash
+/// is detected at once, but re-planned this much later; a shorter grace re-plans sooner and
+/// mistakes flaps for losses.
+const GONE_GRACE: Duration = Duration::from_millis(250);
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -95,12 +101,24 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
     execute(session, site, &machine, &published, actions).await?;
     tracing::info!(epoch = %machine.epoch(), "in charge");
     let started = Instant::now();
+    let mut vanished: BTreeMap<DefenderId, Instant> = BTreeMap::new();
     let mut refresh = tokio::time::interval(REFRESH);
     loop {
         tokio::select! {
             Some(event) = events.recv() => {
-                if let CoordinatorEvent::AgentAlive(id) = &event {
-                    learn_parameters(session, site, id, &inbox);
+                match &event {
+                    // A vanished token may be a link that flaps and reconnects at once: the
+                    // loss is handed on only if the token stays away for GONE_GRACE.
+                    CoordinatorEvent::AgentGone(id) => {
+                        tracing::info!(defender = %id, "liveliness token vanished");
+                        vanished.entry(id.clone()).or_insert_with(Instant::now);
+                        continue;
+                    }
+                    CoordinatorEvent::AgentAlive(id) => {
+                        vanished.remove(id);
+                        learn_parameters(session, site, id, &inbox);
+                    }
+                    _ => {}
                 }
                 let actions = machine.handle(event);
                 execute(session, site, &machine, &published, actions).await?;
@@ -120,7 +138,13 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
                 }
             }
             _ = refresh.tick() => {
-                let updates = latest.lock().map(|mut l| l.take(started)).unwrap_or_default();
+                let mut updates = latest.lock().map(|mut l| l.take(started)).unwrap_or_default();
+                let lost: Vec<DefenderId> =
+                    vanished.iter().filter(|(_, at)| at.elapsed() >= GONE_GRACE).map(|(id, _)| id.clone()).collect();
+                for id in lost {
+                    vanished.remove(&id);
+                    updates.insert(0, CoordinatorEvent::AgentGone(id));
+                }
                 let mut actions = Vec::new();
                 for event in updates {
                     actions.extend(machine.handle(event));

@@ -6,6 +6,7 @@
 //! *expected* only on a stretch the coordinator had alarmed at that instant.
 
 use std::collections::HashMap;
+use std::time::{Duration, Instant};
 
 use barrier::{Segment, Vec2};
 use protocol::messages::{Alarms, Lease, LeaseAck, StretchMsg};
@@ -14,6 +15,11 @@ use serde::Serialize;
 use sim::report::Report;
 use sim::stats::DefenderStats;
 use sim::world::Simulation;
+
+/// How long a defender whose liveliness token disappeared may stay silent before it counts
+/// as lost. A token also disappears when this bridge's own link to the router flaps; a
+/// defender whose commands keep coming is not lost.
+pub const SILENCE_GRACE: Duration = Duration::from_millis(50);
 
 /// Distance (m) within which a crossing point lies on an alarmed stretch.
 const ON_STRETCH: f64 = 1e-6;
@@ -40,6 +46,8 @@ pub struct Roster {
     active: Vec<bool>,
     /// Statistics frozen when a defender stopped guarding.
     frozen: HashMap<usize, DefenderStats>,
+    /// Guarding defenders whose token disappeared, since when; lost if they stay silent.
+    suspect: HashMap<usize, Instant>,
     /// The alarm sets received, with the run time they arrived.
     alarms: Vec<(f64, Vec<StretchMsg>)>,
     pub changes: Vec<Change>,
@@ -131,19 +139,44 @@ impl Roster {
         }
     }
 
-    /// A defender's liveliness changed.
+    /// A defender's liveliness changed. A disappearance makes it a suspect: lost once it has
+    /// also been silent for [`SILENCE_GRACE`] (see [`Roster::settle`]).
     pub fn on_liveliness(&mut self, id: &DefenderId, alive: bool, sim: &mut Simulation) {
         let Some(i) = self.index.get(id).copied() else { return };
         let time = sim.time();
         if !alive && self.active[i] {
-            self.stop(i, sim);
-            self.log(time, id, "left");
-        } else if alive && !self.active[i] {
+            self.suspect.entry(i).or_insert_with(Instant::now);
+        } else if alive {
+            self.suspect.remove(&i);
+        }
+        if alive && !self.active[i] {
             if let Some(lease) = self.held.get(id).filter(|l| l.grant.is_some()).cloned() {
                 self.apply(id, &lease, sim);
                 self.log(time, id, "returned");
             }
         }
+    }
+
+    /// A command from a suspect clears the suspicion.
+    pub fn heard_from(&mut self, i: usize) {
+        self.suspect.remove(&i);
+    }
+
+    /// Stops the suspects that stayed silent past the grace; returns when the next one is due.
+    pub fn settle(&mut self, sim: &mut Simulation) -> Option<Instant> {
+        let overdue: Vec<usize> =
+            self.suspect.iter().filter(|(_, at)| at.elapsed() >= SILENCE_GRACE).map(|(i, _)| *i).collect();
+        for i in overdue {
+            self.suspect.remove(&i);
+            if self.active[i] {
+                self.stop(i, sim);
+                let id = self.index.iter().find(|(_, &j)| j == i).map(|(id, _)| id.clone());
+                if let Some(id) = id {
+                    self.log(sim.time(), &id, "left");
+                }
+            }
+        }
+        self.suspect.values().min().map(|at| *at + SILENCE_GRACE)
     }
 
     fn stop(&mut self, i: usize, sim: &mut Simulation) {

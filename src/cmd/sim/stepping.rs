@@ -28,7 +28,7 @@ use zenoh::Session;
 use super::roster::Roster;
 use super::Timing;
 use crate::net::inbox::on_own_key;
-use crate::net::wire::{put_latest, unix_now_ns};
+use crate::net::wire::{put, put_latest, unix_now_ns};
 use crate::net::Inbox;
 
 /// What reaches the bridge, in arrival order.
@@ -41,6 +41,9 @@ enum BridgeEvent {
     Alarms(Alarms),
 }
 
+/// How many times a lockstep tick is published again before the missing commands are held.
+const LOCKSTEP_RETRIES: usize = 2;
+
 /// How often (in simulated seconds) the run clock is published.
 const CLOCK_EVERY: f64 = 0.01;
 
@@ -48,7 +51,9 @@ const CLOCK_EVERY: f64 = 0.01;
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct BridgeStats {
     pub mode: &'static str,
-    /// Lockstep ticks at which some command did not arrive within the tick timeout.
+    /// Lockstep ticks published again because some command did not arrive in time.
+    pub tick_retries: u64,
+    /// Lockstep ticks at which some command was still missing after every retry.
     pub tick_timeouts: u64,
     /// Commands that were missing at those ticks (the last command was held instead).
     pub missing_commands: u64,
@@ -134,6 +139,7 @@ pub struct Bridge<'a> {
     inbox: Inbox<BridgeEvent>,
     events: mpsc::Receiver<BridgeEvent>,
     _subscribers: Vec<Subscriber<()>>,
+    lockstep: bool,
 }
 
 impl<'a> Bridge<'a> {
@@ -173,11 +179,13 @@ impl<'a> Bridge<'a> {
             inbox,
             events,
             _subscribers: subscribers,
+            lockstep: false,
         })
     }
 
     /// Tick by tick, waiting for the command of every guarding defender for each tick.
     pub async fn lockstep(mut self) -> anyhow::Result<RunOutcome> {
+        self.lockstep = true;
         let started = Instant::now();
         let mut stats = BridgeStats { mode: "lockstep", ..BridgeStats::default() };
         let mut controls = Vec::new();
@@ -186,12 +194,29 @@ impl<'a> Bridge<'a> {
             if let Some(pace) = pace.as_mut() {
                 pace.tick().await;
             }
-            self.publish_state().await?;
-            let missing = self.collect(tick, &mut controls).await?;
+            let mut missing = 0;
+            for attempt in 0..=LOCKSTEP_RETRIES {
+                if attempt > 0 {
+                    // A sample or its answers were lost (a link flapped): ask again; an agent
+                    // answers the same tick with the same command.
+                    stats.tick_retries += 1;
+                    tracing::warn!(
+                        tick,
+                        missing,
+                        attempt,
+                        "commands missing at the tick timeout; publishing the tick again"
+                    );
+                }
+                self.publish_state().await?;
+                missing = self.collect(tick, &mut controls).await?;
+                if missing == 0 {
+                    break;
+                }
+            }
             if missing > 0 {
                 stats.tick_timeouts += 1;
                 stats.missing_commands += missing;
-                tracing::warn!(tick, missing, "commands missing at the tick timeout; holding the last ones");
+                tracing::warn!(tick, missing, "commands still missing; holding the last ones");
             }
             self.step(&mut controls).await?;
         }
@@ -217,12 +242,14 @@ impl<'a> Bridge<'a> {
             while let Ok(event) = self.events.try_recv() {
                 if let Some((command, arrived)) = self.apply(event) {
                     if let Some(i) = self.roster.guarding(&command.defender) {
+                        self.roster.heard_from(i);
                         set(&mut controls, i, command.u);
                         last_command.insert(i, arrived);
                         answers.answered(command.tick, arrived, self.roster.guarding_count());
                     }
                 }
             }
+            self.roster.settle(&mut self.sim);
             // The driver's watchdog: no fresh command, no motion.
             for (&i, at) in &last_command {
                 if at.elapsed() > self.timing.command_timeout {
@@ -267,7 +294,7 @@ impl<'a> Bridge<'a> {
         for (i, id) in self.roster.guarding_ids() {
             let position = obs.defenders[i].position.into();
             let pose = Pose { defender: id.clone(), tick: obs.tick, time: obs.time, position };
-            put_latest(self.session, &keys::pose(self.site, &id), &pose).await?;
+            self.publish(&keys::pose(self.site, &id), &pose).await?;
         }
         let velocity = self.sim.intruder().velocity();
         let sample = IntruderSample {
@@ -277,7 +304,17 @@ impl<'a> Bridge<'a> {
             velocity: Some(velocity.into()),
             stamp_ns: unix_now_ns(),
         };
-        put_latest(self.session, &keys::intruder(self.site), &sample).await
+        self.publish(&keys::intruder(self.site), &sample).await
+    }
+
+    /// In lockstep every sample and pose must arrive (a lost one stalls the tick or changes its
+    /// answer): they block under congestion. In real time only the newest matters: they drop.
+    async fn publish<M: protocol::Message>(&self, key: &str, msg: &M) -> anyhow::Result<()> {
+        if self.lockstep {
+            put(self.session, key, msg).await
+        } else {
+            put_latest(self.session, key, msg).await
+        }
     }
 
     /// Waits for the commands of `tick` from every guarding defender (the set may change while
@@ -286,20 +323,24 @@ impl<'a> Bridge<'a> {
         let mut answered: Vec<usize> = Vec::new();
         let deadline = tokio::time::Instant::now() + self.timing.tick_timeout;
         loop {
+            let suspect_due = self.roster.settle(&mut self.sim).map(tokio::time::Instant::from_std);
             let waiting = self.roster.guarding_ids().iter().filter(|(i, _)| !answered.contains(i)).count();
             if waiting == 0 {
                 return Ok(0);
             }
-            match tokio::time::timeout_at(deadline, self.events.recv()).await {
+            let wake = suspect_due.map_or(deadline, |due| due.min(deadline));
+            match tokio::time::timeout_at(wake, self.events.recv()).await {
                 Ok(Some(event)) => {
                     let Some((command, _)) = self.apply(event) else { continue };
                     let Some(i) = self.roster.guarding(&command.defender) else { continue };
+                    self.roster.heard_from(i);
                     if command.tick == tick && !answered.contains(&i) {
                         answered.push(i);
                         set(controls, i, command.u);
                     }
                 }
                 Ok(None) => bail!("the bridge's subscriptions closed"),
+                Err(_) if tokio::time::Instant::now() < deadline => continue,
                 Err(_) => return Ok(waiting as u64),
             }
         }
