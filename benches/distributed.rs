@@ -143,15 +143,13 @@ fn distributed(c: &mut Criterion) {
             .await
             .unwrap()
     });
-    // The baseline: a 64-byte ping-pong between two clients of the same router.
-    let pong_tx = echo.clone();
-    let _echo = runtime.block_on(async {
-        echo.declare_subscriber("bench/ping")
-            .callback(move |s| {
-                let _ = pong_tx.put("bench/pong", s.payload().clone()).express(true).wait();
-            })
-            .await
-            .unwrap()
+    // The baseline: a 64-byte ping-pong between two clients of the same router (the echo
+    // answers from a task: callbacks must not call zenoh).
+    let pings_in = runtime.block_on(async { echo.declare_subscriber("bench/ping").await.unwrap() });
+    runtime.spawn(async move {
+        while let Ok(s) = pings_in.recv_async().await {
+            let _ = echo.put("bench/pong", s.payload().clone()).express(true).await;
+        }
     });
     let (ptx, pongs) = flume::unbounded();
     let _pong = runtime.block_on(async {
