@@ -158,12 +158,16 @@ fn lose(run: &mut Run, id: &str, signal: &str) -> Value {
     run.agent(id).signal(signal);
     let after =
         run.wait_status(&format!("{id} to leave the roster"), Duration::from_secs(10), |s| !in_roster(s, id));
-    let left = logged_at(&wait_log(
-        &mut run.fleet.coordinator,
-        &format!("left the roster & defender={id}"),
-        Duration::from_secs(5),
-    ));
-    eprintln!("{signal} {id}: detected after {:.1} ms", ms_between(sent, left));
+    let coordinator = &mut run.fleet.coordinator;
+    let wait = Duration::from_secs(5);
+    let (vanished, left) = (format!("token vanished & defender={id}"), format!("left the roster & defender={id}"));
+    let seen = logged_at(&wait_log(coordinator, &vanished, wait));
+    let gone = logged_at(&wait_log(coordinator, &left, wait));
+    eprintln!(
+        "{signal} {id}: detected after {:.1} ms, out of the roster after {:.1} ms",
+        ms_between(sent, seen),
+        ms_between(sent, gone)
+    );
     for (d, term, seq) in epochs(&after) {
         let old =
             epochs(&before).into_iter().find(|(x, _, _)| *x == d).map(|(_, t, s)| (t, s)).unwrap_or((0, 0));
