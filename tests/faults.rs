@@ -160,7 +160,8 @@ fn lose(run: &mut Run, id: &str, signal: &str) -> Value {
         run.wait_status(&format!("{id} to leave the roster"), Duration::from_secs(10), |s| !in_roster(s, id));
     let coordinator = &mut run.fleet.coordinator;
     let wait = Duration::from_secs(5);
-    let (vanished, left) = (format!("token vanished & defender={id}"), format!("left the roster & defender={id}"));
+    let (vanished, left) =
+        (format!("token vanished & defender={id}"), format!("left the roster & defender={id}"));
     let seen = logged_at(&wait_log(coordinator, &vanished, wait));
     let gone = logged_at(&wait_log(coordinator, &left, wait));
     eprintln!(

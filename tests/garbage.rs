@@ -47,12 +47,17 @@ fn every_key(site: &Site) -> Vec<String> {
     ]
 }
 
-async fn publish_garbage(endpoint: &str) -> usize {
+/// A test client of the router at `endpoint`.
+async fn client(endpoint: &str) -> zenoh::Session {
     let mut config = zenoh::Config::default();
     config.insert_json5("mode", "\"client\"").unwrap();
     config.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]")).unwrap();
     config.insert_json5("scouting/multicast/enabled", "false").unwrap();
-    let session = zenoh::open(config).await.expect("the test client connects");
+    zenoh::open(config).await.expect("the test client connects")
+}
+
+async fn publish_garbage(endpoint: &str) -> usize {
+    let session = client(endpoint).await;
     let site = Site::new("default").unwrap();
     let mut sent = 0;
     for key in every_key(&site) {
@@ -70,11 +75,7 @@ async fn publish_garbage(endpoint: &str) -> usize {
 }
 
 async fn agent_state(endpoint: &str) -> AgentState {
-    let mut config = zenoh::Config::default();
-    config.insert_json5("mode", "\"client\"").unwrap();
-    config.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]")).unwrap();
-    config.insert_json5("scouting/multicast/enabled", "false").unwrap();
-    let session = zenoh::open(config).await.expect("the test client connects");
+    let session = client(endpoint).await;
     let site = Site::new("default").unwrap();
     let key = keys::agent_state(&site, &DefenderId::new("d1").unwrap());
     let replies = session.get(&key).timeout(Duration::from_secs(5)).await.unwrap();
