@@ -209,11 +209,11 @@ fn keep_forging(
             let _ = forger.put(keys::intruder(&site), intruder.clone()).wait();
             let _ = forger.put(keys::lease(&site, &f.lease.defender), lease.clone()).wait();
             n += 1;
-            // About 400 rounds a second: forgeries arrive throughout the run (every few ticks)
+            // About 200 rounds a second: forgeries arrive throughout the run (every few ticks)
             // without starving the fleet of the two cores. Much faster flooding trips zenoh
             // 1.10.2's TLS link (eclipse-zenoh/zenoh#2557, see docs/deploy.md), which is not
             // what this test is about.
-            std::thread::sleep(Duration::from_micros(2500));
+            std::thread::sleep(Duration::from_micros(5000));
         }
         forger
     })

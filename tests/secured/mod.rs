@@ -208,12 +208,12 @@ pub fn run_secured_sim(pki: &Pki, endpoint: &str) -> Value {
 }
 
 /// The sim bridge's arguments for the comparison run, without network flags. The lockstep is
-/// paced at 2 ms a tick: zenoh 1.10.2's TLS link can abort under a sustained flood in both
+/// paced at 5 ms a tick: zenoh 1.10.2's TLS link can abort under a sustained flood in both
 /// directions (eclipse-zenoh/zenoh#2557, docs/deploy.md), and the comparison is exact at any
 /// pace.
 pub fn sim_args() -> Vec<String> {
     let paper = scenario("paper.toml").to_string_lossy().into_owned();
-    ["sim", &paper, "--lockstep", "--pace", "0.002", "--dt", DT, "--duration", DURATION, "--json"]
+    ["sim", &paper, "--lockstep", "--pace", "0.005", "--dt", DT, "--duration", DURATION, "--json"]
         .iter()
         .map(|s| s.to_string())
         .collect()
