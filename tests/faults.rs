@@ -193,6 +193,18 @@ fn a_killed_agent_is_detected_at_once_and_its_stretch_replanned_or_alarmed() {
         epochs(&switched).iter().any(|(d, _, seq)| d == "d4" && *seq > 9),
         "d4 took a new lease: {switched}"
     );
+    let log = run.fleet.coordinator.stderr_text();
+    let left =
+        log.lines().find(|l| l.contains("left the roster") && l.contains("defender=d5")).map(logged_at);
+    let acked = log
+        .lines()
+        .filter(|l| l.contains("lease acknowledged"))
+        .map(logged_at)
+        .filter(|t| Some(*t) > left)
+        .max();
+    let (left, acked) =
+        (left.expect("the coordinator logged the loss"), acked.expect("new leases were acknowledged"));
+    eprintln!("re-plan -> neighbours' new leases acknowledged: {:.1} ms", ms_between(left, acked));
     let report = run.report();
     assert!(report["bridge"]["changes"]
         .as_array()
