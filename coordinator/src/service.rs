@@ -156,6 +156,9 @@ impl Coordinator {
 
     /// Handles one event and returns what to publish (nothing until in charge).
     pub fn handle(&mut self, event: CoordinatorEvent) -> Vec<CoordinatorAction> {
+        // Positions move pending switches but never what is held: coverage stays as it was.
+        let coverage_may_change =
+            !matches!(event, CoordinatorEvent::Pose { .. } | CoordinatorEvent::Intruder(_));
         let replan = match event {
             CoordinatorEvent::AgentAlive(id) => self.update_member(id, |m| m.alive = true),
             CoordinatorEvent::AgentGone(id) => self.remove(&id),
@@ -192,7 +195,9 @@ impl Coordinator {
         let mut actions = if replan { self.replan() } else { Vec::new() };
         actions.extend(self.resend_unanswered());
         actions.extend(self.issue_safe_switches());
-        actions.extend(self.update_alarms());
+        if coverage_may_change {
+            actions.extend(self.update_alarms());
+        }
         actions
     }
 
