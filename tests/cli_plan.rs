@@ -2,56 +2,10 @@
 //! exit statuses (0 feasible, 3 infeasible, 1 invalid), and one test per kind of bad input,
 //! each checking the one-line message on stderr.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod plan_cli;
 
+use plan_cli::{assert_refused, json_of, plan, scenario_path, TempDir};
 use serde_json::Value;
-
-const BIN: &str = env!("CARGO_BIN_EXE_perimeter");
-
-fn scenario_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)
-}
-
-/// A fresh directory under the system's temp dir, removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("perimeter-cli-plan-{}-{tag}-{n}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("create a temp dir");
-        Self(dir)
-    }
-
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let path = self.0.join(name);
-        std::fs::write(&path, text).expect("write a temp scenario");
-        path
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn plan(path: &Path, json: bool) -> Output {
-    let mut command = Command::new(BIN);
-    command.arg("plan").arg(path);
-    if json {
-        command.arg("--json");
-    }
-    command.env_remove("RUST_LOG").output().expect("run perimeter")
-}
-
-fn json_of(output: &Output) -> Value {
-    serde_json::from_slice(&output.stdout)
-        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", String::from_utf8_lossy(&output.stdout)))
-}
 
 /// A valid scenario to break: a 4 x 4 square, one placed defender and one for the planner.
 const BASE: &str = r#"name = "square"
@@ -90,14 +44,7 @@ fn replaced(from: &str, to: &str) -> String {
 fn assert_invalid(case: &str, text: &str, expected: &str) {
     let dir = TempDir::new("invalid");
     let path = dir.write("scenario.toml", text);
-    let output = plan(&path, false);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "{case}: exit status {:?}, stderr {stderr}", output.status);
-    assert!(!stderr.contains("panicked"), "{case}: panicked: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{case}: stderr is not one line: {stderr}");
-    assert!(stderr.starts_with("error: "), "{case}: {stderr}");
-    assert!(stderr.contains(expected), "{case}: expected {expected:?} in {stderr}");
-    assert!(output.stdout.is_empty(), "{case}: printed a report for an invalid scenario");
+    assert_refused(case, &plan(&path, false), &[expected]);
 }
 
 #[test]

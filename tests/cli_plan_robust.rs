@@ -2,72 +2,29 @@
 //! paper fleet's largest tolerable latency with and without a `[control]` budget, the
 //! scenario's `[control]` errors, and the refusal of a period the law cannot run at.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod plan_cli;
 
-use serde_json::Value;
-
-const BIN: &str = env!("CARGO_BIN_EXE_perimeter");
-
-fn scenario_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)
-}
-
-fn plan(path: &Path, json: bool) -> Output {
-    let mut command = Command::new(BIN);
-    command.arg("plan").arg(path);
-    if json {
-        command.arg("--json");
-    }
-    command.env_remove("RUST_LOG").output().expect("run perimeter")
-}
-
-fn json_of(output: &Output) -> Value {
-    serde_json::from_slice(&output.stdout)
-        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", String::from_utf8_lossy(&output.stdout)))
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
+use plan_cli::{json_of, plan, scenario_path, stdout, TempDir};
 
 /// The paper's scenario with `table` appended, in a file of its own (removed on drop).
-struct Variant(PathBuf);
+struct Variant {
+    _dir: TempDir,
+    path: std::path::PathBuf,
+}
 
 impl Variant {
     fn paper_with(table: &str) -> Self {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("perimeter-cli-plan-robust-{}-{n}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("create a temp dir");
+        let dir = TempDir::new("robust");
         let paper = std::fs::read_to_string(scenario_path("paper.toml")).expect("read paper.toml");
-        let path = dir.join("scenario.toml");
-        std::fs::write(&path, format!("{paper}\n{table}\n")).expect("write the variant");
-        Self(path)
-    }
-}
-
-impl Drop for Variant {
-    fn drop(&mut self) {
-        if let Some(dir) = self.0.parent() {
-            let _ = std::fs::remove_dir_all(dir);
-        }
+        let path = dir.write("scenario.toml", &format!("{paper}\n{table}\n"));
+        Self { _dir: dir, path }
     }
 }
 
 /// Exit 1, one line on stderr starting with `error: ` and containing every part, nothing
 /// on stdout, no panic.
-fn assert_refused(output: &Output, parts: &[&str]) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "exit status {:?}, stderr {stderr}", output.status);
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "stderr is not one line: {stderr}");
-    assert!(stderr.starts_with("error: "), "{stderr}");
-    for part in parts {
-        assert!(stderr.contains(part), "expected {part:?} in {stderr}");
-    }
-    assert!(output.stdout.is_empty(), "printed a report for a refused plan");
+fn assert_refused(output: &std::process::Output, parts: &[&str]) {
+    plan_cli::assert_refused("plan", output, parts);
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -148,7 +105,7 @@ fn the_paper_scenario_reports_its_tolerable_latency_for_a_vanishing_period() {
 fn a_period_the_law_cannot_run_at_is_refused_naming_the_largest_admissible_one() {
     let variant = Variant::paper_with("[control]\nperiod = 0.002\nlatency_budget = 0.004");
     assert_refused(
-        &plan(&variant.0, true),
+        &plan(&variant.path, true),
         &[
             "defender d1: subsegment length 6 is not below its robust capacity l* = 5.9753",
             "control.period = 0.002 s",
@@ -162,7 +119,7 @@ fn a_period_the_law_cannot_run_at_is_refused_naming_the_largest_admissible_one()
 fn a_latency_budget_no_period_can_accommodate_is_refused() {
     let variant = Variant::paper_with("[control]\nperiod = 0.001\nlatency_budget = 0.009");
     assert_refused(
-        &plan(&variant.0, false),
+        &plan(&variant.path, false),
         &["defender d1:", "robust capacity l* = 5.522", "no period is admissible", "delta_max = 5.7824 ms"],
     );
 }
@@ -176,6 +133,6 @@ fn control_errors_are_one_line_naming_the_field() {
         ("[control]\nperiod = 0.001\nlatency_budget = 0.0\ndelay = 1.0", "unknown field `delay`"),
     ] {
         let variant = Variant::paper_with(table);
-        assert_refused(&plan(&variant.0, false), &[expected]);
+        assert_refused(&plan(&variant.path, false), &[expected]);
     }
 }
