@@ -231,7 +231,13 @@ fn an_agent_stopped_with_sigterm_leaves_cleanly_and_at_once() {
     let (code, _) = run.agent("d2").wait_exit(Duration::from_secs(5));
     assert_eq!(code, Some(0), "SIGTERM exits 0");
     wait_log(run.agent("d2"), "agent left", Duration::from_secs(1));
-    run.report();
+    let report = run.report();
+    let bridge = &report["bridge"];
+    assert!(
+        bridge["changes"].as_array().unwrap().iter().any(|c| c["defender"] == "d2" && c["what"] == "left"),
+        "the bridge stops simulating a defender that said it leaves: {bridge}"
+    );
+    assert_eq!(bridge["tick_timeouts"], 0, "no tick waits for a defender that left: {bridge}");
 }
 
 #[test]

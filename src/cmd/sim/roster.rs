@@ -157,9 +157,21 @@ impl Roster {
         }
     }
 
-    /// A command from a suspect clears the suspicion.
+    /// A command from a suspect restarts its silence: it counts as lost only once it has been
+    /// silent for [`SILENCE_GRACE`] with its token gone. (Clearing the suspicion would keep an
+    /// agent that answered one last tick on its way out guarding forever.)
     pub fn heard_from(&mut self, i: usize) {
+        if let Some(since) = self.suspect.get_mut(&i) {
+            *since = Instant::now();
+        }
+    }
+
+    /// A defender said it is leaving: it stops guarding now, without waiting for silence.
+    pub fn on_leaving(&mut self, id: &DefenderId, sim: &mut Simulation) {
+        let Some(i) = self.guarding(id) else { return };
         self.suspect.remove(&i);
+        self.stop(i, sim);
+        self.log(sim.time(), id, "left");
     }
 
     /// Stops the suspects that stayed silent past the grace; returns when the next one is due.

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, bail};
 use barrier::Polygon;
 use coordinator::Plan;
-use protocol::messages::{Alarms, Command, IntruderSample, Lease, LeaseAck, Pose, SimClock};
+use protocol::messages::{Alarms, Announce, Command, IntruderSample, Lease, LeaseAck, Pose, SimClock};
 use protocol::{keys, DefenderId, Site};
 use serde::Serialize;
 use sim::motion::IntruderMotion;
@@ -38,6 +38,8 @@ enum BridgeEvent {
     Lease(Lease),
     Ack(LeaseAck),
     Liveliness(DefenderId, bool),
+    /// The agent announced that it is leaving.
+    Leaving(DefenderId),
     Alarms(Alarms),
 }
 
@@ -274,6 +276,7 @@ impl<'a> Bridge<'a> {
             BridgeEvent::Lease(lease) => self.roster.on_lease(lease),
             BridgeEvent::Ack(ack) => self.roster.on_ack(&ack, &mut self.sim),
             BridgeEvent::Liveliness(id, alive) => self.roster.on_liveliness(&id, alive, &mut self.sim),
+            BridgeEvent::Leaving(id) => self.roster.on_leaving(&id, &mut self.sim),
             BridgeEvent::Alarms(alarms) => self.roster.on_alarms(alarms, self.sim.time()),
         }
         None
@@ -405,6 +408,11 @@ async fn subscribe(
         inbox
             .subscribe(session, keys::agent_acks(site), |a: LeaseAck, s| {
                 on_own_key(s, &a.defender).then_some(BridgeEvent::Ack(a))
+            })
+            .await?,
+        inbox
+            .subscribe(session, keys::agent_announces(site), |a: Announce, s| {
+                (a.leaving && on_own_key(s, &a.defender)).then_some(BridgeEvent::Leaving(a.defender))
             })
             .await?,
         inbox.subscribe(session, keys::alarms(site), |a: Alarms, _| Some(BridgeEvent::Alarms(a))).await?,
