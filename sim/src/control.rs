@@ -38,6 +38,7 @@
 //! ([`report::Observed`]), so a run outside its budget shows it.
 
 mod agent;
+pub mod ends;
 pub mod report;
 
 use barrier::robust::{bounds, Budget, RobustError};

@@ -6,7 +6,8 @@ use coordinator::Plan;
 
 use super::report::{BudgetReport, ControlReport, LinkReport, Observed, Tolerance};
 use super::{fleet_max_latency, ControlError, ControlSettings, Controller};
-use crate::impair::{Link, LinkCounts};
+use super::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
+use crate::impair::LinkCounts;
 use crate::world::{Defender, Simulation};
 
 /// An intruder sample: where the tracker saw it, and when.
@@ -16,12 +17,10 @@ struct Sample {
     position: Vec2,
 }
 
-/// A command, with when it was computed and the time of the sample it was computed from.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Command {
-    computed_at: f64,
-    sample_time: f64,
-    u: f64,
+impl Stamped for Sample {
+    fn taken_at(&self) -> f64 {
+        self.time
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,12 +42,8 @@ impl AgentLaw {
 #[derive(Debug)]
 struct Agent {
     law: AgentLaw,
-    samples: Link<Sample>,
-    commands: Link<Command>,
-    /// The newest sample the controller has.
-    newest: Sample,
-    /// The command the actuator holds, and since when.
-    applied: Option<(Command, f64)>,
+    samples: SampleFeed<Sample>,
+    actuator: Actuator,
 }
 
 /// Every defender's loop, in the plan's order, and what they saw.
@@ -56,11 +51,6 @@ struct Agent {
 pub(super) struct Agents {
     agents: Vec<Agent>,
     observed: Observed,
-}
-
-/// A distinct seed per defender and link, from the run's seed.
-fn link_seed(seed: u64, defender: usize, link: u64) -> u64 {
-    seed.wrapping_add((2 * defender as u64 + link).wrapping_mul(0x9E37_79B9_7F4A_7C15))
 }
 
 impl Agents {
@@ -75,10 +65,8 @@ impl Agents {
             .map(|(i, d)| {
                 Ok(Agent {
                     law: law(d, &control.controller)?,
-                    samples: Link::new(links.samples, link_seed(links.seed, i, 0)),
-                    commands: Link::new(links.commands, link_seed(links.seed, i, 1)),
-                    newest: start,
-                    applied: None,
+                    samples: SampleFeed::new(links.samples, link_seed(links.seed, i, 0), start),
+                    actuator: Actuator::new(links.commands, link_seed(links.seed, i, 1)),
                 })
             })
             .collect::<Result<Vec<_>, ControlError>>()?;
@@ -95,42 +83,23 @@ impl Agents {
     /// Every agent computes its command from its newest sample and its own position.
     pub(super) fn command(&mut self, now: f64, defenders: &[Defender]) {
         for (agent, defender) in self.agents.iter_mut().zip(defenders) {
-            for sample in agent.samples.deliver(now) {
-                if sample.time > agent.newest.time {
-                    agent.newest = sample;
-                }
-            }
-            let u = agent.law.command(&defender.position, &agent.newest.position);
-            agent.commands.send(now, Command { computed_at: now, sample_time: agent.newest.time, u });
+            let newest = *agent.samples.newest(now);
+            let u = agent.law.command(&defender.position, &newest.position);
+            agent.actuator.send(now, Setpoint { computed_at: now, sample_time: newest.time, u });
         }
     }
 
     /// The controls held over this tick's step: each actuator takes the newest command due.
     pub(super) fn actuate(&mut self, now: f64) -> Vec<f64> {
         let observed = &mut self.observed;
-        self.agents
-            .iter_mut()
-            .map(|agent| {
-                for command in agent.commands.deliver(now) {
-                    let newer = agent.applied.is_none_or(|(held, _)| command.computed_at > held.computed_at);
-                    if newer {
-                        if let Some((_, since)) = agent.applied {
-                            observed.max_hold = observed.max_hold.max(now - since);
-                        }
-                        observed.max_sample_age = observed.max_sample_age.max(now - command.sample_time);
-                        agent.applied = Some((command, now));
-                    }
-                }
-                agent.applied.map_or(0.0, |(command, _)| command.u)
-            })
-            .collect()
+        self.agents.iter_mut().map(|agent| agent.actuator.actuate(now, observed)).collect()
     }
 
     /// The control part of the report, at the end of a run at time `end`.
     pub(super) fn report(&self, plan: &Plan, control: &ControlSettings, end: f64) -> ControlReport {
         let mut observed = self.observed;
-        for (_, since) in self.agents.iter().filter_map(|a| a.applied) {
-            observed.max_hold = observed.max_hold.max(end - since);
+        for agent in &self.agents {
+            agent.actuator.finish(end, &mut observed);
         }
         let sum = |counts: fn(&Agent) -> LinkCounts| {
             self.agents.iter().map(counts).fold(LinkCounts::default(), |total, c| total + c)
@@ -146,7 +115,7 @@ impl Agents {
             law: control.controller.law(),
             control_period: control.period,
             samples: LinkReport::new(&links.samples, sum(|a| a.samples.counts())),
-            commands: LinkReport::new(&links.commands, sum(|a| a.commands.counts())),
+            commands: LinkReport::new(&links.commands, sum(|a| a.actuator.counts())),
             seed: links.seed,
             tolerance: fleet_max_latency(plan, control.period)
                 .map(|(max_latency, bottleneck)| Tolerance { max_latency, bottleneck }),
