@@ -5,63 +5,25 @@
 //! miss nothing (in `tests/realtime.rs`, alone, since it measures time); and `perimeter status` must show what the coordinator knows.
 
 mod common;
+mod lockstep;
 
 use std::time::Duration;
 
 use common::*;
+use lockstep::assert_same_report;
 use serde_json::Value;
 
 const DT: &str = "0.001";
 const DURATION: &str = "10";
 
 fn offline_report() -> Value {
-    let paper = scenario("paper.toml");
-    let (code, out, err) = run(
-        &args(&["simulate", &paper.to_string_lossy(), "--dt", DT, "--duration", DURATION, "--json"]),
-        Duration::from_secs(60),
-    );
-    assert_eq!(code, Some(0), "offline simulate failed: {err}");
-    serde_json::from_str(&out).expect("simulate prints JSON")
+    lockstep::offline_report(&scenario("paper.toml"), &["--dt", DT, "--duration", DURATION])
 }
 
 pub fn distributed_report(kind: RouterKind, mode: &[&str]) -> Value {
-    let paper = scenario("paper.toml");
-    let fleet = start_fleet(kind, &paper, &[]);
-    let mut a = args(&["sim", &paper.to_string_lossy(), "--dt", DT, "--duration", DURATION, "--json"]);
-    a.extend(mode.iter().map(|s| s.to_string()));
-    a.extend(client_flags(&fleet.router.endpoint));
-    let (code, out, err) = run(&a, Duration::from_secs(240));
-    assert_eq!(code, Some(0), "the sim bridge failed: {err}");
-    drop(fleet);
-    serde_json::from_str(&out).expect("sim prints JSON")
-}
-
-/// Same crossings, same interceptions, and every defender's `min_h` and `max_u_ratio` equal
-/// to the offline run to 1e-9.
-fn assert_same_report(distributed: &Value, offline: &Value) {
-    for field in [
-        "steps",
-        "initially_safe",
-        "crossings",
-        "intercepted",
-        "missed",
-        "missed_unexpected",
-        "crossing_events",
-    ] {
-        assert_eq!(distributed[field], offline[field], "field {field} differs");
-    }
-    let (d, o) = (distributed["defenders"].as_array().unwrap(), offline["defenders"].as_array().unwrap());
-    assert_eq!(d.len(), o.len());
-    for (x, y) in d.iter().zip(o) {
-        assert_eq!(x["defender"], y["defender"]);
-        assert_eq!(x["interceptions"], y["interceptions"]);
-        for f in ["min_h", "max_u_ratio"] {
-            let (a, b) = (x[f].as_f64().unwrap(), y[f].as_f64().unwrap());
-            assert!((a - b).abs() <= 1e-9, "{} {f}: distributed {a} vs offline {b}", x["defender"]);
-        }
-    }
-    assert_eq!(distributed["bridge"]["tick_timeouts"], 0, "no tick may time out in lockstep");
-    assert_eq!(distributed["bridge"]["dropped"], 0);
+    let mut flags = vec!["--dt", DT, "--duration", DURATION];
+    flags.extend_from_slice(mode);
+    lockstep::distributed_report(kind, &scenario("paper.toml"), &flags)
 }
 
 #[test]

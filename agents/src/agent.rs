@@ -30,6 +30,22 @@ pub struct AgentConfig {
     pub guard: f64,
     /// Seconds without a fresh intruder sample after which the agent degrades.
     pub stale_after: f64,
+    /// The clock a sample's age is measured on.
+    pub age_clock: AgeClock,
+}
+
+/// The clock on which the agent measures how old an intruder sample is.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum AgeClock {
+    /// The wall clock: on arrival, from the sample's stamp (the publisher's wall clock; the
+    /// hosts' clocks must be synchronised). For a deployment, where time runs on its own.
+    #[default]
+    Wall,
+    /// The run's clock: the time of the agent's newest pose minus the sample's time. For a
+    /// lockstep simulation, whose world waits for the agents between ticks, so that the
+    /// wall-clock time a message spends in transit is no age at all (and would make the
+    /// agents' answers depend on the machine's load).
+    Run,
 }
 
 /// What happens to an agent.
@@ -72,6 +88,8 @@ pub struct Agent {
     config: AgentConfig,
     held: Option<HeldLease>,
     pose: Option<Vec2>,
+    /// The run time of that pose.
+    pose_time: Option<f64>,
     intruder: Option<IntruderSample>,
     last_sample_at: Option<f64>,
     degraded: bool,
@@ -89,6 +107,7 @@ impl Agent {
             config,
             held: None,
             pose: None,
+            pose_time: None,
             intruder: None,
             last_sample_at: None,
             degraded: false,
@@ -187,6 +206,7 @@ impl Agent {
             return Vec::new();
         }
         self.pose = Some(Vec2::from(pose.position));
+        self.pose_time = Some(pose.time);
         Vec::new()
     }
 
@@ -195,7 +215,11 @@ impl Agent {
             // Out of order: a newer sample is already in hand.
             return Vec::new();
         }
-        let age = age.max(0.0);
+        let age = match (self.config.age_clock, self.pose_time) {
+            (AgeClock::Run, Some(pose_time)) => pose_time - sample.time,
+            _ => age,
+        }
+        .max(0.0);
         self.ages.record(age);
         self.last_sample_at = Some(now);
         self.budget_exceeded = self.over_budget(age);

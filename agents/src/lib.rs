@@ -14,5 +14,5 @@ pub mod agent;
 pub mod ages;
 pub mod lease;
 
-pub use agent::{Agent, AgentAction, AgentConfig, AgentEvent};
+pub use agent::{AgeClock, Agent, AgentAction, AgentConfig, AgentEvent};
 pub use lease::{HeldLease, LeaseDecision, LeaseLaw};

@@ -7,7 +7,7 @@
 
 use std::time::{Duration, Instant};
 
-use agents::{Agent, AgentAction, AgentConfig, AgentEvent};
+use agents::{AgeClock, Agent, AgentAction, AgentConfig, AgentEvent};
 use anyhow::{anyhow, bail};
 use protocol::messages::{IntruderSample, Lease, Pose};
 use protocol::{encode, keys, DefenderId, Site};
@@ -38,8 +38,20 @@ pub struct Args {
     /// and holds the midpoint of its subsegment.
     #[arg(long, default_value_t = 1.0)]
     pub stale_after: f64,
+    /// The clock a sample's age is measured on: `wall` (from the sample's stamp; the hosts'
+    /// clocks must be synchronised) or `run` (the newest pose's time minus the sample's time:
+    /// for a lockstep simulation, whose world waits for the agents).
+    #[arg(long, value_enum, default_value_t = AgeClockChoice::Wall, env = "PERIMETER_AGE_CLOCK")]
+    pub age_clock: AgeClockChoice,
     #[command(flatten)]
     pub net: NetArgs,
+}
+
+/// [`AgeClock`] on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum AgeClockChoice {
+    Wall,
+    Run,
 }
 
 impl Args {
@@ -58,7 +70,17 @@ impl Args {
                 bail!("{flag} must be a positive number, got {value}");
             }
         }
-        Ok(AgentConfig { id, max_speed: self.max_speed, guard: self.guard, stale_after: self.stale_after })
+        let age_clock = match self.age_clock {
+            AgeClockChoice::Wall => AgeClock::Wall,
+            AgeClockChoice::Run => AgeClock::Run,
+        };
+        Ok(AgentConfig {
+            id,
+            max_speed: self.max_speed,
+            guard: self.guard,
+            stale_after: self.stale_after,
+            age_clock,
+        })
     }
 }
 

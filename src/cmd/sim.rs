@@ -7,8 +7,10 @@
 //! so it simulates exactly what the agents act under. In a deployment, a tracker and the
 //! robots' drivers take its place; the agents cannot tell the difference.
 
+mod network;
 mod ready;
 mod roster;
+mod stats;
 mod stepping;
 
 use std::path::PathBuf;
@@ -18,10 +20,12 @@ use anyhow::{anyhow, bail, Context};
 use coordinator::Scenario;
 use protocol::keys;
 use protocol::messages::{SimClock, SimReportMsg};
+use sim::control::{ControlSettings, Controller, Links};
 use sim::motion::IntruderMotion;
 use sim::run::RunSettings;
 use zenoh::config::WhatAmI;
 
+use super::simulate::options::{self, period_error, seconds, LinkArgs, MotionChoice};
 use crate::net::wire::put;
 use crate::net::NetArgs;
 use crate::Outcome;
@@ -40,11 +44,25 @@ pub struct Args {
     /// Integration step, s (default: the scenario's `[sim] dt`).
     #[arg(long)]
     pub dt: Option<f64>,
-    /// Real-time mode: the period at which samples are published and commands applied, s.
-    /// Two milliseconds keep 9 agents, a router and the bridge on two cores well inside the
-    /// paper fleet's latency budget (see docs/robust-control.md); 1 ms saturates them.
-    #[arg(long, default_value_t = 0.002)]
-    pub period: f64,
+    /// Real-time mode: the period at which samples are published and commands applied, s
+    /// (default 0.002). Two milliseconds keep 9 agents, a router and the bridge on two cores
+    /// well inside the paper fleet's latency budget (see docs/robust-control.md); 1 ms
+    /// saturates them.
+    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
+    pub period: Option<f64>,
+    /// Time between the intruder samples the agents answer, a whole number of steps. Lockstep:
+    /// a sample every so many ticks, each command held in between (default: every tick). Real
+    /// time: the same as --period.
+    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
+    pub control_period: Option<f64>,
+    /// The intruder: the scenario's motion, or an adversary from where it starts.
+    #[arg(long, value_enum, default_value_t = MotionChoice::Scenario)]
+    pub motion: MotionChoice,
+    /// Seed of the emulated links' impairments and of an adversary's ties.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub links: LinkArgs,
     /// Lockstep: the least wall time per tick, s (none: as fast as the fleet answers). With it
     /// a lockstep run keeps to the wall clock (when the fleet keeps up), so that faults can be
     /// injected at chosen moments while every tick still waits for every command.
@@ -70,10 +88,19 @@ pub struct Args {
     pub net: NetArgs,
 }
 
+/// Real time: the default period, s.
+const DEFAULT_PERIOD: f64 = 0.002;
+
 /// The timing of one bridge run, validated.
 pub struct Timing {
     pub settings: RunSettings,
+    /// Real time: the wall-clock period of the loop, s.
     pub period: f64,
+    /// Time between the samples the agents answer, s, and in lockstep in ticks.
+    pub control_period: f64,
+    pub steps_per_command: u64,
+    /// The emulated links between the world and the agents.
+    pub links: Links,
     pub tick_timeout: Duration,
     pub command_timeout: Duration,
     pub pace: Option<Duration>,
@@ -84,8 +111,9 @@ impl Args {
         let duration = self.duration.unwrap_or(scenario.sim.duration);
         let dt = self.dt.unwrap_or(scenario.sim.dt);
         let settings = RunSettings::new(duration, dt).map_err(|err| anyhow!("--duration/--dt: {err}"))?;
+        let period = self.period(dt)?;
         for (flag, value) in [
-            ("--period", self.period),
+            ("--period", period),
             ("--tick-timeout", self.tick_timeout),
             ("--ready-timeout", self.ready_timeout),
             ("--command-timeout", self.command_timeout),
@@ -97,12 +125,19 @@ impl Args {
         if let Some(pace) = self.pace.filter(|p| !(p.is_finite() && *p > 0.0)) {
             bail!("--pace must be a positive number of seconds, got {pace}");
         }
-        if self.period < dt {
-            bail!("--period {} is shorter than the integration step dt = {dt}", self.period);
+        if period < dt {
+            bail!("--period {period} is shorter than the integration step dt = {dt}");
         }
+        let links = self.links.links(self.seed)?;
+        let control_period = if self.lockstep { self.control_period.unwrap_or(dt) } else { period };
+        let control =
+            ControlSettings::new(dt, control_period, Controller::Nominal, links).map_err(period_error)?;
         Ok(Timing {
             settings,
-            period: self.period,
+            period,
+            control_period,
+            steps_per_command: control.steps_per_command(),
+            links,
             tick_timeout: Duration::from_secs_f64(self.tick_timeout),
             command_timeout: Duration::from_secs_f64(self.command_timeout),
             pace: self.pace.map(Duration::from_secs_f64),
@@ -110,12 +145,25 @@ impl Args {
     }
 }
 
+impl Args {
+    /// The real-time period: --period or --control-period (one of them, or both equal).
+    fn period(&self, dt: f64) -> anyhow::Result<f64> {
+        match (self.period, self.control_period) {
+            (Some(p), Some(c)) if p != c && !self.lockstep => {
+                bail!("--period {p} and --control-period {c} disagree: in real time they are the same")
+            }
+            (Some(p), _) => Ok(p),
+            (None, Some(c)) if !self.lockstep => Ok(c),
+            _ => Ok(DEFAULT_PERIOD.max(dt)),
+        }
+    }
+}
+
 pub async fn run(args: Args) -> anyhow::Result<Outcome> {
     let scenario = Scenario::load(&args.scenario)?;
     let timing = args.timing(&scenario)?;
-    let motion =
-        scenario.motion.as_ref().context("intruder.motion: the sim bridge needs an intruder motion")?;
-    let intruder = IntruderMotion::new(motion).map_err(|err| anyhow!("intruder.motion: {err}"))?;
+    let motion = options::motion(&scenario, args.motion, args.seed)?;
+    let intruder = IntruderMotion::new(&motion).map_err(|err| anyhow!("intruder.motion: {err}"))?;
     let site = args.net.site()?;
     let session = args.net.open(WhatAmI::Peer).await?;
     let _token = session
@@ -164,6 +212,10 @@ pub async fn run(args: Args) -> anyhow::Result<Outcome> {
             "bridge: {} mode, {:.2} s wall time, {} tick timeouts ({} commands missing), lag {:.3} s, {} undecodable messages",
             s.mode, s.wall_time, s.tick_timeouts, s.missing_commands, s.lag, s.dropped
         );
+        if let Some(n) = s.network.as_ref().filter(|n| n.is_impaired()) {
+            println!("emulated samples link:  {}", n.samples);
+            println!("emulated commands link: {}", n.commands);
+        }
         if let Some(l) = &s.command_latency {
             println!(
                 "sample -> all commands: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} samples ({} unanswered)",

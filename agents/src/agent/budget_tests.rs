@@ -13,7 +13,13 @@ use protocol::messages::Epoch;
 const TAU: f64 = 0.004;
 
 fn agent() -> Agent {
-    Agent::new(AgentConfig { id: id("d1"), max_speed: 8.5, guard: 0.5, stale_after: 1.0 })
+    Agent::new(AgentConfig {
+        id: id("d1"),
+        max_speed: 8.5,
+        guard: 0.5,
+        stale_after: 1.0,
+        age_clock: AgeClock::Wall,
+    })
 }
 
 fn lease_with(grant: protocol::messages::Grant, seq: u64) -> Lease {
@@ -144,4 +150,26 @@ fn stale_data_and_the_alarm_both_end_with_a_sample_within_the_budget() {
     assert!(a.degraded() && a.budget_exceeded());
     let c = answer(&mut a, 2, [3.0, 5.0], 0.001, 1.6);
     assert!(!c.degraded && !a.degraded() && !a.budget_exceeded());
+}
+
+#[test]
+fn on_the_run_clock_the_age_is_the_newest_pose_time_minus_the_sample_time() {
+    let mut a = Agent::new(AgentConfig {
+        id: id("d1"),
+        max_speed: 8.5,
+        guard: 0.5,
+        stale_after: 1.0,
+        age_clock: AgeClock::Run,
+    });
+    a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)));
+    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 10, time: 0.010, position: [3.0, 0.0] }));
+    // The wall clock says 9 ms (a loaded machine); the run's clock says 3 ms: within budget.
+    let sample = IntruderSample { tick: 10, time: 0.007, position: [3.0, 3.0], velocity: None, stamp_ns: 0 };
+    a.handle(AgentEvent::Intruder { sample, age: 0.009, now: 1.0 });
+    assert!(!a.budget_exceeded());
+    assert_eq!(a.state(0).sample_age_max, 0.010 - 0.007);
+    // 5 ms on the run's clock is over the 4 ms budget, however fast the wall clock was.
+    let sample = IntruderSample { tick: 11, time: 0.005, position: [3.0, 3.0], velocity: None, stamp_ns: 0 };
+    a.handle(AgentEvent::Intruder { sample, age: 0.0001, now: 1.001 });
+    assert!(a.budget_exceeded());
 }

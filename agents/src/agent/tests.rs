@@ -5,7 +5,13 @@ use crate::lease::tests::{id, lease};
 use protocol::messages::Epoch;
 
 fn agent() -> Agent {
-    Agent::new(AgentConfig { id: id("d1"), max_speed: 8.5, guard: 0.5, stale_after: 1.0 })
+    Agent::new(AgentConfig {
+        id: id("d1"),
+        max_speed: 8.5,
+        guard: 0.5,
+        stale_after: 1.0,
+        age_clock: AgeClock::Wall,
+    })
 }
 
 fn pose(name: &str, x: f64) -> AgentEvent {

@@ -4,9 +4,9 @@
 use barrier::{GuardLaw, RobustGuardLaw, Vec2};
 use coordinator::Plan;
 
+use super::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
 use super::report::{BudgetReport, ControlReport, LinkReport, Observed, Tolerance};
 use super::{fleet_max_latency, ControlError, ControlSettings, Controller};
-use super::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
 use crate::impair::LinkCounts;
 use crate::world::{Defender, Simulation};
 

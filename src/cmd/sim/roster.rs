@@ -71,6 +71,11 @@ impl Roster {
         self.index.get(id).copied().filter(|&i| self.active[i])
     }
 
+    /// Whether the simulated defender `i` guards now.
+    pub fn is_guarding(&self, i: usize) -> bool {
+        self.active.get(i).copied().unwrap_or(false)
+    }
+
     /// How many defenders guard now.
     pub fn guarding_count(&self) -> usize {
         self.active.iter().filter(|a| **a).count()

@@ -16,7 +16,7 @@ use barrier::Polygon;
 use coordinator::Plan;
 use protocol::messages::{Alarms, Announce, Command, IntruderSample, Lease, LeaseAck, Pose, SimClock};
 use protocol::{keys, DefenderId, Site};
-use serde::Serialize;
+use sim::control::ends::Setpoint;
 use sim::motion::IntruderMotion;
 use sim::report::Report;
 use sim::trace::Trace;
@@ -25,7 +25,9 @@ use tokio::sync::mpsc;
 use zenoh::pubsub::Subscriber;
 use zenoh::Session;
 
+use super::network::EmulatedNetwork;
 use super::roster::Roster;
+use super::stats::{Answers, BridgeStats, Latency};
 use super::Timing;
 use crate::net::inbox::on_own_key;
 use crate::net::wire::{put, put_latest, unix_now_ns};
@@ -49,78 +51,6 @@ const LOCKSTEP_RETRIES: usize = 2;
 /// How often (in simulated seconds) the run clock is published.
 const CLOCK_EVERY: f64 = 0.01;
 
-/// What the bridge adds to the simulation report about its own clock.
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct BridgeStats {
-    pub mode: &'static str,
-    /// Lockstep ticks published again because some command did not arrive in time.
-    pub tick_retries: u64,
-    /// Lockstep ticks at which some command was still missing after every retry.
-    pub tick_timeouts: u64,
-    /// Commands that were missing at those ticks (the last command was held instead).
-    pub missing_commands: u64,
-    /// Real time: how far the simulation fell behind the wall clock at the end, s.
-    pub lag: f64,
-    /// Real time: from publishing an intruder sample to holding every defender's command for
-    /// it, s (median, 99th percentile, maximum), over the samples every defender answered.
-    pub command_latency: Option<Latency>,
-    /// Real time: samples that some defender never answered (it answered a newer one).
-    pub unanswered_samples: u64,
-    /// Wall-clock seconds the run took.
-    pub wall_time: f64,
-    /// Undecodable messages received.
-    pub dropped: u64,
-    /// Joins, switches, departures and returns during the run.
-    pub changes: Vec<super::roster::Change>,
-}
-
-/// Percentiles of a latency, s.
-#[derive(Debug, Clone, Copy, Default, Serialize)]
-pub struct Latency {
-    pub p50: f64,
-    pub p99: f64,
-    pub max: f64,
-    pub samples: usize,
-}
-
-impl Latency {
-    pub fn of(mut values: Vec<f64>) -> Option<Latency> {
-        if values.is_empty() {
-            return None;
-        }
-        values.sort_by(f64::total_cmp);
-        let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
-        Some(Latency { p50: at(0.5), p99: at(0.99), max: at(1.0), samples: values.len() })
-    }
-}
-
-/// When each recent sample was published and how many defenders have answered it.
-#[derive(Default)]
-struct Answers {
-    pending: std::collections::VecDeque<(u64, Instant, usize)>,
-    latencies: Vec<f64>,
-    unanswered: u64,
-}
-
-impl Answers {
-    fn published(&mut self, tick: u64) {
-        self.pending.push_back((tick, Instant::now(), 0));
-    }
-
-    /// Counts an answer to `tick`; when all `n` defenders have answered, its latency is kept
-    /// and older samples still pending are counted as unanswered.
-    fn answered(&mut self, tick: u64, arrived: Instant, n: usize) {
-        let Some(pos) = self.pending.iter().position(|(t, _, _)| *t == tick) else { return };
-        self.pending[pos].2 += 1;
-        if self.pending[pos].2 == n {
-            let (_, at, _) = self.pending[pos];
-            self.latencies.push(arrived.saturating_duration_since(at).as_secs_f64());
-            self.unanswered += pos as u64;
-            self.pending.drain(..=pos);
-        }
-    }
-}
-
 /// What a run produces.
 pub struct RunOutcome {
     pub report: Report,
@@ -134,10 +64,12 @@ pub struct Bridge<'a> {
     site: &'a Site,
     sim: Simulation,
     roster: Roster,
+    network: EmulatedNetwork,
     trace: Trace,
     steps: u64,
     duration: f64,
     timing: &'a Timing,
+    stats: BridgeStats,
     inbox: Inbox<BridgeEvent>,
     events: mpsc::Receiver<BridgeEvent>,
     _subscribers: Vec<Subscriber<()>>,
@@ -164,6 +96,7 @@ impl<'a> Bridge<'a> {
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
         let roster = Roster::new(&ids, start.leases, start.alarms);
+        let network = EmulatedNetwork::new(timing.links, intruder_sample(&sim));
         let steps = timing.settings.steps();
         let trace = Trace::new(&sim, steps);
         let (inbox, events) = Inbox::new(1 << 16);
@@ -174,10 +107,12 @@ impl<'a> Bridge<'a> {
             site,
             sim,
             roster,
+            network,
             trace,
             steps,
             duration,
             timing,
+            stats: BridgeStats::default(),
             inbox,
             events,
             _subscribers: subscribers,
@@ -185,73 +120,109 @@ impl<'a> Bridge<'a> {
         })
     }
 
-    /// Tick by tick, waiting for the command of every guarding defender for each tick.
+    /// Tick by tick, on simulated time: every tick's sample enters the emulated sample link;
+    /// at every control tick the newest sample the agents have is published with the poses,
+    /// and the bridge waits for every guarding defender's command for it, which then crosses
+    /// that defender's command link. Each step applies what each actuator holds.
     pub async fn lockstep(mut self) -> anyhow::Result<RunOutcome> {
         self.lockstep = true;
+        self.stats.mode = "lockstep";
         let started = Instant::now();
-        let mut stats = BridgeStats { mode: "lockstep", ..BridgeStats::default() };
-        let mut controls = Vec::new();
         let mut pace = self.timing.pace.map(tokio::time::interval);
         for tick in 0..self.steps {
             if let Some(pace) = pace.as_mut() {
                 pace.tick().await;
             }
-            let mut missing = 0;
-            for attempt in 0..=LOCKSTEP_RETRIES {
-                if attempt > 0 {
-                    // A sample or its answers were lost (a link flapped): ask again; an agent
-                    // answers the same tick with the same command.
-                    stats.tick_retries += 1;
-                    tracing::warn!(
-                        tick,
-                        missing,
-                        attempt,
-                        "commands missing at the tick timeout; publishing the tick again"
-                    );
-                }
-                self.publish_state().await?;
-                missing = self.collect(tick, &mut controls).await?;
-                if missing == 0 {
-                    break;
-                }
+            let now = self.sim.time();
+            self.network.sense(now, intruder_sample(&self.sim));
+            if tick % self.timing.steps_per_command == 0 {
+                let sample = self.network.newest_sample(now).clone();
+                self.control_tick(tick, now, sample).await?;
             }
-            if missing > 0 {
-                stats.tick_timeouts += 1;
-                stats.missing_commands += missing;
-                tracing::warn!(tick, missing, "commands still missing; holding the last ones");
-            }
+            let mut controls = self.actuate(now);
             self.step(&mut controls).await?;
         }
-        stats.wall_time = started.elapsed().as_secs_f64();
-        Ok(self.finish(stats))
+        self.stats.wall_time = started.elapsed().as_secs_f64();
+        Ok(self.finish())
     }
 
-    /// In real time: every `period`, the latest commands are held over the period's steps.
+    /// One lockstep control tick: asks every guarding defender to answer `sample` (taken
+    /// earlier when the sample link delays it) as tick `tick`, again if answers are missing;
+    /// a defender that never answers keeps its last command.
+    async fn control_tick(&mut self, tick: u64, now: f64, sample: IntruderSample) -> anyhow::Result<()> {
+        let sample_time = sample.time;
+        let asked = IntruderSample { tick, stamp_ns: stamp_aged(now - sample_time), ..sample };
+        let mut answers = Vec::new();
+        for attempt in 0..=LOCKSTEP_RETRIES {
+            if attempt > 0 {
+                // A sample or its answers were lost (a link flapped): ask again; an agent
+                // answers the same tick with the same command.
+                self.stats.tick_retries += 1;
+                let missing = self.roster.guarding_count().saturating_sub(answers.len());
+                tracing::warn!(
+                    tick,
+                    missing,
+                    attempt,
+                    "commands missing at the tick timeout; publishing the tick again"
+                );
+            }
+            self.publish_poses().await;
+            self.publish_sample(&asked).await;
+            if self.collect(tick, &mut answers).await? == 0 {
+                break;
+            }
+        }
+        let missing = self.roster.guarding_count().saturating_sub(answers.len()) as u64;
+        if missing > 0 {
+            self.stats.tick_timeouts += 1;
+            self.stats.missing_commands += missing;
+            tracing::warn!(tick, missing, "commands still missing; holding the last ones");
+        }
+        for (i, u) in answers {
+            self.network.command(i, now, Setpoint { computed_at: now, sample_time, u });
+        }
+        Ok(())
+    }
+
+    /// In real time: every `period` of wall time, the commands that arrived cross their
+    /// emulated links and the world advances under what each actuator holds; the samples
+    /// cross theirs and are published the moment they arrive, in arrival order (a late one
+    /// after a newer one, as a network reorders them).
     pub async fn realtime(mut self) -> anyhow::Result<RunOutcome> {
+        self.stats.mode = "realtime";
         let started = Instant::now();
-        let mut stats = BridgeStats { mode: "realtime", ..BridgeStats::default() };
+        let run_time = || started.elapsed().as_secs_f64();
         let period = Duration::from_secs_f64(self.timing.period);
         let substeps = ((self.timing.period / self.sim.dt()).round() as u64).max(1);
-        let mut controls = Vec::new();
         let mut last_command: HashMap<usize, Instant> = HashMap::new();
         let mut answers = Answers::default();
         let mut clock = tokio::time::interval(period);
         clock.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+        self.sense_and_publish(run_time(), &mut answers).await;
         while self.sim.tick() < self.steps {
-            self.publish_state().await?;
-            answers.published(self.sim.tick());
-            clock.tick().await;
-            while let Ok(event) = self.events.try_recv() {
-                if let Some((command, arrived)) = self.apply(event) {
-                    if let Some(i) = self.roster.guarding(&command.defender) {
-                        self.roster.heard_from(i);
-                        set(&mut controls, i, command.u);
-                        last_command.insert(i, arrived);
-                        answers.answered(command.tick, arrived, self.roster.guarding_count());
-                    }
+            let due = self
+                .network
+                .next_sample_due()
+                .map(|t| tokio::time::Instant::from_std(started) + Duration::from_secs_f64(t));
+            tokio::select! {
+                _ = clock.tick() => {}
+                _ = tokio::time::sleep_until(due.unwrap_or_else(tokio::time::Instant::now)), if due.is_some() => {
+                    self.publish_arrivals(run_time(), &mut answers).await;
+                    continue;
                 }
             }
+            let now = run_time();
+            while let Ok(event) = self.events.try_recv() {
+                let Some((command, arrived)) = self.apply(event) else { continue };
+                let Some(i) = self.roster.guarding(&command.defender) else { continue };
+                self.roster.heard_from(i);
+                let at = arrived.saturating_duration_since(started).as_secs_f64();
+                self.network.command(i, at, Setpoint { computed_at: at, sample_time: at, u: command.u });
+                last_command.insert(i, arrived);
+                answers.answered(command.tick, arrived, self.roster.guarding_count());
+            }
             self.roster.settle(&mut self.sim);
+            let mut controls = self.actuate(now);
             // The driver's watchdog: no fresh command, no motion.
             for (&i, at) in &last_command {
                 if at.elapsed() > self.timing.command_timeout {
@@ -261,18 +232,51 @@ impl<'a> Bridge<'a> {
             for _ in 0..substeps.min(self.steps - self.sim.tick()) {
                 self.step(&mut controls).await?;
             }
+            self.sense_and_publish(run_time(), &mut answers).await;
         }
-        stats.wall_time = started.elapsed().as_secs_f64();
-        stats.lag = (stats.wall_time - self.duration).max(0.0);
-        stats.unanswered_samples = answers.unanswered + answers.pending.len() as u64;
-        stats.command_latency = Latency::of(answers.latencies);
-        Ok(self.finish(stats))
+        self.stats.wall_time = started.elapsed().as_secs_f64();
+        self.stats.lag = (self.stats.wall_time - self.duration).max(0.0);
+        self.stats.unanswered_samples = answers.unanswered + answers.pending.len() as u64;
+        self.stats.command_latency = Latency::of(answers.latencies);
+        Ok(self.finish())
+    }
+
+    /// Real time: the poses now, the intruder sample into its link, and what has arrived.
+    async fn sense_and_publish(&mut self, now: f64, answers: &mut Answers) {
+        self.publish_poses().await;
+        self.network.sense(now, intruder_sample(&self.sim));
+        self.publish_arrivals(now, answers).await;
+    }
+
+    async fn publish_arrivals(&mut self, now: f64, answers: &mut Answers) {
+        for sample in self.network.arriving_samples(now) {
+            self.publish_sample(&sample).await;
+            answers.published(sample.tick);
+        }
+    }
+
+    /// The control of every simulated defender over the step from `now`: what its actuator
+    /// holds if it guards, 0 otherwise (and a defender that stopped forgets its command).
+    fn actuate(&mut self, now: f64) -> Vec<f64> {
+        (0..self.sim.defenders().len())
+            .map(|i| {
+                if self.roster.is_guarding(i) {
+                    self.network.actuate(i, now)
+                } else {
+                    self.network.release(i);
+                    0.0
+                }
+            })
+            .collect()
     }
 
     /// Applies a fleet event to the world; hands back a command for the caller to use.
     fn apply(&mut self, event: BridgeEvent) -> Option<(Command, Instant)> {
         match event {
-            BridgeEvent::Command(c, at) => return Some((c, at)),
+            BridgeEvent::Command(c, at) => {
+                self.stats.degraded_commands += u64::from(c.degraded);
+                return Some((c, at));
+            }
             BridgeEvent::Lease(lease) => self.roster.on_lease(lease),
             BridgeEvent::Ack(ack) => self.roster.on_ack(&ack, &mut self.sim),
             BridgeEvent::Liveliness(id, alive) => self.roster.on_liveliness(&id, alive, &mut self.sim),
@@ -282,32 +286,24 @@ impl<'a> Bridge<'a> {
         None
     }
 
-    /// Publishes the pose of every guarding defender for the current tick, then the intruder
-    /// sample (in this order, so an agent answering the sample has its pose of the same tick).
-    /// The world goes on when the network does not: a failed put is logged.
-    async fn publish_state(&self) -> anyhow::Result<()> {
-        if let Err(err) = self.try_publish_state().await {
-            tracing::warn!(error = %err, "cannot publish the state");
-        }
-        Ok(())
-    }
-
-    async fn try_publish_state(&self) -> anyhow::Result<()> {
+    /// Publishes the pose of every guarding defender for the current tick (before the
+    /// intruder sample, so an agent answering the sample has its pose of the same tick). The
+    /// world goes on when the network does not: a failed put is logged.
+    async fn publish_poses(&self) {
         let obs = self.sim.observe();
         for (i, id) in self.roster.guarding_ids() {
             let position = obs.defenders[i].position.into();
             let pose = Pose { defender: id.clone(), tick: obs.tick, time: obs.time, position };
-            self.publish(&keys::pose(self.site, &id), &pose).await?;
+            if let Err(err) = self.publish(&keys::pose(self.site, &id), &pose).await {
+                tracing::warn!(error = %err, defender = %id, "cannot publish a pose");
+            }
         }
-        let velocity = self.sim.intruder().velocity();
-        let sample = IntruderSample {
-            tick: obs.tick,
-            time: obs.time,
-            position: obs.intruder.into(),
-            velocity: Some(velocity.into()),
-            stamp_ns: unix_now_ns(),
-        };
-        self.publish(&keys::intruder(self.site), &sample).await
+    }
+
+    async fn publish_sample(&self, sample: &IntruderSample) {
+        if let Err(err) = self.publish(&keys::intruder(self.site), sample).await {
+            tracing::warn!(error = %err, "cannot publish the intruder sample");
+        }
     }
 
     /// In lockstep every sample and pose must arrive (a lost one stalls the tick or changes its
@@ -321,13 +317,14 @@ impl<'a> Bridge<'a> {
     }
 
     /// Waits for the commands of `tick` from every guarding defender (the set may change while
-    /// waiting); returns how many were missing at the timeout.
-    async fn collect(&mut self, tick: u64, controls: &mut Vec<f64>) -> anyhow::Result<u64> {
-        let mut answered: Vec<usize> = Vec::new();
+    /// waiting), adding them to `answers` as (simulation index, u); returns how many were
+    /// missing at the timeout.
+    async fn collect(&mut self, tick: u64, answers: &mut Vec<(usize, f64)>) -> anyhow::Result<u64> {
         let deadline = tokio::time::Instant::now() + self.timing.tick_timeout;
         loop {
             let suspect_due = self.roster.settle(&mut self.sim).map(tokio::time::Instant::from_std);
-            let waiting = self.roster.guarding_ids().iter().filter(|(i, _)| !answered.contains(i)).count();
+            answers.retain(|(i, _)| self.roster.is_guarding(*i));
+            let waiting = self.roster.guarding_count().saturating_sub(answers.len());
             if waiting == 0 {
                 return Ok(0);
             }
@@ -337,9 +334,8 @@ impl<'a> Bridge<'a> {
                     let Some((command, _)) = self.apply(event) else { continue };
                     let Some(i) = self.roster.guarding(&command.defender) else { continue };
                     self.roster.heard_from(i);
-                    if command.tick == tick && !answered.contains(&i) {
-                        answered.push(i);
-                        set(controls, i, command.u);
+                    if command.tick == tick && !answers.iter().any(|(j, _)| *j == i) {
+                        answers.push((i, command.u));
                     }
                 }
                 Ok(None) => bail!("the bridge's subscriptions closed"),
@@ -349,15 +345,9 @@ impl<'a> Bridge<'a> {
         }
     }
 
-    /// One step under `controls` (a defender that does not guard does not move).
+    /// One step under `controls`.
     async fn step(&mut self, controls: &mut Vec<f64>) -> anyhow::Result<()> {
         controls.resize(self.sim.defenders().len(), 0.0);
-        let guarding = self.roster.guarding_ids();
-        for (i, u) in controls.iter_mut().enumerate() {
-            if !guarding.iter().any(|(j, _)| *j == i) {
-                *u = 0.0;
-            }
-        }
         let obs = self.sim.observe();
         self.trace.record(&obs, controls);
         self.sim.advance(controls).map_err(|err| anyhow!("{err}"))?;
@@ -371,12 +361,33 @@ impl<'a> Bridge<'a> {
         Ok(())
     }
 
-    fn finish(self, mut stats: BridgeStats) -> RunOutcome {
+    fn finish(self) -> RunOutcome {
+        let mut stats = self.stats;
         stats.dropped = self.inbox.dropped();
         stats.changes = self.roster.changes.clone();
+        let end = if self.lockstep { self.sim.time() } else { stats.wall_time };
+        stats.network = Some(self.network.report(self.timing.control_period, end, self.lockstep));
         let report = self.roster.finish(Report::from_simulation(&self.sim, self.duration));
         RunOutcome { report, trace: self.trace, stats }
     }
+}
+
+/// The tracker's sample of the intruder now, stamped with the wall clock.
+fn intruder_sample(sim: &Simulation) -> IntruderSample {
+    let obs = sim.observe();
+    IntruderSample {
+        tick: obs.tick,
+        time: obs.time,
+        position: obs.intruder.into(),
+        velocity: Some(sim.intruder().velocity().into()),
+        stamp_ns: unix_now_ns(),
+    }
+}
+
+/// A wall-clock stamp `age` seconds ago: in lockstep a sample the emulated link delayed is
+/// stamped as old as it is on the run's clock, so that the agents measure that age.
+fn stamp_aged(age: f64) -> u64 {
+    unix_now_ns().saturating_sub((age.max(0.0) * 1e9).round() as u64)
 }
 
 /// `controls[i] = u`, growing the vector for defenders that joined.

@@ -115,17 +115,10 @@ pub enum LawChoice {
     Robust,
 }
 
-/// The control loop's flags. None given: the law at every step with perfect links (the
-/// contract's `simulate`).
+/// The impairments of the links between the tracker, the agents and the actuators: delay,
+/// jitter (which reorders), loss. Shared by `simulate`, `sweep` and the sim bridge.
 #[derive(clap::Args, Debug, Default)]
-pub struct ControlArgs {
-    /// Time between commands, held in between (zero-order hold); a whole number of steps
-    /// (default: every step). Times take a unit: 1ms, 500us, 0.001.
-    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
-    pub control_period: Option<f64>,
-    /// The agents' law.
-    #[arg(long, value_enum)]
-    pub law: Option<LawChoice>,
+pub struct LinkArgs {
     /// Fixed delay of the intruder samples the agents see.
     #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
     pub latency: Option<f64>,
@@ -145,21 +138,14 @@ pub struct ControlArgs {
     /// Probability that a command is lost.
     #[arg(long, value_name = "P", allow_negative_numbers = true)]
     pub command_loss: Option<f64>,
-    /// The robust law's latency budget τ (default: both links' latency + jitter, rounded up
-    /// to the step).
-    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
-    pub budget_latency: Option<f64>,
-    /// The robust law's period budget Δt (default: the control period + the command jitter).
-    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
-    pub budget_period: Option<f64>,
 }
 
-impl ControlArgs {
-    /// Whether any flag asks for the control loop.
+impl LinkArgs {
+    /// Whether any flag is given.
     pub fn any(&self) -> bool {
-        let times = [self.control_period, self.latency, self.jitter, self.loss, self.command_latency];
-        let more = [self.command_jitter, self.command_loss, self.budget_latency, self.budget_period];
-        self.law.is_some() || times.iter().chain(&more).any(Option::is_some)
+        let given = [self.latency, self.jitter, self.loss];
+        let more = [self.command_latency, self.command_jitter, self.command_loss];
+        given.iter().chain(&more).any(Option::is_some)
     }
 
     /// The links these flags describe, seeded with `seed`.
@@ -179,10 +165,40 @@ impl ControlArgs {
         )?;
         Ok(Links { samples, commands, seed })
     }
+}
+
+/// The control loop's flags. None given: the law at every step with perfect links (the
+/// contract's `simulate`).
+#[derive(clap::Args, Debug, Default)]
+pub struct ControlArgs {
+    /// Time between commands, held in between (zero-order hold); a whole number of steps
+    /// (default: every step). Times take a unit: 1ms, 500us, 0.001.
+    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
+    pub control_period: Option<f64>,
+    /// The agents' law.
+    #[arg(long, value_enum)]
+    pub law: Option<LawChoice>,
+    #[command(flatten)]
+    pub links: LinkArgs,
+    /// The robust law's latency budget τ (default: both links' latency + jitter, rounded up
+    /// to the step).
+    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
+    pub budget_latency: Option<f64>,
+    /// The robust law's period budget Δt (default: the control period + the command jitter).
+    #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
+    pub budget_period: Option<f64>,
+}
+
+impl ControlArgs {
+    /// Whether any flag asks for the control loop.
+    pub fn any(&self) -> bool {
+        let given = [self.control_period, self.budget_latency, self.budget_period];
+        self.law.is_some() || self.links.any() || given.iter().any(Option::is_some)
+    }
 
     /// The control settings for a run at step `dt`.
     pub fn settings(&self, dt: f64, seed: u64) -> anyhow::Result<ControlSettings> {
-        let links = self.links(seed)?;
+        let links = self.links.links(seed)?;
         let period = self.control_period.unwrap_or(dt);
         let controller = match self.law.unwrap_or_default() {
             LawChoice::Nominal => {
