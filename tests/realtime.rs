@@ -42,3 +42,43 @@ fn realtime_misses_no_crossing_and_reports_its_latency() {
     );
     eprintln!("sample -> all 9 commands: {latency}");
 }
+
+/// The bridge's emulated sample link in real time: a 6 ms delay is what the agents measure
+/// (their median sample age, in `perimeter status`), and jitter larger than the period
+/// reorders samples, which the agents must then put back in order.
+#[test]
+fn an_emulated_delay_is_the_age_the_agents_measure() {
+    const DELAY: f64 = 0.006;
+    let paper = scenario("paper.toml");
+    let fleet = start_fleet(RouterKind::Perimeter, &paper, &[]);
+    let mut a = args(&["sim", &paper.to_string_lossy(), "--dt", "0.0001", "--duration", "6", "--json"]);
+    a.extend(args(&["--latency", "6ms", "--jitter", "4ms", "--seed", "3"]));
+    a.extend(client_flags(&fleet.router.endpoint));
+    let mut bridge = Proc::spawn("sim", perimeter_bin(), &a);
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    let ages = loop {
+        assert!(std::time::Instant::now() < deadline, "the agents never measured the delay");
+        let Some(status) = status(&fleet.router.endpoint) else { continue };
+        let ages: Vec<f64> =
+            status["defenders"].as_array().unwrap().iter().filter_map(|d| d["sample_age"].as_f64()).collect();
+        if ages.len() == 9 && ages.iter().all(|&age| age >= DELAY) {
+            break ages;
+        }
+        assert!(bridge.is_running(), "the run ended before every agent measured the delay: {status}");
+    };
+    eprintln!("median sample ages with a 6 + U(0, 4) ms emulated delay: {ages:?}");
+    let (code, out) = bridge.wait_exit(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "the sim bridge failed: {}", bridge.stderr_tail());
+    let report: serde_json::Value = serde_json::from_str(&out).expect("sim prints JSON");
+    let samples = &report["bridge"]["network"]["samples"];
+    assert_eq!(samples["latency"], DELAY);
+    assert!(
+        samples["reordered"].as_u64().unwrap() > 0,
+        "4 ms of jitter at a 2 ms period reorders: {samples}"
+    );
+    assert_eq!(
+        report["bridge"]["network"]["observed"],
+        serde_json::Value::Null,
+        "no run-clock ages in real time"
+    );
+}

@@ -211,7 +211,6 @@ impl<'a> Bridge<'a> {
                     continue;
                 }
             }
-            let now = run_time();
             while let Ok(event) = self.events.try_recv() {
                 let Some((command, arrived)) = self.apply(event) else { continue };
                 let Some(i) = self.roster.guarding(&command.defender) else { continue };
@@ -222,7 +221,8 @@ impl<'a> Bridge<'a> {
                 answers.answered(command.tick, arrived, self.roster.guarding_count());
             }
             self.roster.settle(&mut self.sim);
-            let mut controls = self.actuate(now);
+            // After the drain: every command that arrived has been sent into its link by now.
+            let mut controls = self.actuate(run_time());
             // The driver's watchdog: no fresh command, no motion.
             for (&i, at) in &last_command {
                 if at.elapsed() > self.timing.command_timeout {
