@@ -50,7 +50,8 @@ fn the_adversary_beats_the_papers_law_through_a_delaying_network() {
 #[test]
 fn the_adversary_does_not_beat_the_robust_plan_within_its_budget() {
     let robust = scenario("paper-robust.toml");
-    let network = ["--latency", "2ms", "--command-latency", "1ms"];
+    // 3 + 1 ms: the sample behind each command is exactly the budget's 4 ms old when it acts.
+    let network = ["--latency", "3ms", "--command-latency", "1ms"];
     let distributed = distributed_report(
         RouterKind::Perimeter,
         &robust,
@@ -63,11 +64,11 @@ fn the_adversary_does_not_beat_the_robust_plan_within_its_budget() {
     let observed = &distributed["bridge"]["network"]["observed"];
     let age = observed["max_sample_age"].as_f64().unwrap();
     eprintln!(
-        "robust plan, 2 + 1 ms: {} crossings, none missed; oldest sample at a command's effect {:.3} ms",
+        "robust plan, 3 + 1 ms: {} crossings, none missed; oldest sample at a command's effect {:.3} ms",
         distributed["crossings"],
         age * 1e3
     );
-    assert!((age - 0.003).abs() < 1e-9, "the emulated network delays by 3 ms in all: {observed}");
+    assert!((age - 0.004).abs() < 1e-9, "the emulated network delays by 4 ms in all: {observed}");
     assert_eq!(distributed["bridge"]["degraded_commands"], 0, "every sample was within the lease's budget");
 }
 
