@@ -158,3 +158,21 @@ fn a_missing_scenario_file_is_a_one_line_error() {
         "/nonexistent/scenario.toml",
     );
 }
+
+/// The sim bridge checks its emulated links and periods before it connects to anything.
+#[test]
+fn the_bridges_bad_network_flags_are_one_line_errors_before_it_connects() {
+    let paper = paper();
+    let cases: [(&[&str], &str); 5] = [
+        (&["--lockstep", "--control-period", "1.5ms"], "--control-period"),
+        (&["--loss", "2"], "--loss must be a probability"),
+        (&["--command-latency", "-1ms"], "--command-latency must be a finite, non-negative"),
+        (&["--period", "2ms", "--control-period", "4ms"], "disagree"),
+        (&["--jitter", "soon"], "is not a time"),
+    ];
+    for (flags, needle) in cases {
+        let mut args = vec!["sim", paper.as_str(), "--dt", "0.001", "--ready-timeout", "0.1"];
+        args.extend_from_slice(flags);
+        assert_one_line_error(&perimeter(&args), needle);
+    }
+}
