@@ -11,7 +11,7 @@ mod common;
 mod lockstep;
 
 use common::*;
-use lockstep::{assert_same_report, distributed_report, offline_report};
+use lockstep::{assert_same_report, distributed_report};
 use serde_json::Value;
 
 /// The run both simulators make: the adversary from where the scenario's intruder starts.

@@ -17,7 +17,7 @@ const DT: &str = "0.001";
 const DURATION: &str = "10";
 
 fn offline_report() -> Value {
-    lockstep::offline_report(&scenario("paper.toml"), &["--dt", DT, "--duration", DURATION])
+    common::offline_report(&scenario("paper.toml"), &["--dt", DT, "--duration", DURATION])
 }
 
 pub fn distributed_report(kind: RouterKind, mode: &[&str]) -> Value {

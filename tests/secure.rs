@@ -10,6 +10,7 @@
 //! state, an observer that hears every key of the site, and the sim bridge's report.
 
 mod common;
+mod lockstep;
 mod secured;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -18,6 +19,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use common::{args, client_flags, free_port, perimeter_bin, scenario, start_router, Proc, RouterKind};
+use lockstep::assert_same_outcome;
 use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease};
 use protocol::{encode, keys, DefenderId, Site};
 use secured::*;
@@ -59,15 +61,15 @@ fn secured_zenohd_runs_the_paper_scenario_to_the_unsecured_report() {
     assert!(secured["crossings"].as_u64().unwrap_or(0) > 0, "the paper run crosses the perimeter: {secured}");
     assert_eq!(secured["bridge"]["tick_timeouts"], 0, "no lockstep tick may time out: {secured}");
     let offline = offline_report();
-    assert_same_report("unsecured vs offline", &unsecured_report(), &offline);
-    assert_same_report("secured vs offline", &secured, &offline);
+    assert_same_outcome("unsecured vs offline", &unsecured_report(), &offline);
+    assert_same_outcome("secured vs offline", &secured, &offline);
 }
 
 #[test]
 fn secured_perimeter_router_runs_the_paper_scenario_to_the_same_report() {
     let secured = secured_report(RouterKind::Perimeter);
     assert_eq!(secured["bridge"]["tick_timeouts"], 0, "no lockstep tick may time out: {secured}");
-    assert_same_report("secured vs offline", &secured, &offline_report());
+    assert_same_outcome("secured vs offline", &secured, &offline_report());
 }
 
 /// `perimeter status` with the given flags: (exit code, stderr).
@@ -296,7 +298,7 @@ fn an_authenticated_agent_cannot_forge_a_lease_an_intruder_sample_or_another_def
     stop.store(true, Ordering::Relaxed);
     let forger = spammer.join().expect("the forging thread ends");
     flush(&d, &forger);
-    assert_same_report("the run with forgeries vs offline", &report, &offline_report());
+    assert_same_outcome("the run with forgeries vs offline", &report, &offline_report());
     assert_eq!(lease_of(&d.observer, &d.site, &d1), Some(held.clone()), "d1's lease changed during the run");
     let delivered =
         d.heard.lock().expect("no panic holds the lock").iter().filter(|(_, p)| is_forged_command(p)).count();
@@ -359,5 +361,5 @@ fn an_agent_cannot_speak_for_another_defender_on_its_own_keys() {
     let report = run_secured_sim(&d.pki, &d.endpoint);
     stop.store(true, Ordering::Relaxed);
     drop(spammer.join().expect("the forging thread ends"));
-    assert_same_report("the run with forgeries vs offline", &report, &offline_report());
+    assert_same_outcome("the run with forgeries vs offline", &report, &offline_report());
 }

@@ -333,3 +333,12 @@ pub fn wait_all_leased(endpoint: &str, n: usize, timeout: Duration) -> serde_jso
     }
     panic!("not all {n} defenders leased after {timeout:?}; last status: {last:?}");
 }
+
+/// `perimeter simulate SCENARIO FLAGS --json`, parsed.
+pub fn offline_report(scenario: &Path, flags: &[&str]) -> serde_json::Value {
+    let mut a = args(&["simulate", &scenario.to_string_lossy(), "--json"]);
+    a.extend(args(flags));
+    let (code, out, err) = run(&a, Duration::from_secs(120));
+    assert_eq!(code, Some(0), "offline simulate failed: {err}");
+    serde_json::from_str(&out).expect("simulate prints JSON")
+}

@@ -11,15 +11,6 @@ use serde_json::Value;
 
 use crate::common::*;
 
-/// `perimeter simulate SCENARIO FLAGS --json`, parsed.
-pub fn offline_report(scenario: &Path, flags: &[&str]) -> Value {
-    let mut a = args(&["simulate", &scenario.to_string_lossy(), "--json"]);
-    a.extend(args(flags));
-    let (code, out, err) = run(&a, Duration::from_secs(120));
-    assert_eq!(code, Some(0), "offline simulate failed: {err}");
-    serde_json::from_str(&out).expect("simulate prints JSON")
-}
-
 /// A fleet for `scenario` through a router of `kind`, and `perimeter sim SCENARIO FLAGS
 /// --json` against it; the bridge's report, parsed.
 /// The agents measure sample ages on the run's clock, as lockstep agents must (see
@@ -38,27 +29,37 @@ pub fn distributed_report(kind: RouterKind, scenario: &Path, flags: &[&str]) -> 
 /// Same crossings, same interceptions, and every defender's `min_h` and `max_u_ratio` equal
 /// to the offline run to 1e-9; no lockstep tick timed out and nothing was undecodable.
 pub fn assert_same_report(distributed: &Value, offline: &Value) {
-    for field in [
-        "steps",
-        "initially_safe",
-        "crossings",
-        "intercepted",
-        "missed",
-        "missed_unexpected",
-        "crossing_events",
-    ] {
-        assert_eq!(distributed[field], offline[field], "field {field} differs");
-    }
-    let (d, o) = (distributed["defenders"].as_array().unwrap(), offline["defenders"].as_array().unwrap());
-    assert_eq!(d.len(), o.len());
-    for (x, y) in d.iter().zip(o) {
-        assert_eq!(x["defender"], y["defender"]);
-        assert_eq!(x["interceptions"], y["interceptions"]);
-        for f in ["min_h", "max_u_ratio"] {
-            let (a, b) = (x[f].as_f64().unwrap(), y[f].as_f64().unwrap());
-            assert!((a - b).abs() <= 1e-9, "{} {f}: distributed {a} vs offline {b}", x["defender"]);
-        }
-    }
+    assert_same_outcome("lockstep vs offline", distributed, offline);
+    assert_eq!(distributed["missed_unexpected"], offline["missed_unexpected"]);
+    assert_eq!(distributed["crossing_events"], offline["crossing_events"]);
     assert_eq!(distributed["bridge"]["tick_timeouts"], 0, "no tick may time out in lockstep");
     assert_eq!(distributed["bridge"]["dropped"], 0);
+}
+
+/// Same crossings, interceptions and misses, and each defender (matched by id) with the same
+/// interceptions and `min_h`, `max_u_ratio` within 1e-9; `what` names the comparison.
+pub fn assert_same_outcome(what: &str, run: &Value, reference: &Value) {
+    for field in ["steps", "initially_safe", "crossings", "intercepted", "missed"] {
+        assert_eq!(run[field], reference[field], "{what}: field {field} differs; bridge {}", run["bridge"]);
+    }
+    let defenders = |v: &Value| {
+        let mut d = v["defenders"].as_array().expect("a defenders array").clone();
+        d.sort_by_key(|x| x["defender"].as_str().unwrap_or_default().to_string());
+        d
+    };
+    let (a, b) = (defenders(run), defenders(reference));
+    assert_eq!(a.len(), b.len(), "{what}: not the same defenders");
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x["defender"], y["defender"], "{what}");
+        assert_eq!(x["interceptions"], y["interceptions"], "{what}: {}", x["defender"]);
+        for f in ["min_h", "max_u_ratio"] {
+            let (p, q) = (x[f].as_f64().expect("a number"), y[f].as_f64().expect("a number"));
+            assert!(
+                (p - q).abs() <= 1e-9,
+                "{what}: {} {f} {p} vs {q}; bridge {}",
+                x["defender"],
+                run["bridge"]
+            );
+        }
+    }
 }

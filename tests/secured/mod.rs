@@ -229,40 +229,7 @@ pub fn run_sim(args: Vec<String>) -> Value {
 
 /// `perimeter simulate` with the same settings: the reference every distributed run matches.
 pub fn offline_report() -> Value {
-    let paper = scenario("paper.toml").to_string_lossy().into_owned();
-    let a: Vec<String> = ["simulate", &paper, "--dt", DT, "--duration", DURATION, "--json"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let mut p = Proc::spawn("simulate", perimeter_bin(), &a);
-    let (code, out) = p.wait_exit(Duration::from_secs(120));
-    assert_eq!(code, Some(0), "perimeter simulate failed: {}", p.stderr_tail());
-    serde_json::from_str(&out).expect("simulate prints JSON")
-}
-
-/// Same crossings, interceptions and misses, and each defender's `min_h` within 1e-9.
-pub fn assert_same_report(what: &str, run: &Value, reference: &Value) {
-    for field in ["steps", "initially_safe", "crossings", "intercepted", "missed"] {
-        assert_eq!(run[field], reference[field], "{what}: field {field} differs: {run} vs {reference}");
-    }
-    let defenders = |v: &Value| {
-        let mut d = v["defenders"].as_array().expect("a defenders array").clone();
-        d.sort_by_key(|x| x["defender"].as_str().unwrap_or_default().to_string());
-        d
-    };
-    let (a, b) = (defenders(run), defenders(reference));
-    assert_eq!(a.len(), b.len(), "{what}: not the same defenders: {run} vs {reference}");
-    for (x, y) in a.iter().zip(&b) {
-        assert_eq!(x["defender"], y["defender"], "{what}");
-        assert_eq!(x["interceptions"], y["interceptions"], "{what}: {}", x["defender"]);
-        let (p, q) = (x["min_h"].as_f64().expect("min_h"), y["min_h"].as_f64().expect("min_h"));
-        assert!(
-            (p - q).abs() <= 1e-9,
-            "{what}: {} min_h {p} vs {q}; bridge {}",
-            x["defender"],
-            run["bridge"]
-        );
-    }
+    crate::common::offline_report(&scenario("paper.toml"), &["--dt", DT, "--duration", DURATION])
 }
 
 /// Queries `key` from `session` and decodes every reply as `M`.
