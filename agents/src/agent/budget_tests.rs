@@ -4,6 +4,7 @@
 
 use barrier::robust::RobustGuardLaw;
 
+use super::tests::{agent, agent_on};
 use super::*;
 use crate::lease::tests::{grant, id, robust_grant};
 use crate::lease::LeaseLaw;
@@ -11,16 +12,6 @@ use protocol::messages::Epoch;
 
 /// The latency budget of the leases below, in seconds.
 const TAU: f64 = 0.004;
-
-fn agent() -> Agent {
-    Agent::new(AgentConfig {
-        id: id("d1"),
-        max_speed: 8.5,
-        guard: 0.5,
-        stale_after: 1.0,
-        age_clock: AgeClock::Wall,
-    })
-}
 
 fn lease_with(grant: protocol::messages::Grant, seq: u64) -> Lease {
     Lease { defender: id("d1"), epoch: Epoch { term: 1, seq }, grant: Some(grant) }
@@ -154,13 +145,7 @@ fn stale_data_and_the_alarm_both_end_with_a_sample_within_the_budget() {
 
 #[test]
 fn on_the_run_clock_the_age_is_the_newest_pose_time_minus_the_sample_time() {
-    let mut a = Agent::new(AgentConfig {
-        id: id("d1"),
-        max_speed: 8.5,
-        guard: 0.5,
-        stale_after: 1.0,
-        age_clock: AgeClock::Run,
-    });
+    let mut a = agent_on(AgeClock::Run);
     a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)));
     a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 10, time: 0.010, position: [3.0, 0.0] }));
     // The wall clock says 9 ms (a loaded machine); the run's clock says 3 ms: within budget.

@@ -4,14 +4,13 @@ use super::*;
 use crate::lease::tests::{id, lease};
 use protocol::messages::Epoch;
 
-fn agent() -> Agent {
-    Agent::new(AgentConfig {
-        id: id("d1"),
-        max_speed: 8.5,
-        guard: 0.5,
-        stale_after: 1.0,
-        age_clock: AgeClock::Wall,
-    })
+/// Defender d1 (v_D = 8.5, s = 0.5), ages on the wall clock.
+pub(super) fn agent() -> Agent {
+    agent_on(AgeClock::Wall)
+}
+
+pub(super) fn agent_on(age_clock: AgeClock) -> Agent {
+    Agent::new(AgentConfig { id: id("d1"), max_speed: 8.5, guard: 0.5, stale_after: 1.0, age_clock })
 }
 
 fn pose(name: &str, x: f64) -> AgentEvent {
