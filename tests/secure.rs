@@ -177,6 +177,7 @@ fn forgeries(held: &Lease, d1: &DefenderId) -> Forgeries {
         command: Command {
             defender: d1.clone(),
             tick: 0,
+            pose_tick: 0,
             u: 8.5,
             h_l: 0.0,
             h_r: 0.0,

@@ -88,7 +88,8 @@ pub struct Agent {
     config: AgentConfig,
     held: Option<HeldLease>,
     pose: Option<Vec2>,
-    /// The run time of that pose.
+    /// The tick and run time of that pose.
+    pose_tick: Option<u64>,
     pose_time: Option<f64>,
     intruder: Option<IntruderSample>,
     last_sample_at: Option<f64>,
@@ -107,6 +108,7 @@ impl Agent {
             config,
             held: None,
             pose: None,
+            pose_tick: None,
             pose_time: None,
             intruder: None,
             last_sample_at: None,
@@ -206,6 +208,7 @@ impl Agent {
             return Vec::new();
         }
         self.pose = Some(Vec2::from(pose.position));
+        self.pose_tick = Some(pose.tick);
         self.pose_time = Some(pose.time);
         Vec::new()
     }
@@ -275,6 +278,7 @@ impl Agent {
         Some(Command {
             defender: self.config.id.clone(),
             tick,
+            pose_tick: self.pose_tick?,
             u,
             h_l: b.h_l,
             h_r: b.h_r,

@@ -173,3 +173,12 @@ fn before_the_first_sample_the_agent_is_degraded_but_silent() {
     let c = one(commands(a.handle(intruder(0, [3.0, 5.0], 5.1))));
     assert!(!c.degraded && !a.degraded(), "the first sample is answered normally");
 }
+
+#[test]
+fn a_command_names_the_pose_it_was_computed_from() {
+    let mut a = leased();
+    assert_eq!(one(commands(a.handle(intruder(7, [3.0, 3.0], 0.0)))).pose_tick, 0);
+    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 8, time: 0.008, position: [3.1, 0.0] }));
+    let answer = one(commands(a.handle(intruder(8, [3.0, 3.0], 0.008))));
+    assert_eq!((answer.tick, answer.pose_tick), (8, 8));
+}

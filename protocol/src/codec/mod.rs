@@ -49,7 +49,8 @@ pub use drop_counter::DropCounter;
 /// - 2: the robust law's timing budget: `Grant` gains `period` and `latency_budget`,
 ///   `AgentState` gains `budget_exceeded` and `over_budget_samples`, `DefenderStatus` gains
 ///   `sample_age_max`.
-pub const PROTOCOL_VERSION: u16 = 2;
+/// - 3: `Command` gains `pose_tick`, so that an answer computed from a lost (older) pose shows.
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// Bytes before the body: the version (2) and the kind (1).
 pub const HEADER_LEN: usize = 3;
@@ -229,7 +230,7 @@ mod tests {
     #[test]
     fn frame_starts_with_version_and_kind() {
         let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
-        assert_eq!(frame[..HEADER_LEN], [0x02, 0x00, MessageKind::SimClock.byte()]);
+        assert_eq!(frame[..HEADER_LEN], [0x03, 0x00, MessageKind::SimClock.byte()]);
     }
 
     #[test]

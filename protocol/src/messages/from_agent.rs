@@ -57,6 +57,9 @@ pub struct Command {
     pub defender: DefenderId,
     /// The tick of the `IntruderSample` this command answers.
     pub tick: u64,
+    /// The tick of the defender's own `Pose` it was computed from (a lockstep bridge refuses an
+    /// answer computed from an older pose than the one it published for the tick).
+    pub pose_tick: u64,
     /// The signed speed along the granted stretch, in m/s, positive from the grant's `from`
     /// (`x_L`) towards its `to` (`x_R`), already clamped to `[-v_D, v_D]`.
     pub u: f64,

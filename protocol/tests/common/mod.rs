@@ -61,6 +61,7 @@ pub fn sample_command() -> Command {
     Command {
         defender: id("d1"),
         tick: 300,
+        pose_tick: 299,
         u: -8.5,
         h_l: 0.41,
         h_r: 0.37,
@@ -279,15 +280,16 @@ pub fn lease_acks() -> impl Strategy<Value = LeaseAck> {
 pub fn commands() -> impl Strategy<Value = Command> {
     (
         defender_id(),
-        any::<u64>(),
+        (any::<u64>(), any::<u64>()),
         (finite(), finite(), finite()),
         prop::option::of(any_epoch()),
         any::<bool>(),
         non_negative(),
     )
-        .prop_map(|(defender, tick, (u, h_l, h_r), epoch, degraded, sample_age)| Command {
+        .prop_map(|(defender, (tick, pose_tick), (u, h_l, h_r), epoch, degraded, sample_age)| Command {
             defender,
             tick,
+            pose_tick,
             u,
             h_l,
             h_r,

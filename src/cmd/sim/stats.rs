@@ -18,6 +18,9 @@ pub struct BridgeStats {
     pub tick_timeouts: u64,
     /// Commands that were missing at those ticks (the last command was held instead).
     pub missing_commands: u64,
+    /// Lockstep answers refused because they were computed from an older pose than the one
+    /// published for their tick (that pose was lost on the way).
+    pub stale_pose_answers: u64,
     /// Real time: how far the simulation fell behind the wall clock at the end, s.
     pub lag: f64,
     /// Real time: from publishing an intruder sample to holding every defender's command for

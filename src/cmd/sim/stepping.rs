@@ -334,8 +334,13 @@ impl<'a> Bridge<'a> {
                     let Some((command, _)) = self.apply(event) else { continue };
                     let Some(i) = self.roster.guarding(&command.defender) else { continue };
                     self.roster.heard_from(i);
-                    if command.tick == tick && !answers.iter().any(|(j, _)| *j == i) {
-                        answers.push((i, command.u));
+                    if answers.iter().any(|(j, _)| *j == i) {
+                        continue;
+                    }
+                    match judge_answer(&command, tick) {
+                        Answer::Counts => answers.push((i, command.u)),
+                        Answer::StalePose => self.stats.stale_pose_answers += 1,
+                        Answer::OtherTick => {}
                     }
                 }
                 Ok(None) => bail!("the bridge's subscriptions closed"),
@@ -369,6 +374,26 @@ impl<'a> Bridge<'a> {
         stats.network = Some(self.network.report(self.timing.control_period, end, self.lockstep));
         let report = self.roster.finish(Report::from_simulation(&self.sim, self.duration));
         RunOutcome { report, trace: self.trace, stats }
+    }
+}
+
+/// What a command is worth to a lockstep tick.
+#[derive(Debug, PartialEq, Eq)]
+enum Answer {
+    /// It answers this tick's sample from this tick's pose.
+    Counts,
+    /// It answers this tick's sample, but from an older pose (this tick's was lost on the
+    /// way): it is for another state; the tick waits, and a retry publishes the pose again.
+    StalePose,
+    /// A late answer to an earlier tick (or a retry's duplicate).
+    OtherTick,
+}
+
+fn judge_answer(command: &Command, tick: u64) -> Answer {
+    match (command.tick == tick, command.pose_tick == tick) {
+        (true, true) => Answer::Counts,
+        (true, false) => Answer::StalePose,
+        (false, _) => Answer::OtherTick,
     }
 }
 
@@ -433,4 +458,30 @@ async fn subscribe(
             })
             .await?,
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn command(tick: u64, pose_tick: u64) -> Command {
+        Command {
+            defender: DefenderId::new("d1").expect("a valid id"),
+            tick,
+            pose_tick,
+            u: 1.0,
+            h_l: 0.1,
+            h_r: 0.2,
+            epoch: None,
+            degraded: false,
+            sample_age: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_lockstep_tick_takes_only_answers_from_its_own_pose() {
+        assert_eq!(judge_answer(&command(5, 5), 5), Answer::Counts);
+        assert_eq!(judge_answer(&command(5, 4), 5), Answer::StalePose, "the pose of tick 5 was lost");
+        assert_eq!(judge_answer(&command(4, 4), 5), Answer::OtherTick);
+    }
 }
