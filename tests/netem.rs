@@ -15,10 +15,12 @@
 //!    in which it gets through while samples arrived over budget, the guarantee's premise
 //!    broken by a stall of the machine, is repeated).
 //!
-//! Where namespaces or netem are missing, the `netem_*` tests fail and say why. The same three
-//! checks run with a userspace delay line in place of netem (`delay_line_*`,
+//! The same three checks run with a userspace delay line in place of netem (`delay_line_*`,
 //! [`hosts::delay_line`], which needs only TUN devices), so that they are shown on kernels built
-//! without netem too.
+//! without netem too, like the CI machine's. There the `netem_*` tests are ignored (cargo test
+//! lists them as ignored, not passed); `cargo test --release --test netem -- --ignored` runs
+//! them where the kernel has netem, and where it has not (or namespaces are missing) they fail
+//! and say why.
 //!
 //! The bridge runs at a 4 ms period, not its default 2 ms: at 2 ms, nine agents, the router,
 //! the coordinator and the bridge keep both cores of the CI machine busy, and scheduling stalls
@@ -341,16 +343,19 @@ fn the_adversary_beats_only_the_nominal_law(delayer: Delayer) {
 }
 
 #[test]
+#[ignore = "needs a kernel with sch_netem (CONFIG_NET_SCH_NETEM), which this CI machine lacks; run with --ignored where it has it"]
 fn netem_delay_is_what_the_agents_measure() {
     the_agents_measure_the_delay(Delayer::Netem);
 }
 
 #[test]
+#[ignore = "needs a kernel with sch_netem (CONFIG_NET_SCH_NETEM), which this CI machine lacks; run with --ignored where it has it"]
 fn netem_delay_above_the_budget_raises_the_budget_alarm() {
     a_budget_below_the_delay_raises_the_alarm(Delayer::Netem);
 }
 
 #[test]
+#[ignore = "needs a kernel with sch_netem (CONFIG_NET_SCH_NETEM), which this CI machine lacks; run with --ignored where it has it"]
 fn netem_delay_lets_the_adversary_through_the_nominal_law_only() {
     the_adversary_beats_only_the_nominal_law(Delayer::Netem);
 }
