@@ -214,8 +214,13 @@ impl Agent {
     }
 
     fn on_intruder(&mut self, sample: IntruderSample, age: f64, now: f64) -> Vec<AgentAction> {
-        if self.intruder.as_ref().is_some_and(|last| sample.tick < last.tick) {
-            // Out of order: a newer sample is already in hand.
+        if self
+            .intruder
+            .as_ref()
+            .is_some_and(|last| sample.tick < last.tick && sample.stamp_ns <= last.stamp_ns)
+        {
+            // Out of order: a newer sample is already in hand. (A lower tick stamped later is a
+            // new run of the source, whose ticks start again: it is followed.)
             return Vec::new();
         }
         let age = match (self.config.age_clock, self.pose_time) {

@@ -182,3 +182,16 @@ fn a_command_names_the_pose_it_was_computed_from() {
     let answer = one(commands(a.handle(intruder(8, [3.0, 3.0], 0.008))));
     assert_eq!((answer.tick, answer.pose_tick), (8, 8));
 }
+
+#[test]
+fn a_new_run_of_the_source_is_followed_though_its_ticks_start_again() {
+    let mut a = leased();
+    let sample = |tick, stamp_ns| AgentEvent::Intruder {
+        sample: IntruderSample { tick, time: 0.0, position: [3.0, 3.0], velocity: None, stamp_ns },
+        age: 0.001,
+        now: 1.0,
+    };
+    assert_eq!(commands(a.handle(sample(5000, 10))).len(), 1);
+    assert!(commands(a.handle(sample(4999, 9))).is_empty(), "reordered: older tick, older stamp");
+    assert_eq!(one(commands(a.handle(sample(0, 11)))).tick, 0, "a new run: tick 0, stamped later");
+}
