@@ -44,12 +44,13 @@ fn realtime_misses_no_crossing_and_reports_its_latency() {
 }
 
 /// The bridge's emulated sample link in real time: a 6 ms delay is what the agents measure
-/// (their median sample age, in `perimeter status`), and jitter larger than the period
+/// (their median sample age, in `perimeter status`), over the robust leases' 4 ms budget, so
+/// every agent raises the budget alarm (also in the status); and jitter larger than the period
 /// reorders samples, which the agents must then put back in order.
 #[test]
 fn an_emulated_delay_is_the_age_the_agents_measure() {
     const DELAY: f64 = 0.006;
-    let paper = scenario("paper.toml");
+    let paper = scenario("paper-robust.toml");
     let fleet = start_fleet(RouterKind::Perimeter, &paper, &[]);
     let mut a = args(&["sim", &paper.to_string_lossy(), "--dt", "0.0001", "--duration", "6", "--json"]);
     a.extend(args(&["--latency", "6ms", "--jitter", "4ms", "--seed", "3"]));
@@ -59,14 +60,20 @@ fn an_emulated_delay_is_the_age_the_agents_measure() {
     let ages = loop {
         assert!(std::time::Instant::now() < deadline, "the agents never measured the delay");
         let Some(status) = status(&fleet.router.endpoint) else { continue };
-        let ages: Vec<f64> =
-            status["defenders"].as_array().unwrap().iter().filter_map(|d| d["sample_age"].as_f64()).collect();
-        if ages.len() == 9 && ages.iter().all(|&age| age >= DELAY) {
+        let defenders = status["defenders"].as_array().unwrap();
+        let ages: Vec<f64> = defenders.iter().filter_map(|d| d["sample_age"].as_f64()).collect();
+        let alarmed = defenders
+            .iter()
+            .filter(|d| d["budget_exceeded"] == true && d["over_budget_samples"].as_u64() > Some(0))
+            .count();
+        if ages.len() == 9 && ages.iter().all(|&age| age >= DELAY) && alarmed == 9 {
             break ages;
         }
         assert!(bridge.is_running(), "the run ended before every agent measured the delay: {status}");
     };
-    eprintln!("median sample ages with a 6 + U(0, 4) ms emulated delay: {ages:?}");
+    eprintln!(
+        "median sample ages with a 6 + U(0, 4) ms emulated delay, every agent over its 4 ms budget: {ages:?}"
+    );
     let (code, out) = bridge.wait_exit(Duration::from_secs(60));
     assert_eq!(code, Some(0), "the sim bridge failed: {}", bridge.stderr_tail());
     let report: serde_json::Value = serde_json::from_str(&out).expect("sim prints JSON");

@@ -454,6 +454,8 @@ impl Coordinator {
                 h: None,
                 sample_age: None,
                 sample_age_max: None,
+                budget_exceeded: None,
+                over_budget_samples: None,
             })
             .collect();
         let pending = self

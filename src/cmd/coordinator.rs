@@ -326,6 +326,8 @@ async fn answer_status(session: &Session, site: &Site, query: Query, mut status:
             d.h = s.h;
             d.sample_age = Some(s.sample_age_p50);
             d.sample_age_max = Some(s.sample_age_max);
+            d.budget_exceeded = Some(s.budget_exceeded);
+            d.over_budget_samples = Some(s.over_budget_samples);
         }
     }
     status.dropped = dropped;

@@ -53,8 +53,20 @@ fn pair(p: [f64; 2]) -> String {
 pub fn table(r: &StatusReport) -> String {
     let mut out = format!("epoch {}.{}  ({} undecodable messages dropped)\n", r.term, r.seq, r.dropped);
     out += &format!(
-        "{:<10} {:>5} {:>8} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8}\n",
-        "defender", "alive", "degraded", "epoch", "side", "from", "to", "ack", "h_L", "h_R", "age", "age max"
+        "{:<10} {:>5} {:>8} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}\n",
+        "defender",
+        "alive",
+        "degraded",
+        "epoch",
+        "side",
+        "from",
+        "to",
+        "ack",
+        "h_L",
+        "h_R",
+        "age",
+        "age max",
+        "over τ"
     );
     for d in &r.defenders {
         let (epoch, side, from, to) = match &d.lease {
@@ -65,8 +77,12 @@ pub fn table(r: &StatusReport) -> String {
             d.h.map_or(("-".into(), "-".into()), |h| (format!("{:.4}", h[0]), format!("{:.4}", h[1])));
         let age = d.sample_age.map_or("-".into(), |a| format!("{:.4}", a));
         let age_max = d.sample_age_max.map_or("-".into(), |a| format!("{:.4}", a));
+        // Samples over the latency budget so far; `!` while the budget alarm is up.
+        let over = d
+            .over_budget_samples
+            .map_or("-".into(), |n| format!("{n}{}", if d.budget_exceeded == Some(true) { "!" } else { "" }));
         out += &format!(
-            "{:<10} {:>5} {:>8} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8}\n",
+            "{:<10} {:>5} {:>8} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}\n",
             d.defender.as_str(),
             d.alive,
             d.degraded,
@@ -78,7 +94,8 @@ pub fn table(r: &StatusReport) -> String {
             h_l,
             h_r,
             age,
-            age_max
+            age_max,
+            over
         );
     }
     for (title, list) in [("alarm", &r.alarms), ("uncovered", &r.uncovered)] {

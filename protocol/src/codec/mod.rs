@@ -49,7 +49,8 @@ pub use drop_counter::DropCounter;
 /// - 2: the robust law's timing budget: `Grant` gains `period` and `latency_budget`,
 ///   `AgentState` gains `budget_exceeded` and `over_budget_samples`, `DefenderStatus` gains
 ///   `sample_age_max`.
-/// - 3: `Command` gains `pose_tick`, so that an answer computed from a lost (older) pose shows.
+/// - 3: `Command` gains `pose_tick`, so that an answer computed from a lost (older) pose shows;
+///   `DefenderStatus` gains `budget_exceeded` and `over_budget_samples`.
 pub const PROTOCOL_VERSION: u16 = 3;
 
 /// Bytes before the body: the version (2) and the kind (1).

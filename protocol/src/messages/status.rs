@@ -48,12 +48,20 @@ pub struct DefenderStatus {
     pub acknowledged: bool,
     /// Its latest barrier values `[h_L, h_R]`, when known.
     pub h: Option<[f64; 2]>,
-    /// The age of the intruder sample behind its latest command, in seconds, when known.
+    /// The median age of the intruder samples it received recently, in seconds, when known
+    /// (its `AgentState.sample_age_p50`).
     pub sample_age: Option<f64>,
     /// The largest age of the intruder samples it received, in seconds, when known (its
     /// `AgentState.sample_age_max`). `#[serde(default)]` lets a reader take JSON without it.
     #[serde(default)]
     pub sample_age_max: Option<f64>,
+    /// Whether its newest sample arrived older than its lease's latency budget: the budget
+    /// alarm (`AgentState.budget_exceeded`), when known.
+    #[serde(default)]
+    pub budget_exceeded: Option<bool>,
+    /// How many samples arrived over the budget so far (`AgentState.over_budget_samples`).
+    #[serde(default)]
+    pub over_budget_samples: Option<u64>,
 }
 
 /// A lease without its law parameters: which stretch, under which epoch.
@@ -119,6 +127,8 @@ mod tests {
                 h: Some([0.41, 0.37]),
                 sample_age: Some(0.002),
                 sample_age_max: Some(0.004),
+                budget_exceeded: Some(false),
+                over_budget_samples: Some(3),
             }],
             alarms: vec![StretchMsg { side: 3, from: [6.0, 5.196152], to: [3.9, 4.46], since: Some(12.5) }],
             pending: vec![PlannedStretch { defender: id("d10"), side: 3, from: [0.0, 0.0], to: [0.0, 0.0] }],
@@ -131,7 +141,7 @@ mod tests {
                 { "defender": "d1", "alive": true, "degraded": false,
                   "lease": { "epoch": [2, 5], "side": 0, "from": [-6.0, 5.196152], "to": [-3.0, 0.0] },
                   "acknowledged": true, "h": [0.41, 0.37], "sample_age": 0.002,
-                  "sample_age_max": 0.004 } ],
+                  "sample_age_max": 0.004, "budget_exceeded": false, "over_budget_samples": 3 } ],
               "alarms": [ { "side": 3, "from": [6.0, 5.196152], "to": [3.9, 4.46], "since": 12.5 } ],
               "pending": [ { "defender": "d10", "side": 3, "from": [0.0, 0.0], "to": [0.0, 0.0] } ],
               "uncovered": [], "dropped": 0 }"#,
@@ -151,6 +161,8 @@ mod tests {
             h: None,
             sample_age: None,
             sample_age_max: None,
+            budget_exceeded: None,
+            over_budget_samples: None,
         };
         let json = serde_json::to_value(&status).expect("serializes");
         assert_eq!(json["lease"], serde_json::Value::Null);

@@ -125,6 +125,8 @@ pub fn sample_status() -> StatusReport {
             h: Some([0.41, 0.37]),
             sample_age: Some(0.002),
             sample_age_max: Some(0.004),
+            budget_exceeded: Some(true),
+            over_budget_samples: Some(12),
         }],
         alarms: vec![stretch()],
         pending: vec![planned()],
@@ -361,9 +363,17 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
         prop::option::of(summary),
         prop::option::of(point()),
         (prop::option::of(non_negative()), prop::option::of(non_negative())),
+        (prop::option::of(any::<bool>()), prop::option::of(any::<u64>())),
     )
         .prop_map(
-            |(defender, (alive, degraded, acknowledged), lease, h, (sample_age, sample_age_max))| {
+            |(
+                defender,
+                (alive, degraded, acknowledged),
+                lease,
+                h,
+                ages,
+                (budget_exceeded, over_budget_samples),
+            )| {
                 DefenderStatus {
                     defender,
                     alive,
@@ -371,8 +381,10 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
                     lease,
                     acknowledged,
                     h,
-                    sample_age,
-                    sample_age_max,
+                    sample_age: ages.0,
+                    sample_age_max: ages.1,
+                    budget_exceeded,
+                    over_budget_samples,
                 }
             },
         )
