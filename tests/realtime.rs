@@ -1,6 +1,10 @@
-//! The distributed runtime in real time: the bridge publishes every 2 ms of wall time and
+//! The distributed runtime in real time: the bridge publishes every 4 ms of wall time and
 //! holds the latest command of each agent process. It runs in a test binary of its own, so no
 //! other fleet competes with it for the CPU while it measures real time.
+//!
+//! At 2 ms, nine agents, the router, the coordinator and the bridge are at the edge of what two
+//! cores carry: on a quiet day the sample-to-commands median is 2 ms, on a slower one (the same
+//! machine, hours later, with the code of either day) a backlog builds and it is 0.7 s.
 
 mod common;
 
@@ -18,7 +22,7 @@ fn realtime_misses_no_crossing_and_reports_its_latency() {
         "--dt",
         "0.0001",
         "--period",
-        "0.002",
+        "0.004",
         "--duration",
         "10",
         "--json",
@@ -53,7 +57,7 @@ fn an_emulated_delay_is_the_age_the_agents_measure() {
     let paper = scenario("paper-robust.toml");
     let fleet = start_fleet(RouterKind::Perimeter, &paper, &[]);
     let mut a = args(&["sim", &paper.to_string_lossy(), "--dt", "0.0001", "--duration", "6", "--json"]);
-    a.extend(args(&["--latency", "6ms", "--jitter", "4ms", "--seed", "3"]));
+    a.extend(args(&["--period", "4ms", "--latency", "6ms", "--jitter", "6ms", "--seed", "3"]));
     a.extend(client_flags(&fleet.router.endpoint));
     let mut bridge = Proc::spawn("sim", perimeter_bin(), &a);
     let deadline = std::time::Instant::now() + Duration::from_secs(60);
@@ -72,7 +76,7 @@ fn an_emulated_delay_is_the_age_the_agents_measure() {
         assert!(bridge.is_running(), "the run ended before every agent measured the delay: {status}");
     };
     eprintln!(
-        "median sample ages with a 6 + U(0, 4) ms emulated delay, every agent over its 4 ms budget: {ages:?}"
+        "median sample ages with a 6 + U(0, 6) ms emulated delay, every agent over its 4 ms budget: {ages:?}"
     );
     let (code, out) = bridge.wait_exit(Duration::from_secs(60));
     assert_eq!(code, Some(0), "the sim bridge failed: {}", bridge.stderr_tail());
@@ -81,7 +85,7 @@ fn an_emulated_delay_is_the_age_the_agents_measure() {
     assert_eq!(samples["latency"], DELAY);
     assert!(
         samples["reordered"].as_u64().unwrap() > 0,
-        "4 ms of jitter at a 2 ms period reorders: {samples}"
+        "6 ms of jitter at a 4 ms period reorders: {samples}"
     );
     assert_eq!(
         report["bridge"]["network"]["observed"],

@@ -45,9 +45,9 @@ pub struct Args {
     #[arg(long)]
     pub dt: Option<f64>,
     /// Real-time mode: the period at which samples are published and commands applied, s
-    /// (default 0.002). Two milliseconds keep 9 agents, a router and the bridge on two cores
-    /// well inside the paper fleet's latency budget (see docs/robust-control.md); 1 ms
-    /// saturates them.
+    /// (default 0.004). On two cores, 4 ms keeps 9 agents, a router, the coordinator and the
+    /// bridge with room to spare (sample to every command: median 4 ms, p99 10 ms); 2 ms is at
+    /// the edge (a median of 2 ms on a quiet machine, a backlog of 0.7 s on a busier one).
     #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
     pub period: Option<f64>,
     /// Time between the intruder samples the agents answer, a whole number of steps. Lockstep:
@@ -89,7 +89,7 @@ pub struct Args {
 }
 
 /// Real time: the default period, s.
-const DEFAULT_PERIOD: f64 = 0.002;
+const DEFAULT_PERIOD: f64 = 0.004;
 
 /// The timing of one bridge run, validated.
 pub struct Timing {
