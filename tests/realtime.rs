@@ -8,12 +8,17 @@
 
 mod common;
 
+use std::sync::Mutex;
 use std::time::Duration;
 
 use common::*;
 
+/// One fleet at a time: each measures real time on the same two cores.
+static ONE_FLEET: Mutex<()> = Mutex::new(());
+
 #[test]
 fn realtime_misses_no_crossing_and_reports_its_latency() {
+    let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
     let paper = scenario("paper.toml");
     let fleet = start_fleet(RouterKind::Perimeter, &paper, &[]);
     let mut a = args(&[
@@ -53,6 +58,7 @@ fn realtime_misses_no_crossing_and_reports_its_latency() {
 /// reorders samples, which the agents must then put back in order.
 #[test]
 fn an_emulated_delay_is_the_age_the_agents_measure() {
+    let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
     const DELAY: f64 = 0.006;
     let paper = scenario("paper-robust.toml");
     let fleet = start_fleet(RouterKind::Perimeter, &paper, &[]);
