@@ -3,9 +3,9 @@
 //! (section 9 of the note gives the expected figures).
 
 use barrier::robust::{bounds, Budget};
-use barrier::{DefenderParams, Polygon, Segment, Vec2};
+use barrier::{Segment, Vec2};
 
-use super::tests::check_cover;
+use super::tests::{check_cover, defender, limits, square};
 use super::*;
 use crate::{Placement, Scenario};
 
@@ -146,23 +146,6 @@ fn the_robust_capacity_agrees_with_the_refusal() {
     let edge = bounds::budget_tolerance(length, 0.5, 8.5, 10.0, 0.001) - 0.004;
     assert!(plan(&paper_with(edge * (1.0 - 1e-6), 0.004)).is_ok());
     assert!(plan(&paper_with(edge * (1.0 + 1e-6), 0.004)).is_err());
-}
-
-fn limits() -> IntruderLimits {
-    IntruderLimits::new(10.0, 0.001).unwrap()
-}
-
-fn square(side: f64) -> Polygon {
-    Polygon::new(vec![Vec2::new(0.0, 0.0), Vec2::new(side, 0.0), Vec2::new(side, side), Vec2::new(0.0, side)])
-        .unwrap()
-}
-
-fn defender(id: &str, v_d: f64, s: f64) -> DefenderSpec {
-    DefenderSpec {
-        id: id.to_string(),
-        params: DefenderParams::new(v_d, s, &limits()).unwrap(),
-        placement: None,
-    }
 }
 
 #[test]

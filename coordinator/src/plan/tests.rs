@@ -10,16 +10,16 @@ fn paper() -> Scenario {
     Scenario::parse(PAPER, "paper.toml").unwrap()
 }
 
-fn limits() -> IntruderLimits {
+pub(super) fn limits() -> IntruderLimits {
     IntruderLimits::new(10.0, 0.001).unwrap()
 }
 
-fn square(side: f64) -> Polygon {
+pub(super) fn square(side: f64) -> Polygon {
     Polygon::new(vec![Vec2::new(0.0, 0.0), Vec2::new(side, 0.0), Vec2::new(side, side), Vec2::new(0.0, side)])
         .unwrap()
 }
 
-fn defender(id: &str, v_d: f64, s: f64) -> DefenderSpec {
+pub(super) fn defender(id: &str, v_d: f64, s: f64) -> DefenderSpec {
     DefenderSpec {
         id: id.to_string(),
         params: DefenderParams::new(v_d, s, &limits()).unwrap(),
