@@ -18,6 +18,19 @@ pub struct Interval {
     pub to: f64,
 }
 
+/// The stretches of `stretches` on `side`, as `(from, to)` distances along `edge` (that side),
+/// `from <= to` whichever way each stretch runs.
+pub fn spans_on(edge: &Segment, side: usize, stretches: &[(usize, Segment)]) -> Vec<(f64, f64)> {
+    stretches
+        .iter()
+        .filter(|(s, _)| *s == side)
+        .map(|(_, seg)| {
+            let (a, b) = (edge.along(&seg.left), edge.along(&seg.right));
+            (a.min(b), a.max(b))
+        })
+        .collect()
+}
+
 /// The parts of every side that no stretch in `held` covers.
 pub fn uncovered(polygon: &Polygon, held: &[(usize, Segment)]) -> Vec<Interval> {
     let mut out = Vec::new();
@@ -25,14 +38,7 @@ pub fn uncovered(polygon: &Polygon, held: &[(usize, Segment)]) -> Vec<Interval> 
         let edge = polygon.side(side);
         let length = edge.length();
         let tol = SAME * length.max(1.0);
-        let mut spans: Vec<(f64, f64)> = held
-            .iter()
-            .filter(|(s, _)| *s == side)
-            .map(|(_, seg)| {
-                let (a, b) = (edge.along(&seg.left), edge.along(&seg.right));
-                (a.min(b), a.max(b))
-            })
-            .collect();
+        let mut spans = spans_on(&edge, side, held);
         spans.sort_by(|x, y| x.0.total_cmp(&y.0));
         let mut reached = 0.0;
         for (a, b) in spans {

@@ -12,6 +12,7 @@ use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
 
 use barrier::robust::Budget;
 
+use super::coverage::spans_on;
 use crate::plan::{plan_fleet_with_control, Plan, PlanError};
 use crate::{DefenderSpec, Placement};
 
@@ -87,14 +88,7 @@ fn stretched(
 ) -> Vec<Span> {
     let edge = polygon.side(side);
     let length = edge.length();
-    let freed: Vec<(f64, f64)> = released
-        .iter()
-        .filter(|(s, _)| *s == side)
-        .map(|(_, seg)| {
-            let (a, b) = (edge.along(&seg.left), edge.along(&seg.right));
-            (a.min(b), a.max(b))
-        })
-        .collect();
+    let freed = spans_on(&edge, side, released);
     let mut spans: Vec<Span> = holders
         .iter()
         .enumerate()
