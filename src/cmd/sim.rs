@@ -143,9 +143,7 @@ impl Args {
             pace: self.pace.map(Duration::from_secs_f64),
         })
     }
-}
 
-impl Args {
     /// The real-time period: --period or --control-period (one of them, or both equal).
     fn period(&self, dt: f64) -> anyhow::Result<f64> {
         match (self.period, self.control_period) {
@@ -212,7 +210,9 @@ pub async fn run(args: Args) -> anyhow::Result<Outcome> {
             "bridge: {} mode, {:.2} s wall time, {} tick timeouts ({} commands missing), lag {:.3} s, {} undecodable messages",
             s.mode, s.wall_time, s.tick_timeouts, s.missing_commands, s.lag, s.dropped
         );
-        if let Some(n) = s.network.as_ref().filter(|n| n.is_impaired()) {
+        let links = &timing.links;
+        let impaired = !(links.samples.is_perfect() && links.commands.is_perfect());
+        if let Some(n) = s.network.as_ref().filter(|_| impaired) {
             println!("emulated samples link:  {}", n.samples);
             println!("emulated commands link: {}", n.commands);
         }

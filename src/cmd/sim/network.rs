@@ -54,14 +54,6 @@ pub struct NetworkReport {
     pub observed: Option<Observed>,
 }
 
-impl NetworkReport {
-    /// Whether either link was given an impairment.
-    pub fn is_impaired(&self) -> bool {
-        let impaired = |l: &LinkReport| l.latency > 0.0 || l.jitter > 0.0 || l.loss > 0.0;
-        impaired(&self.samples) || impaired(&self.commands)
-    }
-}
-
 impl EmulatedNetwork {
     /// The links, with `initial` as the sample every agent starts from.
     pub fn new(links: Links, initial: IntruderSample) -> Self {

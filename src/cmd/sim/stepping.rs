@@ -399,12 +399,12 @@ fn judge_answer(command: &Command, tick: u64) -> Answer {
 
 /// The tracker's sample of the intruder now, stamped with the wall clock.
 fn intruder_sample(sim: &Simulation) -> IntruderSample {
-    let obs = sim.observe();
+    let intruder = sim.intruder();
     IntruderSample {
-        tick: obs.tick,
-        time: obs.time,
-        position: obs.intruder.into(),
-        velocity: Some(sim.intruder().velocity().into()),
+        tick: sim.tick(),
+        time: sim.time(),
+        position: intruder.position().into(),
+        velocity: Some(intruder.velocity().into()),
         stamp_ns: unix_now_ns(),
     }
 }
