@@ -241,30 +241,9 @@ mod tests {
         assert_eq!(derived, [0xac, 0x02, 0x05]);
     }
 
-    #[test]
-    fn a_revocation_is_always_valid_and_a_bad_grant_is_not() {
-        let defender = DefenderId::new("d1").expect("valid id");
-        let mut lease = Lease { defender, epoch: Epoch::default(), grant: None };
-        assert_eq!(lease.validate(), Ok(()));
-        lease.grant = Some(Grant {
-            side: 0,
-            from: [0.0, 0.0],
-            to: [1.0, 0.0],
-            intruder_speed: 10.0,
-            epsilon: 0.001,
-            gamma: 0.0,
-            guard: 0.5,
-            max_speed: 8.5,
-            position: None,
-            period: None,
-            latency_budget: None,
-        });
-        assert_eq!(lease.validate(), Err(InvalidMessage::NotPositive { field: "Grant.gamma", value: 0.0 }));
-    }
-
-    #[test]
-    fn a_budget_needs_both_halves_and_sane_numbers() {
-        let nominal = Grant {
+    /// A valid grant without a timing budget on [0, 6] x {0}.
+    fn nominal_grant() -> Grant {
+        Grant {
             side: 0,
             from: [0.0, 0.0],
             to: [6.0, 0.0],
@@ -276,7 +255,21 @@ mod tests {
             position: None,
             period: None,
             latency_budget: None,
-        };
+        }
+    }
+
+    #[test]
+    fn a_revocation_is_always_valid_and_a_bad_grant_is_not() {
+        let defender = DefenderId::new("d1").expect("valid id");
+        let mut lease = Lease { defender, epoch: Epoch::default(), grant: None };
+        assert_eq!(lease.validate(), Ok(()));
+        lease.grant = Some(Grant { to: [1.0, 0.0], gamma: 0.0, ..nominal_grant() });
+        assert_eq!(lease.validate(), Err(InvalidMessage::NotPositive { field: "Grant.gamma", value: 0.0 }));
+    }
+
+    #[test]
+    fn a_budget_needs_both_halves_and_sane_numbers() {
+        let nominal = nominal_grant();
         assert_eq!(nominal.validate(), Ok(()));
         assert_eq!(nominal.budget(), None);
         let robust = Grant { period: Some(0.001), latency_budget: Some(0.004), ..nominal.clone() };
