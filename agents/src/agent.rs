@@ -1,9 +1,10 @@
 //! The agent's state machine: events in, messages out.
 //!
 //! The agent acts on the newest intruder sample with its latest pose, under the lease it
-//! holds. When its intruder data is older than `stale_after` it stops trusting it: it steers
-//! to the neutral point of its subsegment (the midpoint, the best place against an intruder
-//! of unknown position) and marks its commands degraded, until a fresh sample arrives.
+//! holds. When its intruder data is older than `stale_after` (on its age clock) it stops
+//! trusting it: it steers to the neutral point of its subsegment (the midpoint, the best
+//! place against an intruder of unknown position) and marks its commands degraded, until a
+//! fresh sample arrives.
 //!
 //! Under a lease with a timing budget (the robust law of `docs/robust-control.md`) the
 //! guarantee holds only for samples at most `τ` old. A sample that arrives older than that
@@ -246,9 +247,10 @@ impl Agent {
     }
 
     fn on_tick(&mut self, now: f64) -> Vec<AgentAction> {
-        let stale = match self.last_sample_at {
-            Some(at) => now - at > self.config.stale_after,
-            None => self.held.as_ref().is_some_and(|h| h.law.is_some()),
+        let since_sample = self.since_last_sample(now);
+        let stale = match since_sample {
+            Some(elapsed) => elapsed > self.config.stale_after,
+            None => self.intruder.is_none() && self.held.as_ref().is_some_and(|h| h.law.is_some()),
         };
         if !stale {
             return Vec::new();
@@ -258,9 +260,20 @@ impl Agent {
         // for any more (a lockstep bridge waits for the next one). Before the first sample there
         // is no tick to tag it with, and nothing to answer: the agent is degraded but silent,
         // and a driver holds the robot still.
-        let (Some(sample), Some(at)) = (&self.intruder, self.last_sample_at) else { return Vec::new() };
+        let (Some(sample), Some(elapsed)) = (&self.intruder, since_sample) else { return Vec::new() };
         let tick = sample.tick;
-        self.command(tick, (now - at).max(0.0)).into_iter().map(AgentAction::Command).collect()
+        self.command(tick, elapsed.max(0.0)).into_iter().map(AgentAction::Command).collect()
+    }
+
+    /// How long ago the newest sample arrived, on the age clock: on the wall clock, local time
+    /// since its arrival; on the run's clock, the newest pose's time minus the sample's time.
+    /// A lockstep world that waits (for a slow agent, a lost message, a reconnecting link)
+    /// does not make its intruder data stale: no run time passes.
+    fn since_last_sample(&self, now: f64) -> Option<f64> {
+        match self.config.age_clock {
+            AgeClock::Wall => self.last_sample_at.map(|at| now - at),
+            AgeClock::Run => Some(self.pose_time? - self.intruder.as_ref()?.time),
+        }
     }
 
     /// The command for the current state, if the agent holds a lease and knows its pose.

@@ -195,3 +195,22 @@ fn a_new_run_of_the_source_is_followed_though_its_ticks_start_again() {
     assert!(commands(a.handle(sample(4999, 9))).is_empty(), "reordered: older tick, older stamp");
     assert_eq!(one(commands(a.handle(sample(0, 11)))).tick, 0, "a new run: tick 0, stamped later");
 }
+
+#[test]
+fn on_the_run_clock_data_goes_stale_only_as_run_time_passes() {
+    let mut a = agent_on(AgeClock::Run);
+    a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
+    let pose_at = |tick: u64, time: f64| {
+        AgentEvent::Pose(Pose { defender: id("d1"), tick, time, position: [1.0, 0.0] })
+    };
+    a.handle(pose_at(0, 0.0));
+    a.handle(intruder(0, [3.0, 5.0], 0.0));
+    // A lockstep world that waits ten wall-clock seconds (a reconnecting link) has not moved.
+    assert!(a.handle(AgentEvent::Tick { now: 10.0 }).is_empty(), "no run time has passed");
+    assert!(!a.degraded());
+    // Poses go on without samples (they are lost): 1.5 s of run time later the data is stale.
+    a.handle(pose_at(1500, 1.5));
+    let c = one(commands(a.handle(AgentEvent::Tick { now: 10.001 })));
+    assert!(c.degraded && a.degraded());
+    assert!((c.sample_age - 1.5).abs() < 1e-12, "the age is on the run clock: {}", c.sample_age);
+}
