@@ -35,10 +35,12 @@ COPY deploy/zenoh/client-*.json5 /etc/perimeter/zenoh/
 USER 10001:10001
 WORKDIR /var/lib/perimeter
 ENV RUST_LOG=info
-# Zenoh over TLS (the secured router of deploy/zenoh/make-router-config.sh).
-EXPOSE 7447/tcp
-# Healthy when the router this container runs, or talks to, accepts connections: the
-# router's own port by default; clients set PERIMETER_HEALTH_HOST to the router's name.
+# Zenoh over QUIC, and over TLS for probes and TCP-only networks (the secured router of
+# deploy/zenoh/make-router-config.sh).
+EXPOSE 7447/udp 7447/tcp
+# Healthy when the router this container runs, or talks to, accepts TCP connections on its
+# TLS endpoint (a QUIC listener on UDP cannot be probed without a login): the router's own
+# port by default; clients set PERIMETER_HEALTH_HOST to the router's name.
 # (The coordinator's service in compose.yaml checks more: that it answers `perimeter status`.)
 HEALTHCHECK --interval=10s --timeout=5s --start-period=10s --retries=3 \
     CMD ["/bin/bash", "-c", "exec 3<>\"/dev/tcp/${PERIMETER_HEALTH_HOST:-127.0.0.1}/${PERIMETER_HEALTH_PORT:-7447}\""]

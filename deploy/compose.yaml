@@ -1,4 +1,4 @@
-# The secured deployment in containers: the router (TLS, login, access control), the
+# The secured deployment in containers: the router (QUIC, login, access control), the
 # coordinator, a scalable agent service and, on demand, the sim bridge. From deploy/:
 #
 #   ./certs/make-dev-certs.sh -o secrets --fleet                     # once: CA, certificates, users
@@ -49,7 +49,8 @@ services:
     environment:
       RUST_LOG: ${RUST_LOG:-info}
     ports:
-      - "${PERIMETER_PORT:-7447}:7447"
+      - "${PERIMETER_PORT:-7447}:7447/udp"
+      - "${PERIMETER_PORT:-7447}:7447/tcp"
     volumes:
       - ./secrets:/etc/perimeter/certs:ro
     networks:

@@ -428,14 +428,19 @@ fn systemd_units_start_real_commands_as_an_unprivileged_user() {
 // ---------------------------------------------------------------- Zenoh configurations
 
 #[test]
-fn the_router_config_is_tls_login_and_default_deny_with_one_policy_per_user() {
+fn the_router_config_is_quic_and_tls_login_and_default_deny_with_one_policy_per_user() {
     let secrets = Secrets::new("acl");
     let text = std::fs::read_to_string(secrets.dir.join("router.json5")).expect("router.json5");
     let config: serde_json::Value = json5::from_str(&text).expect("router.json5 is JSON5");
     assert_eq!(config["mode"], "router");
-    assert!(config["listen"]["endpoints"]
-        .as_array()
-        .is_some_and(|e| e.iter().all(|e| e.as_str().is_some_and(|e| e.starts_with("tls/")))));
+    let texts = |v: &serde_json::Value| -> Vec<String> {
+        v.as_array().into_iter().flatten().filter_map(|e| e.as_str().map(str::to_string)).collect()
+    };
+    let endpoints = texts(&config["listen"]["endpoints"]);
+    assert_eq!(endpoints, ["quic/0.0.0.0:7447", "tls/0.0.0.0:7447"], "the clients' QUIC, and TLS for probes");
+    for subject in config["access_control"]["subjects"].as_array().expect("subjects") {
+        assert_eq!(texts(&subject["link_protocols"]), ["quic", "tls"], "only encrypted links: {subject}");
+    }
     assert!(config["transport"]["auth"]["usrpwd"]["dictionary_file"].is_string());
     let acl = &config["access_control"];
     assert_eq!((acl["enabled"].as_bool(), acl["default_permission"].as_str()), (Some(true), Some("deny")));

@@ -2,7 +2,7 @@
 //! bridge, made by the test itself with iproute2 (it needs root, which CI has). The secured
 //! router runs in one namespace, the coordinator in another, defender d1 alone in a third and
 //! the other eight agents in a fourth; every process is the real binary with the deployment's
-//! configuration files, connecting over TLS to the router's 10.x address.
+//! configuration files, connecting over QUIC to the router's 10.x address.
 //!
 //! Cutting d1's link must be noticed within its liveliness lease and handled as a lost
 //! defender (the coordinator re-plans without it, so its stretch is reported uncovered);
@@ -33,8 +33,8 @@ fn status(hosts: &Hosts, pki: &Pki, endpoint: &str) -> Option<Value> {
 fn a_cut_link_is_a_lost_defender_and_a_restored_link_brings_it_back() {
     let hosts = Hosts::new(&["coord", "h1", "h2"]);
     let router_ip = hosts.router_address();
-    let pki = Pki::new("netns", &["--ip", &router_ip], "tls/0.0.0.0:7447");
-    let endpoint = format!("tls/{router_ip}:7447");
+    let pki = Pki::new("netns", &["--ip", &router_ip]);
+    let endpoint = secured_endpoint(&router_ip, 7447);
     let lease = format!("transport/link/tx/lease:{AGENT_LEASE_MS}");
 
     let mut router = start_secured_router(

@@ -1,6 +1,6 @@
 //! The secured deployment of `deploy/`, with real processes: a router (the stock `zenohd`
-//! and `perimeter router`) running the configuration `make-router-config.sh` writes (TLS,
-//! username/password login, access control with default deny and one role per kind of
+//! and `perimeter router`) running the configuration `make-router-config.sh` writes (QUIC and
+//! TLS, username/password login, access control with default deny and one role per kind of
 //! process), and every client started with its role's template of `deploy/zenoh/`.
 //!
 //! Shown here: the paper scenario runs to the same report as without security; nobody gets
@@ -18,7 +18,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use common::{args, client_flags, free_port, perimeter_bin, scenario, start_router, Proc, RouterKind};
+use common::{args, free_udp_and_tcp_port, perimeter_bin, scenario, Proc, RouterKind};
 use lockstep::assert_same_outcome;
 use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease};
 use protocol::{encode, keys, DefenderId, Site};
@@ -26,33 +26,17 @@ use secured::*;
 use zenoh::Wait;
 
 fn secured_report(kind: RouterKind) -> serde_json::Value {
-    let port = free_port();
-    let pki = Pki::new("secure-run", &[], "tls/0.0.0.0:7447");
+    let port = free_udp_and_tcp_port();
+    let pki = Pki::new("secure-run", &[]);
     let _router = start_secured_router(kind, &pki, "127.0.0.1", port, &[]);
-    let endpoint = format!("tls/127.0.0.1:{port}");
+    let endpoint = secured_endpoint("127.0.0.1", port);
     let _fleet = start_paper_fleet(&pki, &endpoint);
     run_secured_sim(&pki, &endpoint)
 }
 
 /// The same run over a plain `zenohd` without any security, for comparison.
 fn unsecured_report() -> serde_json::Value {
-    let router = start_router(RouterKind::Zenohd, &[]);
-    let paper = scenario("paper.toml");
-    let mut c = args(&["coordinator", &paper.to_string_lossy()]);
-    c.extend(client_flags(&router.endpoint));
-    let _coordinator = Proc::spawn("coordinator", perimeter_bin(), &c);
-    let _agents: Vec<Proc> = fleet_of(&paper)
-        .iter()
-        .map(|(id, v, s)| {
-            let mut a =
-                args(&["agent", "--id", id, "--max-speed", &v.to_string(), "--guard", &s.to_string()]);
-            a.extend(client_flags(&router.endpoint));
-            Proc::spawn(&format!("agent-{id}"), perimeter_bin(), &a)
-        })
-        .collect();
-    let mut sim = sim_args();
-    sim.extend(client_flags(&router.endpoint));
-    run_sim(sim)
+    lockstep::distributed_report(RouterKind::Zenohd, &scenario("paper.toml"), &COMPARISON_FLAGS)
 }
 
 #[test]
@@ -89,10 +73,10 @@ fn assert_refused(what: &str, (code, stderr): (Option<i32>, String)) {
 
 #[test]
 fn no_or_wrong_credentials_cannot_connect() {
-    let port = free_port();
-    let pki = Pki::new("secure-login", &[], "tls/0.0.0.0:7447");
+    let port = free_udp_and_tcp_port();
+    let pki = Pki::new("secure-login", &[]);
     let _router = start_secured_router(RouterKind::Zenohd, &pki, "127.0.0.1", port, &[]);
-    let endpoint = format!("tls/127.0.0.1:{port}");
+    let endpoint = secured_endpoint("127.0.0.1", port);
 
     assert_refused("no credentials", status_with(pki.anonymous_args("observer", &endpoint)));
     let wrong = pki.client_args_with_password("observer", "observer", "not-the-password", &endpoint);
@@ -103,17 +87,23 @@ fn no_or_wrong_credentials_cannot_connect() {
     assert_refused("an unknown user", status_with(unknown));
     let mut plain = pki.client_args("observer", "observer", &endpoint);
     plain[3] = format!("tcp/127.0.0.1:{port}");
-    assert_refused("plain TCP to the TLS port", status_with(plain));
-    let elsewhere = Pki::new("secure-other-ca", &[], "tls/0.0.0.0:7447");
+    assert_refused("plain TCP to the secured port", status_with(plain));
+    let elsewhere = Pki::new("secure-other-ca", &[]);
     let mut foreign = pki.client_args("observer", "observer", &endpoint);
     foreign[5] = format!("transport/link/tls/root_ca_certificate:{:?}", elsewhere.ca().to_string_lossy());
     assert_refused("a client that trusts another CA", status_with(foreign));
 
     // The right credentials get in: the only complaint is that no coordinator runs, both with
-    // the template plus flags and with the per-user file make-client-configs.sh writes.
-    let (code, stderr) = status_with(pki.client_args("observer", "observer", &endpoint));
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(stderr.contains("no coordinator answered"), "the observer should get in: {stderr}");
+    // the template plus flags (over QUIC, and over the router's TLS endpoint) and with the
+    // per-user file make-client-configs.sh writes.
+    for through in [endpoint.clone(), tls_endpoint("127.0.0.1", port)] {
+        let (code, stderr) = status_with(pki.client_args("observer", "observer", &through));
+        assert_eq!(code, Some(1), "{through}: {stderr}");
+        assert!(
+            stderr.contains("no coordinator answered"),
+            "the observer should get in over {through}: {stderr}"
+        );
+    }
     let files = pki.dir.join("clients");
     let (certs, out, connect) = (pki.dir.to_string_lossy(), files.to_string_lossy(), endpoint.as_str());
     run_script(
@@ -212,10 +202,8 @@ fn keep_forging(
             let _ = forger.put(keys::intruder(&site), intruder.clone()).wait();
             let _ = forger.put(keys::lease(&site, &f.lease.defender), lease.clone()).wait();
             n += 1;
-            // About 200 rounds a second: forgeries arrive throughout the run (every few ticks)
-            // without starving the fleet of the two cores. Much faster flooding trips zenoh
-            // 1.10.2's TLS link (eclipse-zenoh/zenoh#2557, see docs/deploy.md), which is not
-            // what this test is about.
+            // About 200 rounds a second: forgeries arrive throughout the run (about one per
+            // tick of the paced lockstep) without starving the fleet of the two cores.
             std::thread::sleep(Duration::from_micros(5000));
         }
         forger
@@ -235,10 +223,10 @@ struct Deployment {
 
 /// A secured zenohd, an observer that hears the whole site, and the paper fleet.
 fn deployment(tag: &str) -> Deployment {
-    let port = free_port();
-    let pki = Pki::new(tag, &[], "tls/0.0.0.0:7447");
+    let port = free_udp_and_tcp_port();
+    let pki = Pki::new(tag, &[]);
     let router = start_secured_router(RouterKind::Zenohd, &pki, "127.0.0.1", port, &[]);
-    let endpoint = format!("tls/127.0.0.1:{port}");
+    let endpoint = secured_endpoint("127.0.0.1", port);
     let site = Site::new("default").expect("valid site");
     let observer = pki.session("observer", "observer", &endpoint);
     let (heard, everything) = hear_everything(&observer, &site);

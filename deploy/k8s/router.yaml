@@ -1,6 +1,7 @@
-# The secured Zenoh router: TLS on 7447, login against credentials.txt, access control with
-# one role per kind of process (deploy/zenoh/make-router-config.sh). Every client connects
-# to tls/perimeter-router:7447, a name the router's certificate carries.
+# The secured Zenoh router: QUIC on UDP 7447 (what every client uses) and TLS on TCP 7447 (for
+# the probes and TCP-only networks), login against credentials.txt, access control with one
+# role per kind of process (deploy/zenoh/make-router-config.sh). Every client connects to
+# quic/perimeter-router:7447, a name the router's certificate carries.
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -31,6 +32,9 @@ spec:
             - name: RUST_LOG
               value: info
           ports:
+            - name: zenoh-quic
+              containerPort: 7447
+              protocol: UDP
             - name: zenoh-tls
               containerPort: 7447
               protocol: TCP
@@ -65,6 +69,10 @@ spec:
   selector:
     app.kubernetes.io/name: perimeter-router
   ports:
+    - name: zenoh-quic
+      port: 7447
+      targetPort: zenoh-quic
+      protocol: UDP
     - name: zenoh-tls
       port: 7447
       targetPort: zenoh-tls

@@ -10,7 +10,7 @@
 #
 # Usage: make-client-configs.sh --certs DIR --out DIR [--connect ENDPOINT] [--path-prefix DIR]
 #   --certs DIR        where make-dev-certs.sh wrote credentials.txt
-#   --connect ENDPOINT the router, default tls/perimeter-router:7447 (the templates')
+#   --connect ENDPOINT the router, default quic/perimeter-router:7447 (the templates')
 #   --path-prefix DIR  where ca.pem is on the client, default /etc/perimeter/certs
 set -euo pipefail
 
@@ -57,7 +57,7 @@ while IFS= read -r line || [ -n "$line" ]; do
     echo "// \"$user\". It holds the user's password: keep it readable by that process only."
     sed -e '1,/^{/{/^\/\//d;}' \
       -e "s|auth: { usrpwd: {} },|auth: { usrpwd: { user: \"$user\", password: \"$password\" } },|" \
-      ${connect:+-e "s|\"tls/perimeter-router:7447\"|\"$connect\"|"} \
+      ${connect:+-e "s|\"quic/perimeter-router:7447\"|\"$connect\"|"} \
       ${prefix:+-e "s|/etc/perimeter/certs/|$prefix/|"} \
       "$here/client-$role.json5"
   } >"$out/client-$user.json5"

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # The secured router's Zenoh configuration (JSON5), for `zenohd -c` and `perimeter router -c`.
 #
-# TLS on the listening endpoint, username/password authentication against a dictionary file,
-# and access control with default deny and one role per kind of process. Zenoh's rules have no
-# variables, so every defender gets its own subject and rules (its user name is its defender
-# id); this script writes them from the users of the credentials file, which is the single list
-# of who may connect:
+# QUIC (TLS 1.3) and TLS on the listening endpoints, username/password authentication against
+# a dictionary file, and access control with default deny and one role per kind of process.
+# Zenoh's rules have no variables, so every defender gets its own subject and rules (its user
+# name is its defender id); this script writes them from the users of the credentials file,
+# which is the single list of who may connect:
 #
 #   coordinator   may put leases, plans and alarms; hears announcements, acks, the intruder,
 #                 poses, the run clock, the agents' and coordinators' liveliness; serves plan,
@@ -27,7 +27,11 @@
 #   --path-prefix DIR  the directory those files have where the router runs (default: DIR,
 #                      absolute), e.g. /etc/perimeter/certs in a container
 #   --site NAME        the key prefix perimeter/NAME/ (default: default)
-#   --listen ENDPOINT  default tls/0.0.0.0:7447
+#   --listen ENDPOINT  quic/ or tls/ only; default both quic/0.0.0.0:7447 (UDP, what the
+#                      clients use) and tls/0.0.0.0:7447 (TCP: for networks without UDP and
+#                      for the health probes). Zenoh 1.10's tls/ link is unsound under
+#                      two-way load (eclipse-zenoh/zenoh#2557, docs/deploy.md): give
+#                      --listen quic/0.0.0.0:7447 alone to close it
 #   --mtls             also require a client certificate whose CN is the user name
 set -euo pipefail
 set -f # key expressions contain * and **: never glob them
@@ -59,7 +63,18 @@ credentials="$certs/credentials.txt"
 [ -r "$credentials" ] || die "cannot read $credentials"
 [[ "$site" =~ ^[A-Za-z0-9_-]{1,64}$ ]] || die "--site '$site' is not a valid name (letters, digits, '_' and '-')"
 [ -n "$prefix" ] || prefix="$(cd "$certs" && pwd)"
-[ ${#listens[@]} -gt 0 ] || listens=("tls/0.0.0.0:7447")
+[ ${#listens[@]} -gt 0 ] || listens=("quic/0.0.0.0:7447" "tls/0.0.0.0:7447")
+
+# The subjects match on the link protocols the router listens on: only encrypted ones.
+protocols=""
+for l in "${listens[@]}"; do
+  protocol="${l%%/*}"
+  case "$protocol" in
+    quic|tls) case "$protocols" in *"\"$protocol\""*) ;; *) protocols="$protocols\"$protocol\", " ;; esac ;;
+    *) die "--listen '$l': only quic/ and tls/ endpoints carry the certificates and login" ;;
+  esac
+done
+protocols="${protocols%, }"
 
 roles=" coordinator sim tracker observer fleet "
 users=()
@@ -85,14 +100,14 @@ rule() {
 "
 }
 
-# role USER RULE-ID... : the subject (the authenticated user, over TLS) and its policy.
+# role USER RULE-ID... : the subject (the authenticated user, over QUIC or TLS) and its policy.
 role() {
   local user="$1" ids="" id
   shift
   for id in "$@"; do ids="$ids\"$id\", "; done
   local cn=""
   [ "$mtls" = true ] && cn=" cert_common_names: [\"$user\"],"
-  subjects="$subjects      { id: \"$user\", usernames: [\"$user\"],$cn link_protocols: [\"tls\"] },
+  subjects="$subjects      { id: \"$user\", usernames: [\"$user\"],$cn link_protocols: [$protocols] },
 "
   policies="$policies      { id: \"$user\", subjects: [\"$user\"], rules: [${ids%, }] },
 "

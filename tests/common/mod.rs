@@ -8,7 +8,7 @@
 #![allow(dead_code)] // each test binary uses a different part of this module
 
 use std::io::{BufRead, BufReader, Read};
-use std::net::{TcpListener, TcpStream};
+use std::net::{TcpListener, TcpStream, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
@@ -49,6 +49,18 @@ fn rand_seed() -> u128 {
 pub fn free_port() -> u16 {
     let listener = TcpListener::bind("127.0.0.1:0").expect("can bind an ephemeral port");
     listener.local_addr().expect("bound socket has an address").port()
+}
+
+/// A port number that was free a moment ago on 127.0.0.1 for both UDP and TCP (a QUIC and a
+/// TLS endpoint on the same number, as the secured router listens).
+pub fn free_udp_and_tcp_port() -> u16 {
+    loop {
+        let udp = UdpSocket::bind("127.0.0.1:0").expect("can bind an ephemeral UDP port");
+        let port = udp.local_addr().expect("bound socket has an address").port();
+        if TcpListener::bind(("127.0.0.1", port)).is_ok() {
+            return port;
+        }
+    }
 }
 
 /// A child process, killed (SIGKILL) and reaped on drop. Its stdout lines arrive on a channel;
@@ -245,6 +257,28 @@ pub fn wait_port(port: u16, timeout: Duration) {
         assert!(Instant::now() < deadline, "nothing listens on port {port} after {timeout:?}");
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// Waits until a UDP socket of this network namespace is bound to `port` (a QUIC listener:
+/// there is no connection to probe it with), from the kernel's socket tables.
+pub fn wait_udp_port(port: u16, timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    while !udp_port_bound(port) {
+        assert!(Instant::now() < deadline, "nothing is bound to UDP port {port} after {timeout:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Whether `/proc/net/udp` or `/proc/net/udp6` lists a socket with local port `port`.
+fn udp_port_bound(port: u16) -> bool {
+    let suffix = format!(":{port:04X}");
+    ["/proc/net/udp", "/proc/net/udp6"].iter().any(|table| {
+        std::fs::read_to_string(table).is_ok_and(|text| {
+            text.lines()
+                .skip(1)
+                .any(|l| l.split_whitespace().nth(1).is_some_and(|local| local.ends_with(&suffix)))
+        })
+    })
 }
 
 /// `--connect ENDPOINT --no-multicast-scouting`, the flags every client in a test gets.

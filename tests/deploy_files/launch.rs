@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use crate::common::{free_port, perimeter_bin, repo_root, temp_dir, Proc};
+use crate::common::{free_udp_and_tcp_port, perimeter_bin, repo_root, temp_dir, Proc};
 use crate::secured::run_script;
 
 /// The agents the Kubernetes StatefulSet's pods are, besides the paper's d1..d9.
@@ -127,9 +127,9 @@ pub fn expect_runs(
         ] {
             a.extend(["--cfg".into(), format!("{key}:{}", file(name))]);
         }
-        a.extend(["--listen".into(), format!("tls/127.0.0.1:{}", free_port())]);
+        a.extend(["--listen".into(), format!("quic/127.0.0.1:{}", free_udp_and_tcp_port())]);
     } else {
-        a.extend(["--connect".into(), format!("tls/127.0.0.1:{}", free_port())]);
+        a.extend(["--connect".into(), format!("quic/127.0.0.1:{}", free_udp_and_tcp_port())]);
         a.extend(["--cfg".into(), format!("transport/link/tls/root_ca_certificate:{}", file("ca.pem"))]);
     }
     let env: Vec<(&str, &str)> = env.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();

@@ -16,7 +16,26 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 use zenoh::Wait;
 
-use crate::common::{perimeter_bin, repo_root, scenario, temp_dir, wait_port, zenohd_path, Proc, RouterKind};
+use crate::common::{
+    perimeter_bin, repo_root, scenario, temp_dir, wait_port, wait_udp_port, zenohd_path, Proc, RouterKind,
+};
+
+/// The secured transport of `deploy/`: QUIC, which carries the same certificates and login as
+/// `tls/`. Zenoh 1.10's `tls/` link reads and writes one `rustls` stream from two tasks at once
+/// (eclipse-zenoh/zenoh#2557): under these tests' two-way load it corrupted memory, and a
+/// process aborted with an allocation of 140 TB. Its QUIC link keeps the two directions on
+/// separate streams.
+pub const TRANSPORT: &str = "quic";
+
+/// The secured endpoint `quic/{host}:{port}` (a UDP port).
+pub fn secured_endpoint(host: &str, port: u16) -> String {
+    format!("{TRANSPORT}/{host}:{port}")
+}
+
+/// The router's TLS endpoint on the same port number (TCP), for probes and TCP-only clients.
+pub fn tls_endpoint(host: &str, port: u16) -> String {
+    format!("tls/{host}:{port}")
+}
 
 /// The lockstep run every test compares: short, so that a test stays within seconds.
 pub const DT: &str = "0.001";
@@ -29,19 +48,16 @@ pub struct Pki {
 }
 
 impl Pki {
-    /// Runs both scripts; `cert_args` go to `make-dev-certs.sh` (e.g. `--ip 10.1.0.1`),
-    /// `listen` becomes the router's `--listen`.
-    pub fn new(tag: &str, cert_args: &[&str], listen: &str) -> Pki {
+    /// Runs both scripts (the router configuration with the scripts' default endpoint);
+    /// `cert_args` go to `make-dev-certs.sh` (e.g. `--ip 10.1.0.1`).
+    pub fn new(tag: &str, cert_args: &[&str]) -> Pki {
         let dir = temp_dir(tag).join("certs");
         let certs = dir.to_string_lossy().into_owned();
         let mut a = vec!["-o", certs.as_str()];
         a.extend_from_slice(cert_args);
         run_script("deploy/certs/make-dev-certs.sh", &a);
         let config = dir.join("router.json5").to_string_lossy().into_owned();
-        run_script(
-            "deploy/zenoh/make-router-config.sh",
-            &["--certs", &certs, "--listen", listen, "-o", &config],
-        );
+        run_script("deploy/zenoh/make-router-config.sh", &["--certs", &certs, "-o", &config]);
         Pki { dir }
     }
 
@@ -133,17 +149,20 @@ pub fn run_script(script: &str, args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// A secured router of `kind` running `pki`'s configuration, listening on `tls/{host}:{port}`.
+/// A secured router of `kind` running `pki`'s configuration, listening as the deployed one
+/// does on [`secured_endpoint`] and [`tls_endpoint`] at `(host, port)`.
 pub fn start_secured_router(kind: RouterKind, pki: &Pki, host: &str, port: u16, wrap: &[String]) -> Proc {
     let config = pki.router_config().to_string_lossy().into_owned();
-    let listen = format!("tls/{host}:{port}");
+    let listen = [secured_endpoint(host, port), tls_endpoint(host, port)];
     let (program, mut a) = match kind {
         RouterKind::Zenohd => (zenohd_path(), vec![]),
         RouterKind::Perimeter => (perimeter_bin().to_string(), vec!["router".to_string()]),
     };
-    a.extend(["-c".into(), config, "--listen".into(), listen]);
+    a.extend(["-c".into(), config]);
+    a.extend(listen.into_iter().flat_map(|l| ["--listen".to_string(), l]));
     let proc = spawn_wrapped("router", &program, &a, wrap);
     if wrap.is_empty() {
+        wait_udp_port(port, Duration::from_secs(20));
         wait_port(port, Duration::from_secs(20));
     }
     proc
@@ -168,13 +187,25 @@ pub fn fleet_of(path: &Path) -> Vec<(String, f64, f64)> {
     s.defenders.iter().map(|d| (d.id.clone(), d.params.v_d(), d.params.s())).collect()
 }
 
-/// `perimeter agent` for one defender, as user `id` of the agent role.
+/// `perimeter agent` for one defender, as user `id` of the agent role. Its ages and staleness
+/// run on the run's clock, as lockstep agents' must: a TLS link that flaps and reconnects
+/// (docs/deploy.md) stalls the lockstep world, and on the wall clock such a stall made the
+/// agents' data stale and their answers degraded.
 pub fn agent_args(pki: &Pki, endpoint: &str, id: &str, v_d: f64, s: f64) -> Vec<String> {
-    let mut a: Vec<String> =
-        ["agent", "--id", id, "--max-speed", &v_d.to_string(), "--guard", &s.to_string()]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+    let mut a: Vec<String> = [
+        "agent",
+        "--id",
+        id,
+        "--max-speed",
+        &v_d.to_string(),
+        "--guard",
+        &s.to_string(),
+        "--age-clock",
+        "run",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     a.extend(pki.client_args("agent", id, endpoint));
     a
 }
@@ -207,16 +238,16 @@ pub fn run_secured_sim(pki: &Pki, endpoint: &str) -> Value {
     run_sim(a)
 }
 
-/// The sim bridge's arguments for the comparison run, without network flags. The lockstep is
-/// paced at 5 ms a tick: zenoh 1.10.2's TLS link can abort under a sustained flood in both
-/// directions (eclipse-zenoh/zenoh#2557, docs/deploy.md), and the comparison is exact at any
-/// pace.
+/// The sim bridge's flags for the comparison run. The lockstep is paced at 5 ms a tick, so that
+/// a forger's messages fall throughout the run's ticks; the comparison is exact at any pace.
+pub const COMPARISON_FLAGS: [&str; 7] = ["--lockstep", "--pace", "0.005", "--dt", DT, "--duration", DURATION];
+
+/// The sim bridge's arguments for the comparison run, without network flags.
 pub fn sim_args() -> Vec<String> {
     let paper = scenario("paper.toml").to_string_lossy().into_owned();
-    ["sim", &paper, "--lockstep", "--pace", "0.005", "--dt", DT, "--duration", DURATION, "--json"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
+    let mut a = vec!["sim".to_string(), paper, "--json".to_string()];
+    a.extend(COMPARISON_FLAGS.iter().map(|s| s.to_string()));
+    a
 }
 
 /// Runs the sim bridge to completion and parses its report.
