@@ -13,7 +13,9 @@
 //!   *pending*; pending switches are retried on every tick, pose and intruder update. An
 //!   unchanged stretch keeps its lease and epoch.
 //! - **Alarms** ([`coverage`]): what no live defender holds an accepted lease for, with the
-//!   run time it became so.
+//!   run time it became so. A defender whose token has vanished counts as not holding its
+//!   stretch at once ([`CoordinatorEvent::AgentVanished`]), before the network layer decides
+//!   that it is gone and the machine re-plans: the alarm says at once what may be unguarded.
 //! - **Charge.** The machine acts only once in charge ([`CoordinatorEvent::TakeCharge`]),
 //!   after learning from the agents the leases in force; it then takes a term above every term
 //!   it saw, so its leases supersede the old coordinator's and an unchanged plan issues none.
@@ -42,7 +44,12 @@ pub const RESEND_AFTER: f64 = 0.5;
 pub enum CoordinatorEvent {
     /// A defender's liveliness token appeared.
     AgentAlive(DefenderId),
-    /// A defender's liveliness token disappeared (crash, hang past its lease, or exit).
+    /// A defender's liveliness token disappeared and has not come back yet (a crash, a hang
+    /// past its lease, an exit, or a link that flaps): its stretch is alarmed, but it keeps its
+    /// place in the plan. A later [`CoordinatorEvent::AgentAlive`] clears that.
+    AgentVanished(DefenderId),
+    /// A defender is lost: its token disappeared and stayed away (the network layer's grace),
+    /// or it was never to come back.
     AgentGone(DefenderId),
     /// A defender announced itself (or, with `leaving`, its departure).
     Announce(Announce),
@@ -80,6 +87,8 @@ struct Target {
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Member {
     alive: bool,
+    /// Its token has vanished: not (yet) lost, but its stretch counts as unguarded.
+    vanished: bool,
     /// `(v_D, s)` from its announcement or its state.
     params: Option<(f64, f64)>,
     /// The lease it acts under: the last one it accepted.
@@ -160,7 +169,16 @@ impl Coordinator {
         let coverage_may_change =
             !matches!(event, CoordinatorEvent::Pose { .. } | CoordinatorEvent::Intruder(_));
         let replan = match event {
-            CoordinatorEvent::AgentAlive(id) => self.update_member(id, |m| m.alive = true),
+            CoordinatorEvent::AgentAlive(id) => self.update_member(id, |m| {
+                m.alive = true;
+                m.vanished = false;
+            }),
+            CoordinatorEvent::AgentVanished(id) => {
+                if let Some(m) = self.members.get_mut(&id) {
+                    m.vanished = true;
+                }
+                false
+            }
             CoordinatorEvent::AgentGone(id) => self.remove(&id),
             CoordinatorEvent::Announce(a) if a.leaving => self.remove(&a.defender),
             CoordinatorEvent::Announce(a) => {
@@ -421,7 +439,7 @@ impl Coordinator {
         let held: Vec<(usize, Segment)> = self
             .members
             .values()
-            .filter(|m| m.alive)
+            .filter(|m| m.alive && !m.vanished)
             .filter_map(|m| m.held.as_ref()?.grant.as_ref())
             .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
             .collect();
@@ -447,7 +465,7 @@ impl Coordinator {
             .iter()
             .map(|(id, m)| DefenderStatus {
                 defender: id.clone(),
-                alive: m.alive,
+                alive: m.alive && !m.vanished,
                 degraded: false,
                 lease: m.held.as_ref().and_then(summary),
                 acknowledged: m.held.is_some() && m.offered.is_none() && !m.pending,

@@ -42,8 +42,8 @@ const REFRESH: Duration = Duration::from_millis(10);
 /// How long a vanished liveliness token is given to come back before its defender counts as
 /// lost: a token also vanishes when a link flaps and reconnects (seen under heavy load on
 /// zenoh 1.10.2's TLS links, where the flap lasts up to a few hundred milliseconds). A crash
-/// is detected at once, but re-planned this much later; a shorter grace re-plans sooner and
-/// mistakes flaps for losses.
+/// is detected, and its stretch alarmed, at once; it is re-planned this much later. A shorter
+/// grace re-plans sooner and mistakes flaps for losses.
 const GONE_GRACE: Duration = Duration::from_millis(250);
 
 #[derive(clap::Args)]
@@ -105,14 +105,15 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
     let mut refresh = tokio::time::interval(REFRESH);
     loop {
         tokio::select! {
-            Some(event) = events.recv() => {
+            Some(mut event) = events.recv() => {
                 match &event {
-                    // A vanished token may be a link that flaps and reconnects at once: the
-                    // loss is handed on only if the token stays away for GONE_GRACE.
+                    // A vanished token may be a link that flaps and reconnects at once: its
+                    // stretch is alarmed now, and the loss is handed on only if the token
+                    // stays away for GONE_GRACE.
                     CoordinatorEvent::AgentGone(id) => {
                         tracing::info!(defender = %id, "liveliness token vanished");
                         vanished.entry(id.clone()).or_insert_with(Instant::now);
-                        continue;
+                        event = CoordinatorEvent::AgentVanished(id.clone());
                     }
                     CoordinatorEvent::AgentAlive(id) => {
                         vanished.remove(id);

@@ -291,3 +291,32 @@ fn status_shows_the_roster_and_the_uncovered_stretches() {
     assert_eq!(status.uncovered.len(), 3, "one defender holds only the bottom side");
     assert_eq!(status.alarms.len(), 3);
 }
+
+#[test]
+fn a_vanished_token_alarms_the_stretch_at_once_and_a_returning_one_changes_nothing() {
+    let (mut c, _) = deployed_trio();
+    let b_alarmed =
+        |c: &Coordinator| c.status().alarms.iter().any(|s| s.side == 0 && s.from[0] < 2.5 && s.to[0] > 1.5);
+    assert!(!b_alarmed(&c), "b holds its stretch: {:?}", c.status().alarms);
+    let b_lease = status_of(&c, "b").lease;
+    c.handle(CoordinatorEvent::Tick { now: 2.0 });
+    let actions = c.handle(CoordinatorEvent::AgentVanished(id("b")));
+    assert!(leases(&actions).is_empty(), "no re-plan before the loss is decided");
+    let alarm = alarms(&actions).and_then(|a| a.alarms.iter().find(|s| s.side == 0)).expect("b's stretch");
+    assert_eq!((alarm.from[0], alarm.to[0], alarm.since), (1.5, 2.5, Some(2.0)));
+    assert!(!status_of(&c, "b").alive, "its token is not present");
+    // The token comes back (a flap): the alarm clears, and no lease or plan changes.
+    let actions = c.handle(CoordinatorEvent::AgentAlive(id("b")));
+    assert!(leases(&actions).is_empty() && plans(&actions).is_empty(), "{actions:?}");
+    assert!(alarms(&actions).is_some() && !b_alarmed(&c), "{:?}", c.status().alarms);
+    assert_eq!(status_of(&c, "b").lease, b_lease);
+    assert!(status_of(&c, "b").alive);
+}
+
+#[test]
+fn a_vanished_defender_that_stays_away_is_replanned_as_lost() {
+    let (mut c, _) = deployed_trio();
+    c.handle(CoordinatorEvent::AgentVanished(id("b")));
+    let issued = leases(&c.handle(CoordinatorEvent::AgentGone(id("b"))));
+    assert!(issued.iter().any(|l| l.defender == id("a")) && issued.iter().any(|l| l.defender == id("c")));
+}
