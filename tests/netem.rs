@@ -56,8 +56,10 @@ const PERIOD: f64 = 0.004;
 /// How long the bridge runs for the age and budget checks, s: 1000 samples, about the window
 /// the agents take their median age over.
 const SHORT_RUN: f64 = 4.0;
-/// How long the adversary runs, s (about ten attacks).
-const ATTACK_RUN: f64 = 10.0;
+/// How long the adversary runs, s (about six attacks, 13-18 crossings). Short, because a
+/// scheduling stall anywhere in it voids the robust run (below): at 10 s, three runs in a row
+/// had one on this 2-core machine.
+const ATTACK_RUN: f64 = 6.0;
 /// The fastest defender's speed: the slowest intruder the paper's fleet may face (v_A >= v_D).
 const SLOW_INTRUDER: f64 = 8.5;
 const MS: f64 = 1e-3;
@@ -331,14 +333,16 @@ fn the_adversary_beats_only_the_nominal_law(delayer: Delayer) {
     assert!(n.missed() > 0, "the adversary got through nothing under the nominal law: {}", n.report);
     // The guarantee holds for samples within the budget. A run in which the adversary got
     // through while the agents counted samples over budget (a stall of the machine, the alarm
-    // up) says nothing about the law: it is run again, at most twice.
-    for attempt in 1..=3 {
+    // up) says nothing about the law: it is run again, at most three times. It passes only on
+    // a run that missed nothing.
+    const ATTEMPTS: u32 = 4;
+    for attempt in 1..=ATTEMPTS {
         let (r, over) = attack(&robust, "robust");
         if r.missed() == 0 {
             return;
         }
         assert!(over > 0, "the adversary got through the robust law within its budget: {}", r.report);
-        assert!(attempt < 3, "samples over budget in three runs: the machine stalls too often");
+        assert!(attempt < ATTEMPTS, "samples over budget in {ATTEMPTS} runs: the machine stalls too often");
     }
 }
 
