@@ -108,7 +108,14 @@ async fn round(
         let pose = Pose { defender: id.clone(), tick, time: 0.0, position: *position };
         session.put(keys::pose(site, id), encode(&pose)).express(true).await.unwrap();
     }
-    let sample = IntruderSample { tick, time: 0.0, position: [2.0, 7.7], velocity: None, stamp_ns: 0 };
+    let sample = IntruderSample {
+        tick,
+        time: 0.0,
+        position: [2.0, 7.7],
+        velocity: None,
+        stamp_ns: 0,
+        lockstep: false,
+    };
     session.put(keys::intruder(site), encode(&sample)).express(true).await.unwrap();
     let mut got = 0;
     while got < fleet.len() {

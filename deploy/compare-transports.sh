@@ -46,7 +46,7 @@ one_run() {
   pids+=($!)
   while read -r id speed guard; do
     # shellcheck disable=SC2046
-    "$bin" agent --id "$id" --max-speed "$speed" --guard "$guard" --age-clock run \
+    "$bin" agent --id "$id" --max-speed "$speed" --guard "$guard" \
       $(client_flags "$proto" "$endpoint" "$id") >"$work/agent-$id.log" 2>&1 &
     pids+=($!)
   done < <(python3 -c 'import sys, tomllib

@@ -21,9 +21,13 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The agents' liveliness lease (ms) and staleness bound: short, so a hang is noticed within
 /// a second. The trade-off: a lease this short declares an agent lost after a 1 s stall of
-/// its process or link, and costs a keep-alive every 250 ms.
+/// its process or link, and costs a keep-alive every 250 ms. The agents age their data on the
+/// wall clock, as deployed ones do: the faults here are deployment faults, though a (paced)
+/// lockstep bridge stands in for the world.
 fn agent_flags() -> Vec<String> {
     args(&[
+        "--age-clock",
+        "wall",
         "--cfg",
         "transport/link/tx/lease:1000",
         "--cfg",

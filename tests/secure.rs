@@ -163,7 +163,14 @@ fn forgeries(held: &Lease, d1: &DefenderId) -> Forgeries {
     lease.grant = None;
     Forgeries {
         lease,
-        intruder: IntruderSample { tick: 0, time: 0.0, position: [40.0, -40.0], velocity: None, stamp_ns: 1 },
+        intruder: IntruderSample {
+            tick: 0,
+            time: 0.0,
+            position: [40.0, -40.0],
+            velocity: None,
+            stamp_ns: 1,
+            lockstep: false,
+        },
         command: Command {
             defender: d1.clone(),
             tick: 0,

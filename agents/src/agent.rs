@@ -38,15 +38,29 @@ pub struct AgentConfig {
 /// The clock on which the agent measures how old an intruder sample is.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum AgeClock {
+    /// The sample's own: [`AgeClock::Run`] for a sample whose source waits for the answers
+    /// (`IntruderSample::lockstep`, a lockstep sim bridge), [`AgeClock::Wall`] otherwise.
+    #[default]
+    Source,
     /// The wall clock: on arrival, from the sample's stamp (the publisher's wall clock; the
     /// hosts' clocks must be synchronised). For a deployment, where time runs on its own.
-    #[default]
     Wall,
     /// The run's clock: the time of the agent's newest pose minus the sample's time. For a
     /// lockstep simulation, whose world waits for the agents between ticks, so that the
     /// wall-clock time a message spends in transit is no age at all (and would make the
     /// agents' answers depend on the machine's load).
     Run,
+}
+
+impl AgeClock {
+    /// Whether ages of `sample` are on the run's clock.
+    fn on_run_clock(self, sample: &IntruderSample) -> bool {
+        match self {
+            AgeClock::Source => sample.lockstep,
+            AgeClock::Wall => false,
+            AgeClock::Run => true,
+        }
+    }
 }
 
 /// What happens to an agent.
@@ -224,8 +238,8 @@ impl Agent {
             // new run of the source, whose ticks start again: it is followed.)
             return Vec::new();
         }
-        let age = match (self.config.age_clock, self.pose_time) {
-            (AgeClock::Run, Some(pose_time)) => pose_time - sample.time,
+        let age = match self.pose_time {
+            Some(pose_time) if self.config.age_clock.on_run_clock(&sample) => pose_time - sample.time,
             _ => age,
         }
         .max(0.0);
@@ -270,9 +284,11 @@ impl Agent {
     /// A lockstep world that waits (for a slow agent, a lost message, a reconnecting link)
     /// does not make its intruder data stale: no run time passes.
     fn since_last_sample(&self, now: f64) -> Option<f64> {
-        match self.config.age_clock {
-            AgeClock::Wall => self.last_sample_at.map(|at| now - at),
-            AgeClock::Run => Some(self.pose_time? - self.intruder.as_ref()?.time),
+        let sample = self.intruder.as_ref()?;
+        if self.config.age_clock.on_run_clock(sample) {
+            Some(self.pose_time? - sample.time)
+        } else {
+            self.last_sample_at.map(|at| now - at)
         }
     }
 

@@ -38,10 +38,12 @@ pub struct Args {
     /// and holds the midpoint of its subsegment.
     #[arg(long, default_value_t = 1.0)]
     pub stale_after: f64,
-    /// The clock a sample's age is measured on: `wall` (from the sample's stamp; the hosts'
-    /// clocks must be synchronised) or `run` (the newest pose's time minus the sample's time:
-    /// for a lockstep simulation, whose world waits for the agents).
-    #[arg(long, value_enum, default_value_t = AgeClockChoice::Wall, env = "PERIMETER_AGE_CLOCK")]
+    /// The clock a sample's age (and staleness) is measured on: `source` (each sample says:
+    /// `run` for a lockstep sim bridge's, `wall` for a tracker's or a real-time bridge's),
+    /// `wall` (from the sample's stamp; the hosts' clocks must be synchronised) or `run` (the
+    /// newest pose's time minus the sample's time: for a lockstep simulation, whose world
+    /// waits for the agents).
+    #[arg(long, value_enum, default_value_t = AgeClockChoice::Source, env = "PERIMETER_AGE_CLOCK")]
     pub age_clock: AgeClockChoice,
     #[command(flatten)]
     pub net: NetArgs,
@@ -50,6 +52,7 @@ pub struct Args {
 /// [`AgeClock`] on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum AgeClockChoice {
+    Source,
     Wall,
     Run,
 }
@@ -71,6 +74,7 @@ impl Args {
             }
         }
         let age_clock = match self.age_clock {
+            AgeClockChoice::Source => AgeClock::Source,
             AgeClockChoice::Wall => AgeClock::Wall,
             AgeClockChoice::Run => AgeClock::Run,
         };

@@ -119,14 +119,9 @@ async fn run_children(
             "--guard",
             &d.params.s().to_string(),
         ]);
-        let clock = strings(&["--age-clock", if args.realtime { "wall" } else { "run" }]);
-        children.spawn(
-            &format!("agent-{}", d.id),
-            &exe,
-            &[agent, clock, client.clone()].concat(),
-            logs,
-            false,
-        )?;
+        // The agents' default age clock follows the bridge: the run's in lockstep, wall time
+        // in real time.
+        children.spawn(&format!("agent-{}", d.id), &exe, &[agent, client.clone()].concat(), logs, false)?;
     }
     let mut bridge = strings(&["sim", &scenario_arg, "--plots", &args.out.to_string_lossy()]);
     if !args.realtime {

@@ -13,10 +13,10 @@ use crate::common::*;
 
 /// A fleet for `scenario` through a router of `kind`, and `perimeter sim SCENARIO FLAGS
 /// --json` against it; the bridge's report, parsed.
-/// The agents measure sample ages on the run's clock, as lockstep agents must (see
-/// `perimeter agent --help`).
+/// The agents run with their default age clock, which a lockstep bridge's samples put on the
+/// run's clock (see `perimeter agent --help`).
 pub fn distributed_report(kind: RouterKind, scenario: &Path, flags: &[&str]) -> Value {
-    let fleet = start_fleet(kind, scenario, &args(&["--age-clock", "run"]));
+    let fleet = start_fleet(kind, scenario, &[]);
     let mut a = args(&["sim", &scenario.to_string_lossy(), "--json"]);
     a.extend(args(flags));
     a.extend(client_flags(&fleet.router.endpoint));

@@ -187,25 +187,16 @@ pub fn fleet_of(path: &Path) -> Vec<(String, f64, f64)> {
     s.defenders.iter().map(|d| (d.id.clone(), d.params.v_d(), d.params.s())).collect()
 }
 
-/// `perimeter agent` for one defender, as user `id` of the agent role. Its ages and staleness
-/// run on the run's clock, as lockstep agents' must: a TLS link that flaps and reconnects
-/// (docs/deploy.md) stalls the lockstep world, and on the wall clock such a stall made the
-/// agents' data stale and their answers degraded.
+/// `perimeter agent` for one defender, as user `id` of the agent role, with the default age
+/// clock: the lockstep bridge's samples put their ages and staleness on the run's clock (on
+/// the wall clock, a lockstep world stalled by a link made the agents' data stale and their
+/// answers degraded).
 pub fn agent_args(pki: &Pki, endpoint: &str, id: &str, v_d: f64, s: f64) -> Vec<String> {
-    let mut a: Vec<String> = [
-        "agent",
-        "--id",
-        id,
-        "--max-speed",
-        &v_d.to_string(),
-        "--guard",
-        &s.to_string(),
-        "--age-clock",
-        "run",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let mut a: Vec<String> =
+        ["agent", "--id", id, "--max-speed", &v_d.to_string(), "--guard", &s.to_string()]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
     a.extend(pki.client_args("agent", id, endpoint));
     a
 }

@@ -18,7 +18,7 @@ fn pose(name: &str, x: f64) -> AgentEvent {
 }
 
 fn intruder(tick: u64, position: [f64; 2], now: f64) -> AgentEvent {
-    let sample = IntruderSample { tick, time: now, position, velocity: None, stamp_ns: 0 };
+    let sample = IntruderSample { tick, time: now, position, velocity: None, stamp_ns: 0, lockstep: false };
     AgentEvent::Intruder { sample, age: 0.002, now }
 }
 
@@ -187,7 +187,14 @@ fn a_command_names_the_pose_it_was_computed_from() {
 fn a_new_run_of_the_source_is_followed_though_its_ticks_start_again() {
     let mut a = leased();
     let sample = |tick, stamp_ns| AgentEvent::Intruder {
-        sample: IntruderSample { tick, time: 0.0, position: [3.0, 3.0], velocity: None, stamp_ns },
+        sample: IntruderSample {
+            tick,
+            time: 0.0,
+            position: [3.0, 3.0],
+            velocity: None,
+            stamp_ns,
+            lockstep: false,
+        },
         age: 0.001,
         now: 1.0,
     };
@@ -213,4 +220,32 @@ fn on_the_run_clock_data_goes_stale_only_as_run_time_passes() {
     let c = one(commands(a.handle(AgentEvent::Tick { now: 10.001 })));
     assert!(c.degraded && a.degraded());
     assert!((c.sample_age - 1.5).abs() < 1e-12, "the age is on the run clock: {}", c.sample_age);
+}
+
+#[test]
+fn by_default_the_sample_says_which_clock_its_age_is_on() {
+    let mut a = agent_on(AgeClock::Source);
+    a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
+    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 5, time: 0.005, position: [3.0, 0.0] }));
+    let sample = |lockstep| IntruderSample {
+        tick: 3,
+        time: 0.003,
+        position: [3.0, 5.0],
+        velocity: None,
+        stamp_ns: 0,
+        lockstep,
+    };
+    // A tracker's sample: the age measured on arrival (wall clock) stands.
+    let tracked = AgentEvent::Intruder { sample: sample(false), age: 0.25, now: 1.0 };
+    assert!((one(commands(a.handle(tracked))).sample_age - 0.25).abs() < 1e-12);
+    // A lockstep bridge's: its world waited, so the age is the run time since the sample.
+    let mut a = agent_on(AgeClock::Source);
+    a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
+    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 5, time: 0.005, position: [3.0, 0.0] }));
+    let asked = AgentEvent::Intruder { sample: sample(true), age: 0.25, now: 1.0 };
+    assert!((one(commands(a.handle(asked))).sample_age - 0.002).abs() < 1e-12);
+    assert!(
+        a.handle(AgentEvent::Tick { now: 30.0 }).is_empty(),
+        "and it does not go stale while the world waits"
+    );
 }

@@ -51,7 +51,9 @@ pub use drop_counter::DropCounter;
 ///   `sample_age_max`.
 /// - 3: `Command` gains `pose_tick`, so that an answer computed from a lost (older) pose shows;
 ///   `DefenderStatus` gains `budget_exceeded` and `over_budget_samples`.
-pub const PROTOCOL_VERSION: u16 = 3;
+/// - 4: `IntruderSample` gains `lockstep`, so that an agent measures ages on the clock of the
+///   world the sample comes from.
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// Bytes before the body: the version (2) and the kind (1).
 pub const HEADER_LEN: usize = 3;
@@ -231,7 +233,7 @@ mod tests {
     #[test]
     fn frame_starts_with_version_and_kind() {
         let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
-        assert_eq!(frame[..HEADER_LEN], [0x03, 0x00, MessageKind::SimClock.byte()]);
+        assert_eq!(frame[..HEADER_LEN], [0x04, 0x00, MessageKind::SimClock.byte()]);
     }
 
     #[test]

@@ -21,6 +21,10 @@ pub struct IntruderSample {
     /// The publisher's wall clock when it sent the sample, in nanoseconds since the UNIX
     /// epoch, so a receiver can measure the sample's age.
     pub stamp_ns: u64,
+    /// The source's world waits for the defenders' answers (a lockstep sim bridge): a sample's
+    /// age is the run time since `time`, not the wall-clock time it spent in transit. False for
+    /// a tracker and a real-time bridge, whose world runs on its own.
+    pub lockstep: bool,
 }
 
 impl IntruderSample {

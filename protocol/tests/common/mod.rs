@@ -38,6 +38,7 @@ pub fn sample_intruder() -> IntruderSample {
         position: [5.0, 2.7713],
         velocity: Some([-1.5, 9.0]),
         stamp_ns: 1 << 40,
+        lockstep: true,
     }
 }
 
@@ -215,13 +216,14 @@ pub fn any_epoch() -> impl Strategy<Value = Epoch> {
 }
 
 pub fn intruder_samples() -> impl Strategy<Value = IntruderSample> {
-    (any::<u64>(), finite(), point(), prop::option::of(point()), any::<u64>()).prop_map(
-        |(tick, time, position, velocity, stamp_ns)| IntruderSample {
+    (any::<u64>(), finite(), point(), prop::option::of(point()), any::<u64>(), any::<bool>()).prop_map(
+        |(tick, time, position, velocity, stamp_ns, lockstep)| IntruderSample {
             tick,
             time,
             position,
             velocity,
             stamp_ns,
+            lockstep,
         },
     )
 }

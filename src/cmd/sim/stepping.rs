@@ -151,7 +151,8 @@ impl<'a> Bridge<'a> {
     /// a defender that never answers keeps its last command.
     async fn control_tick(&mut self, tick: u64, now: f64, sample: IntruderSample) -> anyhow::Result<()> {
         let sample_time = sample.time;
-        let asked = IntruderSample { tick, stamp_ns: stamp_aged(now - sample_time), ..sample };
+        let asked =
+            IntruderSample { tick, stamp_ns: stamp_aged(now - sample_time), lockstep: true, ..sample };
         let mut answers = Vec::new();
         for attempt in 0..=LOCKSTEP_RETRIES {
             if attempt > 0 {
@@ -397,7 +398,8 @@ fn judge_answer(command: &Command, tick: u64) -> Answer {
     }
 }
 
-/// The tracker's sample of the intruder now, stamped with the wall clock.
+/// The tracker's sample of the intruder now, stamped with the wall clock (a lockstep control
+/// tick marks what it asks as `lockstep`).
 fn intruder_sample(sim: &Simulation) -> IntruderSample {
     let intruder = sim.intruder();
     IntruderSample {
@@ -406,6 +408,7 @@ fn intruder_sample(sim: &Simulation) -> IntruderSample {
         position: intruder.position().into(),
         velocity: Some(intruder.velocity().into()),
         stamp_ns: unix_now_ns(),
+        lockstep: false,
     }
 }
 
