@@ -148,27 +148,19 @@ fn on_the_run_clock_the_age_is_the_newest_pose_time_minus_the_sample_time() {
     let mut a = agent_on(AgeClock::Run);
     a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)));
     a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 10, time: 0.010, position: [3.0, 0.0] }));
-    // The wall clock says 9 ms (a loaded machine); the run's clock says 3 ms: within budget.
-    let sample = IntruderSample {
-        tick: 10,
-        time: 0.007,
+    let taken_at = |tick, time| IntruderSample {
+        tick,
+        time,
         position: [3.0, 3.0],
         velocity: None,
         stamp_ns: 0,
         lockstep: false,
     };
-    a.handle(AgentEvent::Intruder { sample, age: 0.009, now: 1.0 });
+    // The wall clock says 9 ms (a loaded machine); the run's clock says 3 ms: within budget.
+    a.handle(AgentEvent::Intruder { sample: taken_at(10, 0.007), age: 0.009, now: 1.0 });
     assert!(!a.budget_exceeded());
     assert_eq!(a.state(0).sample_age_max, 0.010 - 0.007);
     // 5 ms on the run's clock is over the 4 ms budget, however fast the wall clock was.
-    let sample = IntruderSample {
-        tick: 11,
-        time: 0.005,
-        position: [3.0, 3.0],
-        velocity: None,
-        stamp_ns: 0,
-        lockstep: false,
-    };
-    a.handle(AgentEvent::Intruder { sample, age: 0.0001, now: 1.001 });
+    a.handle(AgentEvent::Intruder { sample: taken_at(11, 0.005), age: 0.0001, now: 1.001 });
     assert!(a.budget_exceeded());
 }
