@@ -8,7 +8,7 @@
 //! 1. the delay is what the agents measure: their median sample age grows by the delay;
 //! 2. under a robust lease whose latency budget is below the delay, every agent counts (nearly)
 //!    every sample over budget and raises the budget alarm; with a budget well above, the
-//!    typical sample is well within and at most 1% arrive over (scheduling stalls, not the
+//!    typical sample is well within and at most 10% arrive over (scheduling stalls, not the
 //!    link);
 //! 3. the adversarial intruder gets through the paper's nominal law on a 5 ms link, and not
 //!    through the robust law whose budget covers the link's round trip and the period (a run
@@ -282,9 +282,9 @@ fn a_budget_below_the_delay_raises_the_alarm(delayer: Delayer) {
         assert!(max > tight, "{id}: the status shows samples older than the budget ({})", ms(max));
     }
     // Well within the budget, but not always: on the shared two-core machine a process waits
-    // now and then 20-30 ms for a core, and the few samples it holds up arrive over budget. A
-    // stall is not the link: allow 1% of the samples (a few stalls), where the tight budget
-    // has all of them over.
+    // now and then 20-40 ms for a core, and the samples it holds up arrive over budget (up to
+    // 45 of 1000 in one CI run, 0-5 in most). A stall is not the link: allow 10% of the
+    // samples, where the tight budget has 96-99% of them over.
     let within = run(loose);
     for (id, p50, max) in within.ages() {
         let count = within.state(&id).over_budget_samples;
@@ -297,7 +297,7 @@ fn a_budget_below_the_delay_raises_the_alarm(delayer: Delayer) {
         let halfway = (delay.as_secs_f64() + loose) / 2.0;
         assert!(p50 < halfway, "{id}: median age {} not well within {}", ms(p50), ms(loose));
         assert!(
-            count <= published / 100,
+            count <= published / 10,
             "{id}: {count} samples over a {} budget (max {})",
             ms(loose),
             ms(max)
