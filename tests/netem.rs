@@ -57,8 +57,8 @@ const PERIOD: f64 = 0.004;
 /// the agents take their median age over.
 const SHORT_RUN: f64 = 4.0;
 /// How long the adversary runs, s (about six attacks, 13-18 crossings). Short, because a
-/// scheduling stall anywhere in it voids the robust run (below): at 10 s, three runs in a row
-/// had one on this 2-core machine.
+/// scheduling stall anywhere in it voids the robust run (below): at 10 s, on this 2-core
+/// machine with other processes running, three runs in a row had one.
 const ATTACK_RUN: f64 = 6.0;
 /// The fastest defender's speed: the slowest intruder the paper's fleet may face (v_A >= v_D).
 const SLOW_INTRUDER: f64 = 8.5;
@@ -282,9 +282,9 @@ fn a_budget_below_the_delay_raises_the_alarm(delayer: Delayer) {
         assert!(max > tight, "{id}: the status shows samples older than the budget ({})", ms(max));
     }
     // Well within the budget, but not always: on the shared two-core machine a process waits
-    // now and then 20-40 ms for a core, and the samples it holds up arrive over budget (up to
-    // 45 of 1000 in one CI run, 0-5 in most). A stall is not the link: allow 10% of the
-    // samples, where the tight budget has 96-99% of them over.
+    // now and then 20-40 ms for a core, and the samples it holds up arrive over budget (0-5 of
+    // 1000 on a quiet machine, 45 with a core taken by other processes). A stall is not the
+    // link: allow 10% of the samples, where the tight budget has 96-99% of them over.
     let within = run(loose);
     for (id, p50, max) in within.ages() {
         let count = within.state(&id).over_budget_samples;
