@@ -86,6 +86,7 @@ struct Target {
 /// One defender as the coordinator knows it.
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Member {
+    /// Its liveliness token has appeared (a member is removed, not marked, once lost).
     alive: bool,
     /// Its token has vanished: not (yet) lost, but its stretch counts as unguarded.
     vanished: bool,
@@ -111,6 +112,11 @@ struct Member {
 impl Member {
     fn plannable(&self) -> bool {
         self.alive && self.params.is_some()
+    }
+
+    /// Whether its token is present now: only then does it guard what it holds.
+    fn token_present(&self) -> bool {
+        self.alive && !self.vanished
     }
 }
 
@@ -439,7 +445,7 @@ impl Coordinator {
         let held: Vec<(usize, Segment)> = self
             .members
             .values()
-            .filter(|m| m.alive && !m.vanished)
+            .filter(|m| m.token_present())
             .filter_map(|m| m.held.as_ref()?.grant.as_ref())
             .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
             .collect();
@@ -465,7 +471,7 @@ impl Coordinator {
             .iter()
             .map(|(id, m)| DefenderStatus {
                 defender: id.clone(),
-                alive: m.alive && !m.vanished,
+                alive: m.token_present(),
                 degraded: false,
                 lease: m.held.as_ref().and_then(summary),
                 acknowledged: m.held.is_some() && m.offered.is_none() && !m.pending,
