@@ -1,130 +1,107 @@
-//! The distributed loop on loopback, through one router: how long from publishing an intruder
-//! sample (with every defender's pose) to holding every one of the nine agent processes'
-//! commands for it, next to a plain Zenoh ping-pong through the same router in the same run.
+//! The distributed loop against raw Zenoh with the same shape, in the same run, through the
+//! same `perimeter router`:
 //!
-//! Criterion reports the medians; the 50th and 99th percentiles of 2,000 further rounds of
-//! each are printed after them. Run with `cargo bench --bench distributed`.
+//! - **baseline**: one publisher sends one message the size of a `World` (the intruder sample
+//!   and nine poses, what the bridge sends each tick), nine echo processes (raw Zenoh, no
+//!   project code: this bench binary started again with `PERIMETER_BENCH_ECHO`) each answer
+//!   with a command-sized message, one collector waits for the nine; the same payload sizes,
+//!   QoS and client configuration as the project's loop;
+//! - **lockstep**: the real fleet (coordinator, nine `perimeter agent` processes) and
+//!   `perimeter sim --lockstep`, ticks per second from the bridge's own wall time;
+//! - **real time**: the same fleet and `perimeter sim` at a 4 ms and a 2 ms period, the
+//!   sample-to-all-commands latency the bridge reports, and at 4 ms again with one passive
+//!   watcher on `perimeter/default/**` (the stock Python client, when installed).
+//!
+//! It prints medians and ratios to the baseline. Run with `cargo bench --bench distributed`
+//! (`BENCH_ROUNDS`, `BENCH_LOCKSTEP_S`, `BENCH_REALTIME_S` shorten or lengthen it).
 
-use std::net::TcpListener;
-use std::process::{Child, Command, Stdio};
+#[path = "../tests/kit/mod.rs"]
+mod kit;
+
 use std::time::{Duration, Instant};
 
-use criterion::{criterion_group, criterion_main, Criterion};
-use protocol::messages::{AgentState, Command as AgentCommand, IntruderSample, Pose};
-use protocol::{decode, encode, keys, DefenderId, Site};
+use kit::{args, client_config, client_flags, has_python_zenoh, here, run, scenario, watcher, Crew, Proc};
+use kit::{Router, RouterKind};
+use protocol::messages::{Command as AgentCommand, Epoch, IntruderSample, Pose, Tolerance, World};
+use protocol::{encode, DefenderId};
+use serde_json::Value;
+use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Session;
 
-/// Kills its children when dropped.
-struct Fleet(Vec<Child>);
+const ECHO_ENV: &str = "PERIMETER_BENCH_ECHO";
+const AGENTS: usize = 9;
 
-impl Drop for Fleet {
-    fn drop(&mut self) {
-        for c in &mut self.0 {
-            let _ = c.kill();
-            let _ = c.wait();
+fn main() {
+    // The processes log at the binary's own level, as a deployment does: the bench measures the
+    // loop, not the logging the tests turn on.
+    if std::env::var_os("RUST_LOG").is_none() {
+        std::env::set_var("RUST_LOG", "warn");
+    }
+    match std::env::var(ECHO_ENV) {
+        Ok(spec) => echo(&spec),
+        Err(_) => bench(),
+    }
+}
+
+fn env_or(name: &str, default: f64) -> f64 {
+    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+}
+
+fn bench() {
+    let router = Router::start(RouterKind::Perimeter);
+    let endpoint = router.endpoint.clone();
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("a runtime");
+    let rounds = env_or("BENCH_ROUNDS", 3000.0) as usize;
+    let base = runtime.block_on(baseline(&endpoint, rounds));
+    let (b50, b99) = percentiles(base.clone());
+    println!(
+        "baseline (raw zenoh, 1 out, 9 echo processes, 9 back): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s",
+        b50 * 1e6,
+        b99 * 1e6,
+        1.0 / b50
+    );
+
+    let fleet = Crew::start(&scenario("paper.toml"), |_| client_flags(&endpoint), here, &[]);
+    let lockstep_s = env_or("BENCH_LOCKSTEP_S", 1.0);
+    let ticks = median((0..3).map(|_| lockstep_rate(&endpoint, lockstep_s)).collect());
+    println!(
+        "lockstep, 9 agent processes: {ticks:.0} ticks/s, {:.0} us a tick ({:.2}x the baseline round's median)",
+        1e6 / ticks,
+        (1.0 / ticks) / b50
+    );
+    let realtime_s = env_or("BENCH_REALTIME_S", 5.0);
+    for period in ["0.004", "0.002"] {
+        let r = realtime(&endpoint, period, realtime_s);
+        print_realtime(&format!("real time at {:.0} ms", r.period * 1e3), &r, (b50, b99));
+    }
+    match has_python_zenoh().then(|| watcher(&endpoint, "passive")) {
+        Some(_watcher) => {
+            let r = realtime(&endpoint, "0.004", realtime_s);
+            print_realtime("real time at 4 ms, one passive watcher on **", &r, (b50, b99));
+        }
+        None => {
+            println!("real time with a watcher: not measured (python3 with eclipse-zenoh is not installed)")
         }
     }
+    drop(fleet);
 }
 
-fn spawn(args: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_perimeter"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("the perimeter binary starts")
+/// One real-time line: the run's percentiles and their ratios to the baseline's `(p50, p99)`.
+fn print_realtime(label: &str, r: &RealTime, (b50, b99): (f64, f64)) {
+    println!(
+        "{label}: p50 {:.0} us, p99 {:.0} us ({:.2}x, {:.2}x the baseline's), {} of {} crossings missed",
+        r.p50 * 1e6,
+        r.p99 * 1e6,
+        r.p50 / b50,
+        r.p99 / b99,
+        r.missed,
+        r.crossings
+    );
 }
 
-fn start_fleet() -> (Fleet, String) {
-    let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut fleet = Fleet(vec![spawn(&["router", "--listen", &endpoint, "--no-multicast-scouting"])]);
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(Instant::now() < deadline, "the router did not come up");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper.toml");
-    let client = ["--connect", endpoint.as_str(), "--no-multicast-scouting"];
-    fleet.0.push(spawn(&[&["coordinator", paper][..], &client].concat()));
-    for (id, v, s) in PAPER_FLEET {
-        fleet.0.push(spawn(&[&["agent", "--id", id, "--max-speed", v, "--guard", s][..], &client].concat()));
-    }
-    (fleet, endpoint)
-}
-
-const PAPER_FLEET: [(&str, &str, &str); 9] = [
-    ("d1", "8.5", "0.5"),
-    ("d2", "7", "0.5"),
-    ("d3", "7", "0.5"),
-    ("d4", "5.5", "0.5"),
-    ("d5", "5.5", "0.5"),
-    ("d6", "5.5", "0.5"),
-    ("d7", "5.5", "1.5"),
-    ("d8", "5.5", "1.0"),
-    ("d9", "5.5", "0.5"),
-];
-
-async fn client(endpoint: &str) -> Session {
-    let mut config = zenoh::Config::default();
-    config.insert_json5("mode", "\"client\"").unwrap();
-    config.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]")).unwrap();
-    config.insert_json5("scouting/multicast/enabled", "false").unwrap();
-    zenoh::open(config).await.expect("a client session")
-}
-
-/// Waits until all nine agents hold a lease (their state says so).
-async fn wait_leased(session: &Session, site: &Site) -> Vec<(DefenderId, [f64; 2])> {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let replies =
-            session.get(keys::agent_states(site)).timeout(Duration::from_millis(500)).await.unwrap();
-        let mut held = Vec::new();
-        while let Ok(reply) = replies.recv_async().await {
-            let Ok(sample) = reply.result() else { continue };
-            let Ok(state) = decode::<AgentState>(&sample.payload().to_bytes()) else { continue };
-            if let Some(g) = state.lease.and_then(|l| l.grant) {
-                held.push((state.defender, g.position.unwrap_or(g.from)));
-            }
-        }
-        if held.len() == 9 {
-            return held;
-        }
-        assert!(Instant::now() < deadline, "the agents were not leased in time");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-}
-
-/// One lockstep round: every pose and the intruder sample for `tick`, then nine commands.
-async fn round(
-    session: &Session,
-    site: &Site,
-    fleet: &[(DefenderId, [f64; 2])],
-    commands: &flume::Receiver<u64>,
-    tick: u64,
-) {
-    for (id, position) in fleet {
-        let pose = Pose { defender: id.clone(), tick, time: 0.0, position: *position };
-        session.put(keys::pose(site, id), encode(&pose)).express(true).await.unwrap();
-    }
-    let sample = IntruderSample {
-        tick,
-        time: 0.0,
-        position: [2.0, 7.7],
-        velocity: None,
-        stamp_ns: 0,
-        lockstep: false,
-    };
-    session.put(keys::intruder(site), encode(&sample)).express(true).await.unwrap();
-    let mut got = 0;
-    while got < fleet.len() {
-        let t = tokio::time::timeout(Duration::from_secs(5), commands.recv_async())
-            .await
-            .expect("commands arrive")
-            .unwrap();
-        got += usize::from(t == tick);
-    }
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 fn percentiles(mut v: Vec<f64>) -> (f64, f64) {
@@ -132,81 +109,140 @@ fn percentiles(mut v: Vec<f64>) -> (f64, f64) {
     (v[v.len() / 2], v[(v.len() * 99) / 100])
 }
 
-fn distributed(c: &mut Criterion) {
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
-    let (_fleet, endpoint) = start_fleet();
-    let site = Site::new("default").unwrap();
-    let (bridge, echo) = runtime.block_on(async { (client(&endpoint).await, client(&endpoint).await) });
-    let fleet = runtime.block_on(wait_leased(&bridge, &site));
-    let (tx, commands) = flume::unbounded();
-    let _sub = runtime.block_on(async {
-        bridge
-            .declare_subscriber(keys::agent_commands(&site))
-            .callback(move |s| {
-                if let Ok(c) = decode::<AgentCommand>(&s.payload().to_bytes()) {
-                    let _ = tx.send(c.tick);
-                }
-            })
-            .await
-            .unwrap()
-    });
-    // The baseline: a 64-byte ping-pong between two clients of the same router (the echo
-    // answers from a task: callbacks must not call zenoh).
-    let pings_in = runtime.block_on(async { echo.declare_subscriber("bench/ping").await.unwrap() });
-    runtime.spawn(async move {
-        while let Ok(s) = pings_in.recv_async().await {
-            let _ = echo.put("bench/pong", s.payload().clone()).express(true).await;
-        }
-    });
-    let (ptx, pongs) = flume::unbounded();
-    let _pong = runtime.block_on(async {
-        bridge
-            .declare_subscriber("bench/pong")
-            .callback(move |_| {
-                let _ = ptx.send(());
-            })
-            .await
-            .unwrap()
-    });
-    let ping = || async {
-        bridge.put("bench/ping", vec![0u8; 64]).express(true).await.unwrap();
-        tokio::time::timeout(Duration::from_secs(5), pongs.recv_async()).await.expect("pong").unwrap();
-    };
-    let mut tick = 0u64;
-    let mut group = c.benchmark_group("loopback through one router");
-    group.bench_function("zenoh ping-pong, 64 B", |b| b.to_async(&runtime).iter(ping));
-    group.bench_function("sample -> 9 agents' commands (a lockstep tick)", |b| {
-        b.to_async(&runtime).iter(|| {
-            tick += 1;
-            round(&bridge, &site, &fleet, &commands, tick)
-        })
-    });
-    group.finish();
-    let (mut pings, mut rounds) = (Vec::new(), Vec::new());
-    runtime.block_on(async {
-        for _ in 0..2000 {
-            let t = Instant::now();
-            ping().await;
-            pings.push(t.elapsed().as_secs_f64() * 1e6);
-            tick += 1;
-            let t = Instant::now();
-            round(&bridge, &site, &fleet, &commands, tick).await;
-            rounds.push(t.elapsed().as_secs_f64() * 1e6);
-        }
-    });
-    let (p50, p99) = percentiles(pings);
-    let (r50, r99) = percentiles(rounds);
-    println!("ping-pong 64 B:               p50 {p50:.0} us, p99 {p99:.0} us");
-    println!(
-        "sample -> 9 commands:         p50 {r50:.0} us, p99 {r99:.0} us  ({:.1}x the ping-pong median)",
-        r50 / p50
-    );
-    println!("lockstep ticks per second:    {:.0} (from the median round)", 1e6 / r50);
+/// A client session with the project's client configuration (as `NetArgs` builds it).
+async fn client(endpoint: &str) -> Session {
+    zenoh::open(client_config(endpoint)).await.expect("a client session")
 }
 
-criterion_group! {
-    name = benches;
-    config = Criterion::default().sample_size(30).measurement_time(Duration::from_secs(5));
-    targets = distributed
+/// The loop's QoS (`protocol::qos`): the loop's lane, batched, dropped under congestion.
+async fn put(session: &Session, key: String, payload: Vec<u8>) {
+    session
+        .put(key, payload)
+        .priority(Priority::RealTime)
+        .express(false)
+        .congestion_control(CongestionControl::Drop)
+        .await
+        .expect("a put");
 }
-criterion_main!(benches);
+
+/// The payload sizes of the project's loop messages: the bridge's world (a sample and nine
+/// poses) and an agent's command.
+fn sizes() -> (usize, usize) {
+    let id = DefenderId::new("d1").expect("an id");
+    let sample = IntruderSample {
+        tick: 123_456,
+        time: 12.3456,
+        position: [1.0, 2.0],
+        velocity: Some([3.0, 4.0]),
+        stamp_ns: 1 << 60,
+        lockstep: true,
+    };
+    let pose = Pose { defender: id.clone(), tick: 123_456, time: 12.3456, position: [1.0, 2.0] };
+    let world = World { sample, poses: vec![pose; AGENTS] };
+    let command = AgentCommand {
+        defender: id,
+        tick: 123_456,
+        pose_tick: 123_456,
+        u: 1.0,
+        h_l: 0.1,
+        h_r: 0.2,
+        epoch: Some(Epoch { term: 1, seq: 1 }),
+        degraded: false,
+        sample_age: 0.001,
+        sample_time: 12.3456,
+        sample_stamp_ns: 1 << 60,
+        tolerance: Some(Tolerance { age: 0.0, hold: 0.005 }),
+    };
+    (encode(&world).len(), encode(&command).len())
+}
+
+/// An echo process: answers every `bench/world` with a command-sized `bench/command/{i}`.
+fn echo(spec: &str) {
+    let (endpoint, index) = spec.rsplit_once(',').expect("ENDPOINT,INDEX");
+    let index: usize = index.parse().expect("an index");
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("a runtime");
+    runtime.block_on(async {
+        let session = client(endpoint).await;
+        let (_, command_len) = sizes();
+        let worlds = session.declare_subscriber("bench/world").await.expect("a subscriber");
+        let _token =
+            session.liveliness().declare_token(format!("bench/echo/{index}")).await.expect("a token");
+        while worlds.recv_async().await.is_ok() {
+            put(&session, format!("bench/command/{index}"), vec![7u8; command_len]).await;
+        }
+    });
+}
+
+/// The baseline's round times, s.
+async fn baseline(endpoint: &str, rounds: usize) -> Vec<f64> {
+    let me = std::env::current_exe().expect("the bench binary");
+    let me = me.to_string_lossy();
+    let _echoes: Vec<Proc> = (0..AGENTS)
+        .map(|i| {
+            let spec = format!("{endpoint},{i}");
+            Proc::spawn_env(&format!("echo-{i}"), &me, &[], &[(ECHO_ENV, Some(spec.as_str()))])
+        })
+        .collect();
+    let session = client(endpoint).await;
+    let commands = session.declare_subscriber("bench/command/*").await.expect("a subscriber");
+    let tokens = session.liveliness().declare_subscriber("bench/echo/*").history(true).await.expect("tokens");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    for _ in 0..AGENTS {
+        let left = deadline.saturating_duration_since(Instant::now());
+        tokio::time::timeout(left, tokens.recv_async()).await.expect("every echo is up").expect("a token");
+    }
+    let (world_len, _) = sizes();
+    let mut times = Vec::with_capacity(rounds);
+    for round in 0..rounds + 200 {
+        let started = Instant::now();
+        put(&session, "bench/world".into(), vec![2u8; world_len]).await;
+        for _ in 0..AGENTS {
+            // A round whose answers were dropped is not measured: ask again.
+            if tokio::time::timeout(Duration::from_secs(1), commands.recv_async()).await.is_err() {
+                break;
+            }
+        }
+        if round >= 200 {
+            times.push(started.elapsed().as_secs_f64());
+        }
+        while let Ok(Some(_)) = commands.try_recv() {}
+    }
+    times
+}
+
+/// `perimeter sim SCENARIO ARGS --json` against the fleet, its report. A run of `seconds` must
+/// end within a generous multiple of them.
+fn sim(endpoint: &str, sim_args: &[&str], seconds: f64) -> Value {
+    let mut a = args(&["sim", &scenario("paper.toml").to_string_lossy(), "--json"]);
+    a.extend(args(sim_args));
+    a.extend(client_flags(endpoint));
+    run(&a, Duration::from_secs_f64(300.0 + 30.0 * seconds)).json("perimeter sim")
+}
+
+/// Lockstep ticks per second over `seconds` of simulated time at dt 0.1 ms.
+fn lockstep_rate(endpoint: &str, seconds: f64) -> f64 {
+    let report =
+        sim(endpoint, &["--lockstep", "--dt", "0.0001", "--duration", &seconds.to_string()], seconds);
+    let steps = report["steps"].as_f64().expect("steps");
+    steps / report["bridge"]["wall_time"].as_f64().expect("wall time")
+}
+
+struct RealTime {
+    period: f64,
+    p50: f64,
+    p99: f64,
+    missed: u64,
+    crossings: u64,
+}
+
+fn realtime(endpoint: &str, period: &str, seconds: f64) -> RealTime {
+    let report = sim(endpoint, &["--period", period, "--duration", &seconds.to_string()], seconds);
+    let latency = &report["bridge"]["command_latency"];
+    RealTime {
+        period: period.parse().expect("a period"),
+        p50: latency["p50"].as_f64().unwrap_or(f64::NAN),
+        p99: latency["p99"].as_f64().unwrap_or(f64::NAN),
+        missed: report["missed"].as_u64().unwrap_or(0),
+        crossings: report["crossings"].as_u64().unwrap_or(0),
+    }
+}

@@ -34,15 +34,23 @@ enum Command {
     /// One defender agent.
     Agent(cmd::agent::Args),
     /// The sim bridge: intruder motion, defender kinematics and the interception oracle.
-    Sim(cmd::sim::Args),
+    Sim(cmd::bridge::Args),
     /// The roster, leases and coverage as the coordinator sees them.
     Status(cmd::status::Args),
     /// Router, coordinator, one process per defender and the sim bridge, together.
     Demo(cmd::demo::Args),
+    /// Every message of the site into an MCAP file (opens in Foxglove or Lichtblick).
+    Record(cmd::record::Args),
+    /// A recorded run's report, recomputed from the recording alone.
+    Report(cmd::report::Args),
+    /// A recording published again on its keys, with its timing.
+    Replay(cmd::replay::Args),
+    /// The run, live, in a browser: a page, its JSON snapshot and server-sent events.
+    View(cmd::view::Args),
 }
 
 /// How a command ended, mapped to the process exit status.
-pub enum Outcome {
+pub enum Exit {
     /// Exit 0.
     Success,
     /// Exit 3: the plan was printed, but no assignment covers the perimeter.
@@ -62,13 +70,17 @@ fn main() -> ExitCode {
         Command::Router(args) => networked(cmd::router::run(args)),
         Command::Coordinator(args) => networked(cmd::coordinator::run(args)),
         Command::Agent(args) => networked(cmd::agent::run(args)),
-        Command::Sim(args) => networked(cmd::sim::run(args)),
+        Command::Sim(args) => networked(cmd::bridge::run(args)),
         Command::Status(args) => networked(cmd::status::run(args)),
         Command::Demo(args) => networked(cmd::demo::run(args)),
+        Command::Record(args) => networked(cmd::record::run(args)),
+        Command::Report(args) => cmd::report::run(args),
+        Command::Replay(args) => networked(cmd::replay::run(args)),
+        Command::View(args) => networked(cmd::view::run(args)),
     };
     match result {
-        Ok(Outcome::Success) => ExitCode::SUCCESS,
-        Ok(Outcome::Infeasible) => ExitCode::from(3),
+        Ok(Exit::Success) => ExitCode::SUCCESS,
+        Ok(Exit::Infeasible) => ExitCode::from(3),
         Err(err) => {
             eprintln!("error: {err:#}");
             ExitCode::FAILURE
@@ -96,7 +108,7 @@ fn usage_error(err: clap::Error) -> ExitCode {
 }
 
 /// Runs a networked command on a multi-thread runtime (Zenoh refuses a current-thread one).
-fn networked(command: impl std::future::Future<Output = anyhow::Result<Outcome>>) -> anyhow::Result<Outcome> {
+fn networked(command: impl std::future::Future<Output = anyhow::Result<Exit>>) -> anyhow::Result<Exit> {
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()

@@ -2,9 +2,9 @@
 //! paper fleet's largest tolerable latency with and without a `[control]` budget, the
 //! scenario's `[control]` errors, and the refusal of a period the law cannot run at.
 
-mod plan_cli;
+mod kit;
 
-use plan_cli::{json_of, plan, scenario_path, stdout, TempDir};
+use kit::{plan, scenario, Output, TempDir};
 
 /// The paper's scenario with `table` appended, in a file of its own (removed on drop).
 struct Variant {
@@ -15,7 +15,7 @@ struct Variant {
 impl Variant {
     fn paper_with(table: &str) -> Self {
         let dir = TempDir::new("robust");
-        let paper = std::fs::read_to_string(scenario_path("paper.toml")).expect("read paper.toml");
+        let paper = std::fs::read_to_string(scenario("paper.toml")).expect("read paper.toml");
         let path = dir.write("scenario.toml", &format!("{paper}\n{table}\n"));
         Self { _dir: dir, path }
     }
@@ -23,8 +23,8 @@ impl Variant {
 
 /// Exit 1, one line on stderr starting with `error: ` and containing every part, nothing
 /// on stdout, no panic.
-fn assert_refused(output: &std::process::Output, parts: &[&str]) {
-    plan_cli::assert_refused("plan", output, parts);
+fn assert_refused(output: &Output, parts: &[&str]) {
+    kit::assert_refused("plan", output, parts);
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -46,9 +46,9 @@ const TAU_MAX_AT_1_MS: [(&str, f64); 9] = [
 
 #[test]
 fn the_robust_paper_scenario_reports_4_78_ms_and_both_capacities() {
-    let output = plan(&scenario_path("paper-robust.toml"), true);
-    assert_eq!(output.status.code(), Some(0), "{}", String::from_utf8_lossy(&output.stderr));
-    let report = json_of(&output);
+    let output = plan(&scenario("paper-robust.toml"), true);
+    assert_eq!(output.code, Some(0), "{}", output.stderr);
+    let report = output.stdout_json();
     assert_eq!(report["feasible"], true);
     assert_eq!(report["control"]["period"], 0.001);
     assert_eq!(report["control"]["latency_budget"], 0.004);
@@ -68,9 +68,9 @@ fn the_robust_paper_scenario_reports_4_78_ms_and_both_capacities() {
     assert!(close(d1["robust_capacity"].as_f64().unwrap(), 6.0887, 5e-5), "{d1}");
     assert!(close(d1["capacity"].as_f64().unwrap(), 6.6553, 5e-5), "{d1}");
 
-    let output = plan(&scenario_path("paper-robust.toml"), false);
-    assert_eq!(output.status.code(), Some(0));
-    let text = stdout(&output);
+    let output = plan(&scenario("paper-robust.toml"), false);
+    assert_eq!(output.code, Some(0));
+    let text = &output.stdout;
     assert!(text.contains("control: period 1 ms, latency budget 4 ms"), "{text}");
     assert!(text.contains("l* robust") && text.contains("6.0887"), "{text}");
     let verdict = text.lines().last().unwrap();
@@ -80,9 +80,9 @@ fn the_robust_paper_scenario_reports_4_78_ms_and_both_capacities() {
 
 #[test]
 fn the_paper_scenario_reports_its_tolerable_latency_for_a_vanishing_period() {
-    let output = plan(&scenario_path("paper.toml"), true);
-    assert_eq!(output.status.code(), Some(0));
-    let report = json_of(&output);
+    let output = plan(&scenario("paper.toml"), true);
+    assert_eq!(output.code, Some(0));
+    let report = output.stdout_json();
     assert!(report["control"].is_null(), "{}", report["control"]);
     let fleet = report["max_latency"].as_f64().unwrap();
     // δ_max of robot 1: 4.7824 ms of latency at a 1 ms period, or any split of 5.7824 ms.
@@ -91,7 +91,7 @@ fn the_paper_scenario_reports_its_tolerable_latency_for_a_vanishing_period() {
         assert_eq!(a["capacity"], a["robust_capacity"], "{a}");
         assert!(a["gamma_max"].is_null());
     }
-    let text = stdout(&plan(&scenario_path("paper.toml"), false));
+    let text = plan(&scenario("paper.toml"), false).stdout;
     assert!(text.contains("control: none: the paper's continuous-time law"), "{text}");
     let verdict = text.lines().last().unwrap();
     assert!(

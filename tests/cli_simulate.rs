@@ -2,45 +2,22 @@
 //! claims, a defender placed too late is seen to miss, the figures are written, and bad
 //! input is a one-line error with exit status 1.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod kit;
 
-use serde_json::Value;
-
-fn perimeter(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_perimeter")).args(args).output().expect("the binary runs")
-}
+use kit::{assert_refused, cli, scenario, Output, TempDir};
 
 fn paper() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml").display().to_string()
+    scenario("paper.toml").display().to_string()
 }
 
-/// A fresh directory for one test.
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("perimeter-cli-simulate-{tag}-{}", std::process::id()));
-    // A leftover of an earlier run with the same pid is not an error.
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("the temp dir is creatable");
-    dir
-}
-
-fn json_report(output: &Output) -> Value {
-    assert!(output.status.success(), "stderr: {}", String::from_utf8_lossy(&output.stderr));
-    serde_json::from_slice(&output.stdout).expect("stdout is the JSON report")
-}
-
-/// Asserts a failure with exit status 1 and a single-line message containing `needle`.
+/// A refusal: exit status 1 and a single-line message containing `needle`.
 fn assert_one_line_error(output: &Output, needle: &str) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "stderr: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
-    assert!(stderr.contains(needle), "{needle:?} in {stderr}");
-    assert!(output.stdout.is_empty(), "no report on failure");
+    assert_refused("simulate", output, &[needle]);
 }
 
 #[test]
 fn the_papers_scenario_is_defended_for_ten_seconds() {
-    let report = json_report(&perimeter(&["simulate", &paper(), "--duration", "10", "--json"]));
+    let report = cli(&["simulate", &paper(), "--duration", "10", "--json"]).json("simulate");
     assert_eq!(report["steps"], 100_000, "10 s at the scenario's dt = 1e-4");
     assert_eq!(report["initially_safe"], true);
     assert!(report["crossings"].as_u64().unwrap() > 0, "{report}");
@@ -60,9 +37,9 @@ fn the_papers_scenario_is_defended_for_ten_seconds() {
 
 #[test]
 fn the_text_report_lists_every_defender() {
-    let output = perimeter(&["simulate", &paper(), "--duration", "1"]);
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
-    let text = String::from_utf8_lossy(&output.stdout);
+    let output = cli(&["simulate", &paper(), "--duration", "1"]);
+    assert!(output.success(), "{}", output.stderr);
+    let text = &output.stdout;
     assert!(text.contains("initially safe:     yes"), "{text}");
     for k in 1..=9 {
         assert!(text.lines().any(|l| l.starts_with(&format!("d{k} "))), "d{k} in {text}");
@@ -71,9 +48,10 @@ fn the_text_report_lists_every_defender() {
 
 #[test]
 fn plots_writes_the_three_figures() {
-    let dir = temp_dir("plots").join("figures");
-    let output = perimeter(&["simulate", &paper(), "--duration", "2", "--plots", &dir.display().to_string()]);
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let tmp = TempDir::new("plots");
+    let dir = tmp.join("figures");
+    let output = cli(&["simulate", &paper(), "--duration", "2", "--plots", &dir.display().to_string()]);
+    assert!(output.success(), "{}", output.stderr);
     for name in ["perimeter.svg", "barriers.svg", "controls.svg"] {
         let svg = std::fs::read_to_string(dir.join(name)).expect("the figure exists");
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{name} is an SVG document");
@@ -108,12 +86,11 @@ dt = 0.0001
 
 #[test]
 fn a_defender_that_starts_too_far_misses() {
-    let path = temp_dir("too-late").join("too-late.toml");
-    std::fs::write(&path, TOO_LATE).unwrap();
-    let output = perimeter(&["simulate", &path.display().to_string(), "--json"]);
-    let stderr = String::from_utf8_lossy(&output.stderr).to_string();
-    assert!(stderr.contains("infeasible"), "the infeasible plan is announced: {stderr}");
-    let report = json_report(&output);
+    let dir = TempDir::new("too-late");
+    let path = dir.write("too-late.toml", TOO_LATE);
+    let output = cli(&["simulate", &path.display().to_string(), "--json"]);
+    assert!(output.stderr.contains("infeasible"), "the infeasible plan is announced: {}", output.stderr);
+    let report = output.json("simulate");
     assert_eq!(report["initially_safe"], false);
     assert_eq!(report["crossings"], 1, "{report}");
     assert_eq!(report["missed"], 1, "{report}");
@@ -123,14 +100,13 @@ fn a_defender_that_starts_too_far_misses() {
 
 #[test]
 fn a_scenario_without_motion_is_refused() {
-    let path = temp_dir("no-motion").join("still.toml");
-    let text = TOO_LATE.replace(
-        "[intruder.motion]\nkind = \"waypoints\"\npoints = [[3.9, -3.0], [3.9, 2.0]]\nspeed = 10.0\n",
-        "",
-    );
+    let dir = TempDir::new("no-motion");
+    let motion =
+        "[intruder.motion]\nkind = \"waypoints\"\npoints = [[3.9, -3.0], [3.9, 2.0]]\nspeed = 10.0\n";
+    let text = kit::edited(TOO_LATE, motion, "");
     assert!(!text.contains("motion"));
-    std::fs::write(&path, text).unwrap();
-    assert_one_line_error(&perimeter(&["simulate", &path.display().to_string()]), "intruder.motion");
+    let path = dir.write("still.toml", &text);
+    assert_one_line_error(&cli(&["simulate", &path.display().to_string()]), "intruder.motion");
 }
 
 #[test]
@@ -147,16 +123,13 @@ fn bad_durations_and_steps_are_one_line_errors() {
     for (flags, needle) in cases {
         let mut args = vec!["simulate", paper.as_str()];
         args.extend_from_slice(flags);
-        assert_one_line_error(&perimeter(&args), needle);
+        assert_one_line_error(&cli(&args), needle);
     }
 }
 
 #[test]
 fn a_missing_scenario_file_is_a_one_line_error() {
-    assert_one_line_error(
-        &perimeter(&["simulate", "/nonexistent/scenario.toml"]),
-        "/nonexistent/scenario.toml",
-    );
+    assert_one_line_error(&cli(&["simulate", "/nonexistent/scenario.toml"]), "/nonexistent/scenario.toml");
 }
 
 /// The sim bridge checks its emulated links and periods before it connects to anything.
@@ -173,6 +146,6 @@ fn the_bridges_bad_network_flags_are_one_line_errors_before_it_connects() {
     for (flags, needle) in cases {
         let mut args = vec!["sim", paper.as_str(), "--dt", "0.001", "--ready-timeout", "0.1"];
         args.extend_from_slice(flags);
-        assert_one_line_error(&perimeter(&args), needle);
+        assert_one_line_error(&cli(&args), needle);
     }
 }

@@ -2,41 +2,22 @@
 //! the paper's fleet against the adversary, with the paper's law and the robust one, short
 //! runs; and every bad flag is a one-line error with exit status 1.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod kit;
 
-use serde_json::Value;
-
-fn perimeter(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_perimeter")).args(args).output().expect("the binary runs")
-}
+use kit::{assert_misses_announced_late, assert_refused, cli, scenario, Output, TempDir};
 
 fn paper() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml").display().to_string()
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("perimeter-cli-sweep-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("the temp dir is creatable");
-    dir
+    scenario("paper.toml").display().to_string()
 }
 
 fn stdout_of(output: &Output) -> String {
-    assert!(output.status.success(), "stderr: {}", String::from_utf8_lossy(&output.stderr));
-    String::from_utf8_lossy(&output.stdout).to_string()
+    assert!(output.success(), "stderr: {}", output.stderr);
+    output.stdout.clone()
 }
 
-fn json_of(output: &Output) -> Value {
-    serde_json::from_str(&stdout_of(output)).expect("stdout is JSON")
-}
-
+/// A refusal: exit status 1 and a single-line message containing `needle`.
 fn assert_one_line_error(output: &Output, needle: &str) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "stderr: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
-    assert!(stderr.contains(needle), "{needle:?} in {stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_refused("sweep", output, &[needle]);
 }
 
 /// One second of the paper's scenario against the adversary, at a 1 ms control period.
@@ -45,7 +26,7 @@ fn sweep(extra: &[&str]) -> Output {
     let mut args =
         vec!["sweep", paper.as_str(), "--motion", "adversarial", "--periods", "1ms", "--duration", "1"];
     args.extend_from_slice(extra);
-    perimeter(&args)
+    cli(&args)
 }
 
 #[test]
@@ -67,7 +48,7 @@ fn the_table_shows_both_laws_and_the_fleets_tolerance() {
 
 #[test]
 fn json_has_a_row_per_law_and_latency() {
-    let report = json_of(&sweep(&["--latencies", "0,2,20ms", "--json"]));
+    let report = sweep(&["--latencies", "0,2,20ms", "--json"]).json("sweep");
     let rows = report["rows"].as_array().expect("rows");
     assert_eq!(rows.len(), 6);
     let row = |latency: f64, law: &str| {
@@ -90,7 +71,8 @@ fn json_has_a_row_per_law_and_latency() {
 
 #[test]
 fn a_range_of_latencies_and_the_plot() {
-    let plot = temp_dir("plot").join("figures").join("sweep.svg");
+    let dir = TempDir::new("plot");
+    let plot = dir.join("figures").join("sweep.svg");
     let out = sweep(&["--from", "0", "--to", "2ms", "--step", "1ms", "--plot", &plot.display().to_string()]);
     let text = stdout_of(&out);
     assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("1.000 ")).count(), 3, "{text}");
@@ -115,9 +97,9 @@ fn bad_sweep_flags_are_one_line_errors() {
     for (flags, needle) in cases {
         let mut args = vec!["sweep", paper.as_str(), "--duration", "0.1"];
         args.extend_from_slice(flags);
-        assert_one_line_error(&perimeter(&args), needle);
+        assert_one_line_error(&cli(&args), needle);
     }
-    assert_one_line_error(&perimeter(&["sweep", "/nonexistent/s.toml"]), "/nonexistent/s.toml");
+    assert_one_line_error(&cli(&["sweep", "/nonexistent/s.toml"]), "/nonexistent/s.toml");
 }
 
 /// `simulate` on the paper's scenario with extra flags.
@@ -125,7 +107,7 @@ fn simulate(extra: &[&str]) -> Output {
     let paper = paper();
     let mut args = vec!["simulate", paper.as_str(), "--json"];
     args.extend_from_slice(extra);
-    perimeter(&args)
+    cli(&args)
 }
 
 #[test]
@@ -142,7 +124,7 @@ fn simulate_runs_the_robust_law_against_the_adversary_and_reports_the_loop() {
         "--duration",
         "1",
     ];
-    let report = json_of(&simulate(&flags));
+    let report = simulate(&flags).json("simulate");
     for field in
         ["duration", "dt", "steps", "initially_safe", "crossings", "intercepted", "missed", "defenders"]
     {
@@ -159,22 +141,28 @@ fn simulate_runs_the_robust_law_against_the_adversary_and_reports_the_loop() {
     assert!((control["observed"]["max_sample_age"].as_f64().unwrap() - 0.0047).abs() < 1e-9, "{control}");
 }
 
+/// The paper's law has no latency tolerance (it assumes the sample it answers is current), so
+/// 20 ms old samples put every defender in a `late` alarm from the first step, and the
+/// adversary's crossings are misses the alarm announced: never an unannounced failure.
 #[test]
-fn simulate_with_the_papers_law_late_lets_the_adversary_through() {
+fn simulate_with_the_papers_law_late_lets_the_adversary_through_under_a_late_alarm() {
     let flags =
         ["--motion", "adversarial", "--latency", "20ms", "--control-period", "1ms", "--duration", "1"];
-    let report = json_of(&simulate(&flags));
+    let report = simulate(&flags).json("simulate");
     assert_eq!(report["control"]["law"], "nominal");
     assert!(report["control"]["budget"].is_null());
-    assert!(report["missed_unexpected"].as_u64().unwrap() > 0, "{report}");
+    assert!(report["missed"].as_u64().unwrap() > 0, "{report}");
+    assert_misses_announced_late(&report);
+    let late = report["late"].as_array().expect("late episodes");
+    assert_eq!(late.len(), 9, "every defender is late: {report}");
 }
 
 #[test]
 fn simulate_reproduces_errata_seven_through_the_flags() {
     let flags = ["--dt", "0.001", "--control-period", "50ms", "--latency", "20ms", "--duration", "10"];
-    let report = json_of(&simulate(&flags));
+    let report = simulate(&flags).json("simulate");
     assert_eq!((report["crossings"].as_u64(), report["missed"].as_u64()), (Some(14), Some(4)), "{report}");
-    let plain = json_of(&simulate(&["--duration", "0.5"]));
+    let plain = simulate(&["--duration", "0.5"]).json("simulate");
     assert!(plain.get("control").is_none(), "no control flags, the contract's report: {plain}");
 }
 

@@ -2,11 +2,11 @@
 //! paper scenario and leaves no process behind: not after a normal run, not after Ctrl-C, and
 //! not even when it is killed outright.
 
-mod common;
+mod kit;
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use common::*;
+use kit::*;
 
 /// PIDs of running processes whose command line contains `needle` (zombies excluded).
 fn processes_with(needle: &str) -> Vec<u32> {
@@ -25,65 +25,73 @@ fn processes_with(needle: &str) -> Vec<u32> {
 
 /// The endpoint the demo's router listens on, from the demo's stderr.
 fn demo_endpoint(demo: &mut Proc, timeout: Duration) -> String {
-    let deadline = Instant::now() + timeout;
-    loop {
+    poll("the demo to say where its router listens", timeout, ms(50), || {
         let log = demo.stderr_tail();
-        if let Some(rest) = log.split("router listening on ").nth(1) {
-            return rest.split(';').next().unwrap_or("").trim().to_string();
+        match log.split("router listening on ").nth(1) {
+            Some(rest) => Ok(rest.split(';').next().unwrap_or("").trim().to_string()),
+            None => Err(Text(log)),
         }
-        assert!(Instant::now() < deadline, "the demo never said where its router listens:\n{log}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    })
 }
 
-fn wait_until(timeout: Duration, what: &str, mut done: impl FnMut() -> bool) {
-    let deadline = Instant::now() + timeout;
-    while !done() {
-        assert!(Instant::now() < deadline, "timed out after {timeout:?} waiting for {what}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+/// Waits until no process has `needle` on its command line.
+fn wait_all_gone(timeout: Duration, what: &str, needle: &str) {
+    poll(what, timeout, ms(50), || {
+        let left = processes_with(needle);
+        if left.is_empty() {
+            Ok(())
+        } else {
+            Err(left)
+        }
+    });
 }
 
+/// The demo with its defaults, but for the duration.
 fn start_demo(out: &std::path::Path, duration: &str) -> Proc {
-    let a =
-        args(&["demo", "--duration", duration, "--dt", "0.001", "--out", &out.to_string_lossy(), "--json"]);
-    Proc::spawn("demo", perimeter_bin(), &a)
+    let a = args(&["demo", "--duration", duration, "--out", &out.to_string_lossy(), "--json"]);
+    Proc::spawn("demo", bin(), &a)
 }
 
 #[test]
 fn demo_runs_the_paper_scenario_and_leaves_no_process() {
-    let out = temp_dir("demo");
-    let mut demo = start_demo(&out, "1");
+    let out = TempDir::new("demo");
+    let mut demo = start_demo(out.path(), "1");
     let endpoint = demo_endpoint(&mut demo, Duration::from_secs(30));
     let (code, stdout) = demo.wait_exit(Duration::from_secs(180));
     assert_eq!(code, Some(0), "the demo failed: {}", demo.stderr_tail());
     let report: serde_json::Value =
         serde_json::from_str(&stdout).expect("the demo prints the report as JSON");
     assert_eq!(report["defenders"].as_array().map(Vec::len), Some(9));
+    assert_eq!(report["dt"], 0.001, "the built-in scenario runs at the demo's step");
     assert!(report["crossings"].as_u64().unwrap() > 0);
     assert_eq!(report["missed"], 0);
     for plot in ["perimeter.svg", "barriers.svg", "controls.svg"] {
         assert!(out.join(plot).metadata().is_ok_and(|m| m.len() > 0), "{plot} was not written");
     }
     let port = endpoint.rsplit(':').next().unwrap().to_string();
-    wait_until(Duration::from_secs(5), "the demo's children to be gone", || {
-        processes_with(&format!("127.0.0.1:{port}")).is_empty()
-    });
+    wait_all_gone(Duration::from_secs(5), "the demo's children to be gone", &format!("127.0.0.1:{port}"));
 }
 
 /// Starts a long demo and waits until its router, coordinator, nine agents and bridge run.
-fn running_demo() -> (Proc, String) {
-    let out = temp_dir("demo-stop");
-    let mut demo = start_demo(&out, "600");
+fn running_demo() -> (Proc, String, TempDir) {
+    let out = TempDir::new("demo-stop");
+    let mut demo = start_demo(out.path(), "600");
     let endpoint = demo_endpoint(&mut demo, Duration::from_secs(30));
     let needle = format!("127.0.0.1:{}", endpoint.rsplit(':').next().unwrap());
-    wait_until(Duration::from_secs(60), "12 child processes", || processes_with(&needle).len() == 12);
-    (demo, needle)
+    poll("12 child processes", Duration::from_secs(60), ms(50), || {
+        let running = processes_with(&needle);
+        if running.len() == 12 {
+            Ok(())
+        } else {
+            Err(running)
+        }
+    });
+    (demo, needle, out)
 }
 
 #[test]
 fn demo_stops_every_child_on_sigint() {
-    let (mut demo, needle) = running_demo();
+    let (mut demo, needle, _out) = running_demo();
     demo.signal("INT");
     let (code, _) = demo.wait_exit(Duration::from_secs(30));
     assert_ne!(code, Some(0), "an interrupted demo does not report success");
@@ -92,8 +100,8 @@ fn demo_stops_every_child_on_sigint() {
 
 #[test]
 fn demo_children_die_with_it_even_on_sigkill() {
-    let (mut demo, needle) = running_demo();
+    let (mut demo, needle, _out) = running_demo();
     demo.signal("KILL");
     demo.wait_exit(Duration::from_secs(10));
-    wait_until(Duration::from_secs(10), "the orphans to die", || processes_with(&needle).is_empty());
+    wait_all_gone(Duration::from_secs(10), "the orphans to die", &needle);
 }

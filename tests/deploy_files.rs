@@ -8,16 +8,16 @@
 //! Where the tools exist, `docker compose config`, `kubectl kustomize` and `systemd-analyze
 //! verify` check the files too.
 
-mod common;
+mod kit;
 #[path = "deploy_files/launch.rs"]
 mod launch;
-mod secured;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::{perimeter_bin, repo_root, temp_dir};
+use kit::secured::run_script;
+use kit::{bin, repo_root, run_program, scenario, tool_works, TempDir};
 use launch::{expect_runs, Mount, Secrets};
 use serde_yaml::Value;
 
@@ -48,15 +48,16 @@ fn strings(v: &Value) -> Vec<String> {
         .unwrap_or_default()
 }
 
-fn tool_works(program: &str, args: &[&str]) -> bool {
-    Command::new(program).args(args).output().is_ok_and(|o| o.status.success())
-}
-
 // ---------------------------------------------------------------- Dockerfile
 
-/// The Dockerfile's instructions, continuation lines joined: (INSTRUCTION, arguments).
+/// deploy/Dockerfile's instructions, continuation lines joined: (INSTRUCTION, arguments).
 fn dockerfile() -> Vec<(String, String)> {
-    let text = std::fs::read_to_string(deploy("Dockerfile")).expect("deploy/Dockerfile exists");
+    dockerfile_at("Dockerfile")
+}
+
+/// The instructions of the Dockerfile `deploy/{name}`.
+fn dockerfile_at(name: &str) -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(deploy(name)).unwrap_or_else(|e| panic!("deploy/{name}: {e}"));
     let mut out = Vec::new();
     let mut current = String::new();
     for line in text.lines().filter(|l| !l.trim_start().starts_with('#')) {
@@ -119,6 +120,33 @@ fn the_image_builds_in_two_stages_and_runs_the_binary_unprivileged_with_a_health
     for must in ["target/", "deploy/secrets/"] {
         assert!(ignore.lines().any(|l| l.trim() == must), "the build context leaves out {must}");
     }
+}
+
+/// The image `deploy/build-image.sh` builds without a registry (FROM scratch, from local parts)
+/// has the interface of the two-stage one: same user, entrypoint, ports, health check, default
+/// command, and it pulls nothing.
+#[test]
+fn the_registry_free_image_has_the_interface_of_the_two_stage_one() {
+    let interface = |instructions: &[(String, String)]| -> Vec<(String, String)> {
+        let last_from = instructions.iter().rposition(|(op, _)| op == "FROM").expect("a FROM");
+        let keep = ["USER", "WORKDIR", "EXPOSE", "HEALTHCHECK", "ENTRYPOINT", "CMD"];
+        instructions[last_from..].iter().filter(|(op, _)| keep.contains(&op.as_str())).cloned().collect()
+    };
+    let scratch = dockerfile_at("Dockerfile.scratch");
+    assert_eq!(
+        interface(&scratch),
+        interface(&dockerfile()),
+        "deploy/Dockerfile.scratch vs deploy/Dockerfile"
+    );
+    let froms: Vec<&str> = scratch.iter().filter(|(op, _)| op == "FROM").map(|(_, a)| a.as_str()).collect();
+    assert_eq!(froms, ["scratch"], "nothing to pull");
+    let text = std::fs::read_to_string(deploy("Dockerfile.scratch")).expect("Dockerfile.scratch");
+    assert!(
+        !text.lines().any(|l| l.starts_with("# syntax=")),
+        "a syntax line makes BuildKit pull a frontend"
+    );
+    let script = std::fs::read_to_string(deploy("build-image.sh")).expect("deploy/build-image.sh");
+    assert!(script.contains("Dockerfile.scratch") && script.contains("ldd"), "build-image.sh builds it");
 }
 
 // ---------------------------------------------------------------- compose
@@ -202,22 +230,54 @@ fn compose_services_start_real_commands_with_the_files_they_mount() {
         if name == "agent" {
             env.push(("HOSTNAME".into(), "3f2a9c81d0e4".into())); // what a container sets
         }
-        let command: Vec<String> = strings(&service["command"]).iter().map(|a| interpolate(a)).collect();
+        // The tools (sim, status) carry their whole command line as the entrypoint, so that
+        // `run --rm sim ARGS` adds ARGS; the image's entrypoint is the binary.
+        let entrypoint = strings(&service["entrypoint"]);
+        if !entrypoint.is_empty() {
+            assert_eq!(entrypoint[0], "perimeter", "{name}'s entrypoint runs the binary");
+            assert_eq!(
+                service["command"].as_sequence().map(Vec::len),
+                Some(0),
+                "{name}: no default arguments"
+            );
+        }
+        let command: Vec<String> =
+            entrypoint.iter().skip(1).chain(&strings(&service["command"])).map(|a| interpolate(a)).collect();
         expect_runs(&format!("compose service {name}"), &command, &mounts, &env, &secrets);
         let health = strings(&service["healthcheck"]["test"]);
-        if let Some(("CMD", [program, args @ ..])) = health.split_first().map(|(k, r)| (k.as_str(), r)) {
-            assert_eq!(program, "perimeter", "{name}'s health check runs the binary");
-            let args: Vec<String> = args.iter().map(|a| interpolate(a)).collect();
-            expect_runs(&format!("compose service {name}'s health check"), &args, &mounts, &env, &secrets);
+        match health.split_first().map(|(k, r)| (k.as_str(), r)) {
+            Some(("CMD", [program, args @ ..])) if program == "perimeter" => {
+                let args: Vec<String> = args.iter().map(|a| interpolate(a)).collect();
+                let what = format!("compose service {name}'s health check");
+                expect_runs(&what, &args, &mounts, &env, &secrets);
+            }
+            Some(("CMD", [program, args @ ..])) => {
+                assert_eq!(program, "/bin/bash", "{name}'s health check: the binary or the image's bash");
+                assert_eq!(name, "router", "only the router probes its own port");
+                assert_eq!(args.join(" "), "-c exec 3<>/dev/tcp/127.0.0.1/7447", "{name}'s probe");
+            }
+            Some(other) => panic!("{name}'s health check: {other:?}"),
+            None => {}
         }
     }
-    if tool_works("docker", &["compose", "version"]) {
-        let out =
-            Command::new("docker").args(["compose", "-f"]).arg(&path).args(["config", "--quiet"]).output();
-        let out = out.expect("docker compose runs");
-        assert!(out.status.success(), "docker compose config: {}", String::from_utf8_lossy(&out.stderr));
-    } else {
-        eprintln!("docker compose is not installed: compose.yaml was checked by parsing only");
+    // Debian 12's docker-compose 1.29 refuses keys newer than it (a top-level `name:`, `include:`).
+    let known = ["services", "networks", "volumes", "secrets", "configs"];
+    for key in docs[0].as_mapping().expect("a mapping").keys().filter_map(|k| k.as_str()) {
+        assert!(known.contains(&key) || key.starts_with("x-"), "top-level key {key} in compose.yaml");
+    }
+    let mut checked = false;
+    for (program, args) in [("docker", &["compose"][..]), ("docker-compose", &[][..])] {
+        let version: Vec<&str> = args.iter().copied().chain(["version"]).collect();
+        if !tool_works(program, &version) {
+            continue;
+        }
+        let out = Command::new(program).args(args).arg("-f").arg(&path).args(["config", "--quiet"]).output();
+        let out = out.unwrap_or_else(|e| panic!("{program} runs: {e}"));
+        assert!(out.status.success(), "{program} config: {}", String::from_utf8_lossy(&out.stderr));
+        checked = true;
+    }
+    if !checked {
+        eprintln!("neither docker compose nor docker-compose is installed: compose.yaml was checked by parsing only");
     }
 }
 
@@ -241,19 +301,19 @@ fn pod_mounts(pod: &Value, container: &Value, secrets: &Secrets) -> Vec<Mount> {
         let target = mount["mountPath"].as_str().expect("a mountPath");
         let volume = volumes.iter().find(|v| v["name"].as_str() == Some(name));
         let volume = volume.unwrap_or_else(|| panic!("volume {name} is mounted but not declared"));
-        let host = if let Some(secret) = volume["secret"]["secretName"].as_str() {
-            secrets.kubernetes_secret(secret)
+        let mount = if let Some(secret) = volume["secret"]["secretName"].as_str() {
+            Mount::new(target, secrets.kubernetes_secret(secret))
         } else if volume["configMap"]["name"].as_str() == Some("perimeter-scenario") {
-            let dir = temp_dir("k8s-scenario");
+            let dir = TempDir::new("k8s-scenario");
             std::fs::copy(deploy("scenarios/paper-fleet.toml"), dir.join("scenario.toml")).expect("copy");
-            dir
+            Mount::of_temp_dir(target, dir)
         } else if volume["emptyDir"].is_mapping() {
             // Filled by the init container with the pod's own client file.
-            secrets.own_credentials_dir("perimeter-agent-0")
+            Mount::of_temp_dir(target, secrets.own_credentials_dir("perimeter-agent-0"))
         } else {
             panic!("volume {name}: a kind this test does not know");
         };
-        mounts.push(Mount::new(target, host));
+        mounts.push(mount);
     }
     mounts
 }
@@ -369,7 +429,7 @@ fn unit_settings(text: &str) -> Vec<(String, String)> {
 fn systemd_units_start_real_commands_as_an_unprivileged_user() {
     let secrets = Secrets::new("systemd");
     let units = ["perimeter-router.service", "perimeter-coordinator.service", "perimeter-agent@.service"];
-    let verify_dir = temp_dir("units");
+    let verify_dir = TempDir::new("units");
     for unit in units {
         let text =
             std::fs::read_to_string(deploy("systemd").join(unit)).unwrap_or_else(|e| panic!("{unit}: {e}"));
@@ -403,18 +463,18 @@ fn systemd_units_start_real_commands_as_an_unprivileged_user() {
         let mounts = [
             Mount::new("/etc/perimeter/certs", secrets.dir.clone()),
             Mount::new("/etc/perimeter/zenoh", secrets.dir.join("zenoh")),
-            Mount::new("/etc/perimeter/scenario.toml", common::scenario("paper.toml")),
+            Mount::new("/etc/perimeter/scenario.toml", scenario("paper.toml")),
         ];
         expect_runs(unit, &words[1..], &mounts, &env, &secrets);
         let installed = if unit.contains('@') { unit.replace('@', "@d1") } else { unit.to_string() };
-        std::fs::write(verify_dir.join(installed), text.replace("/usr/local/bin/perimeter", perimeter_bin()))
+        std::fs::write(verify_dir.join(installed), text.replace("/usr/local/bin/perimeter", bin()))
             .expect("write the unit");
     }
     if tool_works("systemd-analyze", &["--version"]) {
         let out = Command::new("systemd-analyze")
             .arg("verify")
             .args(["perimeter-router.service", "perimeter-coordinator.service", "perimeter-agent@d1.service"])
-            .current_dir(&verify_dir)
+            .current_dir(verify_dir.path())
             .output()
             .expect("systemd-analyze runs");
         let stderr = String::from_utf8_lossy(&out.stderr);
@@ -491,20 +551,76 @@ fn the_router_config_is_quic_and_tls_login_and_default_deny_with_one_policy_per_
     }
 }
 
+/// A router of a mesh (`make-router-config.sh --connect`, as `compose-up.sh --routers N` makes
+/// it): it dials the other router and logs in there as `router`; it gives the router role to a
+/// peer that logged in as `router` (links it accepts) or whose certificate, checked against the
+/// CA, is the routers' own (links it opened, where no login comes back); no agent may take that
+/// name.
+#[test]
+fn a_mesh_router_logs_in_to_the_others_and_admits_them_by_login_or_certificate() {
+    let tmp = TempDir::new("mesh");
+    let dir = tmp.join("secrets");
+    let d = dir.to_string_lossy().into_owned();
+    run_script("deploy/certs/make-dev-certs.sh", &["-o", &d, "--mesh", "--host", "perimeter-router-2"]);
+    let file = dir.join("router-2.json5");
+    let out = file.to_string_lossy().into_owned();
+    let peer = "quic/perimeter-router:7447";
+    run_script("deploy/zenoh/make-router-config.sh", &["--certs", &d, "--connect", peer, "-o", &out]);
+    let config: serde_json::Value =
+        json5::from_str(&std::fs::read_to_string(&file).expect("router-2.json5")).expect("JSON5");
+    assert_eq!(config["connect"]["endpoints"], serde_json::json!([peer]));
+    let password = std::fs::read_to_string(dir.join("credentials.txt"))
+        .expect("credentials.txt")
+        .lines()
+        .find_map(|l| l.strip_prefix("router:").map(str::to_string))
+        .expect("--mesh makes the router user");
+    let login = &config["transport"]["auth"]["usrpwd"];
+    assert_eq!(
+        (login["user"].as_str(), login["password"].as_str()),
+        (Some("router"), Some(password.as_str()))
+    );
+    let acl = &config["access_control"];
+    let policy = acl["policies"].as_array().expect("policies").iter().find(|p| p["id"] == "router");
+    let policy = policy.expect("a router policy");
+    assert_eq!(policy["subjects"], serde_json::json!(["router", "router-peer"]));
+    let peer_subject =
+        acl["subjects"].as_array().expect("subjects").iter().find(|s| s["id"] == "router-peer");
+    let cn = peer_subject.expect("the router-peer subject")["cert_common_names"].clone();
+    let subject = Command::new("openssl")
+        .args(["x509", "-noout", "-subject", "-in"])
+        .arg(dir.join("router.pem"))
+        .output()
+        .expect("openssl runs");
+    let subject = String::from_utf8_lossy(&subject.stdout).into_owned();
+    let name = cn[0].as_str().expect("a common name");
+    assert!(
+        subject.trim_end().ends_with(&format!("CN = {name}")),
+        "router.pem is {subject}; the ACL admits {cn}"
+    );
+    zenoh::Config::from_file(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    // No agent may be called after the routers' certificate, nor after the router role.
+    for id in ["perimeter-router", "router"] {
+        let out = Command::new("bash")
+            .arg(deploy("certs/make-dev-certs.sh"))
+            .args(["-o", &d, "--agents", id])
+            .output()
+            .expect("bash runs");
+        assert!(!out.status.success(), "agent id {id} accepted");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("reserved"),
+            "{id}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
 #[test]
 fn an_agent_without_an_id_takes_its_hostname_and_says_so_when_there_is_none() {
     let run = |hostname: Option<&str>| {
-        let mut cmd = Command::new(perimeter_bin());
-        cmd.args(["agent", "--max-speed", "8.5", "--guard", "0.5", "--connect", "tcp/127.0.0.1:1"]);
-        cmd.env_remove("HOSTNAME").env_remove("PERIMETER_AGENT_ID");
-        if let Some(h) = hostname {
-            cmd.env("HOSTNAME", h);
-        }
-        let out = cmd.output().expect("the binary runs");
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or_default().to_string(),
-        )
+        let a = kit::args(&["agent", "--max-speed", "8.5", "--guard", "0.5", "--connect", "tcp/127.0.0.1:1"]);
+        let env = [("HOSTNAME", hostname), ("PERIMETER_AGENT_ID", None), ("RUST_LOG", None)];
+        let out = run_program(bin(), &a, &env, std::time::Duration::from_secs(60));
+        (out.code, out.stderr.lines().last().unwrap_or_default().to_string())
     };
     let (code, err) = run(None);
     assert_eq!(code, Some(1));

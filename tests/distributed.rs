@@ -4,20 +4,19 @@
 //! The lockstep run must give exactly the offline simulator's report; the real-time run must
 //! miss nothing (in `tests/realtime.rs`, alone, since it measures time); and `perimeter status` must show what the coordinator knows.
 
-mod common;
-mod lockstep;
+mod kit;
 
 use std::time::Duration;
 
-use common::*;
-use lockstep::assert_same_report;
+use kit::lockstep::{self, assert_same_report};
+use kit::*;
 use serde_json::Value;
 
 const DT: &str = "0.001";
 const DURATION: &str = "10";
 
 fn offline_report() -> Value {
-    common::offline_report(&scenario("paper.toml"), &["--dt", DT, "--duration", DURATION])
+    kit::offline_report(&scenario("paper.toml"), &["--dt", DT, "--duration", DURATION])
 }
 
 pub fn distributed_report(kind: RouterKind, mode: &[&str]) -> Value {
@@ -42,8 +41,8 @@ fn lockstep_matches_offline_through_perimeter_router() {
 #[test]
 fn status_shows_the_roster_the_leases_and_the_coverage() {
     let paper = scenario("paper.toml");
-    let fleet = start_fleet(RouterKind::Perimeter, &paper, &[]);
-    let status = wait_all_leased(&fleet.router.endpoint, 9, Duration::from_secs(60));
+    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &[]);
+    let status = wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
     assert_eq!(status["term"], 1);
     assert!(status["seq"].as_u64().unwrap() >= 1);
     for d in status["defenders"].as_array().unwrap() {
@@ -53,18 +52,18 @@ fn status_shows_the_roster_the_leases_and_the_coverage() {
     }
     assert_eq!(status["uncovered"].as_array().map(Vec::len), Some(0), "the paper fleet covers everything");
     let mut table = args(&["status"]);
-    table.extend(client_flags(&fleet.router.endpoint));
-    let (code, out, err) = run(&table, Duration::from_secs(20));
-    assert_eq!(code, Some(0), "{err}");
-    assert!(out.contains("d7") && out.contains("every stretch is covered"), "{out}");
+    table.extend(client_flags(fleet.endpoint()));
+    let out = run(&table, Duration::from_secs(20));
+    assert_eq!(out.code, Some(0), "{}", out.stderr_tail());
+    assert!(out.stdout.contains("d7") && out.stdout.contains("every stretch is covered"), "{}", out.stdout);
 }
 
 #[test]
 fn status_without_a_coordinator_is_a_clear_error() {
-    let router = start_router(RouterKind::Perimeter, &[]);
+    let router = Router::start(RouterKind::Perimeter);
     let mut a = args(&["status", "--timeout", "0.5"]);
     a.extend(client_flags(&router.endpoint));
-    let (code, _, err) = run(&a, Duration::from_secs(20));
-    assert_eq!(code, Some(1));
-    assert!(err.contains("no coordinator answered"), "{err}");
+    let out = run(&a, Duration::from_secs(20));
+    assert_eq!(out.code, Some(1));
+    assert!(out.stderr.contains("no coordinator answered"), "{}", out.stderr);
 }

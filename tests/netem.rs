@@ -22,26 +22,26 @@
 //! them where the kernel has netem, and where it has not (or namespaces are missing) they fail
 //! and say why.
 //!
-//! The bridge runs at a 4 ms period, not its default 2 ms: at 2 ms, nine agents, the router,
-//! the coordinator and the bridge keep both cores of the CI machine busy, and scheduling stalls
-//! of 20-300 ms show in the sample ages (docs/robust-control.md, section 12). Items 2 and 3
-//! need budgets of tens of ms, which the paper's fleet cannot hold against a 10 m/s intruder
-//! (4.78 ms at a 1 ms period, section 9): they run the paper's polygon and fleet against an
-//! intruder of 8.5 m/s, the fastest defender's speed, where `perimeter plan` gives the fleet
-//! 21.2 ms of latency at the 4 ms period.
+//! The bridge runs at its default 4 ms period, which leaves the fleet room on two cores (a
+//! shorter one shows scheduling stalls in the sample ages). Items 2 and 3 need budgets of tens
+//! of ms, which the paper's fleet cannot hold against a 10 m/s intruder (4.78 ms at a 1 ms
+//! period, docs/robust-control.md section 9): they run the paper's polygon and fleet against
+//! an intruder of 8.5 m/s, the fastest defender's speed, where `perimeter plan` gives the
+//! fleet 21.2 ms of latency at the 4 ms period. What the runs measured: docs/performance.md,
+//! "Latency on real links".
 
-mod common;
-mod hosts;
-mod plan_cli;
+mod kit;
 
 use std::path::Path;
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use common::{agent_args, args, client_flags, defenders_of, scenario, Proc};
-use hosts::delay_line::DelayLine;
-use hosts::{leased, wait_status, Forward, Hosts};
-use plan_cli::TempDir;
+use kit::hosts::delay_line::DelayLine;
+use kit::hosts::{Forward, Hosts};
+use kit::{
+    args, client_config, client_flags, defender, defenders_of, leased, poll, scenario, scenario_edited,
+    wait_status, Crew, Member, RouterKind, TempDir, Text,
+};
 use protocol::messages::AgentState;
 use protocol::{keys, Site};
 use serde_json::Value;
@@ -56,9 +56,9 @@ const PERIOD: f64 = 0.004;
 /// How long the bridge runs for the age and budget checks, s: 1000 samples, about the window
 /// the agents take their median age over.
 const SHORT_RUN: f64 = 4.0;
-/// How long the adversary runs, s (about six attacks, 13-18 crossings). Short, because a
-/// scheduling stall anywhere in it voids the robust run (below): at 10 s, on this 2-core
-/// machine with other processes running, three runs in a row had one.
+/// How long the adversary runs, s (about six attacks). Short, because a scheduling stall
+/// anywhere in it voids the robust run (below), and a longer run is more likely to have one
+/// (docs/performance.md, "Latency on real links").
 const ATTACK_RUN: f64 = 6.0;
 /// The fastest defender's speed: the slowest intruder the paper's fleet may face (v_A >= v_D).
 const SLOW_INTRUDER: f64 = 8.5;
@@ -129,27 +129,20 @@ fn measure(scenario: &Path, delayer: Delayer, delay: Duration, seconds: f64, bri
     let router_ns = hosts.router_ns().to_string();
     let endpoint = format!("tcp/{}:{PORT}", hosts.router_address());
     let net = client_flags(&endpoint);
-    let mut router = hosts.spawn(
-        &router_ns,
-        "router",
-        &args(&["router", "--listen", &endpoint, "--no-multicast-scouting"]),
-    );
+    let listen = args(&["--listen", &endpoint, "--no-multicast-scouting"]);
+    let mut router = RouterKind::Perimeter.spawn(&listen, &hosts.exec_in(&router_ns));
     router.wait_line(Duration::from_secs(30), |l| l.contains("up, listening"));
     let path = scenario.to_string_lossy().into_owned();
-    let mut c = args(&["coordinator", &path]);
-    c.extend(net.clone());
-    let _coordinator = hosts.spawn(&router_ns, "coordinator", &c);
-    let fleet = defenders_of(scenario);
     let fleet_ns = hosts.ns(FLEET);
-    let _agents: Vec<Proc> = fleet
-        .iter()
-        .map(|(id, v, s)| {
-            hosts.spawn(&fleet_ns, &format!("agent-{id}"), &agent_args(&endpoint, id, *v, *s, &[]))
-        })
-        .collect();
+    let host = |m: Member| match m {
+        Member::Coordinator => hosts.exec_in(&router_ns),
+        Member::Agent(_) => hosts.exec_in(&fleet_ns),
+    };
+    let _crew = Crew::start(scenario, |_| net.clone(), host, &[]);
+    let fleet = defenders_of(scenario);
     let status = || hosts.status_in(&router_ns, &net);
     let all_leased = |s: &Value| fleet.iter().all(|(id, _, _)| leased(s, id));
-    wait_status("every defender leased", Instant::now(), Duration::from_secs(120), status, all_leased);
+    wait_status("every defender leased", Duration::from_secs(120), Duration::ZERO, status, all_leased);
 
     let (duration, period) = (seconds.to_string(), PERIOD.to_string());
     let mut sim = args(&["sim", &path, "--duration", &duration, "--period", &period, "--json"]);
@@ -160,10 +153,10 @@ fn measure(scenario: &Path, delayer: Delayer, delay: Duration, seconds: f64, bri
     assert_eq!(code, Some(0), "the sim bridge failed; stderr tail:\n{}", bridge.stderr_tail());
     let report: Value =
         serde_json::from_str(&out).unwrap_or_else(|e| panic!("the sim bridge printed no JSON ({e}): {out}"));
-    let aged = |s: &Value, id: &str| hosts::defender(s, id).is_some_and(|d| d["sample_age"].is_f64());
+    let aged = |s: &Value, id: &str| defender(s, id).is_some_and(|d| d["sample_age"].is_f64());
     let every_age = |s: &Value| fleet.iter().all(|(id, _, _)| aged(s, id));
-    let (status, _) =
-        wait_status("every agent's ages", Instant::now(), Duration::from_secs(60), status, every_age);
+    let status =
+        wait_status("every agent's ages", Duration::from_secs(60), Duration::ZERO, status, every_age);
     let router_at = format!("{}:{PORT}", hosts.router_address()).parse().expect("an IPv4 address and port");
     let forward = Forward::new(&router_ns, router_at);
     let states = agent_states(&forward.endpoint(), fleet.len());
@@ -173,51 +166,46 @@ fn measure(scenario: &Path, delayer: Delayer, delay: Duration, seconds: f64, bri
 /// Every agent's own state (`AgentState`, with the budget alarm and its counter, which the
 /// status does not carry), from an in-process client of the router at `endpoint`.
 fn agent_states(endpoint: &str, n: usize) -> Vec<AgentState> {
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
-        ("mode", "\"client\"".to_string()),
-        ("connect/endpoints", format!("[{endpoint:?}]")),
-        ("scouting/multicast/enabled", "false".into()),
-    ] {
-        config.insert_json5(key, &value).unwrap_or_else(|e| panic!("{key} = {value}: {e}"));
-    }
-    let session =
-        zenoh::open(config).wait().unwrap_or_else(|e| panic!("the test's client cannot connect: {e}"));
+    let session = zenoh::open(client_config(endpoint))
+        .wait()
+        .unwrap_or_else(|e| panic!("the test's client cannot connect: {e}"));
     let key = keys::agent_states(&Site::new("default").expect("a valid site"));
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let replies = session
-            .get(&key)
-            .target(QueryTarget::All)
-            .consolidation(ConsolidationMode::None)
-            .timeout(Duration::from_secs(3))
-            .wait()
-            .unwrap_or_else(|e| panic!("cannot query {key}: {e}"));
-        let mut states = Vec::new();
-        while let Ok(reply) = replies.recv() {
-            let decoded =
-                reply.into_result().ok().map(|s| protocol::decode::<AgentState>(&s.payload().to_bytes()));
-            states.extend(decoded.and_then(Result::ok));
-        }
-        if states.len() >= n {
-            let _ = session.close().wait();
-            return states;
-        }
-        assert!(Instant::now() < deadline, "only {} of {n} agents answered {key}", states.len());
-    }
+    let states =
+        poll(&format!("{n} agents to answer {key}"), Duration::from_secs(60), Duration::ZERO, || {
+            let replies = session
+                .get(&key)
+                .target(QueryTarget::All)
+                .consolidation(ConsolidationMode::None)
+                .timeout(Duration::from_secs(3))
+                .wait()
+                .unwrap_or_else(|e| panic!("cannot query {key}: {e}"));
+            let mut states = Vec::new();
+            while let Ok(reply) = replies.recv() {
+                let decoded =
+                    reply.into_result().ok().map(|s| protocol::decode::<AgentState>(&s.payload().to_bytes()));
+                states.extend(decoded.and_then(Result::ok));
+            }
+            if states.len() >= n {
+                Ok(states)
+            } else {
+                Err(Text(format!("{} answered", states.len())))
+            }
+        });
+    let _ = session.close().wait();
+    states
 }
 
 /// `scenarios/paper.toml` against an intruder of [`SLOW_INTRUDER`] (its limit and its
 /// motion's speed), with a `[control]` budget (period [`PERIOD`], `latency_budget`) when given.
 fn slow_paper(latency_budget: Option<f64>) -> String {
-    let text = std::fs::read_to_string(scenario("paper.toml")).expect("scenarios/paper.toml is readable");
-    let replace = |text: &str, from: &str, to: &str| {
-        assert!(text.contains(from), "paper.toml no longer has {from:?}");
-        text.replacen(from, to, 1)
-    };
     let v = SLOW_INTRUDER;
-    let mut text = replace(&text, "[intruder]\nmax_speed = 10.0", &format!("[intruder]\nmax_speed = {v:?}"));
-    text = replace(&text, "theta0 = 0.23\nspeed = 10.0", &format!("theta0 = 0.23\nspeed = {v:?}"));
+    let (max_speed, speed) =
+        (format!("[intruder]\nmax_speed = {v:?}"), format!("theta0 = 0.23\nspeed = {v:?}"));
+    let edits = [
+        ("[intruder]\nmax_speed = 10.0", max_speed.as_str()),
+        ("theta0 = 0.23\nspeed = 10.0", speed.as_str()),
+    ];
+    let mut text = scenario_edited("paper.toml", &edits);
     if let Some(budget) = latency_budget {
         text += &format!("\n[control]\nperiod = {PERIOD:?}\nlatency_budget = {budget:?}\n");
     }
@@ -281,10 +269,10 @@ fn a_budget_below_the_delay_raises_the_alarm(delayer: Delayer) {
         assert!(state.budget_exceeded, "{id}: the alarm is up after the run: {state:?}");
         assert!(max > tight, "{id}: the status shows samples older than the budget ({})", ms(max));
     }
-    // Well within the budget, but not always: on the shared two-core machine a process waits
-    // now and then 20-40 ms for a core, and the samples it holds up arrive over budget (0-5 of
-    // 1000 on a quiet machine, 45 with a core taken by other processes). A stall is not the
-    // link: allow 10% of the samples, where the tight budget has 96-99% of them over.
+    // Well within the budget, but not always: a process that waits for a core holds up the
+    // samples it would have read, and they arrive over budget (how many: docs/performance.md).
+    // A stall is not the link: allow 10% of the samples, where the tight budget has nearly all
+    // of them over.
     let within = run(loose);
     for (id, p50, max) in within.ages() {
         let count = within.state(&id).over_budget_samples;

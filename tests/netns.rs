@@ -9,15 +9,13 @@
 //! bringing the link back must bring d1 back with a lease. Where namespaces cannot be made,
 //! the test fails and says why: it never passes without having run.
 
-mod common;
-mod hosts;
-mod secured;
+mod kit;
 
 use std::time::{Duration, Instant};
 
-use common::{perimeter_bin, scenario, Proc, RouterKind};
-use hosts::{defender, leased, wait_status, Hosts};
-use secured::*;
+use kit::hosts::{wait_status_since, Hosts};
+use kit::secured::*;
+use kit::{args, defender, defenders_of, leased, scenario, Crew, Member, RouterKind};
 use serde_json::Value;
 
 /// The agents' liveliness lease, ms: how long the router waits before it declares a silent
@@ -46,24 +44,23 @@ fn a_cut_link_is_a_lost_defender_and_a_restored_link_brings_it_back() {
     );
     router.wait_line(Duration::from_secs(30), |l| l.contains("up, listening"));
     let paper = scenario("paper.toml");
-    let mut c = vec!["coordinator".to_string(), paper.to_string_lossy().into_owned()];
-    c.extend(pki.client_args("coordinator", "coordinator", &endpoint));
-    let _coordinator = spawn_wrapped("coordinator", perimeter_bin(), &c, &hosts.exec_in(&hosts.ns("coord")));
-    let fleet = fleet_of(&paper);
-    let _agents: Vec<Proc> = fleet
-        .iter()
-        .map(|(id, v, s)| {
-            let host = if id == "d1" { "h1" } else { "h2" };
-            let mut a = agent_args(&pki, &endpoint, id, *v, *s);
-            a.extend(["--cfg".to_string(), lease.clone()]);
-            spawn_wrapped(&format!("agent-{id}"), perimeter_bin(), &a, &hosts.exec_in(&hosts.ns(host)))
-        })
-        .collect();
+    let host = |m: Member| {
+        let name = match m {
+            Member::Coordinator => "coord",
+            Member::Agent("d1") => "h1",
+            Member::Agent(_) => "h2",
+        };
+        hosts.exec_in(&hosts.ns(name))
+    };
+    let net = |m: Member| pki.client_args(m.role(), m.user(), &endpoint);
+    let _crew = Crew::start(&paper, net, host, &args(&["--cfg", &lease]));
+    let fleet = defenders_of(&paper);
     let fetch = || status(&hosts, &pki, &endpoint);
     let start = Instant::now();
-    let (before, ready) = wait_status("every defender leased", start, Duration::from_secs(90), fetch, |s| {
-        fleet.iter().all(|(id, _, _)| leased(s, id))
-    });
+    let (before, ready) =
+        wait_status_since("every defender leased", start, Duration::from_secs(90), fetch, |s| {
+            fleet.iter().all(|(id, _, _)| leased(s, id))
+        });
     eprintln!(
         "all {} defenders leased across the hosts {:.2} s after start",
         fleet.len(),
@@ -78,7 +75,7 @@ fn a_cut_link_is_a_lost_defender_and_a_restored_link_brings_it_back() {
     let cut = Instant::now();
     hosts.link("h1", false);
     let (after, lost) =
-        wait_status("d1 lost", cut, Duration::from_secs(30), fetch, |s| defender(s, "d1").is_none());
+        wait_status_since("d1 lost", cut, Duration::from_secs(30), fetch, |s| defender(s, "d1").is_none());
     eprintln!(
         "d1's cut link: out of the roster {:.2} s after the cut (lease {AGENT_LEASE_MS} ms)",
         lost.as_secs_f64()
@@ -101,7 +98,9 @@ fn a_cut_link_is_a_lost_defender_and_a_restored_link_brings_it_back() {
     let restore = Instant::now();
     hosts.link("h1", true);
     let (back, rejoined) =
-        wait_status("d1 back with a lease", restore, Duration::from_secs(60), fetch, |s| leased(s, "d1"));
+        wait_status_since("d1 back with a lease", restore, Duration::from_secs(60), fetch, |s| {
+            leased(s, "d1")
+        });
     eprintln!("d1's restored link: leased again {:.2} s after the link came back", rejoined.as_secs_f64());
     assert!(back["uncovered"].as_array().is_some_and(|u| u.is_empty()), "d1 covers side 0 again: {back}");
 }

@@ -9,20 +9,18 @@
 //! the router then drops, so every forgery is judged at the receivers: the target agent's
 //! state, an observer that hears every key of the site, and the sim bridge's report.
 
-mod common;
-mod lockstep;
-mod secured;
+mod kit;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use common::{args, free_udp_and_tcp_port, perimeter_bin, scenario, Proc, RouterKind};
-use lockstep::assert_same_outcome;
+use kit::lockstep::{self, assert_same_outcome};
+use kit::secured::*;
+use kit::{args, free_udp_and_tcp_port, ms, poll, run, scenario, Crew, Proc, RouterKind};
 use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease};
 use protocol::{encode, keys, DefenderId, Site};
-use secured::*;
 use zenoh::Wait;
 
 fn secured_report(kind: RouterKind) -> serde_json::Value {
@@ -44,7 +42,7 @@ fn secured_zenohd_runs_the_paper_scenario_to_the_unsecured_report() {
     let secured = secured_report(RouterKind::Zenohd);
     assert!(secured["crossings"].as_u64().unwrap_or(0) > 0, "the paper run crosses the perimeter: {secured}");
     assert_eq!(secured["bridge"]["tick_timeouts"], 0, "no lockstep tick may time out: {secured}");
-    let offline = offline_report();
+    let offline = offline_reference();
     assert_same_outcome("unsecured vs offline", &unsecured_report(), &offline);
     assert_same_outcome("secured vs offline", &secured, &offline);
 }
@@ -53,16 +51,15 @@ fn secured_zenohd_runs_the_paper_scenario_to_the_unsecured_report() {
 fn secured_perimeter_router_runs_the_paper_scenario_to_the_same_report() {
     let secured = secured_report(RouterKind::Perimeter);
     assert_eq!(secured["bridge"]["tick_timeouts"], 0, "no lockstep tick may time out: {secured}");
-    assert_same_outcome("secured vs offline", &secured, &offline_report());
+    assert_same_outcome("secured vs offline", &secured, &offline_reference());
 }
 
 /// `perimeter status` with the given flags: (exit code, stderr).
 fn status_with(flags: Vec<String>) -> (Option<i32>, String) {
     let mut a = args(&["status", "--timeout", "1"]);
     a.extend(flags);
-    let mut p = Proc::spawn("status", perimeter_bin(), &a);
-    let (code, _) = p.wait_exit(Duration::from_secs(60));
-    (code, p.stderr_tail())
+    let out = run(&a, Duration::from_secs(60));
+    (out.code, out.stderr_tail())
 }
 
 fn assert_refused(what: &str, (code, stderr): (Option<i32>, String)) {
@@ -181,6 +178,9 @@ fn forgeries(held: &Lease, d1: &DefenderId) -> Forgeries {
             epoch: Some(held.epoch),
             degraded: false,
             sample_age: FORGED_AGE,
+            sample_time: 0.0,
+            sample_stamp_ns: 1,
+            tolerance: None,
         },
         leave: Announce { defender: d1.clone(), max_speed: 8.5, guard: 0.5, leaving: true },
     }
@@ -224,7 +224,7 @@ struct Deployment {
     observer: zenoh::Session,
     heard: Heard,
     _everything: zenoh::pubsub::Subscriber<()>,
-    _fleet: SecuredFleet,
+    _fleet: Crew,
     _router: Proc,
 }
 
@@ -257,8 +257,10 @@ fn flush(d: &Deployment, forger: &zenoh::Session) {
     let d9 = DefenderId::new("d9").expect("valid id");
     let sentinel = encode(&Announce { defender: d9.clone(), max_speed: 5.5, guard: 0.5, leaving: false });
     forger.put(keys::agent_announce(&d.site, &d9), sentinel.clone()).wait().expect("put");
-    wait_for("the observer hears d9's own announcement", Duration::from_secs(20), || {
-        heard_contains(&d.heard, &keys::agent_announce(&d.site, &d9), &sentinel).then_some(())
+    poll("the observer to hear d9's own announcement", Duration::from_secs(20), ms(100), || {
+        heard_contains(&d.heard, &keys::agent_announce(&d.site, &d9), &sentinel)
+            .then_some(())
+            .ok_or("not yet")
     });
 }
 
@@ -266,7 +268,9 @@ fn flush(d: &Deployment, forger: &zenoh::Session) {
 fn an_authenticated_agent_cannot_forge_a_lease_an_intruder_sample_or_another_defenders_command() {
     let d = deployment("secure-forge");
     let d1 = DefenderId::new("d1").expect("valid id");
-    let held = wait_for("d1 holds a lease", Duration::from_secs(60), || lease_of(&d.observer, &d.site, &d1));
+    let held = poll("d1 to hold a lease", Duration::from_secs(60), ms(100), || {
+        lease_of(&d.observer, &d.site, &d1).ok_or("no lease")
+    });
 
     // Agent d9, logged in with its own valid credentials, forges against d1.
     let forger = d.pki.session("agent", "d9", &d.endpoint);
@@ -294,7 +298,7 @@ fn an_authenticated_agent_cannot_forge_a_lease_an_intruder_sample_or_another_def
     stop.store(true, Ordering::Relaxed);
     let forger = spammer.join().expect("the forging thread ends");
     flush(&d, &forger);
-    assert_same_outcome("the run with forgeries vs offline", &report, &offline_report());
+    assert_same_outcome("the run with forgeries vs offline", &report, &offline_reference());
     assert_eq!(lease_of(&d.observer, &d.site, &d1), Some(held.clone()), "d1's lease changed during the run");
     let delivered =
         d.heard.lock().expect("no panic holds the lock").iter().filter(|(_, p)| is_forged_command(p)).count();
@@ -304,8 +308,13 @@ fn an_authenticated_agent_cannot_forge_a_lease_an_intruder_sample_or_another_def
     // observations above would have seen a forgery that got through.
     let coordinator = d.pki.session("coordinator", "coordinator", &d.endpoint);
     coordinator.put(keys::lease(&d.site, &d1), encode(&f.lease)).wait().expect("put");
-    wait_for("d1 takes the coordinator's revocation", Duration::from_secs(20), || {
-        (lease_of(&d.observer, &d.site, &d1).map(|l| l.epoch) == Some(f.lease.epoch)).then_some(())
+    poll("d1 to take the coordinator's revocation", Duration::from_secs(20), ms(100), || {
+        let epoch = lease_of(&d.observer, &d.site, &d1).map(|l| l.epoch);
+        if epoch == Some(f.lease.epoch) {
+            Ok(())
+        } else {
+            Err(epoch)
+        }
     });
 }
 
@@ -323,7 +332,9 @@ fn serve_state(session: &zenoh::Session, key: String, state: AgentState) -> Join
 fn an_agent_cannot_speak_for_another_defender_on_its_own_keys() {
     let d = deployment("secure-spoof");
     let (d1, d9) = (DefenderId::new("d1").expect("valid id"), DefenderId::new("d9").expect("valid id"));
-    let held = wait_for("d1 holds a lease", Duration::from_secs(60), || lease_of(&d.observer, &d.site, &d1));
+    let held = poll("d1 to hold a lease", Duration::from_secs(60), ms(100), || {
+        lease_of(&d.observer, &d.site, &d1).ok_or("no lease")
+    });
     let f = forgeries(&held, &d1);
     // d9 may publish on its own keys, but what it puts there speaks for d1: d1 leaves, and
     // d1's state (served on d9's queryable) says that d1 holds the revoked lease.
@@ -336,12 +347,15 @@ fn an_agent_cannot_speak_for_another_defender_on_its_own_keys() {
     // it, the coordinator has handled the spoofed departure before it.
     let own = Announce { defender: d9.clone(), max_speed: 5.5, guard: 0.6, leaving: false };
     forger.put(keys::agent_announce(&d.site, &d9), encode(&own)).wait().expect("put");
-    wait_for("the coordinator handles d9's new guard", Duration::from_secs(20), || {
+    poll("the coordinator to handle d9's new guard", Duration::from_secs(20), ms(100), || {
         let leases = query::<Lease>(&d.observer, &keys::leases(&d.site));
-        leases
-            .iter()
-            .any(|l| l.defender == d9 && l.grant.as_ref().is_some_and(|g| g.guard == 0.6))
-            .then_some(())
+        let granted =
+            leases.iter().any(|l| l.defender == d9 && l.grant.as_ref().is_some_and(|g| g.guard == 0.6));
+        if granted {
+            Ok(())
+        } else {
+            Err(leases)
+        }
     });
     let status = query::<protocol::messages::StatusReport>(&d.observer, &keys::status(&d.site));
     let roster: Vec<String> =
@@ -357,5 +371,5 @@ fn an_agent_cannot_speak_for_another_defender_on_its_own_keys() {
     let report = run_secured_sim(&d.pki, &d.endpoint);
     stop.store(true, Ordering::Relaxed);
     drop(spammer.join().expect("the forging thread ends"));
-    assert_same_outcome("the run with forgeries vs offline", &report, &offline_report());
+    assert_same_outcome("the run with forgeries vs offline", &report, &offline_reference());
 }

@@ -19,7 +19,9 @@ use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease, L
 use protocol::DefenderId;
 
 use crate::ages::SampleAges;
-use crate::lease::{decide, HeldLease, LeaseDecision, LeaseLaw};
+use barrier::Law;
+
+use crate::lease::{decide, HeldLease, LeaseDecision};
 
 /// Who the agent is and how long it trusts intruder data.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,6 +77,9 @@ pub enum AgentEvent {
     Intruder { sample: IntruderSample, age: f64, now: f64 },
     /// This defender's own pose.
     Pose(Pose),
+    /// A sim bridge's world: the sample, with this defender's pose of the same tick when the
+    /// world has one (it is handled as that pose, then that sample).
+    World { pose: Option<Pose>, sample: IntruderSample, age: f64, now: f64 },
     /// A periodic clock tick at local time `now`: staleness is checked here.
     Tick { now: f64 },
     /// The process is stopping.
@@ -166,6 +171,11 @@ impl Agent {
             AgentEvent::Lease(lease) => self.on_lease(lease),
             AgentEvent::Pose(pose) => self.on_pose(pose),
             AgentEvent::Intruder { sample, age, now } => self.on_intruder(sample, age, now),
+            AgentEvent::World { pose, sample, age, now } => {
+                let mut actions = pose.map(|p| self.on_pose(p)).unwrap_or_default();
+                actions.extend(self.on_intruder(sample, age, now));
+                actions
+            }
             AgentEvent::Tick { now } => self.on_tick(now),
         }
     }
@@ -256,7 +266,7 @@ impl Agent {
     /// Whether a sample of `age` is older than the held lease's latency budget (never for a
     /// lease without one).
     fn over_budget(&self, age: f64) -> bool {
-        let budget = self.held.as_ref().and_then(|h| h.law.as_ref()).and_then(LeaseLaw::latency_budget);
+        let budget = self.held.as_ref().and_then(|h| h.law.as_ref()).and_then(Law::latency_budget);
         budget.is_some_and(|tau| age > tau)
     }
 
@@ -309,6 +319,7 @@ impl Agent {
             self.last_barriers = barriers;
         }
         let b = barriers.or(self.last_barriers).unwrap_or(Barriers { h_l: 0.0, h_r: 0.0 });
+        let answered = self.intruder.as_ref();
         Some(Command {
             defender: self.config.id.clone(),
             tick,
@@ -319,6 +330,9 @@ impl Agent {
             epoch,
             degraded: self.degraded,
             sample_age,
+            sample_time: answered.map_or(0.0, |s| s.time),
+            sample_stamp_ns: answered.map_or(0, |s| s.stamp_ns),
+            tolerance: held.lease.grant.as_ref().map(|g| g.tolerance),
         })
     }
 }

@@ -8,7 +8,7 @@
 //! else is refused with a reason, and the agent keeps acting under the lease it already holds.
 
 use barrier::robust::{Budget, RobustGuardLaw};
-use barrier::{Barriers, DefenderParams, GuardLaw, IntruderLimits, Segment, Vec2};
+use barrier::{DefenderParams, GuardLaw, IntruderLimits, Law, Segment, Vec2};
 use protocol::messages::{Epoch, Grant, Lease};
 use protocol::DefenderId;
 
@@ -16,50 +16,7 @@ use protocol::DefenderId;
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeldLease {
     pub lease: Lease,
-    pub law: Option<LeaseLaw>,
-}
-
-/// The law a grant describes: the paper's (67), or with a timing budget the robust law of
-/// `docs/robust-control.md` (R3), which tightens the barriers by the latency budget.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum LeaseLaw {
-    Nominal(GuardLaw),
-    Robust(RobustGuardLaw),
-}
-
-impl LeaseLaw {
-    /// The subsegment, defender, limits and gain (for the robust law, its nominal part).
-    pub fn nominal(&self) -> &GuardLaw {
-        match self {
-            LeaseLaw::Nominal(law) => law,
-            LeaseLaw::Robust(law) => law.nominal(),
-        }
-    }
-
-    /// The timing budget the law was granted for, if any.
-    pub fn budget(&self) -> Option<&Budget> {
-        match self {
-            LeaseLaw::Nominal(_) => None,
-            LeaseLaw::Robust(law) => Some(law.budget()),
-        }
-    }
-
-    /// The largest sample age `τ` the law is guaranteed for (`None`: the nominal law, which
-    /// assumes fresh data).
-    pub fn latency_budget(&self) -> Option<f64> {
-        self.budget().map(Budget::latency)
-    }
-
-    /// The command to hold for the pose `x_d` and the intruder sample `x_a`, with the
-    /// barriers (59)/(60) on them (untightened, as the agent reports them).
-    pub fn command(&self, x_d: &Vec2, x_a: &Vec2) -> (f64, Barriers) {
-        let barriers = self.nominal().barriers(x_d, x_a);
-        let u = match self {
-            LeaseLaw::Nominal(law) => law.control(&barriers),
-            LeaseLaw::Robust(law) => law.command(x_d, x_a),
-        };
-        (u, barriers)
-    }
+    pub law: Option<Law>,
 }
 
 impl HeldLease {
@@ -119,7 +76,7 @@ pub fn decide(me: &DefenderId, v_d: f64, s: f64, held: Option<&HeldLease>, lease
 
 /// The law a grant describes, for a defender of speed `v_d` and guard `s`: the robust law
 /// when the grant has a timing budget, the nominal one otherwise.
-pub fn law_of(grant: &Grant, v_d: f64, s: f64) -> Result<LeaseLaw, String> {
+pub fn law_of(grant: &Grant, v_d: f64, s: f64) -> Result<Law, String> {
     if grant.max_speed != v_d || grant.guard != s {
         return Err(format!(
             "granted for v_D = {}, s = {} but this defender has v_D = {v_d}, s = {s}",
@@ -132,12 +89,12 @@ pub fn law_of(grant: &Grant, v_d: f64, s: f64) -> Result<LeaseLaw, String> {
     let gamma = Some(grant.gamma);
     match (grant.period, grant.latency_budget) {
         (None, None) => {
-            GuardLaw::new(segment, params, limits, gamma).map(LeaseLaw::Nominal).map_err(|e| e.to_string())
+            GuardLaw::new(segment, params, limits, gamma).map(Law::Nominal).map_err(|e| e.to_string())
         }
         (Some(period), Some(latency)) => {
             let budget = Budget::new(latency, period).map_err(|e| format!("grant budget: {e}"))?;
             RobustGuardLaw::new(segment, params, limits, budget, gamma)
-                .map(LeaseLaw::Robust)
+                .map(Law::Robust)
                 .map_err(|e| e.to_string())
         }
         _ => Err("the grant gives only one of period and latency_budget".to_string()),
@@ -147,6 +104,7 @@ pub fn law_of(grant: &Grant, v_d: f64, s: f64) -> Result<LeaseLaw, String> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use protocol::messages::Tolerance;
 
     pub fn id(name: &str) -> DefenderId {
         DefenderId::new(name).expect("valid test id")
@@ -165,6 +123,7 @@ pub(crate) mod tests {
             position: Some([3.0, 0.0]),
             period: None,
             latency_budget: None,
+            tolerance: Tolerance { age: 0.0, hold: 0.0057824 },
         }
     }
 
@@ -192,13 +151,13 @@ pub(crate) mod tests {
 
     #[test]
     fn accepts_a_first_valid_lease() {
-        assert!(matches!(held(1, 1).law, Some(LeaseLaw::Nominal(_))));
+        assert!(matches!(held(1, 1).law, Some(Law::Nominal(_))));
     }
 
     #[test]
     fn a_grant_with_a_budget_gives_the_robust_law() {
         let law = law_of(&robust_grant(0.004), 8.5, 0.5).expect("a valid robust grant");
-        let LeaseLaw::Robust(robust) = law else { panic!("expected the robust law, got {law:?}") };
+        let Law::Robust(robust) = law else { panic!("expected the robust law, got {law:?}") };
         assert_eq!(robust.budget(), &Budget::new(0.004, 0.001).expect("valid"));
         assert_eq!(law.latency_budget(), Some(0.004));
         assert_eq!(law.nominal().gamma(), robust.gamma());

@@ -5,7 +5,7 @@
 //! # Layout
 //! - [`lease`]: which leases an agent accepts (addressed to it, newer than the one it holds,
 //!   compatible with its own speed and guard) and the [`lease::HeldLease`] it then acts under,
-//!   with its [`lease::LeaseLaw`]: the paper's law, or the robust law when the grant carries a
+//!   with its [`barrier::Law`]: the paper's law, or the robust law when the grant carries a
 //!   timing budget.
 //! - [`agent`]: the state machine [`Agent`] with its [`AgentEvent`]s and [`AgentAction`]s.
 //! - [`ages`]: sample-age statistics (median and maximum) for the status report.
@@ -15,4 +15,4 @@ pub mod ages;
 pub mod lease;
 
 pub use agent::{AgeClock, Agent, AgentAction, AgentConfig, AgentEvent};
-pub use lease::{HeldLease, LeaseDecision, LeaseLaw};
+pub use lease::{HeldLease, LeaseDecision};

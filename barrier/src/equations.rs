@@ -39,7 +39,7 @@ pub fn h_left(
         - defender_time_left(x_d, x_l, l_hat, defender.s(), defender.v_d())
 }
 
-/// The right barrier, eqs. (22) and (60) (with the fraction bar of (60) as in ERRATA 8):
+/// The right barrier, eqs. (22) and (60) (with the fraction bar of (60) as in paper-notes 8):
 /// `h_R = T_A,R - T_D,R`, with (4) and (12).
 pub fn h_right(
     x_a: &Vec2,
@@ -104,7 +104,7 @@ pub fn control_law(h_l: f64, h_r: f64, v_d: f64, gamma: f64) -> f64 {
     lower.max(0.0) + upper.min(0.0)
 }
 
-/// Actuator saturation of the law (ERRATA 6): outside `C` (discrete time, delay, a late
+/// Actuator saturation of the law (paper-notes 6): outside `C` (discrete time, delay, a late
 /// placement) (48) can exceed `v_D`; a real robot saturates at `[-v_D, v_D]`.
 pub fn clamp_control(u: f64, v_d: f64) -> f64 {
     u.clamp(-v_d, v_d)
@@ -135,7 +135,7 @@ mod tests {
     const V_A: f64 = 10.0;
     const EPS: f64 = 0.001;
 
-    /// Table I of the paper, with ε = 0.001 (ERRATA 4).
+    /// Table I of the paper, with ε = 0.001 (paper-notes 4).
     #[test]
     fn reproduces_table_one() {
         let table = [
@@ -151,7 +151,7 @@ mod tests {
         }
     }
 
-    /// ERRATA 4: with ε = 0 the capacities are the un-smoothed ones.
+    /// paper-notes 4: with ε = 0 the capacities are the un-smoothed ones.
     #[test]
     fn capacity_without_smoothing() {
         let table = [(8.5, 0.5, 6.6667), (7.0, 0.5, 3.3333), (5.5, 0.5, 2.2222), (5.5, 1.0, 4.4444)];
@@ -161,7 +161,7 @@ mod tests {
         }
     }
 
-    /// ERRATA 5: the gain bound (63) for Table I ranges from about 58 (robot 7) to 173 (robot 1).
+    /// paper-notes 5: the gain bound (63) for Table I ranges from about 58 (robot 7) to 173 (robot 1).
     #[test]
     fn gain_bounds_of_table_one() {
         let robot1 = gain_lower_bound(6.0, 0.5, 8.5, V_A, EPS);

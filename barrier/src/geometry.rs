@@ -249,7 +249,7 @@ mod tests {
         Vec2::new(x, y)
     }
 
-    /// ERRATA 1: the corrected Fig. 2 polygon.
+    /// paper-notes 1: the corrected Fig. 2 polygon.
     pub(crate) fn paper_polygon() -> Polygon {
         Polygon::new(vec![v(-6.0, 5.196152), v(-3.0, 0.0), v(3.0, 0.0), v(6.0, 5.196152), v(0.0, 3.464102)])
             .unwrap()

@@ -99,7 +99,7 @@ impl GuardLaw {
         equations::control_law(barriers.h_l, barriers.h_r, self.defender.v_d(), self.gamma)
     }
 
-    /// The law (67), saturated at `[-v_D, v_D]` (ERRATA 6): what a robot executes.
+    /// The law (67), saturated at `[-v_D, v_D]` (paper-notes 6): what a robot executes.
     pub fn control(&self, barriers: &Barriers) -> f64 {
         equations::clamp_control(self.control_unclamped(barriers), self.defender.v_d())
     }

@@ -11,18 +11,22 @@
 //!   [`ParamError`] that explains why a set of parameters cannot be used.
 //! - [`law`]: [`GuardLaw`], one defender bound to one subsegment with its gain: barrier
 //!   values, the clamped control law, detection distances, the best initial position.
+//! - [`robust`]: the latency-robust law ([`RobustGuardLaw`]) and its bounds.
+//! - [`either`]: [`Law`], whichever of the two a defender runs.
 //! - [`geometry`]: points, segments, polygon validation and segment intersection.
 //!
 //! Reading notes: the extraction of the paper has typos; this crate follows
-//! `shared/paper/ERRATA.md` (notably the corrected form of (60), and the clamp of the law
+//! `docs/paper-notes.md` (notably the corrected form of (60), and the clamp of the law
 //! to `[-v_D, v_D]` outside `C`).
 
+pub mod either;
 pub mod equations;
 pub mod geometry;
 pub mod law;
 pub mod params;
 pub mod robust;
 
+pub use either::{Law, Tolerance};
 pub use geometry::{Polygon, PolygonError, Segment, Vec2};
 pub use law::{Barriers, GuardLaw};
 pub use params::{DefenderParams, IntruderLimits, ParamError};

@@ -4,7 +4,7 @@
 //! reacting instantly to the exact intruder position. A real agent acts at instants at most
 //! `Δt` apart, holds its command in between (zero-order hold), and computes it from an
 //! intruder sample that is up to `τ` old and from an estimate of its own position that may be
-//! off by `e` (ERRATA 7). This module carries the guarantee over to that setting; the
+//! off by `e` (paper-notes 7). This module carries the guarantee over to that setting; the
 //! derivation is `docs/robust-control.md`, whose section numbers the doc comments cite.
 //!
 //! The result, in one line: evaluate the barriers on the sample and the pose estimate,

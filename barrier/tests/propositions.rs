@@ -74,7 +74,7 @@ proptest! {
         prop_assert!(lower <= u + tol(law) && u <= upper + tol(law), "{lower} <= {u} <= {upper}");
     }
 
-    /// The clamp: whatever the state, the executed control is in [-v_D, v_D] (ERRATA 6).
+    /// The clamp: whatever the state, the executed control is in [-v_D, v_D] (paper-notes 6).
     #[test]
     fn clamped_law_is_always_bounded(
         case in arb_case(), f in -1.0..2.0f64, a in -1.0..1.0f64, b in -1.0..1.0f64, r in 0.0..30.0f64,

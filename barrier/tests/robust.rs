@@ -112,7 +112,7 @@ impl Sensing {
 
 /// What a run measured with the TRUE state.
 #[derive(Debug, Default)]
-struct Outcome {
+struct Measured {
     min_h: f64,
     max_abs_u: f64,
     crossings: usize,
@@ -144,12 +144,12 @@ impl Loop<'_> {
         path: &mut Path,
         start_along: f64,
         rng: &mut Rng,
-    ) -> Outcome {
+    ) -> Measured {
         let seg = *self.law.segment();
         let normal = Vec2::new(-seg.unit().y, seg.unit().x);
         let side = |x: &Vec2| (x - seg.left).dot(&normal);
         let (mut t, mut along) = (0.0, start_along);
-        let mut out = Outcome { min_h: f64::INFINITY, ..Outcome::default() };
+        let mut out = Measured { min_h: f64::INFINITY, ..Measured::default() };
         for _ in 0..self.periods {
             let sample = path.at(t - self.sensing.age(rng));
             let estimate = seg.point_at(along + self.sensing.pose_offset(rng));
@@ -307,7 +307,7 @@ fn straight_run(
     law: &GuardLaw,
     sensing: Sensing,
     start: f64,
-) -> Outcome {
+) -> Measured {
     let v_a = law.limits().v_a();
     let aim = Vec2::new(5.998, 0.0);
     let down = Vec2::new(0.0, -v_a);

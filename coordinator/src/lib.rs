@@ -1,17 +1,636 @@
-//! Everything the coordinator decides, as plain Rust: no I/O beyond reading a scenario file's
-//! text, no networking, no clocks.
+//! The coordinator's state machine: roster, poses and acknowledgements in; leases, plans and
+//! alarms out.
 //!
-//! # Layout
-//! - [`scenario`]: the scenario file (TOML) of the interface contract, parsed and validated
-//!   into a [`Scenario`] with one-line errors that name the offending field.
-//! - [`plan`]: the planner: fleet + polygon (+ explicit placements) -> [`Plan`], and the
-//!   contract's JSON report of it.
-//! - [`service`]: the coordinator's state machine: roster events in, leases and plan
-//!   announcements out.
+//! - **Roster.** A defender is in the roster while its liveliness token is alive and once it
+//!   has announced its speed and guard. Every change of the roster re-plans.
+//! - **Re-planning** ([`replan`]): before the fleet is deployed (no poses yet) the planner
+//!   places everyone, with the scenario's explicit placements for the ids it names. A deployed
+//!   defender keeps its side and stretch; when one is lost, its neighbours stretch over the gap
+//!   as far as their capacity allows; spares are placed on what is left.
+//! - **Safe switching.** A new lease is issued only when switching is safe now: the
+//!   defender's current position, with the current intruder position, is inside the new set
+//!   `C_i` (both barriers non-negative). Until then it keeps the old lease and the switch is
+//!   *pending*; pending switches are retried on every tick, pose and intruder update. An
+//!   unchanged stretch keeps its lease and epoch.
+//! - **Alarms** ([`coverage`]): what no live defender holds an accepted lease for, with the
+//!   run time it became so. A defender whose token has vanished counts as not holding its
+//!   stretch at once ([`CoordinatorEvent::AgentVanished`]), before the network layer decides
+//!   that it is gone and the machine re-plans: the alarm says at once what may be unguarded.
+//! - **Charge.** The machine acts only once in charge ([`CoordinatorEvent::TakeCharge`]),
+//!   after learning from the agents the leases in force; it then takes a term above every term
+//!   it saw, so its leases supersede the old coordinator's and an unchanged plan issues none.
 
-pub mod plan;
-pub mod scenario;
-pub mod service;
+pub mod coverage;
+mod member;
+pub mod replan;
 
-pub use plan::{Assignment, Plan, PlanError, Stretch};
-pub use scenario::{DefenderSpec, MotionSpec, Placement, Scenario, ScenarioError, SimSettings, TrackPoint};
+use std::collections::BTreeMap;
+
+use barrier::{DefenderParams, GuardLaw, Segment, Vec2};
+use protocol::messages::{
+    AgentState, Alarm, AlarmReason, Alarms, Announce, DefenderStatus, Epoch, Grant, Lateness, Lease,
+    LeaseAck, LeaseSummary, PlanAnnouncement, PlannedStretch, StatusReport, StretchMsg, Tolerance,
+};
+use protocol::DefenderId;
+
+pub use member::GONE_GRACE;
+use member::{Deployment, Member, Offer, Params, Target, Token};
+use planner::plan::{plan_fleet_with_control, Assignment, Plan};
+use planner::{DefenderSpec, Scenario};
+use replan::Holder;
+
+/// Run seconds after which an unanswered lease is sent again.
+pub const RESEND_AFTER: f64 = 0.5;
+
+/// Seconds of the coordinator's clock after which the alarms in force are published again,
+/// changed or not.
+pub const ALARMS_AGAIN_AFTER: f64 = 1.0;
+
+/// Seconds of the coordinator's clock after which a driver's lateness report is forgotten if
+/// it was not repeated: the driver stopped (a run ended), and says nothing any more. Drivers
+/// repeat their reports every half second.
+pub const LATENESS_EXPIRES: f64 = 2.0;
+
+/// What happens to the coordinator.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CoordinatorEvent {
+    /// A defender's liveliness token appeared.
+    AgentAlive(DefenderId),
+    /// A defender's liveliness token disappeared (a crash, a hang past its lease, an exit, or
+    /// a link that flaps): its stretch is alarmed at once, but it keeps its place in the plan;
+    /// it is lost, and re-planned, if the token stays away for [`GONE_GRACE`]. A later
+    /// [`CoordinatorEvent::AgentAlive`] clears that.
+    AgentVanished(DefenderId),
+    /// A defender announced itself (or, with `leaving`, its departure).
+    Announce(Announce),
+    /// A defender acknowledged (or refused) a lease.
+    Ack(LeaseAck),
+    /// What an agent says of itself (its answer to a state query): its parameters and the
+    /// lease it acts under.
+    AgentState(Box<AgentState>),
+    /// The latest intruder position.
+    Intruder([f64; 2]),
+    /// A defender's latest position: it is deployed on its side.
+    Pose { defender: DefenderId, position: [f64; 2] },
+    /// A defender's driver (or the sim bridge) reports how old the information behind what
+    /// it executes is: while `late`, its stretch is alarmed as `late`.
+    Lateness(Lateness),
+    /// This coordinator is now in charge, having learnt the agents' states.
+    TakeCharge,
+    /// The run clock (the sim bridge's, or the coordinator's own), in seconds.
+    Tick { run_time: f64 },
+}
+
+/// What the coordinator asks the network layer to publish.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CoordinatorAction {
+    Lease(Lease),
+    Plan(PlanAnnouncement),
+    Alarms(Alarms),
+}
+
+/// The coordinator's state.
+#[derive(Debug, Clone)]
+pub struct Coordinator {
+    scenario: Scenario,
+    term: u64,
+    seq: u64,
+    in_charge: bool,
+    members: BTreeMap<DefenderId, Member>,
+    plan: Option<Plan>,
+    intruder_at: Option<Vec2>,
+    alarms: coverage::Alarms,
+    /// The alarms last published, and when (the coordinator's clock).
+    published_alarms: Vec<Alarm>,
+    alarms_sent_at: f64,
+    now: f64,
+    /// Stretches of deployed defenders lost since the last plan: their neighbours may take
+    /// them over.
+    released: Vec<(usize, Segment)>,
+}
+
+impl Coordinator {
+    /// A coordinator for `scenario`, not yet in charge.
+    pub fn new(scenario: Scenario) -> Self {
+        let intruder_at = scenario.motion.as_ref().map(|m| m.initial_position());
+        Self {
+            scenario,
+            term: 0,
+            seq: 0,
+            in_charge: false,
+            members: BTreeMap::new(),
+            plan: None,
+            intruder_at,
+            alarms: coverage::Alarms::default(),
+            published_alarms: Vec::new(),
+            alarms_sent_at: f64::NEG_INFINITY,
+            now: 0.0,
+            released: Vec::new(),
+        }
+    }
+
+    /// The epoch of the latest plan.
+    pub fn epoch(&self) -> Epoch {
+        Epoch { term: self.term, seq: self.seq }
+    }
+
+    pub fn in_charge(&self) -> bool {
+        self.in_charge
+    }
+
+    /// The current plan, if any.
+    pub fn plan(&self) -> Option<&Plan> {
+        self.plan.as_ref()
+    }
+
+    /// Handles one event at `now` (the coordinator's monotonic clock, s: the grace of a
+    /// vanished token runs on it) and returns what to publish (nothing until in charge).
+    pub fn handle(&mut self, event: CoordinatorEvent, now: f64) -> Vec<CoordinatorAction> {
+        // Positions move pending switches but never what is held: coverage stays as it was.
+        let mut coverage_may_change =
+            !matches!(event, CoordinatorEvent::Pose { .. } | CoordinatorEvent::Intruder(_));
+        let lost = self.lose_the_overdue(now);
+        coverage_may_change |= lost | self.forget_old_lateness(now);
+        let replan = lost
+            | match event {
+                CoordinatorEvent::AgentAlive(id) => self.update_member(id, |m| m.token = Token::Present),
+                CoordinatorEvent::AgentVanished(id) => self.vanish(&id, now),
+                CoordinatorEvent::Announce(a) if a.leaving => self.remove(&a.defender),
+                CoordinatorEvent::Announce(a) => {
+                    let params = Some(Params { max_speed: a.max_speed, guard: a.guard });
+                    self.update_member(a.defender, |m| m.params = params)
+                }
+                CoordinatorEvent::AgentState(state) => self.learn(*state),
+                CoordinatorEvent::Ack(ack) => {
+                    self.on_ack(ack);
+                    false
+                }
+                CoordinatorEvent::Intruder(position) => {
+                    self.intruder_at = Some(Vec2::from(position));
+                    false
+                }
+                CoordinatorEvent::Pose { defender, position } => {
+                    if let Some(m) = self.members.get_mut(&defender) {
+                        m.deployment = Deployment::Deployed { at: Some(Vec2::from(position)) };
+                    }
+                    false
+                }
+                CoordinatorEvent::Lateness(report) => {
+                    if let Some(m) = self.members.get_mut(&report.defender) {
+                        m.lateness = Some((report, now));
+                    }
+                    false
+                }
+                CoordinatorEvent::TakeCharge => self.take_charge(),
+                CoordinatorEvent::Tick { run_time } => {
+                    self.now = run_time;
+                    false
+                }
+            };
+        if !self.in_charge {
+            return Vec::new();
+        }
+        let mut actions = if replan { self.replan() } else { Vec::new() };
+        actions.extend(self.resend_unanswered());
+        actions.extend(self.issue_safe_switches());
+        if coverage_may_change || now - self.alarms_sent_at >= ALARMS_AGAIN_AFTER {
+            actions.extend(self.update_alarms(now));
+        }
+        actions
+    }
+
+    /// Applies `change` to the member `id` (creating it); whether its plannability changed.
+    fn update_member(&mut self, id: DefenderId, change: impl FnOnce(&mut Member)) -> bool {
+        let member = self.members.entry(id).or_default();
+        let before = (member.plannable(), member.params);
+        change(member);
+        before != (member.plannable(), member.params) && (before.0 || member.plannable())
+    }
+
+    /// A member's token vanished at `now`: its stretch is unguarded from now on (it is lost
+    /// after the grace). A member whose token was never seen here is removed at once.
+    fn vanish(&mut self, id: &DefenderId, now: f64) -> bool {
+        match self.members.get(id).map(|m| m.token) {
+            Some(Token::Present) => {
+                if let Some(m) = self.members.get_mut(id) {
+                    m.token = Token::Vanished { since: now };
+                }
+                false
+            }
+            Some(Token::Unseen) => self.remove(id),
+            Some(Token::Vanished { .. }) | None => false,
+        }
+    }
+
+    /// Removes the members whose token has stayed away for the grace; whether any counted
+    /// in the plan.
+    fn lose_the_overdue(&mut self, now: f64) -> bool {
+        let lost: Vec<DefenderId> =
+            self.members.iter().filter(|(_, m)| m.lost_at(now)).map(|(id, _)| id.clone()).collect();
+        let mut replan = false;
+        for id in lost {
+            tracing::info!(defender = %id, "liveliness token stayed away: lost");
+            replan |= self.remove(&id);
+        }
+        replan
+    }
+
+    /// Forgets the lateness reports no driver repeated for [`LATENESS_EXPIRES`]; whether any.
+    fn forget_old_lateness(&mut self, now: f64) -> bool {
+        let mut forgot = false;
+        for m in self.members.values_mut() {
+            if m.lateness.as_ref().is_some_and(|(_, at)| now - at >= LATENESS_EXPIRES) {
+                m.lateness = None;
+                forgot = true;
+            }
+        }
+        forgot
+    }
+
+    /// Removes a lost or departed member, releasing its stretch; whether it counted in the
+    /// plan.
+    fn remove(&mut self, id: &DefenderId) -> bool {
+        let Some(member) = self.members.remove(id) else { return false };
+        if let Some(t) = member.target.as_ref().filter(|_| member.deployed()) {
+            self.released.push((t.grant.side as usize, *t.law.segment()));
+        }
+        tracing::info!(defender = %id, "left the roster");
+        member.plannable()
+    }
+
+    /// An agent's own account: parameters, and the lease it holds when newer than ours.
+    fn learn(&mut self, state: AgentState) -> bool {
+        let member = self.members.entry(state.defender).or_default();
+        let before = (member.plannable(), member.params);
+        member.params = Some(Params { max_speed: state.max_speed, guard: state.guard });
+        if let Some(lease) = state.lease {
+            if member.held.as_ref().is_none_or(|h| lease.epoch > h.epoch) {
+                if lease.grant.is_some() && !self.in_charge && !member.deployed() {
+                    member.deployment = Deployment::Deployed { at: None };
+                }
+                member.held = Some(lease);
+            }
+        }
+        before != (member.plannable(), member.params) && (before.0 || member.plannable())
+    }
+
+    fn on_ack(&mut self, ack: LeaseAck) {
+        let Some(member) = self.members.get_mut(&ack.defender) else { return };
+        if member.offer.as_ref().is_none_or(|o| o.lease.epoch != ack.epoch) {
+            return;
+        }
+        let offered = member.offer.take().map(|o| o.lease);
+        if ack.accepted {
+            tracing::info!(defender = %ack.defender, epoch = %ack.epoch, "lease acknowledged");
+            member.held = offered;
+            member.refusal = None;
+        } else {
+            tracing::warn!(defender = %ack.defender, epoch = %ack.epoch, reason = ?ack.reason, "lease refused");
+            member.refusal = ack.reason;
+        }
+    }
+
+    /// Takes charge with a term above every term seen in the leases in force.
+    fn take_charge(&mut self) -> bool {
+        let seen =
+            self.members.values().filter_map(|m| m.held.as_ref()).map(|l| l.epoch.term).max().unwrap_or(0);
+        self.term = self.term.max(seen) + 1;
+        self.seq = 0;
+        self.in_charge = true;
+        for m in self.members.values_mut() {
+            m.target =
+                m.held.as_ref().and_then(|l| l.grant.clone()).and_then(|g| target_of(g, &self.scenario));
+        }
+        tracing::info!(term = self.term, members = self.members.len(), "in charge");
+        self.members.values().any(Member::plannable)
+    }
+
+    /// Plans for the plannable members and records each one's target.
+    fn replan(&mut self) -> Vec<CoordinatorAction> {
+        let plan = match self.make_plan() {
+            Ok(plan) => plan,
+            Err(err) => {
+                tracing::error!(error = %err, "no plan can be made; keeping the leases in force");
+                return Vec::new();
+            }
+        };
+        self.seq += 1;
+        self.released.clear();
+        for (id, member) in self.members.iter_mut().filter(|(_, m)| m.plannable()) {
+            let target = plan
+                .assignments
+                .iter()
+                .find(|a| a.defender == id.as_str())
+                .map(|a| Target { grant: grant_of(a), law: a.law });
+            let unchanged = match (&member.target, &target) {
+                (Some(a), Some(b)) => same_terms(&a.grant, &b.grant),
+                (None, None) => true,
+                _ => false,
+            };
+            if !unchanged || member.held.is_none() && member.offer.is_none() {
+                member.target = target;
+                member.pending = true;
+            }
+        }
+        tracing::info!(epoch = %self.epoch(), feasible = plan.feasible, uncovered = plan.uncovered.len(), "re-planned");
+        let announcement = announcement(self.epoch(), &plan);
+        self.plan = Some(plan);
+        vec![CoordinatorAction::Plan(announcement)]
+    }
+
+    /// The plan for the current roster: deployed defenders stay on their sides.
+    fn make_plan(&self) -> Result<Plan, planner::PlanError> {
+        let limits = &self.scenario.limits;
+        let polygon = &self.scenario.polygon;
+        let roster = self.roster();
+        if !roster.iter().any(|(_, m, _)| m.deployed()) {
+            let fleet = self.scenario_fleet(&roster);
+            return plan_fleet_with_control(polygon, limits, &fleet, self.intruder_at, self.scenario.control);
+        }
+        let holders: Vec<Holder> = roster
+            .iter()
+            .map(|(id, m, params)| Holder {
+                id: id.to_string(),
+                params: *params,
+                stretch: m
+                    .target
+                    .as_ref()
+                    .filter(|_| m.deployed())
+                    .map(|t| (t.grant.side as usize, *t.law.segment())),
+                placement: self
+                    .scenario
+                    .defenders
+                    .iter()
+                    .find(|d| d.id == id.as_str())
+                    .and_then(|d| d.placement),
+            })
+            .collect();
+        replan::replan(polygon, limits, &holders, &self.released, self.intruder_at, self.scenario.control)
+    }
+
+    /// The plannable members with their validated parameters, in id order.
+    fn roster(&self) -> Vec<(&DefenderId, &Member, DefenderParams)> {
+        self.members
+            .iter()
+            .filter(|(_, m)| m.plannable())
+            .filter_map(|(id, m)| {
+                let Params { max_speed: v_d, guard: s } = m.params?;
+                match DefenderParams::new(v_d, s, &self.scenario.limits) {
+                    Ok(p) => Some((id, m, p)),
+                    Err(err) => {
+                        tracing::warn!(defender = %id, error = %err, "announced parameters unusable; not planned");
+                        None
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// The roster as the planner's fleet before deployment: the scenario's defenders in file
+    /// order with their placements, then the others by id.
+    fn scenario_fleet(&self, roster: &[(&DefenderId, &Member, DefenderParams)]) -> Vec<DefenderSpec> {
+        let named = |id: &DefenderId| self.scenario.defenders.iter().find(|d| d.id == id.as_str());
+        let mut fleet: Vec<DefenderSpec> = self
+            .scenario
+            .defenders
+            .iter()
+            .filter_map(|d| roster.iter().find(|(id, _, _)| id.as_str() == d.id))
+            .map(|(id, _, params)| DefenderSpec {
+                id: id.to_string(),
+                params: *params,
+                placement: named(id).and_then(|d| d.placement),
+            })
+            .collect();
+        fleet.extend(
+            roster.iter().filter(|(id, _, _)| named(id).is_none()).map(|(id, _, params)| DefenderSpec {
+                id: id.to_string(),
+                params: *params,
+                placement: None,
+            }),
+        );
+        fleet
+    }
+
+    /// Sends again a lease that got no answer within [`RESEND_AFTER`] (it may have been lost
+    /// with the router); an agent that already holds it acknowledges it again.
+    fn resend_unanswered(&mut self) -> Vec<CoordinatorAction> {
+        let now = self.now;
+        self.members
+            .values_mut()
+            .filter(|m| m.seen())
+            .filter_map(|m| {
+                let offer = m.offer.as_mut().filter(|o| now - o.sent_at > RESEND_AFTER)?;
+                offer.sent_at = now;
+                Some(CoordinatorAction::Lease(offer.lease.clone()))
+            })
+            .collect()
+    }
+
+    /// Issues every pending switch that is safe now.
+    fn issue_safe_switches(&mut self) -> Vec<CoordinatorAction> {
+        let epoch = self.epoch();
+        let intruder = self.intruder_at;
+        let mut actions = Vec::new();
+        for (id, member) in self.members.iter_mut().filter(|(_, m)| m.pending && m.plannable()) {
+            if member.offer.is_some() {
+                continue;
+            }
+            let grant = member.target.as_ref().map(|t| t.grant.clone());
+            let held_same = match (member.held.as_ref().map(|l| &l.grant), &grant) {
+                (Some(Some(a)), Some(b)) => same_terms(a, b),
+                (Some(None), None) => true,
+                _ => false,
+            };
+            if held_same {
+                member.pending = false;
+                continue;
+            }
+            if !switch_is_safe(member, intruder) {
+                continue;
+            }
+            let lease = Lease { defender: id.clone(), epoch, grant };
+            member.offer = Some(Offer { lease: lease.clone(), sent_at: self.now });
+            member.pending = false;
+            actions.push(CoordinatorAction::Lease(lease));
+        }
+        actions
+    }
+
+    /// Recomputes the alarms; publishes them when they changed, and every
+    /// [`ALARMS_AGAIN_AFTER`] of the coordinator's clock in any case (a watcher that missed
+    /// one, or joined late, has them again).
+    fn update_alarms(&mut self, now: f64) -> Vec<CoordinatorAction> {
+        let held: Vec<(usize, Segment)> = self
+            .members
+            .values()
+            .filter(|m| m.token_present())
+            .filter_map(|m| m.held.as_ref()?.grant.as_ref())
+            .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
+            .collect();
+        let gaps = coverage::uncovered(&self.scenario.polygon, &held);
+        self.alarms.update(gaps, self.now);
+        let alarms = self.alarm_messages();
+        let changed = alarms != self.published_alarms;
+        if !changed && now - self.alarms_sent_at < ALARMS_AGAIN_AFTER {
+            return Vec::new();
+        }
+        if changed {
+            for a in &alarms {
+                tracing::warn!(side = a.side, from = ?a.from, to = ?a.to, since = ?a.since, reason = %a.reason, "alarm");
+            }
+            if alarms.is_empty() {
+                tracing::info!(now = self.now, "every stretch is covered");
+            }
+        }
+        self.alarms_sent_at = now;
+        self.published_alarms = alarms.clone();
+        vec![CoordinatorAction::Alarms(Alarms { epoch: self.epoch(), alarms })]
+    }
+
+    /// The alarms in force: every unguarded stretch, then every held stretch whose driver
+    /// reports its defender late.
+    fn alarm_messages(&self) -> Vec<Alarm> {
+        let mut alarms = self.alarms.messages(&self.scenario.polygon);
+        alarms.extend(self.members.iter().filter(|(_, m)| m.token_present()).filter_map(|(id, m)| {
+            let (report, _) = m.lateness.as_ref().filter(|(l, _)| l.late)?;
+            let grant = m.held.as_ref()?.grant.as_ref()?;
+            Some(Alarm {
+                side: grant.side,
+                from: grant.from,
+                to: grant.to,
+                since: Some(report.since),
+                reason: AlarmReason::Late,
+                defender: Some(id.clone()),
+            })
+        }));
+        alarms
+    }
+
+    /// The roster, leases, pending switches, alarms and coverage as `perimeter status` shows
+    /// them.
+    pub fn status(&self) -> StatusReport {
+        let defenders = self
+            .members
+            .iter()
+            .map(|(id, m)| DefenderStatus {
+                defender: id.clone(),
+                alive: m.token_present(),
+                degraded: false,
+                lease: m.held.as_ref().and_then(summary),
+                acknowledged: m.held.is_some() && m.offer.is_none() && !m.pending,
+                h: None,
+                sample_age: None,
+                sample_age_max: None,
+                budget_exceeded: None,
+                over_budget_samples: None,
+                late: m.lateness.as_ref().map(|(l, _)| l.late),
+            })
+            .collect();
+        let pending = self
+            .members
+            .iter()
+            .filter(|(_, m)| m.pending || m.offer.is_some())
+            .filter_map(|(id, m)| {
+                let g = &m.target.as_ref()?.grant;
+                Some(PlannedStretch { defender: id.clone(), side: g.side, from: g.from, to: g.to })
+            })
+            .collect();
+        StatusReport {
+            term: self.term,
+            seq: self.seq,
+            defenders,
+            alarms: self.alarm_messages(),
+            pending,
+            uncovered: self.plan.as_ref().map(uncovered_of).unwrap_or_default(),
+            dropped: 0,
+        }
+    }
+}
+
+/// Whether `member` can switch to its target now: a revocation always can; a stretch only
+/// when its barriers are non-negative at the defender's position (its planned position if it
+/// is not deployed yet) and the intruder's.
+fn switch_is_safe(member: &Member, intruder: Option<Vec2>) -> bool {
+    let Some(target) = &member.target else { return true };
+    let Some(x_a) = intruder else { return true };
+    let position = member.position().or(target.grant.position.map(Vec2::from));
+    position.is_some_and(|x_d| target.law.barriers(&x_d, &x_a).in_safe_set())
+}
+
+/// The target a held grant describes, if it is valid for the scenario's intruder.
+fn target_of(grant: Grant, scenario: &Scenario) -> Option<Target> {
+    let limits = scenario.limits;
+    let params = DefenderParams::new(grant.max_speed, grant.guard, &limits).ok()?;
+    let segment = Segment::new(Vec2::from(grant.from), Vec2::from(grant.to));
+    let law = GuardLaw::new(segment, params, limits, Some(grant.gamma)).ok()?;
+    Some(Target { grant, law })
+}
+
+/// Whether two grants give the same stretch under the same law (the planned initial position
+/// does not matter to a defender already deployed).
+fn same_terms(a: &Grant, b: &Grant) -> bool {
+    Grant { position: None, ..a.clone() } == Grant { position: None, ..b.clone() }
+}
+
+/// The lease terms of one assignment.
+pub fn grant_of(a: &Assignment) -> Grant {
+    let seg = a.law.segment();
+    let limits = a.law.limits();
+    let defender = a.law.defender();
+    Grant {
+        side: a.side as u32,
+        from: seg.left.into(),
+        to: seg.right.into(),
+        intruder_speed: limits.v_a(),
+        epsilon: limits.epsilon(),
+        gamma: a.law.gamma(),
+        guard: defender.s(),
+        max_speed: defender.v_d(),
+        position: Some(a.position.into()),
+        period: a.budget.map(|b| b.period()),
+        latency_budget: a.budget.map(|b| b.latency()),
+        tolerance: {
+            let barrier::Tolerance { age, hold } = a.tolerance();
+            Tolerance { age, hold }
+        },
+    }
+}
+
+fn summary(lease: &Lease) -> Option<LeaseSummary> {
+    let g = lease.grant.as_ref()?;
+    Some(LeaseSummary { epoch: lease.epoch, side: g.side, from: g.from, to: g.to })
+}
+
+fn uncovered_of(plan: &Plan) -> Vec<StretchMsg> {
+    plan.uncovered
+        .iter()
+        .map(|s| StretchMsg {
+            side: s.side as u32,
+            from: s.segment.left.into(),
+            to: s.segment.right.into(),
+            since: None,
+        })
+        .collect()
+}
+
+/// The plan as announced to everyone.
+pub fn announcement(epoch: Epoch, plan: &Plan) -> PlanAnnouncement {
+    let assignments = plan
+        .assignments
+        .iter()
+        .filter_map(|a| {
+            let defender = DefenderId::new(a.defender.as_str()).ok()?;
+            let seg = a.law.segment();
+            Some(PlannedStretch {
+                defender,
+                side: a.side as u32,
+                from: seg.left.into(),
+                to: seg.right.into(),
+            })
+        })
+        .collect();
+    PlanAnnouncement { epoch, assignments, uncovered: uncovered_of(plan) }
+}
+
+#[cfg(test)]
+mod tests;

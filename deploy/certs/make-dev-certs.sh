@@ -3,15 +3,19 @@
 #
 # Writes into OUT_DIR (default: deploy/secrets, which git ignores):
 #   ca.pem, ca.key            a development certificate authority (never use it in production)
-#   router.pem, router.key    the router's certificate: SAN 127.0.0.1, localhost, and every
-#                             --host NAME / --ip ADDR given (the names clients connect to)
+#   router.pem, router.key    the router's certificate: SAN 127.0.0.1, localhost,
+#                             perimeter-router (the containers' name for it), and every
+#                             --host NAME / --ip ADDR given (the names clients connect to; every
+#                             router of a mesh shares this certificate, so name them all)
 #   clients/USER.pem, .key    with --client-certs: one client certificate per user (CN = USER),
 #                             for mutual TLS (see docs/deploy.md)
 #   credentials.txt           `user:password` per line, random passwords: the roles coordinator,
-#                             sim, tracker and observer, and one user per defender id
+#                             sim, tracker and observer, one user per defender id, and with
+#                             --fleet the shared `fleet` user, with --mesh the `router` user
+#                             (the login routers of a mesh give each other)
 #
 # Usage: make-dev-certs.sh [-o OUT_DIR] [--host NAME]... [--ip ADDR]... [--agents "d1 d2 ..."]
-#                          [--fleet] [--client-certs] [--days N] [--new-ca] [--new-passwords]
+#                          [--fleet] [--mesh] [--client-certs] [--days N] [--new-ca] [--new-passwords]
 #
 # Re-running it is safe: an existing CA is kept (unless --new-ca), the router certificate is
 # re-issued with the SANs given, and an existing credentials.txt keeps its passwords (new users
@@ -23,6 +27,7 @@ hosts=()
 ips=()
 agents="d1 d2 d3 d4 d5 d6 d7 d8 d9"
 fleet=false
+mesh=false
 client_certs=false
 days=365
 new_ca=false
@@ -37,6 +42,7 @@ while [ $# -gt 0 ]; do
     --ip) ips+=("${2:?--ip needs an address}"); shift 2 ;;
     --agents) agents="${2?--agents needs a list}"; shift 2 ;;
     --fleet) fleet=true; shift ;;
+    --mesh) mesh=true; shift ;;
     --client-certs) client_certs=true; shift ;;
     --days) days="${2:?--days needs a number}"; shift 2 ;;
     --new-ca) new_ca=true; shift ;;
@@ -49,7 +55,7 @@ done
 command -v openssl >/dev/null || die "openssl is not installed"
 [[ "$days" =~ ^[1-9][0-9]*$ ]] || die "--days must be a positive number of days, got '$days'"
 valid_name() { [[ "$1" =~ ^[A-Za-z0-9_-]{1,64}$ ]]; }
-reserved="coordinator sim tracker observer fleet"
+reserved="coordinator sim tracker observer fleet router perimeter-router"
 for id in $agents; do
   valid_name "$id" || die "agent id '$id' is not a valid name (letters, digits, '_' and '-')"
   for role in $reserved; do
@@ -83,7 +89,7 @@ sign() {
     -extfile "$3" -out "$2" 2>/dev/null
 }
 
-san="IP:127.0.0.1,DNS:localhost"
+san="IP:127.0.0.1,DNS:localhost,DNS:perimeter-router"
 for h in "${hosts[@]+"${hosts[@]}"}"; do san="$san,DNS:$h"; done
 for ip in "${ips[@]+"${ips[@]}"}"; do san="$san,IP:$ip"; done
 new_key router.key
@@ -95,6 +101,7 @@ rm -f router.csr router.ext
 
 roles="coordinator sim tracker observer"
 [ "$fleet" = true ] && roles="$roles fleet"
+[ "$mesh" = true ] && roles="$roles router"
 users="$roles $agents"
 
 touch credentials.txt

@@ -32,7 +32,7 @@ while [ $# -gt 0 ]; do
     *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
-[ -n "$certs" ] && [ -n "$out" ] || die "--certs DIR and --out DIR are required"
+if [ -z "$certs" ] || [ -z "$out" ]; then die "--certs DIR and --out DIR are required"; fi
 [ -r "$certs/credentials.txt" ] || die "cannot read $certs/credentials.txt"
 case "$connect$prefix" in *'|'*|*'"'*) die "--connect and --path-prefix may not contain '|' or '\"'" ;; esac
 
@@ -46,6 +46,7 @@ while IFS= read -r line || [ -n "$line" ]; do
   [[ "$user" =~ ^[A-Za-z0-9_-]{1,64}$ ]] || die "credentials.txt: user '$user' is not a valid name"
   [[ "$password" =~ ^[A-Za-z0-9_.-]+$ ]] || die "credentials.txt: the password of '$user' has characters this script does not quote"
   case "$user" in
+    router) continue ;; # the routers of a mesh log in with their own configuration
     coordinator | sim | observer) role="$user" ;;
     tracker) role="sim" ;;
     *) role="agent" ;;

@@ -8,21 +8,25 @@
 # which is the single list of who may connect:
 #
 #   coordinator   may put leases, plans and alarms; hears announcements, acks, the intruder,
-#                 poses, the run clock, the agents' and coordinators' liveliness; serves plan,
+#                 poses, the sim's world, drivers' lateness reports, the run clock, the agents'
+#                 and coordinators' liveliness; serves plan,
 #                 leases, status; asks the agents' state (and its own status, for health checks)
-#   sim           (the sim bridge) may put the intruder, every pose, the run clock and report;
+#   sim           (the sim bridge) may put the intruder, every pose, its world, every
+#                 lateness report, the run clock and report;
 #                 hears commands, acks, leases, alarms and the agents' liveliness; asks the
 #                 plan, leases, status and agents' state
 #   tracker       may put the intruder only (a real tracker in place of the sim bridge)
 #   observer      read-only: hears everything of the site, asks status, plan, leases, states
 #   fleet         (optional) interchangeable agents, e.g. `docker compose --scale`: the agent
 #                 role with any defender id (weaker: one fleet member can speak for another)
+#   router        (optional) the other routers of a mesh: everything of the site, both ways
+#                 (each router checks its own clients; routers pass on what they admitted)
 #   any other     an agent whose defender id is the user name: may put only its own announce,
 #   user          ack and command, declare only its own state queryable and liveliness token,
-#                 and hears only its own lease, its own pose and the intruder
+#                 and hears only its own lease, its own pose, the intruder and the sim's world
 #
 # Usage: make-router-config.sh --certs DIR [--path-prefix DIR] [--site NAME]
-#                              [--listen ENDPOINT]... [--mtls] [-o FILE]
+#                              [--listen ENDPOINT]... [--connect ENDPOINT]... [--mtls] [-o FILE]
 #   --certs DIR        where make-dev-certs.sh wrote ca.pem, router.{pem,key}, credentials.txt
 #   --path-prefix DIR  the directory those files have where the router runs (default: DIR,
 #                      absolute), e.g. /etc/perimeter/certs in a container
@@ -32,6 +36,9 @@
 #                      for the health probes). Zenoh 1.10's tls/ link is unsound under
 #                      two-way load (eclipse-zenoh/zenoh#2557, docs/deploy.md): give
 #                      --listen quic/0.0.0.0:7447 alone to close it
+#   --connect ENDPOINT another router of a mesh to connect to (quic/ or tls/), logging in
+#                      as the `router` user of the credentials file (make-dev-certs.sh --mesh);
+#                      repeatable. The router retries until the other one is up
 #   --mtls             also require a client certificate whose CN is the user name
 set -euo pipefail
 set -f # key expressions contain * and **: never glob them
@@ -40,6 +47,7 @@ certs=""
 prefix=""
 site="default"
 listens=()
+connects=()
 mtls=false
 output="-"
 
@@ -51,6 +59,7 @@ while [ $# -gt 0 ]; do
     --path-prefix) prefix="${2:?--path-prefix needs a directory}"; shift 2 ;;
     --site) site="${2:?--site needs a name}"; shift 2 ;;
     --listen) listens+=("${2:?--listen needs an endpoint}"); shift 2 ;;
+    --connect) connects+=("${2:?--connect needs an endpoint}"); shift 2 ;;
     --mtls) mtls=true; shift ;;
     -o|--output) output="${2:?-o needs a file}"; shift 2 ;;
     -h|--help) sed -n '2,/^set -e/{/^set -e/!p}' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -76,15 +85,27 @@ for l in "${listens[@]}"; do
 done
 protocols="${protocols%, }"
 
-roles=" coordinator sim tracker observer fleet "
+roles=" coordinator sim tracker observer fleet router "
 users=()
+router_password=""
 while IFS= read -r line || [ -n "$line" ]; do
   [ -n "$line" ] || continue
   user="${line%%:*}"
   [[ "$user" =~ ^[A-Za-z0-9_-]{1,64}$ ]] || die "$credentials: user '$user' is not a valid name"
   users+=("$user")
+  [ "$user" != router ] || router_password="${line#*:}"
 done <"$credentials"
 [ ${#users[@]} -gt 0 ] || die "$credentials lists no user"
+for c in "${connects[@]+"${connects[@]}"}"; do
+  case "$c" in
+    quic/* | tls/*) ;;
+    *) die "--connect '$c': only quic/ and tls/ endpoints carry the certificates and login" ;;
+  esac
+done
+if [ ${#connects[@]} -gt 0 ]; then
+  [ -n "$router_password" ] || die "--connect needs the 'router' user in $credentials (make-dev-certs.sh --mesh)"
+  [[ "$router_password" =~ ^[A-Za-z0-9_.-]+$ ]] || die "$credentials: the router's password has characters this script does not quote"
+fi
 
 P="perimeter/$site"
 rules=""
@@ -113,24 +134,37 @@ role() {
 "
 }
 
+# publishes USER "KEY..." ["SUBSCRIBED..."] : rules USER-put and USER-listened. USER may put on
+# the keys, and is told of the subscribers to them: a declared publisher sends only while it
+# knows of a subscriber (Zenoh's write-side filtering), so the egress "declare_subscriber" rule
+# must include the subscribers' own key expressions, SUBSCRIBED when they are wildcards wider
+# than the keys (the bridge listens to every agent's command at once, on agent/*/command).
+# Knowing that someone listens gives away no data.
+publishes() {
+  rule "$1-put" ingress "put" "$2"
+  rule "$1-listened" egress "declare_subscriber" "${3:-$2}"
+}
+
 # The agent role for defender ID (or "*" for the fleet role), rules named after USER.
 agent_role() {
   local user="$1" id="$2"
-  rule "$user-put" ingress "put" "agent/$id/announce agent/$id/ack agent/$id/command"
-  rule "$user-hear" ingress "declare_subscriber" "lease/$id pose/$id intruder"
-  rule "$user-heard" egress "put" "lease/$id pose/$id intruder"
+  publishes "$user" "agent/$id/announce agent/$id/ack agent/$id/command" \
+    "agent/*/announce agent/*/ack agent/*/command"
+  rule "$user-hear" ingress "declare_subscriber" "lease/$id pose/$id intruder sim/world"
+  rule "$user-heard" egress "put" "lease/$id pose/$id intruder sim/world"
   rule "$user-serve" ingress "declare_queryable reply" "agent/$id/state"
   rule "$user-asked" egress "query" "agent/*/state"
   rule "$user-alive" ingress "liveliness_token" "alive/agent/$id"
-  role "$user" "$user-put" "$user-hear" "$user-heard" "$user-serve" "$user-asked" "$user-alive"
+  role "$user" "$user-put" "$user-listened" "$user-hear" "$user-heard" "$user-serve" "$user-asked" \
+    "$user-alive"
 }
 
 for user in "${users[@]}"; do
   case "$user" in
     coordinator)
-      rule coordinator-put ingress "put" "lease/* plan alarms"
-      rule coordinator-hear ingress "declare_subscriber" "agent/*/announce agent/*/ack intruder pose/* sim/clock"
-      rule coordinator-heard egress "put" "agent/*/announce agent/*/ack intruder pose/* sim/clock"
+      publishes coordinator "lease/* plan alarms"
+      rule coordinator-hear ingress "declare_subscriber" "agent/*/announce agent/*/ack intruder pose/* sim/world lateness/* sim/clock"
+      rule coordinator-heard egress "put" "agent/*/announce agent/*/ack intruder pose/* sim/world lateness/* sim/clock"
       rule coordinator-serve ingress "declare_queryable reply" "plan lease/* status"
       rule coordinator-asked egress "query" "plan lease/* status"
       rule coordinator-ask ingress "query" "agent/*/state status"
@@ -139,12 +173,12 @@ for user in "${users[@]}"; do
         "alive/agent/* alive/coordinator/*"
       rule coordinator-watched egress "liveliness_token" "alive/agent/* alive/coordinator/*"
       rule coordinator-alive ingress "liveliness_token" "alive/coordinator/*"
-      role coordinator coordinator-put coordinator-hear coordinator-heard coordinator-serve \
+      role coordinator coordinator-put coordinator-listened coordinator-hear coordinator-heard coordinator-serve \
         coordinator-asked coordinator-ask coordinator-answered coordinator-watch coordinator-watched \
         coordinator-alive
       ;;
     sim)
-      rule sim-put ingress "put" "intruder pose/* sim/clock sim/report"
+      publishes sim "intruder pose/* sim/world lateness/* sim/clock sim/report"
       rule sim-hear ingress "declare_subscriber" "agent/*/command agent/*/ack lease/* alarms"
       rule sim-heard egress "put" "agent/*/command agent/*/ack lease/* alarms"
       rule sim-ask ingress "query" "plan lease/* status agent/*/state"
@@ -152,11 +186,11 @@ for user in "${users[@]}"; do
       rule sim-watch ingress "declare_liveliness_subscriber liveliness_query" "alive/agent/*"
       rule sim-watched egress "liveliness_token" "alive/agent/*"
       rule sim-alive ingress "liveliness_token" "alive/sim"
-      role sim sim-put sim-hear sim-heard sim-ask sim-answered sim-watch sim-watched sim-alive
+      role sim sim-put sim-listened sim-hear sim-heard sim-ask sim-answered sim-watch sim-watched sim-alive
       ;;
     tracker)
-      rule tracker-put ingress "put" "intruder"
-      role tracker tracker-put
+      publishes tracker "intruder"
+      role tracker tracker-put tracker-listened
       ;;
     observer)
       rule observer-hear ingress "declare_subscriber" "**"
@@ -169,18 +203,39 @@ for user in "${users[@]}"; do
         observer-watched
       ;;
     fleet) agent_role fleet "*" ;;
+    router)
+      rule router-in ingress "put delete declare_subscriber query declare_queryable reply liveliness_token declare_liveliness_subscriber liveliness_query" "**"
+      rule router-out egress "put delete declare_subscriber query declare_queryable reply liveliness_token declare_liveliness_subscriber liveliness_query" "**"
+      role router router-in router-out
+      # The login goes one way: a router that accepts a link learns the other's user name, but
+      # one that opened it learns only the certificate it checked. So the same role also goes to
+      # the peer whose certificate (checked against the CA) names the router: the CN of
+      # make-dev-certs.sh's router.pem, which no user may take.
+      subjects="$subjects      { id: \"router-peer\", cert_common_names: [\"perimeter-router\"], link_protocols: [$protocols] },
+"
+      policies="${policies%"      { id: \"router\", subjects: [\"router\"],"*}      { id: \"router\", subjects: [\"router\", \"router-peer\"], rules: [\"router-in\", \"router-out\"] },
+"
+      ;;
     *) case "$roles" in *" $user "*) ;; *) agent_role "$user" "$user" ;; esac ;;
   esac
 done
 
 endpoints=""
 for l in "${listens[@]}"; do endpoints="$endpoints\"$l\", "; done
+connect=""
+own_login=""
+if [ ${#connects[@]} -gt 0 ]; then
+  for c in "${connects[@]}"; do connect="$connect\"$c\", "; done
+  connect="
+  connect: { endpoints: [${connect%, }] },"
+  own_login=" user: \"router\", password: \"$router_password\","
+fi
 
 config="// Generated by deploy/zenoh/make-router-config.sh for site \"$site\" and the users of
 // credentials.txt: regenerate it rather than editing it (docs/deploy.md).
 {
   mode: \"router\",
-  listen: { endpoints: [${endpoints%, }] },
+  listen: { endpoints: [${endpoints%, }] },$connect
   scouting: { multicast: { enabled: false } },
   transport: {
     link: {
@@ -193,7 +248,7 @@ config="// Generated by deploy/zenoh/make-router-config.sh for site \"$site\" an
         enable_mtls: $mtls,
       },
     },
-    auth: { usrpwd: { dictionary_file: \"$prefix/credentials.txt\" } },
+    auth: { usrpwd: {$own_login dictionary_file: \"$prefix/credentials.txt\" } },
   },
   access_control: {
     enabled: true,

@@ -8,10 +8,10 @@
 //! | publisher | keys |
 //! |---|---|
 //! | tracker or sim bridge | [`intruder`] |
-//! | robot driver or sim bridge | [`pose`] |
+//! | robot driver or sim bridge | [`pose`], [`lateness`] |
 //! | agent | [`agent_announce`], [`agent_command`], [`agent_ack`], the [`agent_state`] queryable, the [`alive_agent`] token |
 //! | coordinator | [`lease`], [`plan`], [`alarms`], the [`status`] queryable, the [`alive_coordinator`] token |
-//! | sim bridge | [`sim_clock`], [`sim_report`], the [`alive_sim`] token |
+//! | sim bridge | [`sim_world`], [`sim_clock`], [`sim_report`], the [`alive_sim`] token (and [`lateness`]) |
 //!
 //! The plural functions ([`poses`], [`agent_commands`], ...) are the wildcard forms that a
 //! subscriber uses to hear every defender at once; [`defender_of`] recovers the defender
@@ -42,6 +42,17 @@ pub fn pose(site: &Site, id: &DefenderId) -> String {
 /// `perimeter/{site}/pose/*`: every defender's [`pose`].
 pub fn poses(site: &Site) -> String {
     site_key(site, "pose/*")
+}
+
+/// `perimeter/{site}/lateness/{id}`: how old the information behind what a defender executes
+/// is, published by its robot driver (or the sim bridge) as `Lateness`.
+pub fn lateness(site: &Site, id: &DefenderId) -> String {
+    site_key(site, &format!("lateness/{id}"))
+}
+
+/// `perimeter/{site}/lateness/*`: every defender's [`lateness`].
+pub fn lateness_all(site: &Site) -> String {
+    site_key(site, "lateness/*")
 }
 
 fn agent_key(site: &Site, id: &str, leaf: &str) -> String {
@@ -119,6 +130,12 @@ pub fn status(site: &Site) -> String {
     site_key(site, "status")
 }
 
+/// `perimeter/{site}/sim/world`: the simulated world at each tick (the intruder sample and every
+/// pose), published by the sim bridge as `World` in place of [`intruder`] and [`pose`].
+pub fn sim_world(site: &Site) -> String {
+    site_key(site, "sim/world")
+}
+
 /// `perimeter/{site}/sim/clock`: the run clock, published by the sim bridge as `SimClock`.
 pub fn sim_clock(site: &Site) -> String {
     site_key(site, "sim/clock")
@@ -160,13 +177,13 @@ pub fn everything(site: &Site) -> String {
     site_key(site, "**")
 }
 
-/// The defender a per-defender key is about: `{id}` of a [`pose`], [`lease`], agent
+/// The defender a per-defender key is about: `{id}` of a [`pose`], [`lease`], [`lateness`], agent
 /// ([`agent_announce`], [`agent_command`], [`agent_ack`], [`agent_state`]) or [`alive_agent`]
 /// key of any valid site. `None` for any other key, or when the site or id is not a valid name.
 pub fn defender_of(key: &str) -> Option<DefenderId> {
     let chunks: Vec<&str> = key.split('/').collect();
     let id = match chunks.as_slice() {
-        [ROOT, _, "pose" | "lease", id] => id,
+        [ROOT, _, "pose" | "lease" | "lateness", id] => id,
         [ROOT, _, "agent", id, "announce" | "command" | "ack" | "state"] => id,
         [ROOT, _, "alive", "agent", id] => id,
         _ => return None,
@@ -210,6 +227,7 @@ mod tests {
         vec![
             intruder(&s),
             pose(&s, &id),
+            lateness(&s, &id),
             agent_announce(&s, &id),
             agent_command(&s, &id),
             agent_ack(&s, &id),
@@ -218,6 +236,7 @@ mod tests {
             plan(&s),
             alarms(&s),
             status(&s),
+            sim_world(&s),
             sim_clock(&s),
             sim_report(&s),
             alive_agent(&s, &id),
@@ -231,6 +250,7 @@ mod tests {
         let expected = [
             "perimeter/north/intruder",
             "perimeter/north/pose/d1",
+            "perimeter/north/lateness/d1",
             "perimeter/north/agent/d1/announce",
             "perimeter/north/agent/d1/command",
             "perimeter/north/agent/d1/ack",
@@ -239,6 +259,7 @@ mod tests {
             "perimeter/north/plan",
             "perimeter/north/alarms",
             "perimeter/north/status",
+            "perimeter/north/sim/world",
             "perimeter/north/sim/clock",
             "perimeter/north/sim/report",
             "perimeter/north/alive/agent/d1",
@@ -252,6 +273,7 @@ mod tests {
     fn wildcards_have_the_documented_form() {
         let s = site();
         assert_eq!(poses(&s), "perimeter/north/pose/*");
+        assert_eq!(lateness_all(&s), "perimeter/north/lateness/*");
         assert_eq!(agent_announces(&s), "perimeter/north/agent/*/announce");
         assert_eq!(agent_commands(&s), "perimeter/north/agent/*/command");
         assert_eq!(agent_acks(&s), "perimeter/north/agent/*/ack");
@@ -268,8 +290,9 @@ mod tests {
         let d2 = DefenderId::new("d_2").expect("valid id");
         let c = CoordinatorName::new("c-1").expect("valid name");
         type PerDefender = fn(&Site, &DefenderId) -> String;
-        let cases: [(String, PerDefender); 6] = [
+        let cases: [(String, PerDefender); 7] = [
             (poses(&s), pose),
+            (lateness_all(&s), lateness),
             (agent_announces(&s), agent_announce),
             (agent_commands(&s), agent_command),
             (agent_acks(&s), agent_ack),
@@ -313,6 +336,7 @@ mod tests {
         let (s, id) = (site(), d1());
         for key in [
             pose(&s, &id),
+            lateness(&s, &id),
             lease(&s, &id),
             agent_announce(&s, &id),
             agent_command(&s, &id),

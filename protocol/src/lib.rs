@@ -9,7 +9,11 @@
 //!   that refuses numbers a receiver must not act on.
 //! - [`codec`]: the one [`encode`]/[`decode`] pair (header with [`PROTOCOL_VERSION`] and
 //!   [`MessageKind`], postcard body), the typed [`DecodeError`], and the [`DropCounter`]
-//!   receivers use to log undecodable frames once per key.
+//!   receivers use to log undecodable frames once per key; the JSON forms of intruder
+//!   samples, poses and commands for outside programs ([`codec::json`]), and
+//!   [`decode_payload`], which decodes a payload by its Zenoh encoding (either form).
+//! - [`qos`]: how each kind travels ([`MessageKind::qos`]): its priority lane and batching;
+//!   no kind ever blocks its publisher under congestion.
 //!
 //! What this crate does not own: what the messages mean to each service (that is
 //! `coordinator`, `agents` and `sim`) and the transport (the binary's Zenoh layer).
@@ -18,6 +22,10 @@ pub mod codec;
 pub mod keys;
 pub mod messages;
 mod names;
+pub mod qos;
 
-pub use codec::{decode, encode, DecodeError, DropCounter, Message, MessageKind, PROTOCOL_VERSION};
+pub use codec::{
+    decode, decode_payload, encode, DecodeError, DropCounter, Encoding, Message, MessageKind, Received,
+    PROTOCOL_VERSION,
+};
 pub use names::{CoordinatorName, DefenderId, KeyError, Site, MAX_NAME_LEN};

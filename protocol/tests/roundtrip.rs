@@ -54,4 +54,10 @@ proptest! {
 
     #[test]
     fn sim_report(msg in sim_reports()) { round_trip(&msg)?; }
+
+    #[test]
+    fn lateness(msg in latenesses()) { round_trip(&msg)?; }
+
+    #[test]
+    fn world(msg in worlds()) { round_trip(&msg)?; }
 }

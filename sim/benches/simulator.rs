@@ -6,9 +6,9 @@
 use std::hint::black_box;
 
 use barrier::Vec2;
-use coordinator::{Plan, Scenario};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use sim::control::{default_budget, run_controlled, ControlSettings, Controller, Links};
+use planner::{Plan, Scenario};
+use sim::control::{default_budget, run_controlled, ControlSettings, LawSpec, Links};
 use sim::impair::Impairment;
 use sim::motion::IntruderMotion;
 use sim::oracle::{Guard, Oracle};
@@ -20,7 +20,7 @@ const STEPS: u64 = 1_000;
 fn paper() -> (Scenario, Plan) {
     let text = include_str!("../../scenarios/paper.toml");
     let scenario = Scenario::parse(text, "scenarios/paper.toml").expect("the paper's scenario parses");
-    let plan = coordinator::plan::plan(&scenario).expect("the paper's scenario plans");
+    let plan = planner::plan::plan(&scenario).expect("the paper's scenario plans");
     (scenario, plan)
 }
 
@@ -75,7 +75,7 @@ fn oracle_step(c: &mut Criterion) {
 fn adversary_and_control(c: &mut Criterion) {
     let (scenario, plan) = paper();
     let start = scenario.motion.as_ref().expect("the paper's scenario has a motion").initial_position();
-    let spec = coordinator::MotionSpec::adversary_from(start, 10.0, 0);
+    let spec = planner::MotionSpec::adversary_from(start, 10.0, 0);
     let intruder = IntruderMotion::new(&spec).expect("a valid adversary");
     let sim =
         Simulation::new(&scenario.polygon, &plan, intruder.clone(), scenario.sim.dt).expect("dt is valid");
@@ -90,8 +90,7 @@ fn adversary_and_control(c: &mut Criterion) {
         seed: 0,
     };
     let budget = default_budget(1e-4, 1e-3, &links).expect("a valid budget");
-    let control =
-        ControlSettings::new(1e-4, 1e-3, Controller::Robust(budget), links).expect("valid settings");
+    let control = ControlSettings::new(1e-4, 1e-3, LawSpec::Robust(budget), links).expect("valid settings");
     let settings = RunSettings::new(STEPS as f64 * 1e-4, 1e-4).expect("valid settings");
     group.throughput(Throughput::Elements(STEPS));
     group.bench_function("controlled_robust_steps", |b| {

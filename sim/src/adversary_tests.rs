@@ -2,7 +2,7 @@ use super::*;
 use crate::motion::IntruderMotion;
 use crate::testing::{assignment, plan, square, v};
 use crate::world::Simulation;
-use coordinator::MotionSpec;
+use planner::MotionSpec;
 
 fn guard(side: usize, from: Vec2, to: Vec2, s: f64, v_d: f64) -> FieldGuard {
     FieldGuard { side, stretch: Segment::new(from, to), s, v_d }

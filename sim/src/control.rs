@@ -2,9 +2,9 @@
 //! longer than the integration step, held in between (zero-order hold), computed from
 //! intruder samples that cross an impaired link, and sent to the actuator over another.
 //!
-//! ERRATA 7 measured what this costs the paper's law; robust-control.md derives the law that
+//! paper-notes 7 measured what this costs the paper's law; robust-control.md derives the law that
 //! pays for it. This module runs either, on the same world, so that the two can be compared
-//! (and [`crate::sweep`] does so over a range of latencies).
+//! (and `lab::sweep` does so over a range of latencies).
 //!
 //! One tick of the integration step `dt` is, for each defender:
 //! 1. the tracker's sample of the intruder (its position at this tick, stamped with the
@@ -21,13 +21,15 @@
 //! before the first command arrives the defender stands still. With perfect links and
 //! `period = dt` the run is exactly [`crate::run::run_offline`].
 //!
-//! **The robust law's budget.** The theorem of robust-control.md (A2)-(A3) needs the age of
-//! the sample behind each command, at the instant the command takes effect, to be at most
-//! `τ`, and the time between commands taking effect to be at most `Δt`. On the tick grid,
-//! without loss, these are ([`default_budget`]):
+//! **The robust law's budget.** The theorem of robust-control.md (A2)-(A4) needs the age of
+//! the sample behind each command at the instant the command takes effect, plus the error of
+//! the own position it used over `v_D`, to be at most `τ`, and the time between commands taking
+//! effect to be at most `Δt`. The agent's position is exact when it computes, and the defender
+//! moves at up to `v_D` while the command crosses its link, so on the tick grid, without loss,
+//! these are ([`default_budget`]), with `c = ⌈(command latency + command jitter) / dt⌉ dt`:
 //!
 //! ```text
-//! τ  = ⌈(sample latency + sample jitter) / dt⌉ dt + ⌈(command latency + command jitter) / dt⌉ dt
+//! τ  = ⌈(sample latency + sample jitter) / dt⌉ dt + 2 c
 //! Δt = period + ⌈command jitter / dt⌉ dt
 //! ```
 //!
@@ -35,15 +37,14 @@
 //! holds the previous one longer), and command jitter above the period reorders commands
 //! (the older one is then never applied and a hold can last longer than `Δt`); neither is in
 //! the default budget. The report gives the largest age and hold the run actually saw
-//! ([`report::Observed`]), so a run outside its budget shows it.
+//! ([`crate::report::control::Observed`]), so a run outside its budget shows it.
 
 mod agent;
 pub mod ends;
-pub mod report;
 
 use barrier::robust::{bounds, Budget, RobustError};
 use barrier::Polygon;
-use coordinator::Plan;
+use planner::Plan;
 use serde::{Deserialize, Serialize};
 
 use self::agent::Agents;
@@ -62,34 +63,35 @@ const GRID_SLACK: f64 = 1e-9;
 /// Which law the agents run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Law {
+pub enum LawKind {
     /// The paper's law (48)/(67), saturated, with the gain (63).
     Nominal,
     /// The robust law of robust-control.md: tightened barriers, gain in the window (R4)-(R5).
     Robust,
 }
 
-impl std::fmt::Display for Law {
+impl std::fmt::Display for LawKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
-            Law::Nominal => "nominal",
-            Law::Robust => "robust",
+            LawKind::Nominal => "nominal",
+            LawKind::Robust => "robust",
         })
     }
 }
 
-/// The law with what it needs: the robust law is built for a timing budget.
+/// Which law the agents run, with what it is built for: the robust law needs a timing
+/// budget.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Controller {
+pub enum LawSpec {
     Nominal,
     Robust(Budget),
 }
 
-impl Controller {
-    pub fn law(&self) -> Law {
+impl LawSpec {
+    pub fn kind(&self) -> LawKind {
         match self {
-            Controller::Nominal => Law::Nominal,
-            Controller::Robust(_) => Law::Robust,
+            LawSpec::Nominal => LawKind::Nominal,
+            LawSpec::Robust(_) => LawKind::Robust,
         }
     }
 }
@@ -128,14 +130,14 @@ pub enum ControlError {
 pub struct ControlSettings {
     period: f64,
     steps_per_command: u64,
-    controller: Controller,
+    law: LawSpec,
     links: Links,
 }
 
 impl ControlSettings {
     /// `period` must be a whole number (at least 1) of integration steps `dt`.
-    pub fn new(dt: f64, period: f64, controller: Controller, links: Links) -> Result<Self, ControlError> {
-        Ok(Self { period, steps_per_command: whole_steps(period, dt)?, controller, links })
+    pub fn new(dt: f64, period: f64, law: LawSpec, links: Links) -> Result<Self, ControlError> {
+        Ok(Self { period, steps_per_command: whole_steps(period, dt)?, law, links })
     }
 
     pub fn period(&self) -> f64 {
@@ -147,8 +149,8 @@ impl ControlSettings {
         self.steps_per_command
     }
 
-    pub fn controller(&self) -> &Controller {
-        &self.controller
+    pub fn law(&self) -> &LawSpec {
+        &self.law
     }
 
     pub fn links(&self) -> &Links {
@@ -174,11 +176,14 @@ fn on_grid(delay: f64, dt: f64) -> f64 {
 }
 
 /// The budget the robust law needs for these links at this period, without loss (see the
-/// module documentation): the largest sample age at a command's effect and the largest time
-/// between commands taking effect, on the tick grid.
+/// module documentation): the largest age of a command at its effect and the largest time
+/// between commands taking effect, on the tick grid. A command's age counts its own-position
+/// error over `v_D` (A4, `crate::lateness`): the agent's exact position when it computed the
+/// command is as old as the command's delay when it takes effect, and at up to `v_D` that is
+/// the same delay again.
 pub fn default_budget(dt: f64, period: f64, links: &Links) -> Result<Budget, ControlError> {
     whole_steps(period, dt)?;
-    let latency = on_grid(links.samples.max_delay(), dt) + on_grid(links.commands.max_delay(), dt);
+    let latency = on_grid(links.samples.max_delay(), dt) + 2.0 * on_grid(links.commands.max_delay(), dt);
     let hold = period + on_grid(links.commands.jitter, dt);
     Budget::new(latency, hold).map_err(ControlError::Budget)
 }
@@ -209,7 +214,7 @@ pub fn run_controlled(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, ControlError> {
     let mut sim = Simulation::new(polygon, plan, intruder, settings.dt())?;
-    let mut agents = Agents::new(&sim, control)?;
+    let mut agents = Agents::new(&sim, plan, control)?;
     let steps = settings.steps();
     let mut trace = Trace::new(&sim, steps);
     let every = (steps / 100).max(1);
@@ -219,17 +224,19 @@ pub fn run_controlled(
         if tick % control.steps_per_command == 0 {
             agents.command(now, sim.defenders());
         }
-        let controls = agents.actuate(now);
+        let controls = agents.actuate(now, sim.defenders());
+        let late = agents.late_over_step(now, sim.dt(), sim.barriers());
         if trace.samples(tick) {
             trace.record(&sim.observe(), &controls);
         }
-        sim.advance(&controls)?;
+        sim.advance_with_late(&controls, &late)?;
         if (tick + 1) % every == 0 {
             progress(tick + 1, steps);
         }
     }
     let mut report = Report::from_simulation(&sim, settings.duration());
     report.control = Some(agents.report(plan, control, sim.time()));
+    report.late = agents.late_episodes();
     Ok(Outcome { report, trace })
 }
 

@@ -2,7 +2,7 @@
 //! delay, a random extra delay (jitter), random loss, and the reordering that jitter larger
 //! than the interval between messages causes.
 //!
-//! ERRATA 7 and robust-control.md say what a stale sample and a held command cost; this is
+//! paper-notes 7 and robust-control.md say what a stale sample and a held command cost; this is
 //! how the simulators produce them, reproducibly. A [`Link`] takes `(time, message)` in
 //! ([`Link::send`]) and gives out the messages due at a time ([`Link::deliver`]), in the
 //! order they arrive. It has no clock of its own and does no I/O, so the offline simulator

@@ -7,7 +7,7 @@
 //! [`crate::world::Simulation`] does that for every motion; the others ignore the view), and
 //! [`crate::replay`] follows a logged track.
 //!
-//! The lissajous curve is traversed at constant speed (ERRATA 3): its parameter obeys
+//! The lissajous curve is traversed at constant speed (paper-notes 3): its parameter obeys
 //! `θ̇ = speed / |dx/dθ|`, which has no closed form and is integrated with RK4. Where the
 //! curve has a cusp or a turning point (`|dx/dθ| = 0`), `θ̇` is unbounded while the position
 //! still moves at finite speed; a step-doubling error estimate on the *position* subdivides
@@ -15,17 +15,14 @@
 //! exact: piecewise-linear at constant speed along cumulative arc length.
 
 use barrier::Vec2;
-use coordinator::MotionSpec;
+use planner::MotionSpec;
 
 use crate::adversary::{Adversary, AdversaryError, View};
 use crate::replay::{Replay, ReplayError};
 
-/// Position error (m) accepted for one RK4 step of the lissajous parameter.
-const STEP_TOLERANCE: f64 = 1e-12;
-/// Deepest subdivision of one step (a step of `dt / 2^20` is far below any control period).
-const MAX_SUBDIVISION: u32 = 20;
-/// Relative floor on `|dx/dθ|`, against the curve's largest possible derivative.
-const DERIVATIVE_FLOOR: f64 = 1e-9;
+mod lissajous;
+
+use lissajous::Lissajous;
 
 /// Why a motion specification cannot be simulated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -83,6 +80,7 @@ impl IntruderMotion {
     }
 
     /// The intruder's current position `x_A`.
+    #[inline]
     pub fn position(&self) -> Vec2 {
         match &self.model {
             Model::Lissajous(l) => l.position(),
@@ -145,95 +143,6 @@ fn positive_speed(speed: f64) -> Result<f64, MotionError> {
         Ok(speed)
     } else {
         Err(MotionError::NonPositiveSpeed(speed))
-    }
-}
-
-/// `x = c + (a_x cos(f_x θ), a_y sin(f_y θ))` at constant speed.
-#[derive(Debug, Clone, PartialEq)]
-struct Lissajous {
-    amplitude: [f64; 2],
-    frequency: [f64; 2],
-    center: Vec2,
-    speed: f64,
-    theta: f64,
-    /// The floor on `|dx/dθ|`.
-    floor: f64,
-}
-
-impl Lissajous {
-    fn new(
-        amplitude: [f64; 2],
-        frequency: [f64; 2],
-        center: Vec2,
-        theta0: f64,
-        speed: f64,
-    ) -> Result<Self, MotionError> {
-        for value in amplitude {
-            finite("amplitude", value)?;
-        }
-        for value in frequency {
-            finite("frequency", value)?;
-        }
-        finite_point("center", &center)?;
-        finite("theta0", theta0)?;
-        let speed = positive_speed(speed)?;
-        let scale = (amplitude[0] * frequency[0]).abs() + (amplitude[1] * frequency[1]).abs();
-        if scale == 0.0 {
-            return Err(MotionError::DegenerateCurve);
-        }
-        Ok(Self { amplitude, frequency, center, speed, theta: theta0, floor: DERIVATIVE_FLOOR * scale })
-    }
-
-    fn point(&self, theta: f64) -> Vec2 {
-        let [a_x, a_y] = self.amplitude;
-        let [f_x, f_y] = self.frequency;
-        self.center + Vec2::new(a_x * (f_x * theta).cos(), a_y * (f_y * theta).sin())
-    }
-
-    /// `dx/dθ = (-a_x f_x sin(f_x θ), a_y f_y cos(f_y θ))`.
-    fn tangent(&self, theta: f64) -> Vec2 {
-        let [a_x, a_y] = self.amplitude;
-        let [f_x, f_y] = self.frequency;
-        Vec2::new(-a_x * f_x * (f_x * theta).sin(), a_y * f_y * (f_y * theta).cos())
-    }
-
-    /// `θ̇ = speed / |dx/dθ|` (ERRATA 3), with `|dx/dθ|` kept above the floor.
-    fn theta_rate(&self, theta: f64) -> f64 {
-        self.speed / self.tangent(theta).norm().max(self.floor)
-    }
-
-    fn position(&self) -> Vec2 {
-        self.point(self.theta)
-    }
-
-    fn velocity(&self) -> Vec2 {
-        self.tangent(self.theta) * self.theta_rate(self.theta)
-    }
-
-    /// One classical RK4 step of `θ̇ = speed / |dx/dθ|` from `theta` over `h`.
-    fn rk4(&self, theta: f64, h: f64) -> f64 {
-        let k1 = self.theta_rate(theta);
-        let k2 = self.theta_rate(theta + h / 2.0 * k1);
-        let k3 = self.theta_rate(theta + h / 2.0 * k2);
-        let k4 = self.theta_rate(theta + h * k3);
-        theta + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    }
-
-    /// RK4 over `h` with step doubling: one full step against two half steps; when their
-    /// positions differ by more than the tolerance, each half is refined in turn.
-    fn step(&self, theta: f64, h: f64, depth: u32) -> f64 {
-        let full = self.rk4(theta, h);
-        let middle = self.rk4(theta, h / 2.0);
-        let halves = self.rk4(middle, h / 2.0);
-        if depth >= MAX_SUBDIVISION || (self.point(full) - self.point(halves)).norm() <= STEP_TOLERANCE {
-            return halves;
-        }
-        let middle = self.step(theta, h / 2.0, depth + 1);
-        self.step(middle, h / 2.0, depth + 1)
-    }
-
-    fn advance(&mut self, dt: f64) {
-        self.theta = self.step(self.theta, dt, 0);
     }
 }
 
@@ -322,78 +231,6 @@ impl Waypoints {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The paper's intruder (ERRATA 3).
-    fn paper() -> Lissajous {
-        Lissajous::new([5.0, 5.0], [5.0, 6.0], Vec2::new(0.0, 2.7713), 0.23, 10.0).unwrap()
-    }
-
-    /// Arc length of the curve between two parameters, by composite Simpson on `|dx/dθ|`.
-    fn arc_length(curve: &Lissajous, from: f64, to: f64) -> f64 {
-        let n = 200_000;
-        let h = (to - from) / n as f64;
-        let f = |k: usize| curve.tangent(from + h * k as f64).norm();
-        let inner: f64 = (1..n).map(|k| if k % 2 == 1 { 4.0 * f(k) } else { 2.0 * f(k) }).sum();
-        h / 3.0 * (f(0) + inner + f(n))
-    }
-
-    #[test]
-    fn lissajous_moves_at_exactly_its_speed() {
-        let mut curve = paper();
-        let start = curve.theta;
-        let (dt, steps) = (1e-3, 2_000);
-        for _ in 0..steps {
-            curve.advance(dt);
-        }
-        let travelled = arc_length(&curve, start, curve.theta);
-        let expected = 10.0 * dt * steps as f64;
-        assert!((travelled - expected).abs() < 1e-9, "travelled {travelled}, expected {expected}");
-        assert!((curve.velocity().norm() - 10.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn lissajous_starts_where_the_formula_says() {
-        let p = paper().position();
-        assert!((p.x - 5.0 * (5.0 * 0.23f64).cos()).abs() < 1e-15);
-        assert!((p.y - (5.0 * (6.0 * 0.23f64).sin() + 2.7713)).abs() < 1e-15);
-    }
-
-    /// Global error of fixed-step RK4 (no subdivision) at `T`, against a fine reference.
-    fn rk4_error(steps: usize) -> f64 {
-        let curve = paper();
-        let horizon = 0.5;
-        let integrate = |n: usize| {
-            let h = horizon / n as f64;
-            (0..n).fold(curve.theta, |theta, _| curve.rk4(theta, h))
-        };
-        (integrate(steps) - integrate(20_000)).abs()
-    }
-
-    #[test]
-    fn rk4_on_theta_is_fourth_order() {
-        for steps in [50, 100] {
-            let ratio = rk4_error(steps) / rk4_error(2 * steps);
-            assert!((12.0..20.0).contains(&ratio), "halving the step divides the error by {ratio}");
-        }
-    }
-
-    /// A curve with turning points: `a_x = 0` makes the intruder run back and forth on a
-    /// vertical line, reversing where `cos(f_y θ) = 0`, i.e. where `|dx/dθ| = 0`.
-    #[test]
-    fn turning_points_are_passed_at_the_right_speed() {
-        let mut curve = Lissajous::new([0.0, 2.0], [1.0, 1.0], Vec2::zeros(), 0.0, 1.0).unwrap();
-        // From y = 0 up to the turning point y = 2 and back down to y = 0 is 4 m: 4 s.
-        let dt = 1e-3;
-        let mut top: f64 = 0.0;
-        for _ in 0..4_000 {
-            curve.advance(dt);
-            top = top.max(curve.position().y);
-            assert!(curve.position().x.abs() < 1e-15 && curve.theta.is_finite());
-        }
-        assert!((top - 2.0).abs() < 1e-6, "the intruder reaches the top, {top}");
-        // The square-root singularity of θ(t) at the turn costs a few µm of phase (2.3e-6 m).
-        assert!(curve.position().y.abs() < 1e-5, "and is back at the origin, {:?}", curve.position());
-    }
 
     #[test]
     fn rejects_bad_lissajous() {

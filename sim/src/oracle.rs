@@ -64,6 +64,9 @@ pub struct Crossing {
     pub direction: Direction,
     /// Whether some defender is assigned to a stretch containing the point.
     pub covered: bool,
+    /// Whether every defender assigned there was late at that instant (its guarantee not in
+    /// force: [`crate::lateness`]); false where none is assigned.
+    pub late: bool,
     /// The index of the defender that intercepted it, if any.
     pub defender: Option<usize>,
 }
@@ -78,8 +81,9 @@ struct SideLine {
 }
 
 impl SideLine {
+    /// The distance of `p` from the line, positive on the left of `left -> right`.
     fn signed_distance(&self, p: &Vec2) -> f64 {
-        cross(&self.segment.left, &self.segment.right, p) / self.length
+        self.unit.perp(&(p - self.segment.left))
     }
 }
 
@@ -99,6 +103,9 @@ pub struct Oracle {
     guards: Vec<Guard>,
     /// Per side: the side of its line the intruder was last strictly on (+1, -1; 0 unknown).
     last_side: Vec<i8>,
+    /// The end of the last step observed and its signed distance to each side's line: the
+    /// start of the next step, in a run.
+    last_end: Option<(Vec2, Vec<f64>)>,
 }
 
 impl Oracle {
@@ -108,7 +115,7 @@ impl Oracle {
             .sides()
             .map(|segment| SideLine { segment, length: segment.length(), unit: segment.unit(), interior })
             .collect::<Vec<_>>();
-        Self { last_side: vec![0; sides.len()], sides, guards }
+        Self { last_side: vec![0; sides.len()], sides, guards, last_end: None }
     }
 
     pub fn guards(&self) -> &[Guard] {
@@ -133,7 +140,23 @@ impl Oracle {
         defenders_at_t0: &[Vec2],
         defenders_at_t1: &[Vec2],
     ) -> Vec<Crossing> {
+        self.observe_with_late(t0, dt, (x_a0, x_a1), (defenders_at_t0, defenders_at_t1), &[])
+    }
+
+    /// [`Oracle::observe`], where `late[i]` says guard `i` is late over the step (missing
+    /// entries: not late): a crossing whose every assigned guard is late is marked so.
+    pub fn observe_with_late(
+        &mut self,
+        t0: f64,
+        dt: f64,
+        (x_a0, x_a1): (&Vec2, &Vec2),
+        (defenders_at_t0, defenders_at_t1): (&[Vec2], &[Vec2]),
+        late: &[bool],
+    ) -> Vec<Crossing> {
         let mut hits = self.line_hits(x_a0, x_a1);
+        if hits.is_empty() {
+            return Vec::new();
+        }
         hits.sort_by(|a, b| a.fraction.total_cmp(&b.fraction));
         merge_at_vertices(&hits)
             .into_iter()
@@ -144,12 +167,14 @@ impl Oracle {
                 let assigned = self.assigned_guards(&group, &point);
                 let defender = assigned.iter().copied().find(|&i| self.guard_holds(i, &point, &at(i)));
                 let side = defender.map_or(group[0].side, |i| self.guards[i].side);
+                let is_late = |i: &usize| late.get(*i).copied().unwrap_or(false);
                 Some(Crossing {
                     time: t0 + fraction * dt,
                     point,
                     side,
                     direction,
                     covered: !assigned.is_empty(),
+                    late: !assigned.is_empty() && assigned.iter().all(is_late),
                     defender,
                 })
             })
@@ -159,8 +184,15 @@ impl Oracle {
     /// Every strict change of side of a side's line during the step, within the side.
     fn line_hits(&mut self, x_a0: &Vec2, x_a1: &Vec2) -> Vec<Hit> {
         let mut hits = Vec::new();
-        for (k, line) in self.sides.iter().enumerate() {
-            let (d0, d1) = (line.signed_distance(x_a0), line.signed_distance(x_a1));
+        // The distances of the step's end replace those of the last step's end; those are the
+        // distances of this step's start when it starts there.
+        let (last_end, mut distances) = self.last_end.take().unwrap_or_default();
+        let continues = last_end == *x_a0 && distances.len() == self.sides.len();
+        distances.resize(self.sides.len(), 0.0);
+        for (k, (line, distance)) in self.sides.iter().zip(&mut distances).enumerate() {
+            let d0 = if continues { *distance } else { line.signed_distance(x_a0) };
+            let d1 = line.signed_distance(x_a1);
+            *distance = d1;
             let (s0, s1) = (strict_sign(d0), strict_sign(d1));
             let last = if self.last_side[k] == 0 { s0 } else { self.last_side[k] };
             if s1 == 0 {
@@ -179,6 +211,7 @@ impl Oracle {
                 hits.push(Hit { side: k, fraction, point, direction });
             }
         }
+        self.last_end = Some((*x_a1, distances));
         hits
     }
 

@@ -74,7 +74,7 @@ fn grazing_a_convex_vertex_from_outside_is_no_crossing() {
     assert!(step(&mut oracle, v(-1.0, 1.0), v(1.0, -1.0), &[v(0.4, 0.0)]).is_empty());
 }
 
-/// ERRATA 1: the Fig. 2 polygon; its vertex 4, (0, 3.464102), is reflex.
+/// paper-notes 1: the Fig. 2 polygon; its vertex 4, (0, 3.464102), is reflex.
 fn paper_polygon() -> Polygon {
     Polygon::new(vec![v(-6.0, 5.196152), v(-3.0, 0.0), v(3.0, 0.0), v(6.0, 5.196152), v(0.0, 3.464102)])
         .unwrap()

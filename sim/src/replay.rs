@@ -8,7 +8,7 @@
 //! holds for the replay exactly when it holds for the samples.
 
 use barrier::Vec2;
-use coordinator::TrackPoint;
+use planner::TrackPoint;
 
 /// Why a track cannot be replayed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -10,8 +10,13 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::report::ControlReport;
+pub mod control;
+
+use control::ControlReport;
+
+use crate::lateness::LateEpisode;
 use crate::oracle::{Crossing, Direction};
+use crate::stats::Statistics;
 use crate::world::Simulation;
 
 /// The report of one run.
@@ -36,6 +41,11 @@ pub struct Report {
     pub missed_unexpected: usize,
     /// Every crossing, in time order.
     pub crossing_events: Vec<CrossingRecord>,
+    /// Every episode in which a defender executed commands from information older than its
+    /// lease's tolerance, or none at all (`sim::lateness`): its stretch was alarmed as `late`,
+    /// and a miss on it then is expected. Empty for a run of the law at every step.
+    #[serde(default)]
+    pub late: Vec<LateEpisode>,
     /// The control loop of a run with its own period and impaired links
     /// ([`crate::control`]); absent for a run of the law at every step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -65,14 +75,30 @@ pub struct CrossingRecord {
     pub defender: Option<String>,
     /// Whether a defender is assigned to the stretch that was crossed.
     pub covered: bool,
+    /// Whether the defender(s) assigned there were late at that instant: the guarantee was
+    /// not in force, and a miss is expected (`late` episodes of the report).
+    #[serde(default)]
+    pub late: bool,
 }
 
 impl Report {
     /// The report of a simulation that was asked to run for `duration` seconds, including
     /// its current (final) state.
     pub fn from_simulation(sim: &Simulation, duration: f64) -> Self {
-        let stats = sim.final_statistics();
         let ids: Vec<&str> = sim.defenders().iter().map(|d| d.id.as_str()).collect();
+        let crossings = sim.crossings().iter().map(|c| CrossingRecord::new(c, &ids)).collect();
+        Self::from_statistics(&sim.final_statistics(), &ids, crossings, sim.dt(), duration)
+    }
+
+    /// The report of a run of step `dt` asked to last `duration` s, from its statistics, its
+    /// defenders' ids (in the statistics' order) and its crossings.
+    pub fn from_statistics(
+        stats: &Statistics,
+        ids: &[&str],
+        crossing_events: Vec<CrossingRecord>,
+        dt: f64,
+        duration: f64,
+    ) -> Self {
         let defenders = ids
             .iter()
             .zip(&stats.defenders)
@@ -85,7 +111,7 @@ impl Report {
             .collect();
         Self {
             duration,
-            dt: sim.dt(),
+            dt,
             steps: stats.steps,
             initially_safe: stats.initially_safe,
             crossings: stats.crossings,
@@ -95,14 +121,16 @@ impl Report {
             defenders,
             missed_expected: stats.missed_expected,
             missed_unexpected: stats.missed_unexpected,
-            crossing_events: sim.crossings().iter().map(|c| CrossingRecord::new(c, &ids)).collect(),
+            crossing_events,
+            late: Vec::new(),
             control: None,
         }
     }
 }
 
 impl CrossingRecord {
-    fn new(crossing: &Crossing, ids: &[&str]) -> Self {
+    /// The record of `crossing`, naming its defender by `ids` (by simulation index).
+    pub fn new(crossing: &Crossing, ids: &[&str]) -> Self {
         Self {
             time: crossing.time,
             point: [crossing.point.x, crossing.point.y],
@@ -110,6 +138,7 @@ impl CrossingRecord {
             direction: crossing.direction,
             defender: crossing.defender.and_then(|i| ids.get(i)).map(|id| id.to_string()),
             covered: crossing.covered,
+            late: crossing.late,
         }
     }
 }
@@ -138,12 +167,34 @@ impl fmt::Display for Report {
         writeln!(f, "initially safe:     {}", yes_no(self.initially_safe))?;
         writeln!(
             f,
-            "crossings:          {} ({} intercepted, {} missed: {} on uncovered stretches, {} on covered ones)",
+            "crossings:          {} ({} intercepted, {} missed: {} expected (uncovered, alarmed or late), {} unexpected)",
             self.crossings, self.intercepted, self.missed, self.missed_expected, self.missed_unexpected
         )?;
         writeln!(f, "max intruder speed: {:.6}", self.max_intruder_speed)?;
         if let Some(control) = &self.control {
             write!(f, "{control}")?;
+        }
+        for e in &self.late {
+            let to = e.to.map_or_else(|| "the end".to_string(), |t| format!("{t:.4} s"));
+            let worst = match e.worst_age.zip(e.worst_held) {
+                Some((age, held)) => {
+                    format!("samples up to {:.3} ms old, held up to {:.3} ms", age * 1e3, held * 1e3)
+                }
+                None => "no command".to_string(),
+            };
+            let worst = if e.uncommanded && e.worst_age.is_some() {
+                format!("{worst}, and a while without any")
+            } else {
+                worst
+            };
+            writeln!(
+                f,
+                "late:               {} from {:.4} s to {to}: {worst} (tolerance {:.3} ms old, {:.3} ms held)",
+                e.defender,
+                e.from,
+                e.tolerance.age * 1e3,
+                e.tolerance.hold * 1e3
+            )?;
         }
         writeln!(f)?;
         writeln!(f, "{:<12} {:>12} {:>12} {:>14}", "defender", "min h", "max |u|/v_D", "interceptions")?;
@@ -159,10 +210,11 @@ impl fmt::Display for Report {
             writeln!(f, "{:>10}  {:>21}  {:>4}  {:>3}  by", "time (s)", "point", "side", "way")?;
         }
         for c in &self.crossing_events {
-            let by = match (&c.defender, c.covered) {
-                (Some(id), _) => id.as_str(),
-                (None, true) => "MISSED",
-                (None, false) => "missed (uncovered)",
+            let by = match (&c.defender, c.covered, c.late) {
+                (Some(id), _, _) => id.as_str(),
+                (None, true, false) => "MISSED",
+                (None, true, true) => "missed (late)",
+                (None, false, _) => "missed (uncovered)",
             };
             let point = format!("({:.4}, {:.4})", no_negative_zero(c.point[0]), no_negative_zero(c.point[1]));
             let way = if c.direction == Direction::In { "in" } else { "out" };
@@ -177,7 +229,7 @@ mod tests {
     use super::*;
     use crate::motion::IntruderMotion;
     use crate::testing::{bottom_plan, square, v};
-    use coordinator::MotionSpec;
+    use planner::MotionSpec;
 
     /// The intruder crosses the square's guarded bottom side at (3.5, 0) at t = 0.3.
     fn one_crossing_run() -> Simulation {

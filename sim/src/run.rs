@@ -3,7 +3,7 @@
 //! machine allows.
 
 use barrier::Polygon;
-use coordinator::Plan;
+use planner::Plan;
 
 use crate::motion::IntruderMotion;
 use crate::report::Report;
@@ -73,8 +73,9 @@ pub fn run_offline(
     let steps = settings.steps();
     let mut trace = Trace::new(&sim, steps);
     let every = (steps / 100).max(1);
+    let mut controls = Vec::new();
     for tick in 0..steps {
-        let controls = sim.law_controls();
+        sim.law_controls_into(&mut controls);
         if trace.samples(tick) {
             trace.record(&sim.observe(), &controls);
         }
@@ -97,7 +98,7 @@ pub fn run_offline(
 mod tests {
     use super::*;
     use crate::testing::{bottom_plan, square, v};
-    use coordinator::MotionSpec;
+    use planner::MotionSpec;
 
     #[test]
     fn validates_duration_and_step() {
@@ -134,7 +135,7 @@ mod tests {
     }
 
     /// Fig. 2 for 10 s at the contract's default step: the paper's claims, checked by the
-    /// oracle. Set `SIM_PLOTS=DIR` to write its figures.
+    /// oracle.
     #[test]
     fn the_papers_scenario_is_defended() {
         use crate::testing::{paper_intruder, paper_plan, paper_polygon};
@@ -144,10 +145,6 @@ mod tests {
             run_offline(&polygon, &plan, intruder, RunSettings::new(10.0, 1e-4).unwrap(), &mut |_, _| {})
                 .unwrap();
         let report = &outcome.report;
-        if let Some(dir) = std::env::var_os("SIM_PLOTS") {
-            crate::plots::write_all(std::path::Path::new(&dir), &polygon, &plan, &outcome.trace).unwrap();
-            eprintln!("{report}");
-        }
         assert!(report.initially_safe);
         assert!(report.crossings > 0);
         assert_eq!(report.missed, 0, "{report}");
@@ -155,5 +152,85 @@ mod tests {
             assert!(d.min_h >= 0.0 && d.max_u_ratio <= 1.0, "{d:?}");
         }
         assert!((report.max_intruder_speed - 10.0).abs() < 1e-6, "{}", report.max_intruder_speed);
+    }
+
+    /// `perimeter simulate scenarios/paper.toml`, pinned: the report of the simulator as it
+    /// was before its hot loop was made fast (the straightforward RK4 with two libm calls per
+    /// evaluation, fresh vectors every step). Faster code may round differently, never more:
+    /// the same crossings at the same instants and points, by the same defenders, and every
+    /// `min_h` and `max_u_ratio` equal to within `TOLERANCE`. (Rounding moved them by up to
+    /// 7e-14: `u = v_D (1 - γ h)` multiplies the barriers' rounding by `γ`, up to 173.) The
+    /// intruder's top speed is a difference quotient over one step, `|Δx_A| / dt`: rounding of
+    /// 1e-14 m in the positions shows as 1e-10 m/s in it, hence `SPEED_TOLERANCE`.
+    #[test]
+    fn the_paper_run_reports_what_it_reported_before_it_was_made_fast() {
+        const TOLERANCE: f64 = 1e-12;
+        const SPEED_TOLERANCE: f64 = 1e-9;
+        let text = include_str!("../../scenarios/paper.toml");
+        let scenario =
+            planner::Scenario::parse(text, "scenarios/paper.toml").expect("the paper's scenario parses");
+        let plan = planner::plan::plan(&scenario).expect("the paper's scenario plans");
+        let intruder = IntruderMotion::new(scenario.motion.as_ref().expect("it has a motion")).unwrap();
+        let settings = RunSettings::new(scenario.sim.duration, scenario.sim.dt).unwrap();
+        let report =
+            run_offline(&scenario.polygon, &plan, intruder, settings, &mut |_, _| {}).unwrap().report;
+
+        assert_eq!(report.steps, 100_000);
+        assert!(report.initially_safe);
+        assert_eq!((report.crossings, report.intercepted, report.missed), (14, 14, 0));
+        assert_eq!((report.missed_expected, report.missed_unexpected), (0, 0));
+        assert!(
+            (report.max_intruder_speed - 10.000000000120702).abs() < SPEED_TOLERANCE,
+            "{}",
+            report.max_intruder_speed
+        );
+        // defender, min_h, max_u_ratio, interceptions: in the plan's order.
+        let defenders = [
+            ("d1", 4.085255021879508e-06, 0.9992934985106645, 3),
+            ("d2", 8.661530230208436e-05, 0.9877017394214853, 1),
+            ("d3", 3.271959779010958e-05, 0.9953542373119758, 2),
+            ("d4", 0.00010428775573725901, 0.9884008108856279, 0),
+            ("d5", 4.65386605411483e-05, 0.9948238341027653, 1),
+            ("d6", 0.0012784554650589613, 0.8578070054733806, 0),
+            ("d9", 0.00047373438592848705, 0.9337448868949366, 1),
+            ("d8", 7.090080567062618e-05, 0.9928383081616701, 3),
+            ("d7", 0.0001603737515069037, 0.9906488192200591, 3),
+        ];
+        assert_eq!(report.defenders.len(), defenders.len());
+        for (d, (id, min_h, max_u_ratio, interceptions)) in report.defenders.iter().zip(defenders) {
+            assert_eq!((d.defender.as_str(), d.interceptions), (id, interceptions), "{d:?}");
+            assert!((d.min_h - min_h).abs() < TOLERANCE, "{id}: min_h {} was {min_h}", d.min_h);
+            assert!(
+                (d.max_u_ratio - max_u_ratio).abs() < TOLERANCE,
+                "{id}: max_u_ratio {} was {max_u_ratio}",
+                d.max_u_ratio
+            );
+        }
+        // time, point, side, direction, interceptor.
+        use crate::oracle::Direction::{In, Out};
+        let crossings = [
+            (0.6770188358109839, [-3.445744891197568, 4.458802406466458], 4, In, "d7"),
+            (0.8975216203193481, [-4.440600665630931, 2.495193343306496], 0, Out, "d1"),
+            (1.8978698109707028, [0.170154148025797, 0.0], 1, In, "d3"),
+            (2.470325884672892, [3.660852928512128, 4.520898719138239], 3, Out, "d8"),
+            (3.417019264305413, [0.7619377210759173, 3.6840543716315906], 3, In, "d8"),
+            (3.8993609000203557, [-2.3511941395688165, 0.0], 1, Out, "d2"),
+            (4.608515986583437, [-3.6244508527889274, 1.0815805158736307], 0, In, "d1"),
+            (4.957412969987886, [-1.6140769161583108, 3.9300456537720003], 4, Out, "d7"),
+            (5.983176725291346, [4.93685526856755, 4.8892486946537375], 3, In, "d9"),
+            (6.529613582548355, [2.6459097728930923, 0.0], 1, Out, "d3"),
+            (7.751833023807007, [-4.971168600307264, 3.4141638882745964], 0, In, "d1"),
+            (7.895313580716025, [-4.694024573582219, 4.819149543778846], 4, Out, "d7"),
+            (8.98010531465919, [3.445744896006495, 4.458802407854675], 3, In, "d8"),
+            (9.200608098650363, [4.440600668604331, 2.495193348456576], 2, Out, "d5"),
+        ];
+        assert_eq!(report.crossing_events.len(), crossings.len());
+        for (c, (time, point, side, direction, by)) in report.crossing_events.iter().zip(crossings) {
+            let at = (c.side, c.direction, c.defender.as_deref(), c.covered, c.late);
+            assert_eq!(at, (side, direction, Some(by), true, false), "{c:?}");
+            assert!((c.time - time).abs() < TOLERANCE, "crossing at {} was at {time}", c.time);
+            let moved = (c.point[0] - point[0]).hypot(c.point[1] - point[1]);
+            assert!(moved < TOLERANCE, "crossing at {:?} was at {point:?}", c.point);
+        }
     }
 }

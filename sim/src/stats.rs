@@ -2,7 +2,7 @@
 //! and the largest control effort; the initial safety of the fleet; the intruder's fastest
 //! step; and the oracle's verdicts.
 
-use barrier::Barriers;
+use barrier::{Barriers, Vec2};
 
 use crate::oracle::Crossing;
 
@@ -31,6 +31,8 @@ pub struct Statistics {
     pub missed_expected: usize,
     /// Missed crossings on a covered stretch: the guarantee failed there.
     pub missed_unexpected: usize,
+    /// The largest `|Δx_A|^2` over the steps, the one `max_intruder_speed` was computed from.
+    largest_step_squared: f64,
 }
 
 impl Statistics {
@@ -48,27 +50,38 @@ impl Statistics {
             intercepted: 0,
             missed_expected: 0,
             missed_unexpected: 0,
+            largest_step_squared: 0.0,
         }
     }
 
     /// The barriers of a state, without a control (the final state of a run).
     pub fn record_state(&mut self, barriers: &[Barriers]) {
         for (stats, b) in self.defenders.iter_mut().zip(barriers) {
-            stats.min_h = stats.min_h.min(b.min());
+            // `b.min()` spelled out: a call into the barrier crate otherwise, at every step.
+            stats.min_h = stats.min_h.min(b.h_l).min(b.h_r);
         }
     }
 
-    /// One tick: its state's barriers and the controls applied from it, as `|u| / v_D`.
-    pub fn record_tick(&mut self, barriers: &[Barriers], u_ratios: &[f64]) {
+    /// One tick: its state's barriers and the controls applied from it, each with its
+    /// defender's top speed, `(u, v_D)`.
+    pub fn record_tick(&mut self, barriers: &[Barriers], controls: impl IntoIterator<Item = (f64, f64)>) {
         self.record_state(barriers);
-        for (stats, ratio) in self.defenders.iter_mut().zip(u_ratios) {
-            stats.max_u_ratio = stats.max_u_ratio.max(*ratio);
+        for (stats, (u, v_d)) in self.defenders.iter_mut().zip(controls) {
+            stats.max_u_ratio = stats.max_u_ratio.max(u.abs() / v_d);
         }
         self.steps += 1;
     }
 
-    pub fn record_intruder_speed(&mut self, speed: f64) {
-        self.max_intruder_speed = self.max_intruder_speed.max(speed);
+    /// One step of the intruder, `Δx_A` over `dt`: its speed `|Δx_A| / dt` is kept if it is
+    /// the largest. Only the squared length is compared, the speed computed when it is a new
+    /// largest: rounded square root and division never decrease as their argument grows, so
+    /// this gives the very number that taking the largest of every step's speed would.
+    pub fn record_intruder_step(&mut self, step: &Vec2, dt: f64) {
+        let squared = step.norm_squared();
+        if squared > self.largest_step_squared {
+            self.largest_step_squared = squared;
+            self.max_intruder_speed = self.max_intruder_speed.max(squared.sqrt() / dt);
+        }
     }
 
     pub fn record_crossings(&mut self, crossings: &[Crossing]) {
@@ -81,7 +94,7 @@ impl Statistics {
                         stats.interceptions += 1;
                     }
                 }
-                None if c.covered => self.missed_unexpected += 1,
+                None if c.covered && !c.late => self.missed_unexpected += 1,
                 None => self.missed_expected += 1,
             }
         }
@@ -111,13 +124,32 @@ mod tests {
     #[test]
     fn keeps_the_least_barrier_and_the_largest_effort() {
         let mut stats = Statistics::new(&[b(0.5, 0.7)]);
-        stats.record_tick(&[b(0.5, 0.7)], &[0.2]);
-        stats.record_tick(&[b(0.3, 0.1)], &[0.9]);
-        stats.record_tick(&[b(0.6, 0.4)], &[0.4]);
+        stats.record_tick(&[b(0.5, 0.7)], [(0.4, 2.0)]);
+        stats.record_tick(&[b(0.3, 0.1)], [(-1.8, 2.0)]);
+        stats.record_tick(&[b(0.6, 0.4)], [(0.8, 2.0)]);
         stats.record_state(&[b(0.05, 0.2)]);
         assert_eq!(stats.defenders[0].min_h, 0.05);
         assert_eq!(stats.defenders[0].max_u_ratio, 0.9);
         assert_eq!(stats.steps, 3);
+    }
+
+    /// The largest speed from the largest squared step is the largest of the steps' speeds,
+    /// to the bit.
+    #[test]
+    fn keeps_the_intruders_largest_speed() {
+        let mut stats = Statistics::new(&[]);
+        let dt = 1e-4;
+        let steps: Vec<Vec2> = (0..1000)
+            .map(|k| {
+                let angle = k as f64 * 0.37;
+                Vec2::new(angle.cos(), angle.sin()) * (1e-3 * (1.0 + 1e-12 * (k % 17) as f64))
+            })
+            .collect();
+        for step in &steps {
+            stats.record_intruder_step(step, dt);
+        }
+        let largest = steps.iter().map(|s| s.norm() / dt).fold(0.0, f64::max);
+        assert_eq!(stats.max_intruder_speed, largest);
     }
 
     #[test]
@@ -128,6 +160,7 @@ mod tests {
             side: 0,
             direction: Direction::In,
             covered,
+            late: false,
             defender,
         };
         let mut stats = Statistics::new(&[b(1.0, 1.0), b(1.0, 1.0)]);
@@ -135,6 +168,8 @@ mod tests {
         stats.record_crossings(&[crossing(true, Some(1))]);
         assert_eq!((stats.crossings, stats.intercepted, stats.missed()), (4, 2, 2));
         assert_eq!((stats.missed_expected, stats.missed_unexpected), (1, 1));
+        stats.record_crossings(&[Crossing { late: true, ..crossing(true, None) }]);
+        assert_eq!(stats.missed_expected, 2, "a miss on a late defender's stretch is expected");
         assert_eq!(stats.defenders[1].interceptions, 2);
         assert_eq!(stats.defenders[0].interceptions, 0);
     }

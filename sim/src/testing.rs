@@ -2,7 +2,7 @@
 //! planner.
 
 use barrier::{DefenderParams, GuardLaw, IntruderLimits, Polygon, Segment, Vec2};
-use coordinator::{Assignment, MotionSpec, Plan};
+use planner::{Assignment, MotionSpec, Plan};
 
 pub fn v(x: f64, y: f64) -> Vec2 {
     Vec2::new(x, y)
@@ -62,13 +62,13 @@ pub fn bottom_plan(x: f64) -> Plan {
     plan(vec![assignment("d1", 0, v(0.0, 0.0), v(4.0, 0.0), (8.5, 0.5), v(x, 0.0))])
 }
 
-/// The Fig. 2 polygon (ERRATA 1).
+/// The Fig. 2 polygon (paper-notes 1).
 pub fn paper_polygon() -> Polygon {
     Polygon::new(vec![v(-6.0, 5.196152), v(-3.0, 0.0), v(3.0, 0.0), v(6.0, 5.196152), v(0.0, 3.464102)])
         .expect("the corrected Fig. 2 polygon is valid")
 }
 
-/// The paper's assignment of Table I (ERRATA 2), each defender at the midpoint of its
+/// The paper's assignment of Table I (paper-notes 2), each defender at the midpoint of its
 /// subsegment, as in the caption of Fig. 2.
 pub fn paper_plan() -> Plan {
     let p = paper_polygon();
@@ -92,7 +92,7 @@ pub fn paper_plan() -> Plan {
     ])
 }
 
-/// The paper's intruder (ERRATA 3).
+/// The paper's intruder (paper-notes 3).
 pub fn paper_intruder() -> MotionSpec {
     MotionSpec::Lissajous {
         amplitude: [5.0, 5.0],

@@ -91,7 +91,7 @@ mod tests {
     use super::*;
     use crate::motion::IntruderMotion;
     use crate::testing::{bottom_plan, square, v};
-    use coordinator::MotionSpec;
+    use planner::MotionSpec;
 
     #[test]
     fn keeps_every_stride_th_tick() {

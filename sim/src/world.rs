@@ -10,7 +10,7 @@
 //! them, as the defenders react to it), and let the oracle judge the step.
 
 use barrier::{Barriers, GuardLaw, Polygon, Vec2};
-use coordinator::Plan;
+use planner::Plan;
 
 use crate::adversary::{Field, FieldGuard, View};
 use crate::motion::IntruderMotion;
@@ -58,6 +58,20 @@ pub struct Observation {
     pub defenders: Vec<DefenderObservation>,
 }
 
+/// A defender's direction of travel `l̂` and top speed `v_D`, as its law has them: read every
+/// step, so kept at hand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Drive {
+    unit: Vec2,
+    v_d: f64,
+}
+
+impl Drive {
+    fn of(law: &GuardLaw) -> Self {
+        Self { unit: law.segment().unit(), v_d: law.defender().v_d() }
+    }
+}
+
 /// The world, one control period `dt` at a time.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -72,6 +86,12 @@ pub struct Simulation {
     oracle: Oracle,
     stats: Statistics,
     crossings: Vec<Crossing>,
+    /// What moving each defender takes, kept in step with its law.
+    drives: Vec<Drive>,
+    /// The defenders' positions at the start and at the end of the step being taken (reused
+    /// from step to step).
+    before: Vec<Vec2>,
+    after: Vec<Vec2>,
 }
 
 impl Simulation {
@@ -95,6 +115,8 @@ impl Simulation {
         let x_a = intruder.position();
         let barriers: Vec<Barriers> = defenders.iter().map(|d| d.law.barriers(&d.position, &x_a)).collect();
         let stats = Statistics::new(&barriers);
+        let drives = defenders.iter().map(|d| Drive::of(&d.law)).collect();
+        let positions: Vec<Vec2> = defenders.iter().map(|d| d.position).collect();
         Ok(Self {
             defenders,
             barriers,
@@ -105,6 +127,9 @@ impl Simulation {
             oracle: Oracle::new(polygon, guards),
             stats,
             crossings: Vec::new(),
+            drives,
+            before: positions.clone(),
+            after: positions,
         })
     }
 
@@ -139,6 +164,11 @@ impl Simulation {
         &self.crossings
     }
 
+    /// Each defender's barriers `h_L` (59), `h_R` (60) now, in index order.
+    pub fn barriers(&self) -> &[Barriers] {
+        &self.barriers
+    }
+
     pub fn statistics(&self) -> &Statistics {
         &self.stats
     }
@@ -160,29 +190,47 @@ impl Simulation {
 
     /// The controls of the offline simulator: the saturated law (67) on the current barriers.
     pub fn law_controls(&self) -> Vec<f64> {
-        self.defenders.iter().zip(&self.barriers).map(|(d, b)| d.law.control(b)).collect()
+        let mut controls = Vec::with_capacity(self.defenders.len());
+        self.law_controls_into(&mut controls);
+        controls
+    }
+
+    /// [`Simulation::law_controls`] into `controls` (replacing what it held), so that a loop
+    /// can reuse one buffer.
+    pub fn law_controls_into(&self, controls: &mut Vec<f64>) {
+        controls.clear();
+        controls.extend(self.defenders.iter().zip(&self.barriers).map(|(d, b)| d.law.control(b)));
     }
 
     /// One step of `dt` under the given controls (one per defender, in the plan's order,
     /// held constant over the step). Returns the crossings of this step.
     pub fn advance(&mut self, controls: &[f64]) -> Result<Vec<Crossing>, SimError> {
+        self.advance_with_late(controls, &[])
+    }
+
+    /// [`Simulation::advance`], where `late[i]` says defender `i` is late over the step
+    /// ([`crate::lateness`]): a miss on its stretch is then expected.
+    pub fn advance_with_late(&mut self, controls: &[f64], late: &[bool]) -> Result<Vec<Crossing>, SimError> {
         self.check_controls(controls)?;
-        self.stats.record_tick(&self.barriers, &self.ratios(controls));
-        let before: Vec<Vec2> = self.defenders.iter().map(|d| d.position).collect();
-        for (d, u) in self.defenders.iter_mut().zip(controls) {
-            d.position += d.law.segment().unit() * (u * self.dt);
+        let speeds = self.drives.iter().map(|drive| drive.v_d);
+        self.stats.record_tick(&self.barriers, controls.iter().copied().zip(speeds));
+        for (i, d) in self.defenders.iter_mut().enumerate() {
+            self.before[i] = d.position;
+            d.position += self.drives[i].unit * (controls[i] * self.dt);
+            self.after[i] = d.position;
         }
-        let after: Vec<Vec2> = self.defenders.iter().map(|d| d.position).collect();
         let (t0, x_a0) = (self.time(), self.intruder.position());
-        self.sync_field();
-        self.intruder.advance_watching(self.dt, &View { field: &self.field, defenders: &before });
+        self.intruder.advance_watching(self.dt, &View { field: &self.field, defenders: &self.before });
         let x_a1 = self.intruder.position();
-        self.stats.record_intruder_speed((x_a1 - x_a0).norm() / self.dt);
-        let step = self.oracle.observe(t0, self.dt, &x_a0, &x_a1, &before, &after);
+        self.stats.record_intruder_step(&(x_a1 - x_a0), self.dt);
+        let step =
+            self.oracle.observe_with_late(t0, self.dt, (&x_a0, &x_a1), (&self.before, &self.after), late);
         self.stats.record_crossings(&step);
         self.crossings.extend_from_slice(&step);
         self.tick += 1;
-        self.barriers = self.defenders.iter().map(|d| d.law.barriers(&d.position, &x_a1)).collect();
+        for (b, d) in self.barriers.iter_mut().zip(&self.defenders) {
+            *b = d.law.barriers(&d.position, &x_a1);
+        }
         Ok(step)
     }
 
@@ -193,19 +241,15 @@ impl Simulation {
         stats
     }
 
-    /// Keeps the adversary's field in step with the oracle's guards, which change when the
-    /// assignments do during a run (`membership`).
-    fn sync_field(&mut self) {
-        let (ours, theirs) = (self.field.guards(), self.oracle.guards());
-        let same = ours.len() == theirs.len()
-            && ours.iter().zip(theirs).all(|(f, g)| (f.side, f.stretch, f.s) == (g.side, g.stretch, g.s));
-        if !same {
-            self.field.set_guards(field_guards(theirs, &self.defenders));
-        }
-    }
-
-    fn ratios(&self, controls: &[f64]) -> Vec<f64> {
-        self.defenders.iter().zip(controls).map(|(d, u)| u.abs() / d.law.defender().v_d()).collect()
+    /// Replaces the oracle's guards when the assignments change during a run (`membership`),
+    /// and keeps the adversary's field, each defender's direction and the step's buffers in step
+    /// with them.
+    fn set_guards(&mut self, guards: Vec<Guard>) {
+        self.field.set_guards(field_guards(&guards, &self.defenders));
+        self.oracle.set_guards(guards);
+        self.drives = self.defenders.iter().map(|d| Drive::of(&d.law)).collect();
+        self.before = self.defenders.iter().map(|d| d.position).collect();
+        self.after.clone_from(&self.before);
     }
 
     fn check_controls(&self, controls: &[f64]) -> Result<(), SimError> {

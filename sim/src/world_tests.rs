@@ -1,6 +1,6 @@
 use super::*;
 use crate::testing::{bottom_plan, square, v};
-use coordinator::MotionSpec;
+use planner::MotionSpec;
 
 fn straight(from: Vec2, to: Vec2, speed: f64) -> IntruderMotion {
     IntruderMotion::new(&MotionSpec::Waypoints { points: vec![from, to], speed, repeat: false })

@@ -1,4 +1,4 @@
-//! ERRATA 7, measured by the simulator on `scenarios/paper.toml` as planned by the
+//! paper-notes 7, measured by the simulator on `scenarios/paper.toml` as planned by the
 //! coordinator: the law's guarantee is a continuous-time one. A coarser control period makes
 //! the barriers dip below zero, and a delayed intruder sample on top of it lets crossings
 //! through; the oracle sees it.
@@ -9,7 +9,7 @@
 
 use std::collections::VecDeque;
 
-use coordinator::{Plan, Scenario};
+use planner::{Plan, Scenario};
 use sim::motion::IntruderMotion;
 use sim::report::Report;
 use sim::run::{run_offline, RunSettings};
@@ -18,7 +18,7 @@ use sim::world::Simulation;
 fn paper() -> (Scenario, Plan, IntruderMotion) {
     let text = include_str!("../../scenarios/paper.toml");
     let scenario = Scenario::parse(text, "scenarios/paper.toml").expect("the paper's scenario parses");
-    let plan = coordinator::plan::plan(&scenario).expect("the paper's scenario plans");
+    let plan = planner::plan::plan(&scenario).expect("the paper's scenario plans");
     let motion = scenario.motion.as_ref().expect("the paper's scenario has a motion");
     let intruder = IntruderMotion::new(motion).expect("the paper's motion is valid");
     (scenario, plan, intruder)
@@ -70,7 +70,7 @@ fn a_one_millisecond_period_keeps_every_barrier_non_negative() {
 fn a_ten_millisecond_period_dips_to_about_minus_three_milliseconds() {
     let report = periodic_run(1e-2);
     let least = min_h(&report);
-    assert!((least + 0.003).abs() < 1e-3, "min h = {least}, ERRATA 7 says about -0.003");
+    assert!((least + 0.003).abs() < 1e-3, "min h = {least}, paper-notes 7 says about -0.003");
     assert_eq!((report.crossings, report.missed), (14, 0), "{report}");
 }
 

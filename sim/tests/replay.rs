@@ -6,7 +6,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use coordinator::{MotionSpec, Scenario, ScenarioError};
+use planner::{MotionSpec, Scenario, ScenarioError};
 use sim::motion::IntruderMotion;
 use sim::run::{run_offline, RunSettings};
 
@@ -48,7 +48,7 @@ fn the_papers_intruder_replayed_is_judged_like_the_original() {
     let scenario = scenario.expect("the replay scenario parses");
     let motion = scenario.motion.as_ref().expect("a motion");
     assert!(matches!(motion, MotionSpec::Replay { track, .. } if track.len() == 1_001));
-    let plan = coordinator::plan::plan(&scenario).expect("the scenario plans");
+    let plan = planner::plan::plan(&scenario).expect("the scenario plans");
     let intruder = IntruderMotion::new(motion).expect("a valid replay");
     let settings = RunSettings::new(10.0, 1e-4).expect("valid settings");
     let report =

@@ -4,19 +4,25 @@
 //! and then feeds its state machine ([`agents::Agent`]) with the leases addressed to it, the
 //! intruder samples and its own pose, publishing the commands, acknowledgements and state the
 //! machine returns. On SIGINT/SIGTERM it announces that it is leaving, undeclares and exits.
+//!
+//! Its commands go out as frames, or with `--command-encoding json` in the protocol's JSON form
+//! for robot drivers written outside the project: with `velocity`, the command in world
+//! coordinates (`u` along the stretch of the lease it was computed under), what a robot base
+//! executes without knowing the perimeter.
 
 use std::time::{Duration, Instant};
 
 use agents::{AgeClock, Agent, AgentAction, AgentConfig, AgentEvent};
 use anyhow::{anyhow, bail};
-use protocol::messages::{IntruderSample, Lease, Pose};
+use protocol::codec::json::command_json;
+use protocol::messages::{Command, Grant, IntruderSample, Lease, Pose, World};
 use protocol::{encode, keys, DefenderId, Site};
 use zenoh::config::WhatAmI;
 use zenoh::Session;
 
-use crate::net::wire::{age_of, put};
+use crate::net::wire::{age_of, publisher, put, Publisher};
 use crate::net::{shutdown, Inbox, NetArgs};
-use crate::Outcome;
+use crate::Exit;
 
 /// How often the agent checks the freshness of its intruder data.
 const TICK: Duration = Duration::from_millis(20);
@@ -45,8 +51,20 @@ pub struct Args {
     /// waits for the agents).
     #[arg(long, value_enum, default_value_t = AgeClockChoice::Source, env = "PERIMETER_AGE_CLOCK")]
     pub age_clock: AgeClockChoice,
+    /// How the agent publishes its commands: `postcard` (frames, what the project's own
+    /// processes read) or `json` (the JSON form with the world velocity, for drivers outside
+    /// the project; every receiver of the project reads both).
+    #[arg(long, value_enum, default_value_t = CommandEncoding::Postcard, env = "PERIMETER_COMMAND_ENCODING")]
+    pub command_encoding: CommandEncoding,
     #[command(flatten)]
     pub net: NetArgs,
+}
+
+/// The encoding of the agent's commands on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CommandEncoding {
+    Postcard,
+    Json,
 }
 
 /// [`AgeClock`] on the command line.
@@ -88,16 +106,21 @@ impl Args {
     }
 }
 
-pub async fn run(args: Args) -> anyhow::Result<Outcome> {
+pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let config = args.config()?;
     let site = args.net.site()?;
     let session = args.net.open(WhatAmI::Peer).await?;
-    let result = serve(&session, &site, config).await;
+    let result = serve(&session, &site, config, args.command_encoding).await;
     session.close().await.map_err(|err| anyhow!("closing the session: {err}"))?;
-    result.map(|_| Outcome::Success)
+    result.map(|_| Exit::Success)
 }
 
-async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::Result<()> {
+async fn serve(
+    session: &Session,
+    site: &Site,
+    config: AgentConfig,
+    encoding: CommandEncoding,
+) -> anyhow::Result<()> {
     let id = config.id.clone();
     let started = Instant::now();
     let (inbox, mut events) = Inbox::new(4096);
@@ -113,6 +136,16 @@ async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::R
             Some(AgentEvent::Intruder { sample, age, now: started.elapsed().as_secs_f64() })
         })
         .await?;
+    // A sim bridge publishes the sample and the poses together.
+    let me = id.clone();
+    let _world = inbox
+        .subscribe(session, keys::sim_world(site), move |world: World, _| {
+            let World { sample, poses } = world;
+            let pose = poses.into_iter().find(|p| p.defender == me);
+            let age = age_of(sample.stamp_ns);
+            Some(AgentEvent::World { pose, sample, age, now: started.elapsed().as_secs_f64() })
+        })
+        .await?;
     let state_key = keys::agent_state(site, &id);
     let queries = session
         .declare_queryable(state_key.clone())
@@ -123,9 +156,12 @@ async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::R
         .declare_token(keys::alive_agent(site, &id))
         .await
         .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
+    let commands = publisher(session, keys::agent_command(site, &id)).await?;
+    let out = Outbox { session, site, commands, encoding };
     let mut agent = Agent::new(config);
-    tracing::info!(defender = %id, "agent up");
-    execute(session, site, agent.handle(AgentEvent::Started)).await?;
+    tracing::info!(defender = %id, command_encoding = ?encoding, "agent up");
+    let actions = agent.handle(AgentEvent::Started);
+    out.execute(actions, &agent).await;
     let mut tick = tokio::time::interval(TICK);
     let stop = shutdown::signal();
     tokio::pin!(stop);
@@ -134,7 +170,8 @@ async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::R
             Some(event) = events.recv() => {
                 for event in newest_samples_only(event, &mut events) {
                     let was = agent.degraded();
-                    execute(session, site, agent.handle(event)).await?;
+                    let actions = agent.handle(event);
+                    out.execute(actions, &agent).await;
                     log_degradation(was, &agent);
                 }
             }
@@ -147,13 +184,15 @@ async fn serve(session: &Session, site: &Site, config: AgentConfig) -> anyhow::R
             _ = tick.tick() => {
                 let now = started.elapsed().as_secs_f64();
                 let was = agent.degraded();
-                execute(session, site, agent.handle(AgentEvent::Tick { now })).await?;
+                let actions = agent.handle(AgentEvent::Tick { now });
+                out.execute(actions, &agent).await;
                 log_degradation(was, &agent);
             }
             _ = &mut stop => break,
         }
     }
-    execute(session, site, agent.handle(AgentEvent::Shutdown)).await?;
+    let actions = agent.handle(AgentEvent::Shutdown);
+    out.execute(actions, &agent).await;
     token.undeclare().await.map_err(|err| anyhow!("cannot undeclare liveliness: {err}"))?;
     tracing::info!(defender = %id, "agent left");
     Ok(())
@@ -170,13 +209,14 @@ fn newest_samples_only(
     while let Ok(event) = events.try_recv() {
         batch.push(event);
     }
-    let last_sample = batch.iter().rposition(|e| matches!(e, AgentEvent::Intruder { .. }));
+    let is_sample = |e: &AgentEvent| matches!(e, AgentEvent::Intruder { .. } | AgentEvent::World { .. });
+    let last_sample = batch.iter().rposition(is_sample);
     let mut skipped = 0usize;
     let kept: Vec<AgentEvent> = batch
         .into_iter()
         .enumerate()
         .filter(|(i, e)| {
-            let superseded = matches!(e, AgentEvent::Intruder { .. }) && Some(*i) != last_sample;
+            let superseded = is_sample(e) && Some(*i) != last_sample;
             skipped += usize::from(superseded);
             !superseded
         })
@@ -199,29 +239,60 @@ fn log_degradation(was: bool, agent: &Agent) {
     }
 }
 
-/// Publishes what the machine returned. A failed put (the router is gone, say) is logged and
-/// the agent carries on under the lease it holds: its state is its own.
-async fn execute(session: &Session, site: &Site, actions: Vec<AgentAction>) -> anyhow::Result<()> {
-    if let Err(err) = publish(session, site, actions).await {
-        tracing::warn!(error = %err, "cannot publish; carrying on");
-    }
-    Ok(())
+/// Where the agent's messages go: its commands through a declared publisher (one every
+/// sample) in their encoding, the rest as plain puts.
+struct Outbox<'a> {
+    session: &'a Session,
+    site: &'a Site,
+    commands: Publisher<Command>,
+    encoding: CommandEncoding,
 }
 
-async fn publish(session: &Session, site: &Site, actions: Vec<AgentAction>) -> anyhow::Result<()> {
-    for action in actions {
-        match action {
-            AgentAction::Announce(a) => put(session, &keys::agent_announce(site, &a.defender), &a).await?,
-            AgentAction::Ack(ack) => {
-                if ack.accepted {
-                    tracing::info!(epoch = %ack.epoch, "lease accepted");
-                } else {
-                    tracing::warn!(epoch = %ack.epoch, reason = ack.reason.as_deref().unwrap_or(""), "lease refused");
-                }
-                put(session, &keys::agent_ack(site, &ack.defender), &ack).await?
-            }
-            AgentAction::Command(c) => put(session, &keys::agent_command(site, &c.defender), &c).await?,
+impl Outbox<'_> {
+    /// Publishes what the machine returned (`agent`: the machine after it, for the lease its
+    /// commands were computed under). A failed put (the router is gone, say) is logged and the
+    /// agent carries on under the lease it holds: its state is its own.
+    async fn execute(&self, actions: Vec<AgentAction>, agent: &Agent) {
+        if let Err(err) = self.publish(actions, agent).await {
+            tracing::warn!(error = %err, "cannot publish; carrying on");
         }
     }
-    Ok(())
+
+    async fn publish(&self, actions: Vec<AgentAction>, agent: &Agent) -> anyhow::Result<()> {
+        let (session, site) = (self.session, self.site);
+        for action in actions {
+            match action {
+                AgentAction::Announce(a) => {
+                    put(session, &keys::agent_announce(site, &a.defender), &a).await?
+                }
+                AgentAction::Ack(ack) => {
+                    if ack.accepted {
+                        tracing::info!(epoch = %ack.epoch, "lease accepted");
+                    } else {
+                        tracing::warn!(epoch = %ack.epoch, reason = ack.reason.as_deref().unwrap_or(""), "lease refused");
+                    }
+                    put(session, &keys::agent_ack(site, &ack.defender), &ack).await?
+                }
+                AgentAction::Command(c) => self.command(&c, agent).await?,
+            }
+        }
+        Ok(())
+    }
+
+    async fn command(&self, command: &Command, agent: &Agent) -> anyhow::Result<()> {
+        match self.encoding {
+            CommandEncoding::Postcard => self.commands.put(command).await,
+            CommandEncoding::Json => {
+                self.commands.put_json(command_json(command, grant_of(command, agent))).await
+            }
+        }
+    }
+}
+
+/// The grant `command` was computed under: the lease the agent holds, when the command names
+/// its epoch (the machine computes every command from the lease it holds at the time, and a
+/// batch of actions never spans a change of lease). `None` without a grant: then `u` is 0.
+fn grant_of<'a>(command: &Command, agent: &'a Agent) -> Option<&'a Grant> {
+    let held = agent.held()?;
+    (command.epoch == Some(held.epoch())).then_some(held.lease.grant.as_ref()).flatten()
 }

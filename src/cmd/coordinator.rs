@@ -2,7 +2,7 @@
 //!
 //! Several coordinators may run; the oldest one alive is in charge ([`leadership`]), the
 //! others wait. The one in charge learns the leases in force from the agents, takes a higher
-//! term, and then feeds its state machine ([`coordinator::service::Coordinator`]) with the
+//! term, and then feeds its state machine ([`coordinator::Coordinator`]) with the
 //! agents' liveliness, announcements and acknowledgements, and the latest poses, intruder
 //! position and run clock; it publishes the leases, plans and alarms the machine returns. It
 //! serves the current plan, the leases in force and the status on queryables, so that a
@@ -15,10 +15,11 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context};
-use coordinator::service::{Coordinator, CoordinatorAction, CoordinatorEvent};
-use coordinator::Scenario;
+use coordinator::{Coordinator, CoordinatorAction, CoordinatorEvent};
+use planner::Scenario;
 use protocol::messages::{
-    Announce, IntruderSample, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock, StatusReport,
+    Announce, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock, StatusReport,
+    World,
 };
 use protocol::{encode, keys, CoordinatorName, DefenderId, Site};
 use zenoh::config::WhatAmI;
@@ -30,21 +31,15 @@ use crate::net::inbox::on_own_key;
 use crate::net::query::query_states;
 use crate::net::wire::put;
 use crate::net::{shutdown, Inbox, NetArgs};
-use crate::Outcome;
+use crate::Exit;
 
 /// How long a status query waits for the agents' own state.
 const AGENT_QUERY_TIMEOUT: Duration = Duration::from_millis(300);
 /// How long a coordinator that takes charge waits for the agents to say what they hold.
 const LEARN_TIMEOUT: Duration = Duration::from_millis(500);
 /// How often the latest poses, intruder position and run clock are handed to the machine
-/// (and pending switches retried).
+/// (and pending switches retried, and vanished tokens checked against their grace).
 const REFRESH: Duration = Duration::from_millis(10);
-/// How long a vanished liveliness token is given to come back before its defender counts as
-/// lost: a token also vanishes when a link flaps and reconnects (seen under heavy load on
-/// zenoh 1.10.2's TLS links, where the flap lasts up to a few hundred milliseconds). A crash
-/// is detected, and its stretch alarmed, at once; it is re-planned this much later. A shorter
-/// grace re-plans sooner and mistakes flaps for losses.
-const GONE_GRACE: Duration = Duration::from_millis(250);
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -54,13 +49,13 @@ pub struct Args {
     pub net: NetArgs,
 }
 
-pub async fn run(args: Args) -> anyhow::Result<Outcome> {
+pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
     let site = args.net.site()?;
     let session = args.net.open(WhatAmI::Peer).await?;
     let result = serve(&session, &site, scenario).await;
     session.close().await.map_err(|err| anyhow!("closing the session: {err}"))?;
-    result.map(|_| Outcome::Success)
+    result.map(|_| Exit::Success)
 }
 
 /// The coordinator's view, shared with the tasks that answer queries.
@@ -92,36 +87,26 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
     let plan_queries = queryable(session, keys::plan(site)).await?;
     let lease_queries = queryable(session, keys::leases(site)).await?;
     let status_queries = queryable(session, keys::status(site)).await?;
+    let started = Instant::now();
+    let now = || started.elapsed().as_secs_f64();
     let mut machine = Coordinator::new(scenario);
     for state in query_states(session, &keys::agent_states(site), LEARN_TIMEOUT).await? {
-        machine.handle(CoordinatorEvent::AgentState(Box::new(state)));
+        machine.handle(CoordinatorEvent::AgentState(Box::new(state)), now());
     }
     let published = Arc::new(Mutex::new(Published::default()));
-    let actions = machine.handle(CoordinatorEvent::TakeCharge);
+    let actions = machine.handle(CoordinatorEvent::TakeCharge, now());
     execute(session, site, &machine, &published, actions).await?;
     tracing::info!(epoch = %machine.epoch(), "in charge");
-    let started = Instant::now();
-    let mut vanished: BTreeMap<DefenderId, Instant> = BTreeMap::new();
     let mut refresh = tokio::time::interval(REFRESH);
     loop {
         tokio::select! {
-            Some(mut event) = events.recv() => {
+            Some(event) = events.recv() => {
                 match &event {
-                    // A vanished token may be a link that flaps and reconnects at once: its
-                    // stretch is alarmed now, and the loss is handed on only if the token
-                    // stays away for GONE_GRACE.
-                    CoordinatorEvent::AgentGone(id) => {
-                        tracing::info!(defender = %id, "liveliness token vanished");
-                        vanished.entry(id.clone()).or_insert_with(Instant::now);
-                        event = CoordinatorEvent::AgentVanished(id.clone());
-                    }
-                    CoordinatorEvent::AgentAlive(id) => {
-                        vanished.remove(id);
-                        learn_parameters(session, site, id, &inbox);
-                    }
+                    CoordinatorEvent::AgentVanished(id) => tracing::info!(defender = %id, "liveliness token vanished"),
+                    CoordinatorEvent::AgentAlive(id) => learn_parameters(session, site, id, &inbox),
                     _ => {}
                 }
-                let actions = machine.handle(event);
+                let actions = machine.handle(event, now());
                 execute(session, site, &machine, &published, actions).await?;
             }
             Ok(query) = plan_queries.recv_async() => {
@@ -139,16 +124,10 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
                 }
             }
             _ = refresh.tick() => {
-                let mut updates = latest.lock().map(|mut l| l.take(started)).unwrap_or_default();
-                let lost: Vec<DefenderId> =
-                    vanished.iter().filter(|(_, at)| at.elapsed() >= GONE_GRACE).map(|(id, _)| id.clone()).collect();
-                for id in lost {
-                    vanished.remove(&id);
-                    updates.insert(0, CoordinatorEvent::AgentGone(id));
-                }
+                let updates = latest.lock().map(|mut l| l.take(started)).unwrap_or_default();
                 let mut actions = Vec::new();
                 for event in updates {
-                    actions.extend(machine.handle(event));
+                    actions.extend(machine.handle(event, now()));
                 }
                 execute(session, site, &machine, &published, actions).await?;
             }
@@ -177,8 +156,8 @@ impl Latest {
             .map(|(defender, position)| CoordinatorEvent::Pose { defender, position })
             .collect();
         events.extend(self.intruder.take().map(CoordinatorEvent::Intruder));
-        let now = self.clock.unwrap_or_else(|| started.elapsed().as_secs_f64());
-        events.push(CoordinatorEvent::Tick { now });
+        let run_time = self.clock.unwrap_or_else(|| started.elapsed().as_secs_f64());
+        events.push(CoordinatorEvent::Tick { run_time });
         events
     }
 }
@@ -202,6 +181,11 @@ async fn subscribe(
             on_own_key(s, &a.defender).then_some(CoordinatorEvent::Ack(a))
         })
         .await?;
+    let lateness = inbox
+        .subscribe(session, keys::lateness_all(site), |l: Lateness, s| {
+            on_own_key(s, &l.defender).then_some(CoordinatorEvent::Lateness(l))
+        })
+        .await?;
     let store = latest.clone();
     let intruder = inbox
         .subscribe(session, keys::intruder(site), move |s: IntruderSample, _| {
@@ -219,6 +203,16 @@ async fn subscribe(
         })
         .await?;
     let store = latest.clone();
+    let world = inbox
+        .subscribe(session, keys::sim_world(site), move |w: World, _| {
+            if let Ok(mut l) = store.lock() {
+                l.intruder = Some(w.sample.position);
+                l.poses.extend(w.poses.into_iter().map(|p| (p.defender, p.position)));
+            }
+            None
+        })
+        .await?;
+    let store = latest.clone();
     let clock = inbox
         .subscribe(session, keys::sim_clock(site), move |c: SimClock, _| {
             store.lock().map(|mut l| l.clock = Some(c.time)).ok();
@@ -228,10 +222,10 @@ async fn subscribe(
     let roster = inbox
         .liveliness(session, keys::alive_agents(site), |alive, key| {
             let id = keys::defender_of(key)?;
-            Some(if alive { CoordinatorEvent::AgentAlive(id) } else { CoordinatorEvent::AgentGone(id) })
+            Some(if alive { CoordinatorEvent::AgentAlive(id) } else { CoordinatorEvent::AgentVanished(id) })
         })
         .await?;
-    Ok(vec![announces, acks, intruder, poses, clock, roster])
+    Ok(vec![announces, acks, lateness, intruder, poses, world, clock, roster])
 }
 
 /// `c{start time in ms}-{pid}`: names order coordinators by age, so the oldest one alive

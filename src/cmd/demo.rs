@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{anyhow, bail, Context};
-use coordinator::Scenario;
+use planner::Scenario;
 use protocol::keys;
 use protocol::messages::SimClock;
 use tokio::io::AsyncReadExt;
@@ -18,10 +18,16 @@ use zenoh::config::WhatAmI;
 
 use crate::net::{shutdown, Inbox, NetArgs};
 use crate::supervise::{wait_for_port, Supervisor};
-use crate::Outcome;
+use crate::Exit;
 
 /// The paper's Fig. 2 scenario, the demo's default.
 const PAPER_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
+
+/// The built-in scenario's step in the demo: a tenth of the ticks of the paper's `dt = 1e-4`,
+/// so that the lockstep run through Zenoh takes seconds rather than minutes. The paper's run
+/// defends every crossing at this step too (`perimeter simulate --dt 0.001` gives the same
+/// report as the demo); `--dt 0.0001` runs the paper's own step.
+const BUILT_IN_DT: f64 = 1e-3;
 
 /// How long children get to stop after SIGTERM.
 const GRACE: Duration = Duration::from_secs(2);
@@ -36,7 +42,8 @@ pub struct Args {
     /// Simulated seconds (default: the scenario's).
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Integration step, s (default: the scenario's).
+    /// Integration step, s (default: the scenario's; 0.001 for the built-in scenario, a tenth
+    /// of the paper's ticks).
     #[arg(long)]
     pub dt: Option<f64>,
     /// Where to write the plots and the processes' logs.
@@ -47,7 +54,7 @@ pub struct Args {
     pub json: bool,
 }
 
-pub async fn run(args: Args) -> anyhow::Result<Outcome> {
+pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let logs = args.out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let scenario_path = scenario_file(&args)?;
@@ -61,7 +68,7 @@ pub async fn run(args: Args) -> anyhow::Result<Outcome> {
     let report = result?;
     print!("{report}");
     std::io::stdout().flush().ok();
-    Ok(Outcome::Success)
+    Ok(Exit::Success)
 }
 
 /// The scenario given, or the built-in one written next to the logs.
@@ -130,7 +137,8 @@ async fn run_children(
     if args.json {
         bridge.push("--json".into());
     }
-    for (flag, value) in [("--duration", args.duration), ("--dt", args.dt)] {
+    let dt = args.dt.or(args.scenario.is_none().then_some(BUILT_IN_DT));
+    for (flag, value) in [("--duration", args.duration), ("--dt", dt)] {
         if let Some(v) = value {
             bridge.extend([flag.to_string(), v.to_string()]);
         }

@@ -7,10 +7,10 @@
 use std::io::Write;
 
 use anyhow::Context;
-use coordinator::plan::{plan, report::PlanReport, table};
-use coordinator::Scenario;
+use planner::plan::{json::PlanReport, plan, table};
+use planner::Scenario;
 
-use crate::Outcome;
+use crate::Exit;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -21,7 +21,7 @@ pub struct Args {
     pub json: bool,
 }
 
-pub fn run(args: Args) -> anyhow::Result<Outcome> {
+pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
     let plan = plan(&scenario).with_context(|| args.scenario.display().to_string())?;
     tracing::info!(
@@ -37,5 +37,5 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         table::render(&plan, scenario.name.as_deref())
     };
     std::io::stdout().lock().write_all(text.as_bytes()).context("cannot write the report")?;
-    Ok(if plan.feasible { Outcome::Success } else { Outcome::Infeasible })
+    Ok(if plan.feasible { Exit::Success } else { Exit::Infeasible })
 }

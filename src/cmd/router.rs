@@ -4,7 +4,7 @@
 use zenoh::config::WhatAmI;
 
 use crate::net::{shutdown, NetArgs};
-use crate::Outcome;
+use crate::Exit;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -12,7 +12,7 @@ pub struct Args {
     pub net: NetArgs,
 }
 
-pub async fn run(args: Args) -> anyhow::Result<Outcome> {
+pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let session = args.net.open(WhatAmI::Router).await?;
     let listen = args.net.listen.join(", ");
     tracing::info!(zid = %session.zid(), listen, "router up");
@@ -23,5 +23,5 @@ pub async fn run(args: Args) -> anyhow::Result<Outcome> {
     );
     shutdown::signal().await;
     session.close().await.map_err(|err| anyhow::anyhow!("closing the router: {err}"))?;
-    Ok(Outcome::Success)
+    Ok(Exit::Success)
 }

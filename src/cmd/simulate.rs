@@ -15,13 +15,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use coordinator::Scenario;
+use planner::Scenario;
 use sim::control::run_controlled;
 use sim::motion::IntruderMotion;
-use sim::run::{run_offline, Outcome as RunOutcome};
+use sim::run::{run_offline, Outcome};
 
 use self::options::{ControlArgs, MotionChoice};
-use crate::Outcome;
+use crate::Exit;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -51,13 +51,13 @@ pub struct Args {
     pub control: ControlArgs,
 }
 
-pub fn run(args: Args) -> anyhow::Result<Outcome> {
+pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
     let settings = options::run_settings(&scenario, args.duration, args.dt)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
     let intruder = IntruderMotion::new(&motion).context("intruder.motion")?;
     let control = args.control.any().then(|| args.control.settings(settings.dt(), args.seed)).transpose()?;
-    let plan = coordinator::plan::plan(&scenario)?;
+    let plan = planner::plan::plan(&scenario)?;
     if !plan.feasible {
         eprintln!(
             "warning: the plan is infeasible ({} uncovered stretch(es), {} defender(s) not initially safe); simulating it anyway",
@@ -68,7 +68,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let started = Instant::now();
     let mut progress = Progress::on_terminal("simulating");
     let mut show = |done, total| progress.show(done, total);
-    let outcome: RunOutcome = match &control {
+    let outcome: Outcome = match &control {
         None => run_offline(&scenario.polygon, &plan, intruder, settings, &mut show)?,
         Some(control) => run_controlled(&scenario.polygon, &plan, intruder, settings, control, &mut show)
             .map_err(options::period_error)?,
@@ -83,7 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "simulation done"
     );
     if let Some(dir) = &args.plots {
-        sim::plots::write_all(dir, &scenario.polygon, &plan, &outcome.trace)?;
+        lab::plots::write_all(dir, &scenario.polygon, &plan, &outcome.trace)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(report).context("serializing the report")?);
@@ -93,7 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         print!("{report}");
     }
-    Ok(Outcome::Success)
+    Ok(Exit::Success)
 }
 
 /// A percentage on stderr, only when stderr is a terminal (never in pipes, logs or tests).

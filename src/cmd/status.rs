@@ -10,7 +10,7 @@ use zenoh::config::WhatAmI;
 
 use crate::net::query::query_all;
 use crate::net::NetArgs;
-use crate::Outcome;
+use crate::Exit;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -24,7 +24,7 @@ pub struct Args {
     pub net: NetArgs,
 }
 
-pub async fn run(args: Args) -> anyhow::Result<Outcome> {
+pub async fn run(args: Args) -> anyhow::Result<Exit> {
     if !(args.timeout.is_finite() && args.timeout > 0.0) {
         bail!("--timeout must be a positive number of seconds, got {}", args.timeout);
     }
@@ -42,7 +42,7 @@ pub async fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         print!("{}", table(&report));
     }
-    Ok(Outcome::Success)
+    Ok(Exit::Success)
 }
 
 fn pair(p: [f64; 2]) -> String {
@@ -53,10 +53,11 @@ fn pair(p: [f64; 2]) -> String {
 pub fn table(r: &StatusReport) -> String {
     let mut out = format!("epoch {}.{}  ({} undecodable messages dropped)\n", r.term, r.seq, r.dropped);
     out += &format!(
-        "{:<10} {:>5} {:>8} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}\n",
+        "{:<10} {:>5} {:>8} {:>5} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}\n",
         "defender",
         "alive",
         "degraded",
+        "late",
         "epoch",
         "side",
         "from",
@@ -81,11 +82,13 @@ pub fn table(r: &StatusReport) -> String {
         let over = d
             .over_budget_samples
             .map_or("-".into(), |n| format!("{n}{}", if d.budget_exceeded == Some(true) { "!" } else { "" }));
+        let late = d.late.map_or("-".to_string(), |l| l.to_string());
         out += &format!(
-            "{:<10} {:>5} {:>8} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}\n",
+            "{:<10} {:>5} {:>8} {:>5} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}\n",
             d.defender.as_str(),
             d.alive,
             d.degraded,
+            late,
             epoch,
             side,
             from,
@@ -98,11 +101,19 @@ pub fn table(r: &StatusReport) -> String {
             over
         );
     }
-    for (title, list) in [("alarm", &r.alarms), ("uncovered", &r.uncovered)] {
-        for s in list.iter() {
-            let since = s.since.map_or(String::new(), |t| format!(" since {t:.3} s"));
-            out += &format!("{title}: side {} from {} to {}{since}\n", s.side, pair(s.from), pair(s.to));
-        }
+    for a in &r.alarms {
+        let since = a.since.map_or(String::new(), |t| format!(" since {t:.3} s"));
+        let whose = a.defender.as_ref().map_or(String::new(), |d| format!(" ({d})"));
+        out += &format!(
+            "alarm ({}{whose}): side {} from {} to {}{since}\n",
+            a.reason,
+            a.side,
+            pair(a.from),
+            pair(a.to)
+        );
+    }
+    for s in &r.uncovered {
+        out += &format!("uncovered: side {} from {} to {}\n", s.side, pair(s.from), pair(s.to));
     }
     for p in &r.pending {
         out += &format!(

@@ -1,5 +1,5 @@
 //! `perimeter sweep SCENARIO`: the scenario run over a range of intruder-sample latencies (and
-//! control periods) with the paper's law and the robust law (`sim::sweep`), printed as a
+//! control periods) with the paper's law and the robust law (`lab::sweep`), printed as a
 //! table (or JSON) and drawn as a plot of missed crossings and true `min h` against latency.
 //!
 //! Every point is two offline runs through `sim::control`: the same links (latency, the
@@ -10,13 +10,13 @@
 use std::path::PathBuf;
 
 use anyhow::{anyhow, bail, Context};
-use coordinator::Scenario;
+use lab::sweep::{sweep, SweepError, SweepSettings};
+use planner::Scenario;
 use sim::control::ControlError;
-use sim::sweep::{sweep, SweepError, SweepSettings};
 
 use super::simulate::options::{self, seconds, times, MotionChoice, Times};
 use super::simulate::Progress;
-use crate::Outcome;
+use crate::Exit;
 
 /// The latencies swept when neither --latencies nor --from/--to/--step is given: 0 to 20 ms
 /// by 1 ms.
@@ -95,7 +95,7 @@ impl Args {
     }
 }
 
-pub fn run(args: Args) -> anyhow::Result<Outcome> {
+pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
     let run = options::run_settings(&scenario, args.duration, args.dt)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
@@ -107,7 +107,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         seed: args.seed,
         run,
     };
-    let plan = coordinator::plan::plan(&scenario)?;
+    let plan = planner::plan::plan(&scenario)?;
     if !plan.feasible {
         eprintln!(
             "warning: the plan is infeasible ({} uncovered stretch(es)); sweeping it anyway",
@@ -123,14 +123,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     report.scenario = scenario.name.clone();
     tracing::info!(runs = report.rows.len(), "sweep done");
     if let Some(path) = &args.plot {
-        sim::plots::write_sweep(path, &report)?;
+        lab::plots::write_sweep(path, &report)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report).context("serializing the sweep")?);
     } else {
         print!("{report}");
     }
-    Ok(Outcome::Success)
+    Ok(Exit::Success)
 }
 
 /// A sweep error, named after the flag it came from.

@@ -1,6 +1,8 @@
 //! Received samples become service events here, in one place: every payload is decoded with
-//! the protocol's one `decode`, an undecodable one is dropped, counted, and logged once per
-//! key, and the rest go, in arrival order, into one channel that the service loop reads.
+//! the protocol's `decode_payload`, as the sample's Zenoh encoding says (`zenoh/bytes`: a
+//! postcard frame; `application/json`: a JSON form, for the types that have one), an
+//! undecodable one is dropped, counted, and logged once per key, and the rest go, in arrival
+//! order, into one channel that the service loop reads.
 //!
 //! The callbacks run on Zenoh's threads and never call Zenoh; they only decode and forward.
 
@@ -8,13 +10,14 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use anyhow::anyhow;
-use protocol::{decode, keys, DefenderId, DropCounter, Message};
+use protocol::{decode_payload, keys, DecodeError, DefenderId, DropCounter, Encoding, Message, Received};
 use tokio::sync::mpsc;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::Session;
 
 use super::session::one_line;
+use super::wire::unix_now_ns;
 
 /// The receiving side of a service: a channel of events plus the drop counters.
 pub struct Inbox<E> {
@@ -91,11 +94,10 @@ impl<E: Send + 'static> Inbox<E> {
 
     /// Decodes a sample's payload, counting and logging (once per key) what fails.
     pub fn decode<M: Message>(&self, sample: &Sample) -> Option<M> {
-        let key = sample.key_expr().as_str();
-        match decode::<M>(&sample.payload().to_bytes()) {
+        match decode_sample::<M>(sample) {
             Ok(msg) => Some(msg),
             Err(err) => {
-                self.count_drop(key, &err);
+                self.count_drop(sample.key_expr().as_str(), &err);
                 None
             }
         }
@@ -126,6 +128,23 @@ impl<E: Send + 'static> Inbox<E> {
     pub fn dropped(&self) -> u64 {
         self.drops.lock().map(|d| d.total()).unwrap_or(0)
     }
+}
+
+/// The message in a sample, decoded as its Zenoh encoding says: the one decoding path of every
+/// received payload (subscriptions and query replies alike).
+pub fn decode_sample<M: Message>(sample: &Sample) -> Result<M, DecodeError> {
+    let encoding = encoding_of(sample.encoding())?;
+    let received = Received { key: sample.key_expr().as_str(), at_ns: unix_now_ns() };
+    decode_payload(&sample.payload().to_bytes(), encoding, &received)
+}
+
+/// The protocol's name for a Zenoh encoding; the project's own frames (Zenoh's default
+/// encoding) without formatting the name.
+fn encoding_of(encoding: &zenoh::bytes::Encoding) -> Result<Encoding, DecodeError> {
+    if *encoding == zenoh::bytes::Encoding::ZENOH_BYTES {
+        return Ok(Encoding::Postcard);
+    }
+    Encoding::from_zenoh(&encoding.to_string())
 }
 
 /// Whether `sample` arrived on one of defender `id`'s own keys. A secured router lets only

@@ -6,8 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use crate::common::{free_udp_and_tcp_port, perimeter_bin, repo_root, temp_dir, Proc};
-use crate::secured::run_script;
+use crate::kit::secured::run_script;
+use crate::kit::{bin, free_udp_and_tcp_port, repo_root, Proc, TempDir};
 
 /// The agents the Kubernetes StatefulSet's pods are, besides the paper's d1..d9.
 const POD_AGENTS: &str =
@@ -17,11 +17,13 @@ const POD_AGENTS: &str =
 /// router's configuration for the paths of a container, and every user's client file.
 pub struct Secrets {
     pub dir: PathBuf,
+    _tmp: TempDir,
 }
 
 impl Secrets {
     pub fn new(tag: &str) -> Secrets {
-        let dir = temp_dir(tag).join("secrets");
+        let tmp = TempDir::new(tag);
+        let dir = tmp.join("secrets");
         let d = dir.to_string_lossy().into_owned();
         let agents = format!("d1 d2 d3 d4 d5 d6 d7 d8 d9 {POD_AGENTS}");
         run_script("deploy/certs/make-dev-certs.sh", &["-o", &d, "--fleet", "--agents", &agents]);
@@ -31,7 +33,7 @@ impl Secrets {
             &["--certs", &d, "--path-prefix", "/etc/perimeter/certs", "-o", &router],
         );
         run_script("deploy/zenoh/make-client-configs.sh", &["--certs", &d, "--out", &format!("{d}/zenoh")]);
-        Secrets { dir }
+        Secrets { dir, _tmp: tmp }
     }
 
     pub fn users(&self) -> Vec<String> {
@@ -53,8 +55,8 @@ impl Secrets {
     }
 
     /// What the agents' init container leaves in the pod's memory volume: its own client file.
-    pub fn own_credentials_dir(&self, pod: &str) -> PathBuf {
-        let dir = temp_dir("own-credentials");
+    pub fn own_credentials_dir(&self, pod: &str) -> TempDir {
+        let dir = TempDir::new("own-credentials");
         std::fs::copy(self.client_file(pod), dir.join("client.json5")).expect("the pod has credentials");
         dir
     }
@@ -64,11 +66,19 @@ impl Secrets {
 pub struct Mount {
     target: String,
     host: PathBuf,
+    /// The temp dir that holds `host`, when the mount made one.
+    _made: Option<TempDir>,
 }
 
 impl Mount {
     pub fn new(target: &str, host: PathBuf) -> Mount {
-        Mount { target: target.trim_end_matches('/').to_string(), host }
+        Mount { target: target.trim_end_matches('/').to_string(), host, _made: None }
+    }
+
+    /// A mount of the temp dir `dir`, which lives as long as the mount.
+    pub fn of_temp_dir(target: &str, dir: TempDir) -> Mount {
+        let host = dir.path().to_path_buf();
+        Mount { _made: Some(dir), ..Mount::new(target, host) }
     }
 }
 
@@ -132,8 +142,8 @@ pub fn expect_runs(
         a.extend(["--connect".into(), format!("quic/127.0.0.1:{}", free_udp_and_tcp_port())]);
         a.extend(["--cfg".into(), format!("transport/link/tls/root_ca_certificate:{}", file("ca.pem"))]);
     }
-    let env: Vec<(&str, &str)> = env.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
-    let mut p = Proc::spawn_env(what, perimeter_bin(), &a, &env);
+    let env: Vec<(&str, Option<&str>)> = env.iter().map(|(k, v)| (k.as_str(), Some(v.as_str()))).collect();
+    let mut p = Proc::spawn_env(what, bin(), &a, &env);
     if subcommand == "router" {
         p.wait_line(Duration::from_secs(30), |l| l.contains("up, listening"));
         return;

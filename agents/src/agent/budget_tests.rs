@@ -7,7 +7,7 @@ use barrier::robust::RobustGuardLaw;
 use super::tests::{agent, agent_on};
 use super::*;
 use crate::lease::tests::{grant, id, robust_grant};
-use crate::lease::LeaseLaw;
+use barrier::Law;
 use protocol::messages::Epoch;
 
 /// The latency budget of the leases below, in seconds.
@@ -28,7 +28,7 @@ fn robust_agent(x: f64) -> Agent {
 
 fn robust_law(a: &Agent) -> RobustGuardLaw {
     match a.held().and_then(|h| h.law) {
-        Some(LeaseLaw::Robust(law)) => law,
+        Some(Law::Robust(law)) => law,
         other => panic!("expected a robust law, got {other:?}"),
     }
 }
@@ -127,7 +127,7 @@ fn a_new_lease_without_a_budget_clears_the_alarm_on_the_next_sample() {
     answer(&mut a, 1, [3.0, 5.0], 2.0 * TAU, 0.0);
     assert!(a.budget_exceeded());
     a.handle(AgentEvent::Lease(lease_with(grant(), 2)));
-    assert!(matches!(a.held().and_then(|h| h.law), Some(LeaseLaw::Nominal(_))));
+    assert!(matches!(a.held().and_then(|h| h.law), Some(Law::Nominal(_))));
     let c = answer(&mut a, 2, [3.0, 5.0], 2.0 * TAU, 0.001);
     assert!(!c.degraded && !a.budget_exceeded());
 }

@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::lease::tests::{id, lease};
-use protocol::messages::Epoch;
+use protocol::messages::{Epoch, Tolerance};
 
 /// Defender d1 (v_D = 8.5, s = 0.5), ages on the wall clock.
 pub(super) fn agent() -> Agent {
@@ -248,4 +248,44 @@ fn by_default_the_sample_says_which_clock_its_age_is_on() {
         a.handle(AgentEvent::Tick { now: 30.0 }).is_empty(),
         "and it does not go stale while the world waits"
     );
+}
+
+#[test]
+fn a_command_says_which_sample_it_answers_and_the_tolerance_of_its_lease() {
+    let mut a = leased();
+    let sample = IntruderSample {
+        tick: 42,
+        time: 1.25,
+        position: [3.0, 5.0],
+        velocity: None,
+        stamp_ns: 987_654_321,
+        lockstep: false,
+    };
+    let c = one(commands(a.handle(AgentEvent::Intruder { sample, age: 0.002, now: 1.3 })));
+    assert_eq!((c.tick, c.sample_time, c.sample_stamp_ns), (42, 1.25, 987_654_321));
+    assert_eq!(c.tolerance, Some(Tolerance { age: 0.0, hold: 0.0057824 }), "the grant's tolerance");
+    // Stale data: the degraded command still names the sample it was last computed from.
+    let stale = one(commands(a.handle(AgentEvent::Tick { now: 3.0 })));
+    assert!(stale.degraded);
+    assert_eq!((stale.tick, stale.sample_time), (42, 1.25));
+}
+
+#[test]
+fn a_world_is_its_pose_then_its_sample() {
+    let mut apart = leased();
+    let mut together = leased();
+    let pose = Pose { defender: id("d1"), tick: 7, time: 0.7, position: [2.5, 0.0] };
+    let sample = IntruderSample {
+        tick: 7,
+        time: 0.7,
+        position: [4.0, 3.0],
+        velocity: None,
+        stamp_ns: 0,
+        lockstep: true,
+    };
+    apart.handle(AgentEvent::Pose(pose.clone()));
+    let one_by_one = apart.handle(AgentEvent::Intruder { sample: sample.clone(), age: 0.0, now: 1.0 });
+    let at_once = together.handle(AgentEvent::World { pose: Some(pose), sample, age: 0.0, now: 1.0 });
+    assert_eq!(at_once, one_by_one);
+    assert_eq!(one(commands(at_once)).pose_tick, 7);
 }

@@ -132,7 +132,7 @@ pub fn robust_gain_lower_bound(
 }
 
 /// The largest gain a control period allows, (R5) of robust-control.md section 4:
-/// `γ <= 1 / Δt`, so that one held command cannot overshoot (ERRATA 7).
+/// `γ <= 1 / Δt`, so that one held command cannot overshoot (paper-notes 7).
 pub fn gain_upper_bound(period: f64) -> f64 {
     1.0 / period
 }

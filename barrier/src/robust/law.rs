@@ -82,14 +82,14 @@ impl RobustGuardLaw {
     }
 
     /// `δ_max(ℓ) = (23)/2` (R14): the largest budget this subsegment tolerates.
-    pub fn tolerance(&self) -> f64 {
+    pub fn max_budget(&self) -> f64 {
         let (d, lim) = (self.nominal.defender(), self.nominal.limits());
         bounds::budget_tolerance(self.nominal.length(), d.s(), d.v_d(), lim.v_a(), lim.epsilon())
     }
 
     /// What is left of the tolerance after the budget, `δ_max - (ρ + Δt) >= 0`, in seconds.
     pub fn slack(&self) -> f64 {
-        self.tolerance() - self.budget.total(self.nominal.defender().v_d())
+        self.max_budget() - self.budget.total(self.nominal.defender().v_d())
     }
 
     /// The tightened barriers `h̃ = ĥ - ρ` (R2), from the agent's own position estimate

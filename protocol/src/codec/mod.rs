@@ -25,17 +25,27 @@
 //! Step 7 exists because postcard accepts over-long varints (`0x80 0x00` for 0). Refusing
 //! them gives every value exactly one wire form, so frames can be compared as bytes and the
 //! fuzz target can check that whatever decodes re-encodes identically.
+//!
+//! # JSON
+//! Intruder samples, poses and commands also have a JSON form for programs outside the
+//! project ([`json`]), sent with the Zenoh encoding `application/json`. Receivers decode every
+//! payload with [`decode_payload`], which picks the frame decoder or the JSON one by the
+//! sample's encoding; both end in the same `validate()`. The JSON forms are not versioned by
+//! [`PROTOCOL_VERSION`]: their fields are named, and unknown fields are refused.
 
 mod drop_counter;
+pub mod json;
+mod payload;
 
 use serde::{de::DeserializeOwned, Serialize};
 
 pub use crate::messages::InvalidMessage;
 use crate::messages::{
-    AgentState, Alarms, Announce, Command, IntruderSample, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock,
-    SimReportMsg, StatusReport,
+    AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose,
+    SimClock, SimReportMsg, StatusReport, World,
 };
 pub use drop_counter::DropCounter;
+pub use payload::{decode_payload, Encoding, Received, FRAME_ENCODING};
 
 /// The version of the wire format, the first two bytes of every frame.
 ///
@@ -53,7 +63,13 @@ pub use drop_counter::DropCounter;
 ///   `DefenderStatus` gains `budget_exceeded` and `over_budget_samples`.
 /// - 4: `IntruderSample` gains `lockstep`, so that an agent measures ages on the clock of the
 ///   world the sample comes from.
-pub const PROTOCOL_VERSION: u16 = 4;
+/// - 5: honest lateness. `Grant` gains `tolerance`; `Command` gains `sample_time`,
+///   `sample_stamp_ns` and `tolerance`, so whoever executes it can measure the age of what it
+///   acts on; the new `Lateness` (kind 13) reports it; alarms are `Alarm`s with a `reason`
+///   (and the `defender` of a late one); `DefenderStatus` gains `late`.
+/// - 6: the sim bridge's `World` (kind 14): the intruder sample and every pose of an instant in
+///   one message, instead of one message each.
+pub const PROTOCOL_VERSION: u16 = 6;
 
 /// Bytes before the body: the version (2) and the kind (1).
 pub const HEADER_LEN: usize = 3;
@@ -74,11 +90,13 @@ pub enum MessageKind {
     StatusReport = 10,
     SimClock = 11,
     SimReport = 12,
+    Lateness = 13,
+    World = 14,
 }
 
 impl MessageKind {
     /// Every kind, in the order of their numbers.
-    pub const ALL: [MessageKind; 12] = [
+    pub const ALL: [MessageKind; 14] = [
         Self::IntruderSample,
         Self::Pose,
         Self::Announce,
@@ -91,6 +109,8 @@ impl MessageKind {
         Self::StatusReport,
         Self::SimClock,
         Self::SimReport,
+        Self::Lateness,
+        Self::World,
     ];
 
     /// The kind's byte in a frame.
@@ -131,6 +151,20 @@ pub enum DecodeError {
     Invalid(#[from] InvalidMessage),
     #[error("frame is not in canonical form (an over-long integer encoding)")]
     NonCanonical,
+    /// The sample's Zenoh encoding is neither a frame's nor JSON.
+    #[error("payload has encoding {0:?}, expected zenoh/bytes (a frame) or application/json")]
+    Encoding(String),
+    /// JSON for a message type that has no JSON form (only intruder samples, poses and
+    /// commands have one).
+    #[error("message kind {0} has no JSON form")]
+    NoJsonForm(MessageKind),
+    /// The JSON is malformed or does not have the form's fields and types (serde_json's
+    /// error text, with the line and column).
+    #[error("JSON does not decode: {0}")]
+    Json(String),
+    /// A JSON pose arrived on a key that names no defender.
+    #[error("JSON pose on {0}, which names no defender")]
+    KeyNamesNoDefender(String),
 }
 
 mod sealed {
@@ -144,33 +178,45 @@ pub trait Message: Serialize + DeserializeOwned + sealed::Sealed {
 
     /// Refuses values a receiver must not act on; [`decode`] calls it.
     fn validate(&self) -> Result<(), InvalidMessage>;
+
+    /// The message from its JSON form ([`json`]), before `validate()`; refused for the types
+    /// that have none. [`decode_payload`] calls it.
+    fn from_json(json: &[u8], received: &Received<'_>) -> Result<Self, DecodeError> {
+        let _ = (json, received);
+        Err(DecodeError::NoJsonForm(Self::KIND))
+    }
 }
 
 macro_rules! message_kinds {
-    ($($ty:ident => $kind:ident),* $(,)?) => {$(
+    ($($ty:ident => $kind:ident $(, json $from_json:path)?;)*) => {$(
         impl sealed::Sealed for $ty {}
         impl Message for $ty {
             const KIND: MessageKind = MessageKind::$kind;
             fn validate(&self) -> Result<(), InvalidMessage> {
                 $ty::validate(self)
             }
+            $(fn from_json(json: &[u8], received: &Received<'_>) -> Result<Self, DecodeError> {
+                $from_json(json, received)
+            })?
         }
     )*};
 }
 
 message_kinds! {
-    IntruderSample => IntruderSample,
-    Pose => Pose,
-    Announce => Announce,
-    Lease => Lease,
-    LeaseAck => LeaseAck,
-    Command => Command,
-    AgentState => AgentState,
-    PlanAnnouncement => PlanAnnouncement,
-    Alarms => Alarms,
-    StatusReport => StatusReport,
-    SimClock => SimClock,
-    SimReportMsg => SimReport,
+    IntruderSample => IntruderSample, json json::intruder_from_json;
+    Pose => Pose, json json::pose_from_json;
+    Announce => Announce;
+    Lease => Lease;
+    LeaseAck => LeaseAck;
+    Command => Command, json json::command_from_json;
+    AgentState => AgentState;
+    PlanAnnouncement => PlanAnnouncement;
+    Alarms => Alarms;
+    StatusReport => StatusReport;
+    SimClock => SimClock;
+    SimReportMsg => SimReport;
+    Lateness => Lateness;
+    World => World;
 }
 
 /// The frame of `msg`: header and postcard body.
@@ -227,13 +273,13 @@ mod tests {
             assert_eq!(MessageKind::from_byte(kind.byte()), Some(kind));
         }
         assert_eq!(MessageKind::from_byte(0), None);
-        assert_eq!(MessageKind::from_byte(13), None);
+        assert_eq!(MessageKind::from_byte(15), None);
     }
 
     #[test]
     fn frame_starts_with_version_and_kind() {
         let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
-        assert_eq!(frame[..HEADER_LEN], [0x04, 0x00, MessageKind::SimClock.byte()]);
+        assert_eq!(frame[..HEADER_LEN], [0x06, 0x00, MessageKind::SimClock.byte()]);
     }
 
     #[test]

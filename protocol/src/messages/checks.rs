@@ -21,6 +21,9 @@ pub enum InvalidMessage {
     /// errors.
     #[error("a defender id in the message is not 1 to 64 characters of [A-Za-z0-9_-]")]
     BadName,
+    /// A JSON command's world velocity is not its `u`: its length must be `|u|`.
+    #[error("Command.velocity has length {speed}, but |u| is {}", u.abs())]
+    VelocityNotU { speed: f64, u: f64 },
 }
 
 pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, InvalidMessage> {

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::checks::{finite, non_negative, optional_point, positive, InvalidMessage};
-use super::from_coordinator::{Epoch, Lease};
+use super::from_coordinator::{Epoch, Lease, Tolerance};
 use crate::names::DefenderId;
 
 /// The agent tells the coordinator what it can do. Published on `keys::agent_announce` when
@@ -73,15 +73,26 @@ pub struct Command {
     pub degraded: bool,
     /// The age of the intruder sample when the command was computed, in seconds.
     pub sample_age: f64,
+    /// The run-clock time of the sample it answers (its `IntruderSample::time`), in seconds:
+    /// whoever executes the command measures the age of what it acts on from it.
+    pub sample_time: f64,
+    /// The wall-clock stamp of that sample (its `IntruderSample::stamp_ns`), in nanoseconds
+    /// since the UNIX epoch: the same age on a driver's wall clock.
+    pub sample_stamp_ns: u64,
+    /// The tolerance of the lease acted under (`Grant::tolerance`): outside it the executor
+    /// raises the `late` alarm. `None` without a law.
+    pub tolerance: Option<Tolerance>,
 }
 
 impl Command {
-    /// Refuses non-finite controls or barrier values and a negative or non-finite age.
+    /// Refuses non-finite controls, barrier values or times, and negative ages or tolerances.
     pub fn validate(&self) -> Result<(), InvalidMessage> {
         finite("Command.u", self.u)?;
         finite("Command.h_l", self.h_l)?;
         finite("Command.h_r", self.h_r)?;
-        non_negative("Command.sample_age", self.sample_age)
+        non_negative("Command.sample_age", self.sample_age)?;
+        finite("Command.sample_time", self.sample_time)?;
+        self.tolerance.map_or(Ok(()), |t| t.validate("Command.tolerance"))
     }
 }
 

@@ -78,6 +78,29 @@ pub struct Grant {
     /// The largest intruder-sample age `τ` the plan assumed, in seconds. Given together
     /// with `period`.
     pub latency_budget: Option<f64>,
+    /// What the law's guarantee tolerates of the loop that executes it: whoever executes the
+    /// commands (a driver, the sim bridge) raises the `late` alarm outside it.
+    pub tolerance: Tolerance,
+}
+
+/// What a law's guarantee tolerates of a sampled, delayed loop (docs/robust-control.md,
+/// section 5): every command acts on an intruder sample at most `age` old at the instant it
+/// takes effect, and no command acts longer than `hold`. The paper's law tolerates no
+/// latency (`age` 0) and a hold of `1/γ`; the robust law its budget `τ`, `Δt`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tolerance {
+    /// The largest age of the sample behind a command when it takes effect, in seconds.
+    pub age: f64,
+    /// The longest a command may act before a newer one replaces it, in seconds.
+    pub hold: f64,
+}
+
+impl Tolerance {
+    /// Refuses negative or non-finite times.
+    pub fn validate(&self, field: &'static str) -> Result<(), InvalidMessage> {
+        non_negative(field, self.age)?;
+        non_negative(field, self.hold)
+    }
 }
 
 impl Grant {
@@ -94,6 +117,7 @@ impl Grant {
         positive("Grant.guard", self.guard)?;
         positive("Grant.max_speed", self.max_speed)?;
         optional_point("Grant.position", &self.position)?;
+        self.tolerance.validate("Grant.tolerance")?;
         match (self.period, self.latency_budget) {
             (None, None) => Ok(()),
             (Some(period), Some(latency)) => {
@@ -155,8 +179,7 @@ impl PlannedStretch {
     }
 }
 
-/// A stretch of the perimeter without a defender's guarantee (uncovered by the plan, or an
-/// alarm: the contract's `alarms` entries).
+/// A stretch of the perimeter (one the plan cannot cover).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StretchMsg {
     /// The polygon side (0-based).
@@ -196,20 +219,65 @@ impl PlanAnnouncement {
     }
 }
 
+/// Why a stretch is without the guarantee.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AlarmReason {
+    /// No live defender holds an accepted lease for it (lost, vanished, switching, never
+    /// planned).
+    Unguarded,
+    /// Its defender holds it, but executes commands from information older than its lease's
+    /// tolerance (or none at all): the loop is too slow for the guarantee.
+    Late,
+}
+
+impl fmt::Display for AlarmReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            AlarmReason::Unguarded => "unguarded",
+            AlarmReason::Late => "late",
+        })
+    }
+}
+
+/// A stretch of the perimeter without the guarantee, and why: the contract's `alarms` entries.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Alarm {
+    /// The polygon side (0-based).
+    pub side: u32,
+    /// The stretch's left end, in metres.
+    pub from: [f64; 2],
+    /// The stretch's right end, in metres.
+    pub to: [f64; 2],
+    /// Since when, on the run's clock in seconds, when known.
+    pub since: Option<f64>,
+    pub reason: AlarmReason,
+    /// The defender whose stretch it is, for a `late` alarm.
+    pub defender: Option<DefenderId>,
+}
+
+impl Alarm {
+    pub(crate) fn validate(&self) -> Result<(), InvalidMessage> {
+        point("Alarm.from", &self.from)?;
+        point("Alarm.to", &self.to)?;
+        self.since.map_or(Ok(()), |since| finite("Alarm.since", since).map(|_| ()))
+    }
+}
+
 /// The stretches that no defender covers with the guarantee right now. Published on
-/// `keys::alarms` whenever the set changes.
+/// `keys::alarms` whenever the set changes, and again every second.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Alarms {
     /// The epoch of the plan the alarms are measured against.
     pub epoch: Epoch,
-    /// The alarmed stretches, with `since`.
-    pub alarms: Vec<StretchMsg>,
+    /// The alarms in force.
+    pub alarms: Vec<Alarm>,
 }
 
 impl Alarms {
     /// Refuses non-finite points and times.
     pub fn validate(&self) -> Result<(), InvalidMessage> {
-        self.alarms.iter().try_for_each(StretchMsg::validate)
+        self.alarms.iter().try_for_each(Alarm::validate)
     }
 }
 
@@ -255,6 +323,7 @@ mod tests {
             position: None,
             period: None,
             latency_budget: None,
+            tolerance: Tolerance { age: 0.0, hold: 0.0057 },
         }
     }
 

@@ -1,8 +1,29 @@
-//! What only the sim bridge sends: the run clock and the final report.
+//! What only the sim bridge sends: the world at every tick, the run clock and the final
+//! report.
 
 use serde::{Deserialize, Serialize};
 
 use super::checks::{finite, InvalidMessage};
+use super::from_sensors::{IntruderSample, Pose};
+
+/// The simulated world at one instant, as the sim bridge publishes it: the intruder sample the
+/// agents are to answer and every guarding defender's pose, together. Published on
+/// `keys::sim_world`. It carries what a tracker (`keys::intruder`) and the robots' drivers
+/// (`keys::pose`) would publish apart, in one message instead of one plus one per defender,
+/// and an agent answering the sample always has its pose of the same instant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct World {
+    pub sample: IntruderSample,
+    pub poses: Vec<Pose>,
+}
+
+impl World {
+    /// Validates the sample and every pose.
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        self.sample.validate()?;
+        self.poses.iter().try_for_each(Pose::validate)
+    }
+}
 
 /// The sim bridge's run clock. Published on `keys::sim_clock`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -3,10 +3,10 @@
 //!
 //! | sender | messages |
 //! |---|---|
-//! | tracker, robot driver or sim bridge ([`from_sensors`]) | [`IntruderSample`], [`Pose`] |
+//! | tracker, robot driver or sim bridge ([`from_sensors`]) | [`IntruderSample`], [`Pose`], [`Lateness`] |
 //! | agent ([`from_agent`]) | [`Announce`], [`LeaseAck`], [`Command`], [`AgentState`] |
-//! | coordinator ([`from_coordinator`], [`status`]) | [`Lease`] (with [`Grant`] and [`Epoch`]), [`PlanAnnouncement`], [`Alarms`], [`StatusReport`] |
-//! | sim bridge ([`from_sim`]) | [`SimClock`], [`SimReportMsg`] |
+//! | coordinator ([`from_coordinator`], [`status`]) | [`Lease`] (with [`Grant`] and [`Epoch`]), [`PlanAnnouncement`], [`Alarms`] (of [`Alarm`]s), [`StatusReport`] |
+//! | sim bridge ([`from_sim`]) | [`World`], [`SimClock`], [`SimReportMsg`] |
 //!
 //! Each message has a `validate()` that refuses numbers a receiver must not act on (NaN,
 //! infinities, non-positive speeds); `codec::decode` calls it. The field order of every type
@@ -22,7 +22,9 @@ pub mod status;
 
 pub use checks::InvalidMessage;
 pub use from_agent::{AgentState, Announce, Command, LeaseAck};
-pub use from_coordinator::{Alarms, Epoch, Grant, Lease, PlanAnnouncement, PlannedStretch, StretchMsg};
-pub use from_sensors::{IntruderSample, Pose};
-pub use from_sim::{SimClock, SimReportMsg};
+pub use from_coordinator::{
+    Alarm, AlarmReason, Alarms, Epoch, Grant, Lease, PlanAnnouncement, PlannedStretch, StretchMsg, Tolerance,
+};
+pub use from_sensors::{IntruderSample, Lateness, Pose};
+pub use from_sim::{SimClock, SimReportMsg, World};
 pub use status::{DefenderStatus, LeaseSummary, StatusReport};

@@ -11,7 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::checks::{non_negative, optional_point, point, InvalidMessage};
-use super::from_coordinator::{Epoch, PlannedStretch, StretchMsg};
+use super::from_coordinator::{Alarm, Epoch, PlannedStretch, StretchMsg};
 use crate::names::DefenderId;
 
 /// The coordinator's view of the whole site.
@@ -23,8 +23,8 @@ pub struct StatusReport {
     pub seq: u64,
     /// Every defender the coordinator knows of.
     pub defenders: Vec<DefenderStatus>,
-    /// The stretches no defender covers with the guarantee right now.
-    pub alarms: Vec<StretchMsg>,
+    /// The stretches without the guarantee right now, and why.
+    pub alarms: Vec<Alarm>,
     /// Stretches planned for a defender that has not acknowledged its lease yet.
     pub pending: Vec<PlannedStretch>,
     /// Stretches the plan cannot cover at all.
@@ -62,6 +62,10 @@ pub struct DefenderStatus {
     /// How many samples arrived over the budget so far (`AgentState.over_budget_samples`).
     #[serde(default)]
     pub over_budget_samples: Option<u64>,
+    /// Whether its driver reports the information behind what it executes older than its
+    /// lease's tolerance (`Lateness::late`); `null` before any report.
+    #[serde(default)]
+    pub late: Option<bool>,
 }
 
 /// A lease without its law parameters: which stretch, under which epoch.
@@ -81,7 +85,7 @@ impl StatusReport {
     /// Refuses non-finite points, barrier values and times, and negative ages.
     pub fn validate(&self) -> Result<(), InvalidMessage> {
         self.defenders.iter().try_for_each(DefenderStatus::validate)?;
-        self.alarms.iter().try_for_each(StretchMsg::validate)?;
+        self.alarms.iter().try_for_each(Alarm::validate)?;
         self.pending.iter().try_for_each(PlannedStretch::validate)?;
         self.uncovered.iter().try_for_each(StretchMsg::validate)
     }
@@ -102,12 +106,13 @@ impl DefenderStatus {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::messages::AlarmReason;
 
     fn id(name: &str) -> DefenderId {
         DefenderId::new(name).expect("valid id")
     }
 
-    /// The example of the contract (design Part B), with the two added fields.
+    /// The example of the contract (design Part B), with the fields added since.
     #[test]
     fn serializes_to_the_contract_json() {
         let report = StatusReport {
@@ -129,8 +134,16 @@ mod tests {
                 sample_age_max: Some(0.004),
                 budget_exceeded: Some(false),
                 over_budget_samples: Some(3),
+                late: Some(false),
             }],
-            alarms: vec![StretchMsg { side: 3, from: [6.0, 5.196152], to: [3.9, 4.46], since: Some(12.5) }],
+            alarms: vec![Alarm {
+                side: 3,
+                from: [6.0, 5.196152],
+                to: [3.9, 4.46],
+                since: Some(12.5),
+                reason: AlarmReason::Unguarded,
+                defender: None,
+            }],
             pending: vec![PlannedStretch { defender: id("d10"), side: 3, from: [0.0, 0.0], to: [0.0, 0.0] }],
             uncovered: vec![],
             dropped: 0,
@@ -141,8 +154,10 @@ mod tests {
                 { "defender": "d1", "alive": true, "degraded": false,
                   "lease": { "epoch": [2, 5], "side": 0, "from": [-6.0, 5.196152], "to": [-3.0, 0.0] },
                   "acknowledged": true, "h": [0.41, 0.37], "sample_age": 0.002,
-                  "sample_age_max": 0.004, "budget_exceeded": false, "over_budget_samples": 3 } ],
-              "alarms": [ { "side": 3, "from": [6.0, 5.196152], "to": [3.9, 4.46], "since": 12.5 } ],
+                  "sample_age_max": 0.004, "budget_exceeded": false, "over_budget_samples": 3,
+                  "late": false } ],
+              "alarms": [ { "side": 3, "from": [6.0, 5.196152], "to": [3.9, 4.46], "since": 12.5,
+                            "reason": "unguarded", "defender": null } ],
               "pending": [ { "defender": "d10", "side": 3, "from": [0.0, 0.0], "to": [0.0, 0.0] } ],
               "uncovered": [], "dropped": 0 }"#,
         )
@@ -163,6 +178,7 @@ mod tests {
             sample_age_max: None,
             budget_exceeded: None,
             over_budget_samples: None,
+            late: None,
         };
         let json = serde_json::to_value(&status).expect("serializes");
         assert_eq!(json["lease"], serde_json::Value::Null);

@@ -28,6 +28,7 @@ pub fn grant() -> Grant {
         position: Some([-4.5, 2.598076]),
         period: Some(0.001),
         latency_budget: Some(0.004),
+        tolerance: Tolerance { age: 0.004, hold: 0.001 },
     }
 }
 
@@ -69,6 +70,9 @@ pub fn sample_command() -> Command {
         epoch: Some(epoch(2, 5)),
         degraded: false,
         sample_age: 0.002,
+        sample_time: 0.03,
+        sample_stamp_ns: 1 << 40,
+        tolerance: Some(Tolerance { age: 0.004, hold: 0.001 }),
     }
 }
 
@@ -92,6 +96,17 @@ pub fn stretch() -> StretchMsg {
     StretchMsg { side: 3, from: [6.0, 5.196152], to: [3.9, 4.46], since: Some(12.5) }
 }
 
+pub fn alarm() -> Alarm {
+    Alarm {
+        side: 3,
+        from: [6.0, 5.196152],
+        to: [3.9, 4.46],
+        since: Some(12.5),
+        reason: AlarmReason::Late,
+        defender: Some(id("d8")),
+    }
+}
+
 pub fn planned() -> PlannedStretch {
     PlannedStretch { defender: id("d10"), side: 3, from: [0.0, 3.464102], to: [6.0, 5.196152] }
 }
@@ -105,7 +120,10 @@ pub fn sample_plan() -> PlanAnnouncement {
 }
 
 pub fn sample_alarms() -> Alarms {
-    Alarms { epoch: epoch(2, 6), alarms: vec![stretch()] }
+    Alarms {
+        epoch: epoch(2, 6),
+        alarms: vec![alarm(), Alarm { reason: AlarmReason::Unguarded, defender: None, ..alarm() }],
+    }
 }
 
 pub fn sample_status() -> StatusReport {
@@ -128,8 +146,9 @@ pub fn sample_status() -> StatusReport {
             sample_age_max: Some(0.004),
             budget_exceeded: Some(true),
             over_budget_samples: Some(12),
+            late: Some(true),
         }],
-        alarms: vec![stretch()],
+        alarms: vec![alarm()],
         pending: vec![planned()],
         uncovered: vec![],
         dropped: 1,
@@ -142,6 +161,25 @@ pub fn sample_clock() -> SimClock {
 
 pub fn sample_report() -> SimReportMsg {
     SimReportMsg { json: r#"{"missed":0}"#.into() }
+}
+
+pub fn sample_world() -> World {
+    World {
+        sample: sample_intruder(),
+        poses: vec![sample_pose(), Pose { defender: id("d2"), ..sample_pose() }],
+    }
+}
+
+pub fn sample_lateness() -> Lateness {
+    Lateness {
+        defender: id("d1"),
+        time: 2.5,
+        late: true,
+        since: 2.25,
+        age: Some(0.034),
+        held: Some(0.004),
+        tolerance: Tolerance { age: 0.0, hold: 0.0057824 },
+    }
 }
 
 /// The encoded frame of the sample of every kind, in the order of [`MessageKind::ALL`].
@@ -159,6 +197,8 @@ pub fn sample_frames() -> Vec<(MessageKind, Vec<u8>)> {
         (MessageKind::StatusReport, encode(&sample_status())),
         (MessageKind::SimClock, encode(&sample_clock())),
         (MessageKind::SimReport, encode(&sample_report())),
+        (MessageKind::Lateness, encode(&sample_lateness())),
+        (MessageKind::World, encode(&sample_world())),
     ]
 }
 
@@ -177,6 +217,8 @@ pub fn decode_and_reencode(kind: MessageKind, frame: &[u8]) -> Result<Vec<u8>, D
         MessageKind::StatusReport => decode::<StatusReport>(frame).map(|m| encode(&m)),
         MessageKind::SimClock => decode::<SimClock>(frame).map(|m| encode(&m)),
         MessageKind::SimReport => decode::<SimReportMsg>(frame).map(|m| encode(&m)),
+        MessageKind::Lateness => decode::<Lateness>(frame).map(|m| encode(&m)),
+        MessageKind::World => decode::<World>(frame).map(|m| encode(&m)),
     }
 }
 
@@ -242,6 +284,10 @@ pub fn announces() -> impl Strategy<Value = Announce> {
         .prop_map(|(defender, max_speed, guard, leaving)| Announce { defender, max_speed, guard, leaving })
 }
 
+pub fn tolerances() -> impl Strategy<Value = Tolerance> {
+    (non_negative(), non_negative()).prop_map(|(age, hold)| Tolerance { age, hold })
+}
+
 pub fn grants() -> impl Strategy<Value = Grant> {
     (
         any::<u32>(),
@@ -250,9 +296,18 @@ pub fn grants() -> impl Strategy<Value = Grant> {
         (positive(), non_negative(), positive(), positive(), positive()),
         prop::option::of(point()),
         prop::option::of((positive(), non_negative())),
+        tolerances(),
     )
         .prop_map(
-            |(side, from, to, (intruder_speed, epsilon, gamma, guard, max_speed), position, budget)| Grant {
+            |(
+                side,
+                from,
+                to,
+                (intruder_speed, epsilon, gamma, guard, max_speed),
+                position,
+                budget,
+                tolerance,
+            )| Grant {
                 side,
                 from,
                 to,
@@ -264,6 +319,7 @@ pub fn grants() -> impl Strategy<Value = Grant> {
                 position,
                 period: budget.map(|b| b.0),
                 latency_budget: budget.map(|b| b.1),
+                tolerance,
             },
         )
 }
@@ -289,18 +345,34 @@ pub fn commands() -> impl Strategy<Value = Command> {
         prop::option::of(any_epoch()),
         any::<bool>(),
         non_negative(),
+        (finite(), any::<u64>(), prop::option::of(tolerances())),
     )
-        .prop_map(|(defender, (tick, pose_tick), (u, h_l, h_r), epoch, degraded, sample_age)| Command {
-            defender,
-            tick,
-            pose_tick,
-            u,
-            h_l,
-            h_r,
-            epoch,
-            degraded,
-            sample_age,
-        })
+        .prop_map(
+            |(
+                defender,
+                (tick, pose_tick),
+                (u, h_l, h_r),
+                epoch,
+                degraded,
+                sample_age,
+                (time, stamp, tolerance),
+            )| {
+                Command {
+                    defender,
+                    tick,
+                    pose_tick,
+                    u,
+                    h_l,
+                    h_r,
+                    epoch,
+                    degraded,
+                    sample_age,
+                    sample_time: time,
+                    sample_stamp_ns: stamp,
+                    tolerance,
+                }
+            },
+        )
 }
 
 pub fn agent_states() -> impl Strategy<Value = AgentState> {
@@ -346,14 +418,26 @@ pub fn stretches() -> impl Strategy<Value = StretchMsg> {
         .prop_map(|(side, from, to, since)| StretchMsg { side, from, to, since })
 }
 
+pub fn alarms() -> impl Strategy<Value = Alarm> {
+    let reason = prop_oneof![Just(AlarmReason::Unguarded), Just(AlarmReason::Late)];
+    (any::<u32>(), point(), point(), prop::option::of(finite()), reason, prop::option::of(defender_id()))
+        .prop_map(|(side, from, to, since, reason, defender)| Alarm {
+            side,
+            from,
+            to,
+            since,
+            reason,
+            defender,
+        })
+}
+
 pub fn plans() -> impl Strategy<Value = PlanAnnouncement> {
     (any_epoch(), prop::collection::vec(planned_stretches(), 0..6), prop::collection::vec(stretches(), 0..6))
         .prop_map(|(epoch, assignments, uncovered)| PlanAnnouncement { epoch, assignments, uncovered })
 }
 
 pub fn alarm_sets() -> impl Strategy<Value = Alarms> {
-    (any_epoch(), prop::collection::vec(stretches(), 0..6))
-        .prop_map(|(epoch, alarms)| Alarms { epoch, alarms })
+    (any_epoch(), prop::collection::vec(alarms(), 0..6)).prop_map(|(epoch, alarms)| Alarms { epoch, alarms })
 }
 
 pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
@@ -365,7 +449,7 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
         prop::option::of(summary),
         prop::option::of(point()),
         (prop::option::of(non_negative()), prop::option::of(non_negative())),
-        (prop::option::of(any::<bool>()), prop::option::of(any::<u64>())),
+        (prop::option::of(any::<bool>()), prop::option::of(any::<u64>()), prop::option::of(any::<bool>())),
     )
         .prop_map(
             |(
@@ -374,7 +458,7 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
                 lease,
                 h,
                 ages,
-                (budget_exceeded, over_budget_samples),
+                (budget_exceeded, over_budget_samples, late),
             )| {
                 DefenderStatus {
                     defender,
@@ -387,6 +471,7 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
                     sample_age_max: ages.1,
                     budget_exceeded,
                     over_budget_samples,
+                    late,
                 }
             },
         )
@@ -396,7 +481,7 @@ pub fn status_reports() -> impl Strategy<Value = StatusReport> {
     (
         (any::<u64>(), any::<u64>()),
         prop::collection::vec(defender_statuses(), 0..5),
-        prop::collection::vec(stretches(), 0..4),
+        prop::collection::vec(alarms(), 0..4),
         prop::collection::vec(planned_stretches(), 0..4),
         prop::collection::vec(stretches(), 0..4),
         any::<u64>(),
@@ -418,4 +503,28 @@ pub fn sim_clocks() -> impl Strategy<Value = SimClock> {
 
 pub fn sim_reports() -> impl Strategy<Value = SimReportMsg> {
     any::<String>().prop_map(|json| SimReportMsg { json })
+}
+
+pub fn latenesses() -> impl Strategy<Value = Lateness> {
+    (
+        defender_id(),
+        (finite(), finite()),
+        any::<bool>(),
+        (prop::option::of(finite()), prop::option::of(non_negative())),
+        tolerances(),
+    )
+        .prop_map(|(defender, (time, since), late, (age, held), tolerance)| Lateness {
+            defender,
+            time,
+            late,
+            since,
+            age,
+            held,
+            tolerance,
+        })
+}
+
+pub fn worlds() -> impl Strategy<Value = World> {
+    (intruder_samples(), prop::collection::vec(poses(), 0..10))
+        .prop_map(|(sample, poses)| World { sample, poses })
 }

@@ -1,13 +1,14 @@
 //! The agents of a controlled run: per defender, its law, its two impaired links, what its
 //! controller last heard of the intruder and what its actuator holds.
 
-use barrier::{GuardLaw, RobustGuardLaw, Vec2};
-use coordinator::Plan;
+use barrier::{Barriers, Law, RobustGuardLaw, Vec2};
+use planner::Plan;
 
 use super::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
-use super::report::{BudgetReport, ControlReport, LinkReport, Observed, Tolerance};
-use super::{fleet_max_latency, ControlError, ControlSettings, Controller};
+use super::{fleet_max_latency, ControlError, ControlSettings, LawSpec};
 use crate::impair::LinkCounts;
+use crate::lateness::{Held, LateEpisode, Watch};
+use crate::report::control::{BudgetReport, ControlReport, LinkReport, Observed, Tolerance};
 use crate::world::{Defender, Simulation};
 
 /// An intruder sample: where the tracker saw it, and when.
@@ -23,27 +24,14 @@ impl Stamped for Sample {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum AgentLaw {
-    Nominal(GuardLaw),
-    Robust(RobustGuardLaw),
-}
-
-impl AgentLaw {
-    fn command(&self, x_d: &Vec2, x_a_sample: &Vec2) -> f64 {
-        match self {
-            AgentLaw::Nominal(law) => law.control(&law.barriers(x_d, x_a_sample)),
-            AgentLaw::Robust(law) => law.command(x_d, x_a_sample),
-        }
-    }
-}
-
 /// One defender's loop.
 #[derive(Debug)]
 struct Agent {
-    law: AgentLaw,
+    law: Law,
     samples: SampleFeed<Sample>,
     actuator: Actuator,
+    /// Whether what its actuator holds is fresh enough for the law's guarantee.
+    watch: Watch,
 }
 
 /// Every defender's loop, in the plan's order, and what they saw.
@@ -54,17 +42,30 @@ pub(super) struct Agents {
 }
 
 impl Agents {
-    /// The agents of `sim`'s defenders, each knowing the intruder's initial position.
-    pub(super) fn new(sim: &Simulation, control: &ControlSettings) -> Result<Self, ControlError> {
+    /// The agents of `sim`'s defenders (`plan`'s assignments, in its order), each knowing the
+    /// intruder's initial position.
+    pub(super) fn new(
+        sim: &Simulation,
+        plan: &Plan,
+        control: &ControlSettings,
+    ) -> Result<Self, ControlError> {
         let links = control.links;
         let start = Sample { time: sim.time(), position: sim.intruder().position() };
         let agents = sim
             .defenders()
             .iter()
+            .zip(&plan.assignments)
             .enumerate()
-            .map(|(i, d)| {
+            .map(|(i, (d, a))| {
+                let law = law(d, &control.law)?;
                 Ok(Agent {
-                    law: law(d, &control.controller)?,
+                    watch: Watch::new(
+                        d.id.clone(),
+                        d.law.defender().v_d(),
+                        law.tolerance(),
+                        Held { side: a.side, stretch: *d.law.segment() },
+                    ),
+                    law,
                     samples: SampleFeed::new(links.samples, link_seed(links.seed, i, 0), start),
                     actuator: Actuator::new(links.commands, link_seed(links.seed, i, 1)),
                 })
@@ -84,15 +85,41 @@ impl Agents {
     pub(super) fn command(&mut self, now: f64, defenders: &[Defender]) {
         for (agent, defender) in self.agents.iter_mut().zip(defenders) {
             let newest = *agent.samples.newest(now);
-            let u = agent.law.command(&defender.position, &newest.position);
-            agent.actuator.send(now, Setpoint { computed_at: now, sample_time: newest.time, u });
+            let (u, _) = agent.law.command(&defender.position, &newest.position);
+            let pose = Some(defender.position);
+            let setpoint = Setpoint { computed_at: now, sample_time: newest.time, pose, degraded: false, u };
+            agent.actuator.send(now, setpoint);
         }
     }
 
-    /// The controls held over this tick's step: each actuator takes the newest command due.
-    pub(super) fn actuate(&mut self, now: f64) -> Vec<f64> {
+    /// The controls held over this tick's step: each actuator takes the newest command due
+    /// (and measures how far its defender is from the position that command used).
+    pub(super) fn actuate(&mut self, now: f64, defenders: &[Defender]) -> Vec<f64> {
         let observed = &mut self.observed;
-        self.agents.iter_mut().map(|agent| agent.actuator.actuate(now, observed)).collect()
+        self.agents
+            .iter_mut()
+            .zip(defenders)
+            .map(|(agent, defender)| agent.actuator.actuate(now, defender.position, observed))
+            .collect()
+    }
+
+    /// Which defenders are late over the step from `now` of length `dt`, from what each
+    /// actuator holds and whether each defender is inside its safe set (`barriers`, in the
+    /// same order).
+    pub(super) fn late_over_step(&mut self, now: f64, dt: f64, barriers: &[Barriers]) -> Vec<bool> {
+        self.agents
+            .iter_mut()
+            .zip(barriers)
+            .map(|(agent, b)| {
+                agent.watch.observe(now, dt, agent.actuator.in_effect(), b.in_safe_set());
+                agent.watch.is_late()
+            })
+            .collect()
+    }
+
+    /// Every episode a defender was late, by defender.
+    pub(super) fn late_episodes(&self) -> Vec<LateEpisode> {
+        self.agents.iter().flat_map(|a| a.watch.episodes()).collect()
     }
 
     /// The control part of the report, at the end of a run at time `end`.
@@ -105,14 +132,12 @@ impl Agents {
             self.agents.iter().map(counts).fold(LinkCounts::default(), |total, c| total + c)
         };
         let links = &control.links;
-        let budget = match control.controller {
-            Controller::Robust(budget) => {
-                Some(BudgetReport::new(&budget, &self.robust_laws(plan), &observed))
-            }
-            Controller::Nominal => None,
+        let budget = match control.law {
+            LawSpec::Robust(budget) => Some(BudgetReport::new(&budget, &self.robust_laws(plan), &observed)),
+            LawSpec::Nominal => None,
         };
         ControlReport {
-            law: control.controller.law(),
+            law: control.law.kind(),
             control_period: control.period,
             samples: LinkReport::new(&links.samples, sum(|a| a.samples.counts())),
             commands: LinkReport::new(&links.commands, sum(|a| a.actuator.counts())),
@@ -130,21 +155,21 @@ impl Agents {
             .iter()
             .zip(&plan.assignments)
             .filter_map(|(agent, a)| match agent.law {
-                AgentLaw::Robust(law) => Some((a.defender.as_str(), law)),
-                AgentLaw::Nominal(_) => None,
+                Law::Robust(law) => Some((a.defender.as_str(), law)),
+                Law::Nominal(_) => None,
             })
             .collect()
     }
 }
 
 /// The law of one defender: its assignment's, or the robust law on the same subsegment.
-fn law(defender: &Defender, controller: &Controller) -> Result<AgentLaw, ControlError> {
+fn law(defender: &Defender, spec: &LawSpec) -> Result<Law, ControlError> {
     let nominal = defender.law;
-    match controller {
-        Controller::Nominal => Ok(AgentLaw::Nominal(nominal)),
-        Controller::Robust(budget) => {
+    match spec {
+        LawSpec::Nominal => Ok(Law::Nominal(nominal)),
+        LawSpec::Robust(budget) => {
             RobustGuardLaw::new(*nominal.segment(), *nominal.defender(), *nominal.limits(), *budget, None)
-                .map(AgentLaw::Robust)
+                .map(Law::Robust)
                 .map_err(|source| ControlError::Robust { defender: defender.id.clone(), source })
         }
     }

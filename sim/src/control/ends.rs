@@ -6,8 +6,11 @@
 //! impairments apply the same commands at the same ticks. Both ends are pure: the caller
 //! drives them with its clock (simulated time, or a bridge's wall-clock run time).
 
-use super::report::Observed;
+use barrier::Vec2;
+
 use crate::impair::{Impairment, Link, LinkCounts};
+use crate::lateness::InEffect;
+use crate::report::control::Observed;
 
 /// A distinct seed per defender and link (0: samples, 1: commands), from the run's seed.
 pub fn link_seed(seed: u64, defender: usize, link: u64) -> u64 {
@@ -72,11 +75,15 @@ impl<S: Stamped + Clone> SampleFeed<S> {
     }
 }
 
-/// A command on its way to an actuator: when it was computed, from a sample taken when.
+/// A command on its way to an actuator: when it was computed, from a sample taken when and
+/// from which own position (`None`: the executor cannot tell which, so the command has no
+/// guarantee), and whether its agent marked it degraded (not the law: no guarantee either).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setpoint {
     pub computed_at: f64,
     pub sample_time: f64,
+    pub pose: Option<Vec2>,
+    pub degraded: bool,
     pub u: f64,
 }
 
@@ -85,8 +92,9 @@ pub struct Setpoint {
 #[derive(Debug)]
 pub struct Actuator {
     link: Link<Setpoint>,
-    /// The command applied, and since when.
-    applied: Option<(Setpoint, f64)>,
+    /// The command applied, since when, and how far the defender then was from the position
+    /// the command was computed from (m).
+    applied: Option<(Setpoint, f64, f64)>,
 }
 
 impl Actuator {
@@ -99,25 +107,38 @@ impl Actuator {
         self.link.send(now, setpoint);
     }
 
-    /// The control held over the step from `now`; what took effect is recorded in `observed`
-    /// (the age of its sample, and how long the command it replaced was held).
-    pub fn actuate(&mut self, now: f64, observed: &mut Observed) -> f64 {
+    /// The control held over the step from `now`, with the defender at `position`; what took
+    /// effect is recorded in `observed` (the age of its sample, and how long the command it
+    /// replaced was held).
+    pub fn actuate(&mut self, now: f64, position: Vec2, observed: &mut Observed) -> f64 {
         for setpoint in self.link.deliver(now) {
-            let newer = self.applied.is_none_or(|(held, _)| setpoint.computed_at > held.computed_at);
+            let newer = self.applied.is_none_or(|(held, ..)| setpoint.computed_at > held.computed_at);
             if newer {
-                if let Some((_, since)) = self.applied {
+                if let Some((_, since, _)) = self.applied {
                     observed.max_hold = observed.max_hold.max(now - since);
                 }
                 observed.max_sample_age = observed.max_sample_age.max(now - setpoint.sample_time);
-                self.applied = Some((setpoint, now));
+                let pose_error = setpoint.pose.map_or(f64::INFINITY, |pose| (position - pose).norm());
+                self.applied = Some((setpoint, now, pose_error));
             }
         }
-        self.applied.map_or(0.0, |(setpoint, _)| setpoint.u)
+        self.applied.map_or(0.0, |(setpoint, ..)| setpoint.u)
+    }
+
+    /// The command held: the time of its sample and since when it acts (on the caller's
+    /// clock); `None` when none is held.
+    pub fn in_effect(&self) -> Option<InEffect> {
+        self.applied.map(|(setpoint, since, pose_error)| InEffect {
+            sample_time: setpoint.sample_time,
+            since,
+            pose_error,
+            degraded: setpoint.degraded,
+        })
     }
 
     /// Records in `observed` how long the last command was held when the run ended at `end`.
     pub fn finish(&self, end: f64, observed: &mut Observed) {
-        if let Some((_, since)) = self.applied {
+        if let Some((_, since, _)) = self.applied {
             observed.max_hold = observed.max_hold.max(end - since);
         }
     }
@@ -170,18 +191,53 @@ mod tests {
         let delay = Impairment::new(0.001, 0.0, 0.0).unwrap();
         let mut actuator = Actuator::new(delay, 0);
         let mut observed = Observed::default();
-        assert_eq!(actuator.actuate(0.0, &mut observed), 0.0, "still before the first command");
-        actuator.send(0.0, Setpoint { computed_at: 0.0, sample_time: 0.0, u: 1.0 });
-        assert_eq!(actuator.actuate(0.0005, &mut observed), 0.0);
-        assert_eq!(actuator.actuate(0.001, &mut observed), 1.0);
-        actuator.send(0.002, Setpoint { computed_at: 0.002, sample_time: 0.0015, u: -2.0 });
-        assert_eq!(actuator.actuate(0.0025, &mut observed), 1.0, "held");
-        assert_eq!(actuator.actuate(0.003, &mut observed), -2.0);
+        let here = Vec2::zeros();
+        assert_eq!(actuator.actuate(0.0, here, &mut observed), 0.0, "still before the first command");
+        actuator.send(
+            0.0,
+            Setpoint { computed_at: 0.0, sample_time: 0.0, pose: Some(here), degraded: false, u: 1.0 },
+        );
+        assert_eq!(actuator.actuate(0.0005, here, &mut observed), 0.0);
+        assert_eq!(actuator.actuate(0.001, here, &mut observed), 1.0);
+        actuator.send(
+            0.002,
+            Setpoint { computed_at: 0.002, sample_time: 0.0015, pose: Some(here), degraded: false, u: -2.0 },
+        );
+        assert_eq!(actuator.actuate(0.0025, here, &mut observed), 1.0, "held");
+        assert_eq!(actuator.actuate(0.003, here, &mut observed), -2.0);
         assert!((observed.max_hold - 0.002).abs() < 1e-12);
         assert!((observed.max_sample_age - 0.0015).abs() < 1e-12);
         actuator.finish(0.010, &mut observed);
         assert!((observed.max_hold - 0.007).abs() < 1e-12);
         actuator.release();
-        assert_eq!(actuator.actuate(0.011, &mut observed), 0.0, "released: stands still");
+        assert_eq!(actuator.actuate(0.011, here, &mut observed), 0.0, "released: stands still");
+    }
+
+    #[test]
+    fn an_actuator_measures_how_far_the_defender_moved_from_the_pose_a_command_used() {
+        let delay = Impairment::new(0.002, 0.0, 0.0).unwrap();
+        let mut actuator = Actuator::new(delay, 0);
+        let mut observed = Observed::default();
+        let computed_from = Vec2::new(1.0, 0.0);
+        actuator.send(
+            0.0,
+            Setpoint {
+                computed_at: 0.0,
+                sample_time: 0.0,
+                pose: Some(computed_from),
+                degraded: false,
+                u: 1.0,
+            },
+        );
+        // 2 ms later the defender, still under the command before, has moved 3 cm.
+        actuator.actuate(0.002, Vec2::new(1.03, 0.0), &mut observed);
+        let effect = actuator.in_effect().expect("in effect");
+        assert!((effect.pose_error - 0.03).abs() < 1e-12, "{effect:?}");
+        actuator.send(
+            0.002,
+            Setpoint { computed_at: 0.002, sample_time: 0.002, pose: None, degraded: false, u: 0.0 },
+        );
+        actuator.actuate(0.004, Vec2::new(1.05, 0.0), &mut observed);
+        assert_eq!(actuator.in_effect().map(|e| e.pose_error), Some(f64::INFINITY), "an unknown pose");
     }
 }

@@ -27,7 +27,7 @@ impl Simulation {
         });
         let mut guards = self.oracle.guards().to_vec();
         guards.push(Guard { side, stretch: *law.segment(), s: law.defender().s() });
-        self.oracle.set_guards(guards);
+        self.set_guards(guards);
         self.defenders.len() - 1
     }
 
@@ -38,7 +38,7 @@ impl Simulation {
         self.barriers[index] = law.barriers(&defender.position, &self.intruder.position());
         let mut guards = self.oracle.guards().to_vec();
         guards[index] = Guard { side, stretch: *law.segment(), s: law.defender().s() };
-        self.oracle.set_guards(guards);
+        self.set_guards(guards);
     }
 
     /// Defender `index` guards nothing from now on; returns its statistics up to now (what
@@ -47,7 +47,7 @@ impl Simulation {
         let defender = self.defenders.get(index)?;
         let mut guards = self.oracle.guards().to_vec();
         guards[index] = Guard::unassigned(defender.law.defender().s(), defender.position);
-        self.oracle.set_guards(guards);
+        self.set_guards(guards);
         self.stats.defenders.get(index).copied()
     }
 
@@ -65,7 +65,7 @@ mod tests {
     use crate::motion::IntruderMotion;
     use crate::testing::{bottom_plan, square, v};
     use crate::world::Simulation;
-    use coordinator::MotionSpec;
+    use planner::MotionSpec;
 
     fn crossing_sim() -> Simulation {
         // Straight up through the bottom side at x = 3.5, crossing at t = 0.3 s.

@@ -3,8 +3,8 @@
 
 use anyhow::{anyhow, bail, Context};
 use barrier::robust::Budget;
-use coordinator::{MotionSpec, Scenario};
-use sim::control::{default_budget, ControlError, ControlSettings, Controller, Links};
+use planner::{MotionSpec, Scenario};
+use sim::control::{default_budget, ControlError, ControlSettings, LawSpec, Links};
 use sim::impair::Impairment;
 use sim::run::RunSettings;
 use sim::world::SimError;
@@ -205,9 +205,9 @@ impl ControlArgs {
                 if self.budget_latency.is_some() || self.budget_period.is_some() {
                     bail!("--budget-latency and --budget-period are for --law robust");
                 }
-                Controller::Nominal
+                LawSpec::Nominal
             }
-            LawChoice::Robust => Controller::Robust(self.budget(dt, period, &links)?),
+            LawChoice::Robust => LawSpec::Robust(self.budget(dt, period, &links)?),
         };
         ControlSettings::new(dt, period, controller, links).map_err(period_error)
     }

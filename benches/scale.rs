@@ -1,0 +1,147 @@
+//! What N defenders cost on one machine: generated rings (`kit::ring_scenario`) of 9, 27 and
+//! 81 sides, one agent process per side, through one `perimeter router`. For each N:
+//!
+//! - lockstep ticks per second (`perimeter sim --lockstep`, 2 s of run time at dt 1 ms);
+//! - real time at the ring's 20 ms period for 10 s: sample-to-all-commands p50 and p99, missed
+//!   crossings, and the router's CPU (its `/proc` user + system time over the run's wall time);
+//! - the agents' resident memory (`VmRSS`), median and largest.
+//!
+//! It prints a table and writes `scale.svg` (ticks per second and p99 latency against N) into
+//! `SCALE_SVG_DIR` (default `target/`). `SCALE_SIZES=9,27` chooses the sizes. Run with
+//! `cargo bench --bench scale`.
+
+#[path = "../tests/kit/mod.rs"]
+mod kit;
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use kit::{args, client_flags, ring_scenario, run, wait_all_leased, Fleet, RouterKind, TempDir};
+use plotters::prelude::*;
+use serde_json::Value;
+
+struct Row {
+    n: usize,
+    ticks_per_s: f64,
+    p50_ms: f64,
+    p99_ms: f64,
+    missed: u64,
+    crossings: u64,
+    router_cpu: f64,
+    rss_median_mb: f64,
+    rss_max_mb: f64,
+}
+
+fn main() {
+    if std::env::var_os("RUST_LOG").is_none() {
+        std::env::set_var("RUST_LOG", "warn");
+    }
+    let sizes: Vec<usize> = std::env::var("SCALE_SIZES")
+        .unwrap_or_else(|_| "9,27,81".into())
+        .split(',')
+        .map(|s| s.trim().parse().expect("SCALE_SIZES: a list of numbers"))
+        .collect();
+    println!("| N | lockstep ticks/s | real time 20 ms p50 / p99 (ms) | missed / crossings | router CPU | agent RSS median / max (MB) |");
+    println!("|---|---|---|---|---|---|");
+    let rows: Vec<Row> = sizes.iter().map(|&n| measure(n)).collect();
+    let dir = std::env::var_os("SCALE_SVG_DIR").map_or_else(|| PathBuf::from("target"), PathBuf::from);
+    let svg = dir.join("scale.svg");
+    plot(&svg, &rows).expect("the plot is written");
+    println!("plot: {}", svg.display());
+}
+
+fn measure(n: usize) -> Row {
+    let dir = TempDir::new("scale-bench");
+    let ring = dir.write(&format!("ring-{n}.toml"), &ring_scenario(n));
+    let fleet = Fleet::start(RouterKind::Perimeter, &ring, &[]);
+    wait_all_leased(fleet.endpoint(), n, Duration::from_secs(300));
+    let sim = |flags: &[&str]| -> Value {
+        let mut a = args(&["sim", &ring.to_string_lossy(), "--json"]);
+        a.extend(args(flags));
+        a.extend(client_flags(fleet.endpoint()));
+        run(&a, Duration::from_secs(600)).json("perimeter sim")
+    };
+    let lockstep = sim(&["--lockstep", "--dt", "0.001", "--duration", "2"]);
+    let ticks_per_s = lockstep["steps"].as_f64().expect("steps")
+        / lockstep["bridge"]["wall_time"].as_f64().expect("wall time");
+    let (cpu_before, wall_before) = (cpu_seconds(fleet.router.proc.pid()), Instant::now());
+    let realtime = sim(&["--period", "0.02", "--duration", "10"]);
+    let router_cpu =
+        (cpu_seconds(fleet.router.proc.pid()) - cpu_before) / wall_before.elapsed().as_secs_f64();
+    let latency = &realtime["bridge"]["command_latency"];
+    let mut rss: Vec<f64> = fleet.agents.iter().map(|a| rss_mb(a.pid())).collect();
+    rss.sort_by(f64::total_cmp);
+    let row = Row {
+        n,
+        ticks_per_s,
+        p50_ms: latency["p50"].as_f64().unwrap_or(f64::NAN) * 1e3,
+        p99_ms: latency["p99"].as_f64().unwrap_or(f64::NAN) * 1e3,
+        missed: realtime["missed"].as_u64().unwrap_or(0),
+        crossings: realtime["crossings"].as_u64().unwrap_or(0),
+        router_cpu,
+        rss_median_mb: rss[rss.len() / 2],
+        rss_max_mb: rss[rss.len() - 1],
+    };
+    println!(
+        "| {} | {:.0} | {:.1} / {:.1} | {} / {} | {:.0} % | {:.1} / {:.1} |",
+        row.n,
+        row.ticks_per_s,
+        row.p50_ms,
+        row.p99_ms,
+        row.missed,
+        row.crossings,
+        100.0 * row.router_cpu,
+        row.rss_median_mb,
+        row.rss_max_mb
+    );
+    row
+}
+
+/// User + system CPU time of a process, s (`/proc/PID/stat` fields 14 and 15, in clock ticks).
+fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("the router's /proc stat");
+    let after_name = stat.rsplit(')').next().expect("a stat line");
+    let fields: Vec<&str> = after_name.split_whitespace().collect();
+    let ticks = |i: usize| fields[i].parse::<f64>().expect("a clock-tick count");
+    // SAFETY: sysconf only reads a constant of the system.
+    let per_second = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    // Fields 14 and 15 of the line are the 12th and 13th after the name.
+    (ticks(11) + ticks(12)) / per_second
+}
+
+/// Resident memory of a process, MB (`VmRSS` of `/proc/PID/status`).
+fn rss_mb(pid: u32) -> f64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("an agent's /proc status");
+    let line = status.lines().find(|l| l.starts_with("VmRSS:")).expect("a VmRSS line");
+    let kb: f64 = line.split_whitespace().nth(1).and_then(|v| v.parse().ok()).expect("VmRSS in kB");
+    kb / 1024.0
+}
+
+fn plot(path: &std::path::Path, rows: &[Row]) -> Result<(), Box<dyn std::error::Error>> {
+    let root = SVGBackend::new(path, (900, 360)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (left, right) = root.split_horizontally(450);
+    let n_max = rows.iter().map(|r| r.n).max().unwrap_or(1) as f64 * 1.05;
+    let series = |area: &DrawingArea<SVGBackend, _>, title: &str, unit: &str, values: Vec<(f64, f64)>| {
+        let top = values.iter().map(|v| v.1).fold(0.0, f64::max) * 1.15;
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..n_max, 0.0..top.max(1e-9))?;
+        chart.configure_mesh().x_desc("agent processes N").y_desc(unit).draw()?;
+        chart.draw_series(LineSeries::new(values.clone(), &BLUE))?;
+        chart.draw_series(values.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))?;
+        Ok::<_, Box<dyn std::error::Error>>(())
+    };
+    series(&left, "lockstep", "ticks / s", rows.iter().map(|r| (r.n as f64, r.ticks_per_s)).collect())?;
+    series(
+        &right,
+        "real time, 20 ms period",
+        "p99 sample -> all commands, ms",
+        rows.iter().map(|r| (r.n as f64, r.p99_ms)).collect(),
+    )?;
+    root.present()?;
+    Ok(())
+}

@@ -1,0 +1,143 @@
+//! Which stretches of the perimeter are guaranteed right now, and the alarms for the rest.
+//!
+//! A stretch is guaranteed while a live defender holds (has accepted) a lease for it: by
+//! Proposition 7 its barriers keep it under the intruder there. Everything else is alarmed as
+//! `unguarded`, with the time it became so; an alarm clears when its stretch is held again.
+//! (A held stretch whose defender executes stale commands is alarmed as `late` by the
+//! coordinator, from its driver's reports.)
+
+use barrier::{Polygon, Segment};
+use protocol::messages::{Alarm, AlarmReason};
+
+/// Relative tolerance under which two stretch ends are the same point.
+const SAME: f64 = 1e-9;
+
+/// A stretch along one side, as distances from the side's first vertex.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    pub side: usize,
+    pub from: f64,
+    pub to: f64,
+}
+
+/// The stretches of `stretches` on `side`, as `(from, to)` distances along `edge` (that side),
+/// `from <= to` whichever way each stretch runs.
+pub fn spans_on(edge: &Segment, side: usize, stretches: &[(usize, Segment)]) -> Vec<(f64, f64)> {
+    stretches
+        .iter()
+        .filter(|(s, _)| *s == side)
+        .map(|(_, seg)| {
+            let (a, b) = (edge.along(&seg.left), edge.along(&seg.right));
+            (a.min(b), a.max(b))
+        })
+        .collect()
+}
+
+/// The parts of every side that no stretch in `held` covers.
+pub fn uncovered(polygon: &Polygon, held: &[(usize, Segment)]) -> Vec<Interval> {
+    let mut out = Vec::new();
+    for side in 0..polygon.side_count() {
+        let edge = polygon.side(side);
+        let length = edge.length();
+        let tol = SAME * length.max(1.0);
+        let mut spans = spans_on(&edge, side, held);
+        spans.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut reached = 0.0;
+        for (a, b) in spans {
+            if a - reached > tol {
+                out.push(Interval { side, from: reached, to: a });
+            }
+            reached = f64::max(reached, b);
+        }
+        if length - reached > tol {
+            out.push(Interval { side, from: reached, to: length });
+        }
+    }
+    out
+}
+
+/// The alarms in force, each with the run time it was raised.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Alarms {
+    active: Vec<(Interval, f64)>,
+}
+
+impl Alarms {
+    /// Sets the alarmed stretches to `now_uncovered` at run time `now`: a stretch already
+    /// alarmed keeps its `since`. Returns whether anything changed.
+    pub fn update(&mut self, now_uncovered: Vec<Interval>, now: f64) -> bool {
+        let same = |a: &Interval, b: &Interval| {
+            a.side == b.side && (a.from - b.from).abs() <= SAME * 1e3 && (a.to - b.to).abs() <= SAME * 1e3
+        };
+        let next: Vec<(Interval, f64)> = now_uncovered
+            .into_iter()
+            .map(|i| {
+                let since = self.active.iter().find(|(a, _)| same(a, &i)).map_or(now, |(_, t)| *t);
+                (i, since)
+            })
+            .collect();
+        let changed = next.len() != self.active.len()
+            || next.iter().zip(&self.active).any(|((a, t), (b, u))| !same(a, b) || t != u);
+        self.active = next;
+        changed
+    }
+
+    /// The alarms as published, with their ends as points.
+    pub fn messages(&self, polygon: &Polygon) -> Vec<Alarm> {
+        self.active
+            .iter()
+            .map(|(i, since)| {
+                let edge = polygon.side(i.side);
+                Alarm {
+                    side: i.side as u32,
+                    from: edge.point_at(i.from).into(),
+                    to: edge.point_at(i.to).into(),
+                    since: Some(*since),
+                    reason: AlarmReason::Unguarded,
+                    defender: None,
+                }
+            })
+            .collect()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.active.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use barrier::Vec2;
+
+    fn square() -> Polygon {
+        let v = Vec2::new;
+        Polygon::new(vec![v(0.0, 0.0), v(6.0, 0.0), v(6.0, 6.0), v(0.0, 6.0)]).unwrap()
+    }
+
+    fn on_bottom(a: f64, b: f64) -> (usize, Segment) {
+        (0, Segment::new(Vec2::new(a, 0.0), Vec2::new(b, 0.0)))
+    }
+
+    #[test]
+    fn the_uncovered_parts_of_each_side() {
+        let gaps = uncovered(&square(), &[on_bottom(0.0, 2.0), on_bottom(4.0, 6.0)]);
+        assert_eq!(gaps[0], Interval { side: 0, from: 2.0, to: 4.0 });
+        assert_eq!(gaps.len(), 4, "the middle of side 0 and sides 1-3: {gaps:?}");
+        let all = uncovered(&square(), &[on_bottom(0.0, 6.0)]);
+        assert!(all.iter().all(|g| g.side != 0));
+    }
+
+    #[test]
+    fn an_alarm_keeps_its_since_until_it_clears() {
+        let mut alarms = Alarms::default();
+        let gap = Interval { side: 0, from: 2.0, to: 4.0 };
+        assert!(alarms.update(vec![gap], 1.5));
+        assert!(!alarms.update(vec![gap], 2.5), "the same alarm: no change");
+        assert_eq!(alarms.messages(&square())[0].since, Some(1.5));
+        assert!(alarms.update(Vec::new(), 3.0), "cleared");
+        assert!(alarms.is_empty());
+        assert!(alarms.update(vec![gap], 4.0));
+        assert_eq!(alarms.messages(&square())[0].since, Some(4.0), "raised again: a new since");
+    }
+}

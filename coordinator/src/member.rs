@@ -1,0 +1,114 @@
+//! One defender as the coordinator knows it: its token, its parameters, the lease it holds,
+//! the offer in flight, what the plan wants of it, and where it stands.
+
+use barrier::{GuardLaw, Vec2};
+use protocol::messages::{Grant, Lateness, Lease};
+
+/// How long a vanished liveliness token is given to come back before its defender counts as
+/// lost, on the coordinator's clock, s. A token also vanishes when a link flaps and
+/// reconnects; a crash is alarmed at once and re-planned this much later. A shorter grace
+/// re-plans sooner and mistakes flaps for losses (the flaps measured: docs/performance.md).
+pub const GONE_GRACE: f64 = 0.25;
+
+/// The life of a defender's liveliness token, as the coordinator has seen it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) enum Token {
+    /// Not seen yet: the defender announced itself, or told its state, before its token
+    /// arrived here. It is not planned for.
+    #[default]
+    Unseen,
+    /// Present: the defender guards what it holds.
+    Present,
+    /// Vanished at `since` (the coordinator's clock) and not back yet: its stretch counts as
+    /// unguarded at once, but it keeps its place in the plan until the token has stayed away
+    /// for [`GONE_GRACE`].
+    Vanished { since: f64 },
+}
+
+/// A lease issued and not answered yet.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Offer {
+    pub lease: Lease,
+    /// The run time it was (last) sent.
+    pub sent_at: f64,
+}
+
+/// Where a defender stands.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) enum Deployment {
+    /// Not on the perimeter yet: the planner may put it on any side.
+    #[default]
+    Undeployed,
+    /// On its side (a pose arrived, or it held a lease when this coordinator took charge):
+    /// it cannot be moved to another side. `at` is its latest position, once a pose came.
+    Deployed { at: Option<Vec2> },
+}
+
+/// A planned stretch: the lease terms and the law they make.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Target {
+    pub grant: Grant,
+    pub law: GuardLaw,
+}
+
+/// A defender's announced top speed `v_D` and guard half-length `s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Params {
+    pub max_speed: f64,
+    pub guard: f64,
+}
+
+/// One defender as the coordinator knows it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct Member {
+    pub token: Token,
+    /// From its announcement or its state; unknown until then.
+    pub params: Option<Params>,
+    /// The lease it acts under: the last one it accepted.
+    pub held: Option<Lease>,
+    /// A lease issued to it and not yet answered.
+    pub offer: Option<Offer>,
+    /// What the current plan wants it to hold (`None`: nothing).
+    pub target: Option<Target>,
+    /// Whether the target still waits to be issued (until switching is safe).
+    pub pending: bool,
+    pub deployment: Deployment,
+    /// Why it refused its last lease.
+    pub refusal: Option<String>,
+    /// Its driver's latest report on the age of what it executes, and when it came (the
+    /// coordinator's clock).
+    pub lateness: Option<(Lateness, f64)>,
+}
+
+impl Member {
+    /// Its token has been seen and it is not lost: it is planned for.
+    pub fn seen(&self) -> bool {
+        !matches!(self.token, Token::Unseen)
+    }
+
+    pub fn plannable(&self) -> bool {
+        self.seen() && self.params.is_some()
+    }
+
+    /// Whether its token is present now: only then does it guard what it holds.
+    pub fn token_present(&self) -> bool {
+        matches!(self.token, Token::Present)
+    }
+
+    pub fn deployed(&self) -> bool {
+        matches!(self.deployment, Deployment::Deployed { .. })
+    }
+
+    /// Its latest position, once deployed and a pose came.
+    pub fn position(&self) -> Option<Vec2> {
+        match self.deployment {
+            Deployment::Deployed { at } => at,
+            Deployment::Undeployed => None,
+        }
+    }
+
+    /// Whether its token has stayed away for the grace at `now`.
+    pub fn lost_at(&self, now: f64) -> bool {
+        matches!(self.token, Token::Vanished { since } if now - since >= GONE_GRACE)
+    }
+}

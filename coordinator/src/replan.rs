@@ -1,0 +1,296 @@
+//! Re-planning while the perimeter is guarded.
+//!
+//! A defender cannot leave the line of its side, so once the fleet is deployed a re-plan keeps
+//! every defender on its side and in its order. When a defender is lost, the neighbours on its
+//! side stretch towards each other over the gap it left, each at most to [`STRETCH_LIMIT`] of
+//! its capacity; what they cannot close stays uncovered. Defenders that hold nothing yet
+//! (spares) are then placed by the planner on what is left, as in the first plan. Stretch
+//! endpoints that do not move are kept bit for bit, so an unchanged stretch gives an unchanged
+//! lease.
+
+use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
+
+use barrier::robust::Budget;
+
+use crate::coverage::spans_on;
+use planner::plan::{plan_fleet_with_control, Plan, PlanError};
+use planner::{DefenderSpec, Placement};
+
+/// The largest share of its capacity `ℓ*` a neighbour stretches to over a lost defender's
+/// stretch: the same 1% margin the planner keeps when a side cannot be covered.
+pub const STRETCH_LIMIT: f64 = 0.99;
+
+/// One member of the fleet, as the re-plan sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Holder {
+    pub id: String,
+    pub params: DefenderParams,
+    /// The side and stretch it holds now; `None` for a spare.
+    pub stretch: Option<(usize, Segment)>,
+    /// For a spare: where the scenario would place it, if it names it.
+    pub placement: Option<Placement>,
+}
+
+/// A stretch along one side, as distances from the side's first vertex, with the exact
+/// points of endpoints that do not move.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    holder: usize,
+    from: f64,
+    to: f64,
+    from_point: Option<Vec2>,
+    to_point: Option<Vec2>,
+    max_length: f64,
+}
+
+/// Re-plans `holders` on `polygon`: every holder keeps its side; next to a `released`
+/// stretch (a lost defender's) its neighbours stretch over as much of it as they can; spares
+/// are placed by the planner on the rest.
+pub fn replan(
+    polygon: &Polygon,
+    limits: &IntruderLimits,
+    holders: &[Holder],
+    released: &[(usize, Segment)],
+    intruder_at: Option<Vec2>,
+    control: Option<Budget>,
+) -> Result<Plan, PlanError> {
+    let mut fleet: Vec<DefenderSpec> = Vec::with_capacity(holders.len());
+    for side in 0..polygon.side_count() {
+        for span in stretched(polygon, limits, holders, released, side) {
+            let edge = polygon.side(side);
+            let left = span.from_point.unwrap_or_else(|| edge.point_at(span.from));
+            let right = span.to_point.unwrap_or_else(|| edge.point_at(span.to));
+            let h = &holders[span.holder];
+            let placement = Placement { side, segment: Segment::new(left, right), position: None };
+            fleet.push(DefenderSpec { id: h.id.clone(), params: h.params, placement: Some(placement) });
+        }
+    }
+    let deployed = fleet.len();
+    for spare in holders.iter().filter(|h| h.stretch.is_none()) {
+        fleet.push(DefenderSpec { id: spare.id.clone(), params: spare.params, placement: spare.placement });
+    }
+    plan_fleet_with_control(polygon, limits, &fleet, intruder_at, control).or_else(|err| {
+        // A scenario placement that the deployed defenders' stretches now overlap: place the
+        // spares freely instead.
+        tracing::debug!(error = %err, "spare placements refused; placing the spares freely");
+        fleet[deployed..].iter_mut().for_each(|d| d.placement = None);
+        plan_fleet_with_control(polygon, limits, &fleet, intruder_at, control)
+    })
+}
+
+/// The stretches of the holders on `side` after closing the gaps as far as they can.
+fn stretched(
+    polygon: &Polygon,
+    limits: &IntruderLimits,
+    holders: &[Holder],
+    released: &[(usize, Segment)],
+    side: usize,
+) -> Vec<Span> {
+    let edge = polygon.side(side);
+    let length = edge.length();
+    let freed = spans_on(&edge, side, released);
+    let mut spans: Vec<Span> = holders
+        .iter()
+        .enumerate()
+        .filter_map(|(holder, h)| {
+            let (s, seg) = h.stretch?;
+            (s == side).then(|| {
+                let (a, b) = (edge.along(&seg.left), edge.along(&seg.right));
+                let (from, to, fp, tp) =
+                    if a <= b { (a, b, seg.left, seg.right) } else { (b, a, seg.right, seg.left) };
+                let max_length = h.params.capacity(limits).map_or(f64::INFINITY, |c| c * STRETCH_LIMIT);
+                Span {
+                    holder,
+                    from,
+                    to,
+                    from_point: Some(fp),
+                    to_point: Some(tp),
+                    max_length: max_length.max(to - from),
+                }
+            })
+        })
+        .collect();
+    spans.sort_by(|x, y| x.from.total_cmp(&y.from));
+    // Only a gap that overlaps a released stretch is taken over.
+    let tol = 1e-9 * length.max(1.0);
+    let gap = |a: f64, b: f64| b - a > tol && freed.iter().any(|&(x, y)| x < b - tol && y > a + tol);
+    if let Some(first) = spans.first_mut() {
+        if gap(0.0, first.from) {
+            let reach = (first.to - first.max_length).max(0.0);
+            move_from(first, reach, (reach == 0.0).then_some(edge.left));
+        }
+    }
+    for k in 1..spans.len() {
+        let (before, after) = spans.split_at_mut(k);
+        let (left, right) = (&mut before[k - 1], &mut after[0]);
+        if gap(left.to, right.from) {
+            close_gap(left, right);
+        }
+    }
+    if let Some(last) = spans.last_mut() {
+        if gap(last.to, length) {
+            let reach = (last.from + last.max_length).min(length);
+            move_to(last, reach, (reach == length).then_some(edge.right));
+        }
+    }
+    spans
+}
+
+/// Two neighbours stretch over the gap between them; where both can reach, they meet at the
+/// point that gives them equal margins `1 - ℓ / ℓ*`.
+fn close_gap(left: &mut Span, right: &mut Span) {
+    let left_reach = left.from + left.max_length;
+    let right_reach = right.to - right.max_length;
+    if left_reach < right_reach {
+        move_to(left, left_reach, None);
+        move_from(right, right_reach, None);
+        return;
+    }
+    let (lo, hi) = (right_reach.max(left.to), left_reach.min(right.from));
+    let meet = if left.max_length.is_infinite() {
+        lo
+    } else if right.max_length.is_infinite() {
+        hi
+    } else {
+        // (x - a_l) / c_l = (b_r - x) / c_r
+        (left.from * right.max_length + right.to * left.max_length) / (left.max_length + right.max_length)
+    };
+    let meet = meet.clamp(lo, hi);
+    move_to(left, meet, None);
+    move_from(right, meet, None);
+}
+
+fn move_from(span: &mut Span, from: f64, exact: Option<Vec2>) {
+    if from != span.from {
+        span.from = from;
+        span.from_point = exact;
+    }
+}
+
+fn move_to(span: &mut Span, to: f64, exact: Option<Vec2>) {
+    if to != span.to {
+        span.to = to;
+        span.to_point = exact;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(x: f64, y: f64) -> Vec2 {
+        Vec2::new(x, y)
+    }
+
+    fn square() -> Polygon {
+        Polygon::new(vec![v(0.0, 0.0), v(6.0, 0.0), v(6.0, 6.0), v(0.0, 6.0)]).unwrap()
+    }
+
+    fn limits() -> IntruderLimits {
+        IntruderLimits::new(10.0, 0.001).unwrap()
+    }
+
+    /// A defender of capacity ~2.2198 (v_D = 5.5, s = 0.5).
+    fn holder(id: &str, stretch: Option<(usize, f64, f64)>) -> Holder {
+        let params = DefenderParams::new(5.5, 0.5, &limits()).unwrap();
+        let stretch = stretch.map(|(side, a, b)| {
+            let edge = square().side(side);
+            (side, Segment::new(edge.point_at(a), edge.point_at(b)))
+        });
+        Holder { id: id.into(), params, stretch, placement: None }
+    }
+
+    fn bottom(a: f64, b: f64) -> (usize, Segment) {
+        (0, Segment::new(v(a, 0.0), v(b, 0.0)))
+    }
+
+    fn stretch_of(plan: &Plan, id: &str) -> (usize, f64, f64) {
+        let a = plan.assignments.iter().find(|a| a.defender == id).expect("assigned");
+        let edge = square().side(a.side);
+        (a.side, edge.along(&a.law.segment().left), edge.along(&a.law.segment().right))
+    }
+
+    #[test]
+    fn nothing_lost_nothing_changes() {
+        let holders = [
+            holder("a", Some((0, 0.0, 2.0))),
+            holder("b", Some((0, 2.0, 4.0))),
+            holder("c", Some((0, 4.0, 6.0))),
+        ];
+        let plan = replan(&square(), &limits(), &holders, &[], None, None).unwrap();
+        for (h, (a, b)) in holders.iter().zip([(0.0, 2.0), (2.0, 4.0), (4.0, 6.0)]) {
+            let (side, from, to) = stretch_of(&plan, &h.id);
+            assert_eq!((side, from, to), (0, a, b));
+            let seg = h.stretch.unwrap().1;
+            let got = plan.assignments.iter().find(|x| x.defender == h.id).unwrap().law.segment();
+            assert_eq!((got.left, got.right), (seg.left, seg.right), "bit for bit");
+        }
+    }
+
+    #[test]
+    fn neighbours_close_a_gap_they_can_reach_with_equal_margins() {
+        // a holds [0, 1.6] and c [2.2, 4.0]; the 0.6 m between them was a lost defender's. Each
+        // can hold up to 0.99 l* = 2.1976 m: together they close it, meeting where their
+        // lengths (equal capacities) are equal, at 2.0.
+        let holders = [holder("a", Some((0, 0.0, 1.6))), holder("c", Some((0, 2.2, 4.0)))];
+        let plan = replan(&square(), &limits(), &holders, &[bottom(1.6, 2.2)], None, None).unwrap();
+        let (_, _, a_to) = stretch_of(&plan, "a");
+        let (_, c_from, _) = stretch_of(&plan, "c");
+        assert!((a_to - c_from).abs() < 1e-12, "the gap is closed: {a_to} vs {c_from}");
+        assert!(
+            (a_to - 2.0).abs() < 1e-9,
+            "equal lengths, equal capacities: they meet in the middle, {a_to}"
+        );
+    }
+
+    #[test]
+    fn what_the_neighbours_cannot_reach_stays_uncovered() {
+        let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
+        let plan = replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], None, None).unwrap();
+        let reach = 2.219_8 * STRETCH_LIMIT;
+        let (_, _, a_to) = stretch_of(&plan, "a");
+        let (_, c_from, _) = stretch_of(&plan, "c");
+        assert!((a_to - reach).abs() < 1e-3 && (c_from - (6.0 - reach)).abs() < 1e-3, "{a_to} {c_from}");
+        let gap = plan.uncovered.iter().find(|s| s.side == 0).expect("the middle of side 0 is uncovered");
+        assert!((gap.segment.length() - (c_from - a_to)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_gap_nobody_released_is_left_to_spares() {
+        let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
+        let plan = replan(&square(), &limits(), &holders, &[], None, None).unwrap();
+        assert_eq!(stretch_of(&plan, "a"), (0, 0.0, 2.0));
+        assert_eq!(stretch_of(&plan, "c"), (0, 4.0, 6.0));
+    }
+
+    /// Defenders with v_D = v_A, holding sides 1 to 3 whole.
+    fn the_other_sides() -> Vec<Holder> {
+        (1..4)
+            .map(|side| {
+                let params = DefenderParams::new(10.0, 0.5, &limits()).unwrap();
+                let edge = square().side(side);
+                Holder { id: format!("n{side}"), params, stretch: Some((side, edge)), placement: None }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_spare_fills_an_uncovered_stretch() {
+        let mut holders =
+            vec![holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0))), holder("spare", None)];
+        holders.extend(the_other_sides());
+        let plan = replan(&square(), &limits(), &holders, &[], None, None).unwrap();
+        let (side, from, to) = stretch_of(&plan, "spare");
+        assert_eq!(side, 0);
+        assert!((from, to) == (2.0, 4.0), "the spare takes the gap of side 0: {from}..{to}");
+        assert!(plan.uncovered.iter().all(|s| s.side != 0), "side 0 is covered again");
+    }
+
+    #[test]
+    fn an_end_of_a_side_is_reached_from_the_nearest_defender() {
+        let holders = [holder("b", Some((0, 2.0, 4.0))), holder("c", Some((0, 4.0, 6.0)))];
+        let plan = replan(&square(), &limits(), &holders, &[bottom(0.0, 2.0)], None, None).unwrap();
+        let (_, from, _) = stretch_of(&plan, "b");
+        assert!((from - (4.0 - 2.2198 * STRETCH_LIMIT)).abs() < 1e-3, "{from}");
+    }
+}

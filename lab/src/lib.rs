@@ -1,0 +1,11 @@
+//! Experiments on the simulator, and the figures of runs and experiments. What the world is
+//! and how a run is judged is `sim`'s; this crate asks questions of it and draws the answers.
+//!
+//! # Layout
+//! - [`sweep`]: the offline run over a range of latencies and control periods, with the
+//!   paper's law and the robust law on the same links (`perimeter sweep`, docs/sweep.md).
+//! - [`plots`]: SVG figures: the paper's Figs. 2-4 from a run's trace (`--plots`), and a
+//!   sweep's missed crossings and true `min h` against latency.
+
+pub mod plots;
+pub mod sweep;

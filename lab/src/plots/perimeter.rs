@@ -1,0 +1,181 @@
+//! Fig. 2: the perimeter, the assignment, the detection circles and the intruder's path,
+//! drawn to scale (one metre is as long across as up).
+
+use std::path::Path;
+
+use barrier::{Polygon, Vec2};
+use planner::{Assignment, Plan};
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use super::{colour, padded, DrawResult};
+use sim::trace::Trace;
+
+/// The plotting area's width in pixels; its height follows from the data's aspect.
+const PLOT_WIDTH: u32 = 900;
+const MARGIN: u32 = 15;
+const TITLE_HEIGHT: u32 = 35;
+const X_LABELS: u32 = 45;
+const Y_LABELS: u32 = 55;
+/// Half the drawn thickness of a defender's bar, m.
+const BAR_HALF_WIDTH: f64 = 0.09;
+/// Points per detection circle.
+const CIRCLE_POINTS: usize = 180;
+
+/// A detection circle: centre (a subsegment's endpoint) and radius (53)/(54).
+struct DetectionCircle {
+    centre: Vec2,
+    radius: f64,
+}
+
+fn detection_circles(a: &Assignment) -> [DetectionCircle; 2] {
+    let (from_left, from_right) = a.law.detection_distances_at(&a.position);
+    let segment = a.law.segment();
+    [
+        DetectionCircle { centre: segment.left, radius: from_left },
+        DetectionCircle { centre: segment.right, radius: from_right },
+    ]
+}
+
+/// The data's bounding box, padded, as x and y ranges.
+fn bounds(polygon: &Polygon, plan: &Plan, trace: &Trace) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let mut points: Vec<Vec2> = polygon.vertices().to_vec();
+    points.extend(&trace.intruder);
+    for circle in plan.assignments.iter().flat_map(detection_circles) {
+        points.push(circle.centre - Vec2::repeat(circle.radius));
+        points.push(circle.centre + Vec2::repeat(circle.radius));
+    }
+    let fold =
+        |f: fn(f64, f64) -> f64, init: f64, pick: fn(&Vec2) -> f64| points.iter().map(pick).fold(init, f);
+    let (x0, x1) = (fold(f64::min, f64::INFINITY, |p| p.x), fold(f64::max, f64::NEG_INFINITY, |p| p.x));
+    let (y0, y1) = (fold(f64::min, f64::INFINITY, |p| p.y), fold(f64::max, f64::NEG_INFINITY, |p| p.y));
+    (padded(x0, x1, 0.03), padded(y0, y1, 0.03))
+}
+
+pub(super) fn draw(path: &Path, polygon: &Polygon, plan: &Plan, trace: &Trace) -> DrawResult {
+    let (x_range, y_range) = bounds(polygon, plan, trace);
+    let aspect = (y_range.end - y_range.start) / (x_range.end - x_range.start);
+    let plot_height = (f64::from(PLOT_WIDTH) * aspect).round() as u32;
+    let size = (PLOT_WIDTH + Y_LABELS + 2 * MARGIN, plot_height + X_LABELS + TITLE_HEIGHT + 2 * MARGIN);
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE)?;
+    root.draw_text(
+        "Perimeter, assignment and detection distances (Fig. 2)",
+        &("sans-serif", 24).into_text_style(&root),
+        (i32::try_from(MARGIN + Y_LABELS).unwrap_or(0), i32::try_from(MARGIN).unwrap_or(0)),
+    )?;
+    let mut chart = ChartBuilder::on(&root)
+        .margin(MARGIN)
+        .margin_top(MARGIN + TITLE_HEIGHT)
+        .x_label_area_size(X_LABELS)
+        .y_label_area_size(Y_LABELS)
+        .build_cartesian_2d(x_range, y_range)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 18))
+        .max_light_lines(1)
+        .light_line_style(RGBColor(240, 240, 240))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()?;
+
+    let ring: Vec<(f64, f64)> =
+        polygon.vertices().iter().chain(polygon.vertices().first()).map(|p| (p.x, p.y)).collect();
+    chart.draw_series(LineSeries::new(ring, BLACK.stroke_width(1)))?;
+    draw_intruder(&mut chart, trace)?;
+    for (i, a) in plan.assignments.iter().enumerate() {
+        draw_assignment(&mut chart, polygon, a, colour(i))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 17))
+        .draw()?;
+    root.present()
+}
+
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn xy(p: &Vec2) -> (f64, f64) {
+    (p.x, p.y)
+}
+
+/// The intruder's path dotted red, its start a red circle.
+fn draw_intruder(chart: &mut Chart, trace: &Trace) -> DrawResult {
+    let path: Vec<(f64, f64)> = trace.intruder.iter().map(xy).collect();
+    chart.draw_series(DottedLineSeries::new(path, 0, 5, |c| Circle::new(c, 1, RED.filled())))?;
+    if let Some(start) = trace.intruder.first() {
+        chart
+            .draw_series(std::iter::once(Circle::new(xy(start), 7, RED.filled())))?
+            .label("intruder (start and path)")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.filled()));
+    }
+    Ok(())
+}
+
+/// A defender's subsegment, its guard bar at the initial position, its detection circles and
+/// its label.
+fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour: RGBColor) -> DrawResult {
+    let segment = a.law.segment();
+    let l_hat = segment.unit();
+    for circle in detection_circles(a) {
+        let ring = (0..=CIRCLE_POINTS).map(|k| {
+            let angle = std::f64::consts::TAU * k as f64 / CIRCLE_POINTS as f64;
+            xy(&(circle.centre + Vec2::new(angle.cos(), angle.sin()) * circle.radius))
+        });
+        chart.draw_series(std::iter::once(DashedPathElement::new(
+            ring,
+            6,
+            4,
+            colour.mix(0.6).stroke_width(1),
+        )))?;
+    }
+    chart.draw_series(LineSeries::new([xy(&segment.left), xy(&segment.right)], colour.stroke_width(3)))?;
+    // Ticks across the side at the subsegment's ends show where the side is split.
+    let normal = Vec2::new(-l_hat.y, l_hat.x) * 0.15;
+    for end in [segment.left, segment.right] {
+        chart.draw_series(LineSeries::new(
+            [xy(&(end - normal)), xy(&(end + normal))],
+            BLACK.stroke_width(2),
+        ))?;
+    }
+    // The guard, 2s long, as a filled bar across the side at the initial position.
+    let s = a.law.defender().s();
+    let across = Vec2::new(-l_hat.y, l_hat.x) * BAR_HALF_WIDTH;
+    let (lo, hi) = (a.position - l_hat * s, a.position + l_hat * s);
+    let corners = [lo - across, hi - across, hi + across, lo + across];
+    let label = format!("{} (v_D {}, s {})", a.defender, a.law.defender().v_d(), s);
+    chart
+        .draw_series(std::iter::once(plotters::element::Polygon::new(
+            corners.map(|p| xy(&p)),
+            colour.filled(),
+        )))?
+        .label(label)
+        .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 20, y + 4)], colour.filled()));
+    let outline: Vec<(f64, f64)> = corners.iter().chain(&corners[..1]).map(xy).collect();
+    chart.draw_series(LineSeries::new(outline, BLACK.stroke_width(1)))?;
+    let outward = outward_normal(polygon, &a.position, &l_hat);
+    let at = a.position + outward * 0.55;
+    let style = ("sans-serif", 20).into_font().color(&colour).pos(Pos::new(HPos::Center, VPos::Center));
+    chart.draw_series(std::iter::once(Text::new(a.defender.clone(), xy(&at), style)))?;
+    Ok(())
+}
+
+/// The unit normal to `l̂` at `p` that points out of the polygon.
+fn outward_normal(polygon: &Polygon, p: &Vec2, l_hat: &Vec2) -> Vec2 {
+    let normal = Vec2::new(-l_hat.y, l_hat.x);
+    if polygon.contains(&(p + normal * 1e-3)) {
+        -normal
+    } else {
+        normal
+    }
+}

@@ -1,0 +1,390 @@
+//! The planner: fleet + polygon (+ explicit placements) -> which defender guards which
+//! subsegment of which side, with what gain and from where it starts.
+//!
+//! 1. **Explicit placements** ([`explicit`]) are checked against (64) (a subsegment outside
+//!    `[2s, ℓ*)` is an error naming the defender, `ℓ` and `ℓ*`) and against each other
+//!    (overlaps are errors). What they leave uncovered are the *gaps*.
+//! 2. **The other defenders** are allocated to the gaps ([`model`] says what a good
+//!    allocation is): every gap covered exactly by adjacent subsegments, one defender each,
+//!    `2s_i <= ℓ_i < ℓ*_i`, the smallest margin `1 - ℓ_i/ℓ*_i` as large as possible.
+//!    Up to [`EXACT_LIMIT`] candidates the search is exact ([`exact`]); above, or if the
+//!    exact search exceeds [`NODE_BUDGET`] nodes, it is the heuristic of [`heuristic`], and
+//!    the plan carries an upper bound on the optimum next to the margin reached. Defenders
+//!    left over then join the weakest gap whose margin they raise; the others are unused.
+//! 3. **Gaps no set can cover** get best effort ([`build`]) and are reported as uncovered
+//!    [`Stretch`]es with the length a further defender would have to hold.
+//! 4. **Initial positions and detection.** A given position is kept; otherwise the position
+//!    maximises `min(h_L, h_R)` against the intruder's initial position (the midpoint when
+//!    it is unknown). Each assignment records whether its barriers are non-negative at
+//!    `t = 0`, which is the detection condition (53)-(54); a plan with one that is not is
+//!    infeasible.
+//!
+//! The gain is the bound (63) itself.
+//!
+//! 5. **A timing budget** (the scenario's `[control]`, [`control`]): with one, every capacity
+//!    above is the robust capacity `ℓ*(v_D, s, τ + Δt)` of `docs/robust-control.md` (R11), the
+//!    gain is the lower end of the window (R4)-(R5) instead of (63), a placement or a
+//!    defender the law cannot run at the period on is refused, and each assignment reports
+//!    the largest latency it tolerates (R15) at the plan's period. Without one the latencies
+//!    are reported for `Δt -> 0`, where (R15) is `δ_max(ℓ) = (23)/2` (R14): the sum
+//!    `τ + Δt` the subsegment tolerates, from which the period of a deployment is subtracted.
+
+mod build;
+mod control;
+mod exact;
+mod explicit;
+mod heuristic;
+pub mod json;
+mod model;
+pub mod synthetic;
+pub mod table;
+
+use barrier::robust::Budget;
+use barrier::{GuardLaw, IntruderLimits, Polygon, Segment, Vec2};
+
+use crate::{DefenderSpec, Scenario};
+use model::{Allocation, Candidate, Problem};
+
+/// Fleets of at most this many defenders to place are planned by the exact search. Its
+/// cost grows like `(gaps + 1)^n` before pruning, so the limit keeps it to a fraction of a
+/// second (`examples/exact_cost.rs`, docs/performance.md); [`NODE_BUDGET`] caps the rest.
+pub const EXACT_LIMIT: usize = 12;
+
+/// The exact search gives up after this many nodes (about 0.7 s in release), and the
+/// heuristic's answer stands, with its bound.
+pub const NODE_BUDGET: u64 = 2_000_000;
+
+/// How many of the weakest gaps a leftover defender is offered to.
+const FILL_SCAN: usize = 64;
+
+/// The planner's answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    pub feasible: bool,
+    pub limits: IntruderLimits,
+    pub assignments: Vec<Assignment>,
+    pub uncovered: Vec<Stretch>,
+    pub unused: Vec<String>,
+    /// The intruder's initial position the detection check used, when known.
+    pub intruder_at: Option<Vec2>,
+    /// How the defenders without a placement were allocated; `None` when the explicit
+    /// placements left nothing to cover.
+    pub search: Option<Search>,
+    /// The timing budget the plan was made for (the scenario's `[control]`); `None`: the
+    /// paper's continuous-time law.
+    pub control: Option<Budget>,
+}
+
+/// One defender on one subsegment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assignment {
+    pub defender: String,
+    pub side: usize,
+    /// The subsegment, the defender's parameters and the gain in use (with a budget, the
+    /// lower end of the robust window (R4)-(R5), and the law is `barrier::RobustGuardLaw`
+    /// with [`Assignment::budget`]).
+    pub law: GuardLaw,
+    /// The initial position.
+    pub position: Vec2,
+    /// `ℓ*` (25), `None` when `v_D = v_A`.
+    pub capacity: Option<f64>,
+    /// Whether the scenario fixed this subsegment (rather than the planner).
+    pub explicit: bool,
+    /// Whether both barriers are non-negative at `t = 0` against the intruder's initial
+    /// position (the detection condition (53)-(54)); `true` when that position is unknown.
+    pub initially_safe: bool,
+    /// The timing budget this subsegment was planned with (the plan's), `None` for the
+    /// paper's continuous-time law. The lease carries it to the agent.
+    pub budget: Option<Budget>,
+}
+
+impl Assignment {
+    /// The capacity the plan respects: the robust `ℓ*(v_D, s, τ + Δt)` (R11) with a budget,
+    /// `ℓ*` (25) without; `None` when unbounded.
+    pub fn robust_capacity(&self) -> Option<f64> {
+        control::capacity(self.law.defender(), self.law.limits(), self.budget.as_ref())
+    }
+
+    /// `1 - ℓ/ℓ*` with the capacity the plan respects ([`Assignment::robust_capacity`]): how
+    /// far below it the defender works (1 when unbounded).
+    pub fn margin(&self) -> f64 {
+        self.robust_capacity().map_or(1.0, |c| 1.0 - self.law.length() / c)
+    }
+
+    /// The largest intruder-sample age this subsegment tolerates, (R15) of robust-control.md
+    /// with an exact pose, at the budget's period, or as `Δt -> 0` without a budget (then it
+    /// is `δ_max(ℓ)` (R14), the sum `τ + Δt` it tolerates). In seconds.
+    pub fn max_latency(&self) -> f64 {
+        control::max_latency(&self.law, self.budget.as_ref())
+    }
+
+    /// What this assignment's law tolerates of a sampled, delayed loop
+    /// (`barrier::either::tolerance`): what its lease carries, and what a driver checks.
+    pub fn tolerance(&self) -> barrier::Tolerance {
+        barrier::either::tolerance(&self.law, self.budget.as_ref())
+    }
+}
+
+impl Plan {
+    /// The largest intruder-sample age every assignment tolerates (the minimum of
+    /// [`Assignment::max_latency`]), with the assignment that sets it; `None` without any.
+    pub fn max_latency(&self) -> Option<(f64, &Assignment)> {
+        self.assignments.iter().map(|a| (a.max_latency(), a)).min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+}
+
+/// A stretch of a side that no defender covers with the guarantee.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stretch {
+    pub side: usize,
+    pub segment: Segment,
+    /// The capacity that would be needed, beyond what is assigned, to cover it: one more
+    /// defender with `ℓ* > shortfall` and `2s <= shortfall` would (it is the stretch's
+    /// length, as the defenders already there keep their subsegments).
+    pub shortfall: f64,
+}
+
+/// How the defenders without a placement were allocated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Search {
+    pub method: Method,
+    /// Gaps the explicit placements left.
+    pub gaps: usize,
+    /// Defenders that could hold some length of some gap.
+    pub candidates: usize,
+    /// The smallest margin over the gaps, when every gap is covered.
+    pub margin: Option<f64>,
+    /// No allocation of these defenders has a smallest margin above this: the optimum itself
+    /// after an exhaustive search, and at most 0 when no allocation covers every gap. `None`
+    /// when there are fewer usable defenders than gaps.
+    pub bound: Option<f64>,
+}
+
+/// Which search produced the allocation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Exhaustive branch and bound: the allocation is optimal.
+    Exact { nodes: u64 },
+    /// Greedy and local moves; `exact_gave_up` when the exact search ran out of nodes.
+    Heuristic { exact_gave_up: bool },
+}
+
+/// Why no plan can be made from the input (as opposed to an infeasible plan, which is a
+/// [`Plan`] with `feasible == false`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Plans `scenario`, with the intruder where its motion starts (if it has one), for the
+/// timing budget of its `[control]` (if it has one).
+pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
+    let intruder_at = scenario.motion.as_ref().map(|m| m.initial_position());
+    plan_fleet_with_control(
+        &scenario.polygon,
+        &scenario.limits,
+        &scenario.defenders,
+        intruder_at,
+        scenario.control,
+    )
+}
+
+/// Plans `fleet` on `polygon` for the paper's continuous-time law; `intruder_at` is the
+/// intruder's position at `t = 0`, if known.
+pub fn plan_fleet(
+    polygon: &Polygon,
+    limits: &IntruderLimits,
+    fleet: &[DefenderSpec],
+    intruder_at: Option<Vec2>,
+) -> Result<Plan, PlanError> {
+    plan_fleet_with_control(polygon, limits, fleet, intruder_at, None)
+}
+
+/// Plans `fleet` on `polygon` for agents with the timing budget `control` (`None`: the
+/// paper's continuous-time law, as [`plan_fleet`]).
+pub fn plan_fleet_with_control(
+    polygon: &Polygon,
+    limits: &IntruderLimits,
+    fleet: &[DefenderSpec],
+    intruder_at: Option<Vec2>,
+    control: Option<Budget>,
+) -> Result<Plan, PlanError> {
+    let mut ids = std::collections::HashSet::new();
+    if let Some(twice) = fleet.iter().find(|spec| !ids.insert(spec.id.as_str())) {
+        return Err(PlanError::Invalid(format!("defender id {} appears twice in the fleet", twice.id)));
+    }
+    let budget = control.as_ref();
+    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet, budget)?;
+    let mut assignments = Vec::with_capacity(fleet.len());
+    for f in &fixed {
+        let given = fleet[f.index].placement.and_then(|p| p.position);
+        assignments.push(assignment(&fleet[f.index], f.side, f.law, given, true, intruder_at, control));
+    }
+    let auto: Vec<usize> = (0..fleet.len()).filter(|&i| fleet[i].placement.is_none()).collect();
+    for &i in &auto {
+        control::check_span(&fleet[i], limits, budget)?;
+    }
+    let absolute_guard = 1e-12 * polygon_scale(polygon);
+    let lengths: Vec<f64> = gaps.iter().map(|g| g.length()).collect();
+    let longest = lengths.iter().copied().fold(0.0, f64::max);
+    let candidate = |i: usize| {
+        let capacity = control::capacity(&fleet[i].params, limits, budget);
+        Candidate::new(capacity, fleet[i].params.s(), absolute_guard)
+    };
+    let (usable, candidates): (Vec<usize>, Vec<Candidate>) = auto
+        .iter()
+        .map(|&i| (i, candidate(i)))
+        .filter(|(_, c)| c.best_margin() > 0.0 && c.min_length <= longest)
+        .unzip();
+    let problem = Problem { lengths: &lengths, candidates: &candidates };
+    let (allocation, search) = allocate(&problem);
+    let mut uncovered = Vec::new();
+    for (gap, load) in gaps.iter().zip(&allocation.loads) {
+        let (pieces, rest) = build::lay_out(polygon, gap, load, &candidates);
+        for piece in pieces {
+            let spec = &fleet[usable[piece.candidate]];
+            let law = control::bind(piece.segment, spec.params, *limits, budget).map_err(|e| {
+                PlanError::Invalid(format!(
+                    "defender {}: internal planner error, invalid subsegment: {e}",
+                    spec.id
+                ))
+            })?;
+            assignments.push(assignment(spec, gap.side, law, None, false, intruder_at, control));
+        }
+        uncovered.extend(rest);
+    }
+    assignments.sort_by(|a, b| {
+        let along = |x: &Assignment| polygon.side(x.side).along(&x.law.segment().left);
+        a.side.cmp(&b.side).then(along(a).total_cmp(&along(b)))
+    });
+    let assigned: std::collections::HashSet<&str> = assignments.iter().map(|a| a.defender.as_str()).collect();
+    let unused = fleet
+        .iter()
+        .filter(|spec| !assigned.contains(spec.id.as_str()))
+        .map(|spec| spec.id.clone())
+        .collect();
+    let feasible = uncovered.is_empty() && assignments.iter().all(|a| a.initially_safe);
+    Ok(Plan { feasible, limits: *limits, assignments, uncovered, unused, intruder_at, search, control })
+}
+
+/// The size of the polygon's coordinates, for the rounding guard.
+fn polygon_scale(polygon: &Polygon) -> f64 {
+    polygon.vertices().iter().map(|v| v.abs().max()).fold(1.0, f64::max)
+}
+
+/// Runs the search suited to the problem's size and offers the leftovers around.
+fn allocate(problem: &Problem) -> (Allocation, Option<Search>) {
+    if problem.lengths.is_empty() {
+        let pool = (0..problem.candidates.len()).collect();
+        return (Allocation { loads: Vec::new(), pool }, None);
+    }
+    let bound = heuristic::upper_bound(problem);
+    let mut allocation = heuristic::solve(problem, bound);
+    let mut method = Method::Heuristic { exact_gave_up: false };
+    let mut exhaustive = false;
+    if problem.candidates.len() <= EXACT_LIMIT {
+        let outcome = exact::search(problem, allocation.min_margin(problem), NODE_BUDGET);
+        if let Some(better) = outcome.better {
+            allocation = better;
+        }
+        exhaustive = outcome.complete;
+        method = if exhaustive {
+            Method::Exact { nodes: outcome.nodes }
+        } else {
+            Method::Heuristic { exact_gave_up: true }
+        };
+    }
+    // Filling never lowers a margin, and cannot beat the optimum.
+    fill(problem, &mut allocation);
+    let reached = allocation.min_margin(problem);
+    let bound = if exhaustive { reached.max(0.0) } else { bound };
+    let search = Search {
+        method,
+        gaps: problem.lengths.len(),
+        candidates: problem.candidates.len(),
+        margin: Some(reached).filter(|&m| m > 0.0),
+        bound: Some(bound).filter(|b| b.is_finite()),
+    };
+    (allocation, Some(search))
+}
+
+/// Offers each pool candidate (largest capacity first) to the weakest gaps, and puts it on
+/// the first whose margin it raises.
+fn fill(problem: &Problem, allocation: &mut Allocation) {
+    let Problem { lengths, candidates } = *problem;
+    let margin = |loads: &[model::Load], j: usize| loads[j].margin(lengths[j], candidates);
+    let mut ranked: Vec<usize> = (0..lengths.len()).collect();
+    ranked.sort_by(|&a, &b| margin(&allocation.loads, a).total_cmp(&margin(&allocation.loads, b)));
+    let mut pool = std::mem::take(&mut allocation.pool);
+    pool.sort_by(|&a, &b| candidates[b].capacity.total_cmp(&candidates[a].capacity));
+    for index in pool {
+        let loads = &allocation.loads;
+        let target = ranked.iter().take(FILL_SCAN).position(|&j| {
+            let now = margin(loads, j);
+            loads[j].margin_after(lengths[j], candidates, None, Some(index)).is_some_and(|after| after > now)
+        });
+        match target {
+            Some(at) => {
+                let j = ranked.remove(at);
+                allocation.loads[j].add(index, &candidates[index]);
+                let after = margin(&allocation.loads, j);
+                let to = ranked.partition_point(|&k| margin(&allocation.loads, k) < after);
+                ranked.insert(to, j);
+            }
+            None => allocation.pool.push(index),
+        }
+    }
+}
+
+fn assignment(
+    spec: &DefenderSpec,
+    side: usize,
+    law: GuardLaw,
+    given: Option<Vec2>,
+    explicit: bool,
+    intruder_at: Option<Vec2>,
+    budget: Option<Budget>,
+) -> Assignment {
+    let position = given.unwrap_or_else(|| match intruder_at {
+        Some(x_a) => law.best_position(&x_a),
+        None => law.neutral_position(),
+    });
+    let initially_safe = intruder_at.is_none_or(|x_a| law.barriers(&position, &x_a).in_safe_set());
+    Assignment {
+        defender: spec.id.clone(),
+        side,
+        law,
+        position,
+        capacity: spec.params.capacity(law.limits()),
+        explicit,
+        initially_safe,
+        budget,
+    }
+}
+
+/// A duration in seconds, for a message or a table, in milliseconds (by [`fmt_num`]).
+pub fn fmt_ms(seconds: f64) -> String {
+    format!("{} ms", fmt_num(1e3 * seconds))
+}
+
+/// A number for a message or a table: at most four decimals, trailing zeros dropped (and
+/// scientific notation below 0.001).
+pub fn fmt_num(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        return format!("{x:.2e}");
+    }
+    let s = format!("{x:.4}");
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.') } else { &s };
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests;
+
+#[cfg(test)]
+mod robust_tests;

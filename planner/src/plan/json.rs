@@ -1,0 +1,205 @@
+//! The `plan --json` report of the interface contract (`docs/design.md`, Part B), as serde
+//! types, so that `perimeter plan`, the coordinator service and `status` print the same thing.
+//!
+//! The contract's fields come first and keep their names; the others are additions the
+//! contract allows (optional for a reader).
+
+use barrier::robust::bounds;
+use serde::{Deserialize, Serialize};
+
+use super::{Assignment, Method, Plan, Search, Stretch};
+
+/// The whole report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanReport {
+    pub feasible: bool,
+    pub intruder: IntruderReport,
+    pub assignments: Vec<AssignmentReport>,
+    pub uncovered: Vec<StretchReport>,
+    pub unused: Vec<String>,
+    /// Added: the smallest `1 - ℓ/ℓ*` over the assignments.
+    pub margin: Option<f64>,
+    /// Added: how the planner placed the defenders without a placement.
+    pub search: Option<SearchReport>,
+    /// Added: the scenario's `[control]` budget the plan was made for, `null` for the paper's
+    /// continuous-time law.
+    pub control: Option<PlannedBudget>,
+    /// Added: the largest intruder-sample age, in seconds, that every assignment tolerates
+    /// (the least of their `max_latency`), at `control.period`, or as `Δt -> 0` when
+    /// `control` is `null` (then it is the sum `τ + Δt` tolerated). `null` without any
+    /// assignment.
+    pub max_latency: Option<f64>,
+}
+
+/// The timing budget of a plan, in seconds (`docs/robust-control.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannedBudget {
+    /// `Δt`, the largest time between two commands.
+    pub period: f64,
+    /// `τ`, the largest age of an intruder sample a command may be computed from.
+    pub latency_budget: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IntruderReport {
+    pub max_speed: f64,
+    pub epsilon: f64,
+    /// Added: the initial position the detection check used, when known.
+    pub position: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssignmentReport {
+    pub defender: String,
+    pub side: usize,
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+    pub length: f64,
+    /// `ℓ*` (25), `null` when `v_D = v_A`.
+    pub capacity: Option<f64>,
+    /// The gain in use: the bound (63), or with a `[control]` budget the lower end of the
+    /// robust window `2/((23) - 2τ)` (R4).
+    pub gamma: f64,
+    /// `d_LR` (55).
+    pub detection_distance: f64,
+    pub position: [f64; 2],
+    /// Added: `v_D` and `s`.
+    pub max_speed: f64,
+    pub guard: f64,
+    /// Added: `1 - ℓ/ℓ*` (1 when unbounded).
+    pub margin: f64,
+    /// Added: whether the scenario fixed the subsegment.
+    pub explicit: bool,
+    /// Added: both barriers non-negative at `t = 0` (the detection condition (53)-(54)).
+    pub initially_safe: bool,
+    /// Added: `[h_L, h_R]` at `t = 0`, when the intruder's position is known.
+    pub barriers: Option<[f64; 2]>,
+    /// Added: the capacity the plan respects, `ℓ*(v_D, s, τ + Δt)` (R11) for the plan's
+    /// budget; equal to `capacity` without one; `null` when unbounded. `margin` is against it.
+    pub robust_capacity: Option<f64>,
+    /// Added: the upper end `1/Δt` (R5) of the gain window, `null` without a budget.
+    pub gamma_max: Option<f64>,
+    /// Added: the largest intruder-sample age this subsegment tolerates, in seconds, (R15) at
+    /// the plan's period, or as `Δt -> 0` without a budget (then `δ_max(ℓ)` (R14)).
+    pub max_latency: f64,
+    /// Added: what the law's guarantee tolerates of the loop, in seconds: `age`, the largest age
+    /// of the intruder sample behind a command when it takes effect, and `hold`, the longest a
+    /// command may act (`{"age": 0, "hold": 1/γ}` for the paper's law, the budget `τ`, `Δt` for
+    /// the robust one). The lease carries it; outside it the stretch is alarmed as `late`.
+    pub tolerance: barrier::Tolerance,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StretchReport {
+    pub side: usize,
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+    pub length: f64,
+    /// Added: the length one more defender would have to hold (`ℓ* >` it, `2s <=` it).
+    pub shortfall: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SearchReport {
+    /// `"exact"` or `"heuristic"`.
+    pub method: String,
+    /// Nodes of the exact search, when it was exhaustive.
+    pub nodes: Option<u64>,
+    /// Whether the exact search was tried and ran out of nodes.
+    pub exact_gave_up: bool,
+    pub gaps: usize,
+    pub candidates: usize,
+    /// The smallest margin over the gaps, when all are covered.
+    pub margin: Option<f64>,
+    /// No allocation can have a smallest margin above this (see [`Search::bound`]).
+    pub bound: Option<f64>,
+}
+
+fn xy(p: &barrier::Vec2) -> [f64; 2] {
+    [p.x, p.y]
+}
+
+impl From<&Plan> for PlanReport {
+    fn from(plan: &Plan) -> Self {
+        let assignments: Vec<AssignmentReport> =
+            plan.assignments.iter().map(|a| AssignmentReport::new(a, plan.intruder_at.as_ref())).collect();
+        let margin = assignments.iter().map(|a| a.margin).reduce(f64::min);
+        let max_latency = assignments.iter().map(|a| a.max_latency).reduce(f64::min);
+        PlanReport {
+            feasible: plan.feasible,
+            intruder: IntruderReport {
+                max_speed: plan.limits.v_a(),
+                epsilon: plan.limits.epsilon(),
+                position: plan.intruder_at.as_ref().map(xy),
+            },
+            assignments,
+            uncovered: plan.uncovered.iter().map(StretchReport::from).collect(),
+            unused: plan.unused.clone(),
+            margin,
+            search: plan.search.as_ref().map(SearchReport::from),
+            control: plan.control.map(|b| PlannedBudget { period: b.period(), latency_budget: b.latency() }),
+            max_latency,
+        }
+    }
+}
+
+impl AssignmentReport {
+    fn new(a: &Assignment, intruder_at: Option<&barrier::Vec2>) -> Self {
+        let segment = a.law.segment();
+        let defender = a.law.defender();
+        Self {
+            defender: a.defender.clone(),
+            side: a.side,
+            from: xy(&segment.left),
+            to: xy(&segment.right),
+            length: a.law.length(),
+            capacity: a.capacity,
+            gamma: a.law.gamma(),
+            detection_distance: a.law.detection_distance(),
+            position: xy(&a.position),
+            max_speed: defender.v_d(),
+            guard: defender.s(),
+            margin: a.margin(),
+            explicit: a.explicit,
+            initially_safe: a.initially_safe,
+            barriers: intruder_at.map(|x_a| {
+                let b = a.law.barriers(&a.position, x_a);
+                [b.h_l, b.h_r]
+            }),
+            robust_capacity: a.robust_capacity(),
+            gamma_max: a.budget.map(|b| bounds::gain_upper_bound(b.period())),
+            max_latency: a.max_latency(),
+            tolerance: a.tolerance(),
+        }
+    }
+}
+
+impl From<&Stretch> for StretchReport {
+    fn from(s: &Stretch) -> Self {
+        Self {
+            side: s.side,
+            from: xy(&s.segment.left),
+            to: xy(&s.segment.right),
+            length: s.segment.length(),
+            shortfall: s.shortfall,
+        }
+    }
+}
+
+impl From<&Search> for SearchReport {
+    fn from(s: &Search) -> Self {
+        let (method, nodes, exact_gave_up) = match s.method {
+            Method::Exact { nodes } => ("exact", Some(nodes), false),
+            Method::Heuristic { exact_gave_up } => ("heuristic", None, exact_gave_up),
+        };
+        Self {
+            method: method.to_string(),
+            nodes,
+            exact_gave_up,
+            gaps: s.gaps,
+            candidates: s.candidates,
+            margin: s.margin,
+            bound: s.bound,
+        }
+    }
+}

@@ -1,0 +1,177 @@
+//! The scenario file of the interface contract (`docs/design.md`, Part B), parsed and
+//! validated.
+//!
+//! Parsing is in two steps so that each error can say exactly what is wrong: [`raw`] reads
+//! the TOML into structs that mirror the file (unknown keys, missing fields, wrong types and
+//! syntax errors come out with their line and column), then [`validate`] turns those into a
+//! [`Scenario`] (non-finite numbers, the paper's assumptions, geometry), naming the field and
+//! the defender at fault.
+//!
+//! Placements are checked with the contract's absolute tolerance of 1e-3
+//! ([`COORDINATE_TOLERANCE`]): both points of a `segment` must be that close to one side;
+//! they are then projected onto it, snapped to a vertex that is that close, and ordered like
+//! the side. A `position` must be that close to its segment and is projected onto it.
+
+mod raw;
+mod track;
+mod validate;
+
+use std::path::{Path, PathBuf};
+
+use barrier::robust::Budget;
+use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
+
+/// The absolute tolerance of the contract for coordinates that must lie on a side or on a
+/// segment.
+pub const COORDINATE_TOLERANCE: f64 = 1e-3;
+
+impl Scenario {
+    /// Parses and validates a scenario file's text. `origin` (a path, or any name) starts
+    /// every error message, and the files the scenario names (a `replay` motion's track) are
+    /// read relative to `origin`'s directory.
+    pub fn parse(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
+        let in_origin = |message: String| ScenarioError::Invalid(format!("{origin}: {message}"));
+        let raw = raw::from_toml(text).map_err(in_origin)?;
+        let base = Path::new(origin).parent().unwrap_or(Path::new(""));
+        validate::scenario(raw, base).map_err(in_origin)
+    }
+
+    /// Reads and parses the scenario file at `path`.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Invalid(format!("cannot read {}: {e}", path.display())))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+}
+
+impl MotionSpec {
+    /// How far (m) an adversarial intruder runs on past the perimeter after a crossing, when
+    /// the file does not say.
+    pub const DEFAULT_ADVERSARY_DEPTH: f64 = 1.0;
+
+    /// An adversarial intruder from `start` at `speed`, with the file's defaults for the
+    /// rest (re-aimed every step, [`MotionSpec::DEFAULT_ADVERSARY_DEPTH`]).
+    pub fn adversary_from(start: Vec2, speed: f64, seed: u64) -> MotionSpec {
+        MotionSpec::Adversarial { start, speed, seed, reaim_every: 1, depth: Self::DEFAULT_ADVERSARY_DEPTH }
+    }
+
+    /// Where the intruder is at `t = 0`: for a Lissajous curve
+    /// `center + (a_x cos(f_x θ0), a_y sin(f_y θ0))`, else the first waypoint, the position,
+    /// the adversary's start or the track's first sample.
+    ///
+    /// # Panics
+    /// On a `Waypoints` motion without points or a `Replay` without samples, which
+    /// [`Scenario::parse`] never produces.
+    pub fn initial_position(&self) -> Vec2 {
+        match self {
+            MotionSpec::Lissajous { amplitude, frequency, center, theta0, .. } => {
+                center
+                    + Vec2::new(
+                        amplitude[0] * (frequency[0] * theta0).cos(),
+                        amplitude[1] * (frequency[1] * theta0).sin(),
+                    )
+            }
+            MotionSpec::Waypoints { points, .. } => {
+                *points.first().expect("a waypoints motion has at least one point (validated)")
+            }
+            MotionSpec::Still { position } => *position,
+            MotionSpec::Adversarial { start, .. } => *start,
+            MotionSpec::Replay { track, .. } => {
+                track.first().expect("a replay track has at least one sample (validated)").position
+            }
+        }
+    }
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: Option<String>,
+    pub limits: IntruderLimits,
+    /// The intruder's motion, for the simulators; `None` when the file has none.
+    pub motion: Option<MotionSpec>,
+    pub polygon: Polygon,
+    pub defenders: Vec<DefenderSpec>,
+    pub sim: SimSettings,
+    /// `[control]`: the agents' control period `Δt` and the largest intruder-sample age `τ`
+    /// they are planned for (`docs/robust-control.md`; the pose is taken as exact). `None`:
+    /// the paper's continuous-time law, planned with the nominal capacity (25).
+    pub control: Option<Budget>,
+}
+
+/// One defender of the fleet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DefenderSpec {
+    pub id: String,
+    pub params: DefenderParams,
+    /// The explicit subsegment, when the file gives one; otherwise the planner places it.
+    pub placement: Option<Placement>,
+}
+
+/// An explicit subsegment, projected onto its side and oriented like the side (from vertex
+/// `side` towards vertex `side + 1`), so that `l̂` is the side's direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub side: usize,
+    pub segment: Segment,
+    /// The initial position, projected onto the segment; `None` lets the planner choose it.
+    pub position: Option<Vec2>,
+}
+
+/// The intruder motions of the contract.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MotionSpec {
+    /// `x = center + (a_x cos(f_x θ), a_y sin(f_y θ))`, with `θ̇` such that the speed is
+    /// constant (paper-notes 3).
+    Lissajous { amplitude: [f64; 2], frequency: [f64; 2], center: Vec2, theta0: f64, speed: f64 },
+    /// Straight lines through the points at constant speed; optionally back to the first.
+    /// `points` is never empty (validated).
+    Waypoints { points: Vec<Vec2>, speed: f64, repeat: bool },
+    /// The intruder stands still.
+    Still { position: Vec2 },
+    /// An intruder that tries: from `start`, at `speed` (at most `v_A`), always heading for the
+    /// point of the perimeter where the defenders are weakest (the largest deficit between
+    /// the time a defender needs to get its guard over it and the time the intruder needs to
+    /// reach it), re-aimed every `reaim_every` integration steps; after each crossing it runs
+    /// `depth` on past the perimeter before it attacks again. Ties are broken by a random
+    /// generator seeded with `seed`, so runs are reproducible (the simulator's
+    /// `sim::adversary`).
+    Adversarial { start: Vec2, speed: f64, seed: u64, reaim_every: u32, depth: f64 },
+    /// Timestamped positions, as a tracker logs them, linearly interpolated; `t = 0` of the
+    /// run is the first sample's time, and the intruder stays at the last sample after it.
+    /// `track` is never empty, its times increase strictly and no two consecutive samples
+    /// are further apart than `v_A` allows (validated). `file` is the track's path, as
+    /// resolved against the scenario file's directory.
+    Replay { file: PathBuf, track: Vec<TrackPoint> },
+}
+
+/// One sample of a replayed track: where the intruder was `time` seconds after the track's
+/// first sample (the tracker's own clock offset is dropped; see `scenario/track.rs`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackPoint {
+    pub time: f64,
+    pub position: Vec2,
+}
+
+/// `[sim]`: duration and integration step (also the control period), in seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimSettings {
+    pub duration: f64,
+    pub dt: f64,
+}
+
+/// Why a scenario file cannot be used. Each message is one sentence naming what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{0}")]
+    Invalid(String),
+}
+
+#[cfg(test)]
+mod tests;
+
+#[cfg(test)]
+mod control_tests;
+
+#[cfg(test)]
+mod motion_tests;

@@ -1,0 +1,92 @@
+//! The view's Zenoh side: it only listens. It subscribes to what the site publishes and asks
+//! the coordinator's queryables (plan, leases, status) at the start and now and then, so that a
+//! view started mid-run knows the plan, the leases and the roster at once. It never publishes:
+//! the site's publishers send with `CongestionControl::Drop`, so a view that falls behind loses
+//! its own copies and holds no one else.
+//!
+//! Everything decoded goes through the [`Inbox`], in arrival order, as [`ViewEvent`]s.
+
+use std::time::Duration;
+
+use protocol::keys;
+use protocol::messages::{
+    Alarms, Command, IntruderSample, Lateness, Lease, PlanAnnouncement, Pose, SimClock, StatusReport, World,
+};
+use protocol::Site;
+use zenoh::pubsub::Subscriber;
+use zenoh::Session;
+
+use super::state::ViewEvent;
+use crate::net::inbox::on_own_key;
+use crate::net::query::query_all;
+use crate::net::Inbox;
+
+/// How long one round of queries waits for the coordinator's replies.
+const QUERY_TIMEOUT: Duration = Duration::from_millis(1000);
+/// How often the coordinator's status is asked again: the budget alarm is only in the status.
+const ASK_EVERY: Duration = Duration::from_secs(5);
+
+/// Subscribes to every key the view shows; keep the subscribers alive while it runs.
+pub async fn listen(
+    session: &Session,
+    site: &Site,
+    inbox: &Inbox<ViewEvent>,
+) -> anyhow::Result<Vec<Subscriber<()>>> {
+    Ok(vec![
+        inbox.subscribe(session, keys::sim_world(site), |w: World, _| Some(ViewEvent::World(w))).await?,
+        inbox
+            .subscribe(session, keys::intruder(site), |s: IntruderSample, _| Some(ViewEvent::Intruder(s)))
+            .await?,
+        inbox
+            .subscribe(session, keys::poses(site), |p: Pose, s| {
+                on_own_key(s, &p.defender).then_some(ViewEvent::Pose(p))
+            })
+            .await?,
+        inbox
+            .subscribe(session, keys::leases(site), |l: Lease, s| {
+                on_own_key(s, &l.defender).then_some(ViewEvent::Lease(l))
+            })
+            .await?,
+        inbox
+            .subscribe(session, keys::agent_commands(site), |c: Command, s| {
+                on_own_key(s, &c.defender).then_some(ViewEvent::Command(c))
+            })
+            .await?,
+        inbox
+            .subscribe(session, keys::lateness_all(site), |l: Lateness, s| {
+                on_own_key(s, &l.defender).then_some(ViewEvent::Lateness(l))
+            })
+            .await?,
+        inbox.subscribe(session, keys::alarms(site), |a: Alarms, _| Some(ViewEvent::Alarms(a))).await?,
+        inbox.subscribe(session, keys::plan(site), |p: PlanAnnouncement, _| Some(ViewEvent::Plan(p))).await?,
+        inbox.subscribe(session, keys::sim_clock(site), |c: SimClock, _| Some(ViewEvent::Clock(c))).await?,
+        inbox
+            .liveliness(session, keys::alive_agents(site), |alive, key| {
+                keys::defender_of(key).map(|id| ViewEvent::Alive(id, alive))
+            })
+            .await?,
+    ])
+}
+
+/// Asks the coordinator for its plan, its leases and its status, and again every [`ASK_EVERY`],
+/// until the task is dropped. A failed round is logged and tried again.
+pub async fn keep_asking(session: Session, site: Site, inbox: Inbox<ViewEvent>) {
+    loop {
+        if let Err(err) = ask(&session, &site, &inbox).await {
+            tracing::warn!(error = %err, "asking the coordinator");
+        }
+        tokio::time::sleep(ASK_EVERY).await;
+    }
+}
+
+async fn ask(session: &Session, site: &Site, inbox: &Inbox<ViewEvent>) -> anyhow::Result<()> {
+    let plans = query_all::<PlanAnnouncement>(session, &keys::plan(site), QUERY_TIMEOUT).await?;
+    plans.into_iter().for_each(|plan| inbox.push(ViewEvent::Plan(plan)));
+    let leases = query_all::<Lease>(session, &keys::leases(site), QUERY_TIMEOUT).await?;
+    leases.into_iter().for_each(|lease| inbox.push(ViewEvent::Lease(lease)));
+    let statuses = query_all::<StatusReport>(session, &keys::status(site), QUERY_TIMEOUT).await?;
+    if let Some(status) = statuses.into_iter().max_by_key(|s| (s.term, s.seq)) {
+        inbox.push(ViewEvent::Status(status));
+    }
+    Ok(())
+}

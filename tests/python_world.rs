@@ -1,0 +1,193 @@
+//! JSON for outside programs, against the real fleet: the Python tracker-and-driver world of
+//! `examples/python/world.py` (only `eclipse-zenoh`) moves the intruder and the robots for nine
+//! agents that command in JSON and judges the crossings itself; a lockstep sim bridge executes
+//! the same agents' JSON commands exactly as frames; and bad JSON on the intruder's key is
+//! dropped and counted while the agent keeps answering good JSON.
+
+mod kit;
+
+use std::time::Duration;
+
+use kit::*;
+use protocol::codec::json::{intruder_json, pose_json};
+use protocol::messages::{AgentState, Command, IntruderSample, Pose};
+use protocol::{decode_payload, keys, DefenderId, Encoding, Received, Site};
+use serde_json::Value;
+use zenoh::bytes::Encoding as ZenohEncoding;
+
+/// The Python world needs python3 with `eclipse-zenoh` (`.ci/run` installs it): without it the
+/// test fails, saying so, rather than passing without having run.
+fn require_python_zenoh() {
+    assert!(
+        has_python_zenoh(),
+        "python3 cannot `import zenoh`: install the stock client with \
+         `python3 -m pip install eclipse-zenoh==1.10.2` (as .ci/run does)"
+    );
+}
+
+fn json_flags() -> Vec<String> {
+    args(&["--command-encoding", "json"])
+}
+
+/// The world's figures: `python3 examples/python/world.py` against the fleet at `endpoint`.
+fn run_world(endpoint: &str, scenario: &std::path::Path, duration: f64) -> Value {
+    let script = repo_root().join("examples/python/world.py");
+    let a = args(&[
+        &script.to_string_lossy(),
+        "--connect",
+        endpoint,
+        "--scenario",
+        &scenario.to_string_lossy(),
+        "--duration",
+        &duration.to_string(),
+    ]);
+    let mut world = Proc::spawn("world.py", "python3", &a);
+    let (code, stdout) = world.wait_exit(Duration::from_secs(120));
+    assert_eq!(code, Some(0), "world.py failed; stderr tail:\n{}", world.stderr_tail());
+    let last = stdout.lines().last().unwrap_or_default();
+    serde_json::from_str(last).unwrap_or_else(|e| panic!("world.py printed no figures ({e}): {stdout}"))
+}
+
+#[test]
+fn a_python_world_is_defended_by_nine_agents_commanding_in_json() {
+    require_python_zenoh();
+    let paper = scenario("paper.toml");
+    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
+    wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
+    let figures = run_world(fleet.endpoint(), &paper, 10.0);
+    println!("world.py figures: {figures}");
+
+    for (id, _, _) in defenders_of(&paper) {
+        let commands = figures["commands"][&id].as_u64().unwrap_or(0);
+        assert!(commands > 0, "no JSON command from {id}: {figures}");
+    }
+    assert_eq!(figures["ignored_commands"], 0, "every command was valid JSON for its own key: {figures}");
+    assert!(figures["crossings"].as_u64().unwrap_or(0) > 0, "the intruder crossed the perimeter: {figures}");
+    assert_eq!(figures["missed"], 0, "every crossing intercepted in real time over Python: {figures}");
+}
+
+/// The sim bridge reads JSON commands as it reads frames: a short lockstep run of agents that
+/// command in JSON gives the offline simulator's report.
+#[test]
+fn a_lockstep_bridge_executes_json_commands_as_the_offline_simulator() {
+    let paper = scenario("paper.toml");
+    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
+    wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
+    let sim = |cmd: &str, extra: &[String]| {
+        let mut a = args(&[cmd, &paper.to_string_lossy(), "--dt", "0.001", "--duration", "1", "--json"]);
+        a.extend_from_slice(extra);
+        run(&a, Duration::from_secs(120)).json(cmd)
+    };
+    let mut flags = client_flags(fleet.endpoint());
+    flags.push("--lockstep".into());
+    let (online, offline) = (sim("sim", &flags), sim("simulate", &[]));
+    assert_eq!(online["crossing_events"], offline["crossing_events"]);
+    assert_eq!(online["defenders"], offline["defenders"]);
+}
+
+/// Payloads sent as `application/json` on the intruder's key that must all be refused.
+fn bad_json() -> Vec<&'static str> {
+    vec![
+        "",
+        "not json",
+        r#"{"time": 1.0, "position": [0.0, 0.0]"#,
+        r#"{"time": 1.0}"#,
+        r#"{"time": 1.0, "position": [0.0, 0.0], "speed": 3.0}"#,
+        r#"{"time": "1.0", "position": [0.0, 0.0]}"#,
+        r#"{"time": 1.0, "position": [0.0]}"#,
+        r#"{"time": NaN, "position": [0.0, 0.0]}"#,
+        r#"{"time": 1e400, "position": [0.0, 0.0]}"#,
+        r#"[1.0, [0.0, 0.0]]"#,
+        r#"{"time": 1.0, "time": 2.0, "position": [0.0, 0.0]}"#,
+        r#"{"time": 1.0, "position": [0.0, 0.0]} trailing"#,
+    ]
+}
+
+async fn agent_state(session: &zenoh::Session, site: &Site, id: &DefenderId) -> AgentState {
+    let replies = session.get(keys::agent_state(site, id)).timeout(Duration::from_secs(5)).await.unwrap();
+    let reply = replies.recv_async().await.expect("the agent answers");
+    let bytes = reply.into_result().expect("a sample").payload().to_bytes().into_owned();
+    protocol::decode(&bytes).expect("the agent's state decodes")
+}
+
+/// Publishes a good JSON sample at `time` and `d1`'s JSON pose until d1 answers that sample
+/// with a JSON command; that command.
+async fn json_command_answering(
+    session: &zenoh::Session,
+    site: &Site,
+    d1: &DefenderId,
+    time: f64,
+) -> Command {
+    let commands = session.declare_subscriber(keys::agent_command(site, d1)).await.unwrap();
+    let sample =
+        IntruderSample { tick: 0, time, position: [-4.0, 6.0], velocity: None, stamp_ns: 0, lockstep: false };
+    let pose = Pose { defender: d1.clone(), tick: 0, time, position: [-4.5, 2.5981] };
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
+    loop {
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "d1 sent no JSON command answering the sample at {time}"
+        );
+        let json = ZenohEncoding::APPLICATION_JSON;
+        session
+            .put(keys::pose(site, d1), pose_json(&pose).into_bytes())
+            .encoding(json.clone())
+            .await
+            .unwrap();
+        session.put(keys::intruder(site), intruder_json(&sample).into_bytes()).encoding(json).await.unwrap();
+        while let Ok(Some(got)) =
+            tokio::time::timeout(Duration::from_millis(100), commands.recv_async()).await.map(Result::ok)
+        {
+            assert_eq!(got.encoding().to_string(), "application/json", "the agent commands in JSON");
+            let key = got.key_expr().as_str();
+            let received = Received { key, at_ns: 0 };
+            let command: Command = decode_payload(&got.payload().to_bytes(), Encoding::Json, &received)
+                .expect("the agent's JSON command decodes");
+            if command.sample_time == time {
+                return command;
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_json_on_the_intruder_key_is_dropped_counted_and_the_agent_keeps_working() {
+    let paper = scenario("paper.toml");
+    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
+    wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
+    let site = Site::new("default").unwrap();
+    let d1 = DefenderId::new("d1").unwrap();
+    runtime.block_on(async {
+        let session = zenoh::open(client_config(fleet.endpoint())).await.expect("the test client connects");
+        let before = agent_state(&session, &site, &d1).await;
+        for payload in bad_json() {
+            let put = session.put(keys::intruder(&site), payload).encoding(ZenohEncoding::APPLICATION_JSON);
+            put.await.unwrap();
+        }
+        // Good JSON, but of an encoding nobody reads, and JSON for a type that has no JSON form.
+        let good = r#"{"time": 1.0, "position": [0.0, 0.0]}"#;
+        session.put(keys::intruder(&site), good).encoding(ZenohEncoding::TEXT_PLAIN).await.unwrap();
+        session.put(keys::lease(&site, &d1), "{}").encoding(ZenohEncoding::APPLICATION_JSON).await.unwrap();
+        let refused = bad_json().len() as u64 + 2;
+
+        let command = json_command_answering(&session, &site, &d1, 1234.5).await;
+        assert_eq!(command.defender, d1);
+        assert!(command.epoch.is_some(), "d1 answers under its lease: {command:?}");
+        let after = agent_state(&session, &site, &d1).await;
+        assert_eq!(after.lease, before.lease, "d1's lease changed");
+        assert!(
+            after.dropped >= before.dropped + refused,
+            "d1 counted {} drops, {} before and {refused} refused payloads sent",
+            after.dropped,
+            before.dropped
+        );
+        session.close().await.unwrap();
+    });
+    let status = status(fleet.endpoint()).expect("the coordinator still answers");
+    let intruder_payloads = bad_json().len() as u64 + 1;
+    assert!(
+        status["dropped"].as_u64().unwrap_or(0) >= intruder_payloads,
+        "the coordinator (an intruder subscriber too) counted the bad payloads: {status}"
+    );
+}
