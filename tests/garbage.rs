@@ -2,11 +2,11 @@
 //! by a test client on every key of a running system crash nothing and change no state; the
 //! receivers drop and count them.
 
-mod common;
+mod kit;
 
 use std::time::Duration;
 
-use common::*;
+use kit::*;
 use protocol::messages::{AgentState, Epoch, Lease};
 use protocol::{encode, keys, DefenderId, Site};
 
@@ -49,11 +49,7 @@ fn every_key(site: &Site) -> Vec<String> {
 
 /// A test client of the router at `endpoint`.
 async fn client(endpoint: &str) -> zenoh::Session {
-    let mut config = zenoh::Config::default();
-    config.insert_json5("mode", "\"client\"").unwrap();
-    config.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]")).unwrap();
-    config.insert_json5("scouting/multicast/enabled", "false").unwrap();
-    zenoh::open(config).await.expect("the test client connects")
+    zenoh::open(client_config(endpoint)).await.expect("the test client connects")
 }
 
 async fn publish_garbage(endpoint: &str) -> usize {
@@ -88,9 +84,26 @@ async fn agent_state(endpoint: &str) -> AgentState {
 #[test]
 fn garbage_on_every_key_is_dropped_counted_and_changes_nothing() {
     let paper = scenario("paper.toml");
-    let mut fleet = start_fleet(RouterKind::Perimeter, &paper, &[]);
-    let endpoint = fleet.router.endpoint.clone();
-    let before = wait_all_leased(&endpoint, 9, Duration::from_secs(60));
+    let mut fleet = Fleet::start(RouterKind::Perimeter, &paper, &[]);
+    let endpoint = fleet.endpoint().to_string();
+    wait_all_leased(&endpoint, 9, Duration::from_secs(60));
+    // With no intruder yet, every agent that holds a law reports itself degraded on its first
+    // tick after the lease: wait for all nine reports, so that what follows compares a settled
+    // state and not one agent's report racing the garbage.
+    let all_degraded = |s: &serde_json::Value| {
+        let defenders = s["defenders"].as_array().cloned().unwrap_or_default();
+        defenders.len() == 9
+            && defenders
+                .iter()
+                .all(|d| leased(s, d["defender"].as_str().unwrap_or("")) && d["degraded"] == true)
+    };
+    let before = wait_status(
+        "all 9 leased and reported",
+        Duration::from_secs(30),
+        Duration::from_millis(100),
+        || status(&endpoint),
+        all_degraded,
+    );
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
     let held_before = runtime.block_on(agent_state(&endpoint));
     assert_eq!(held_before.dropped, 0);
@@ -126,9 +139,7 @@ fn garbage_on_every_key_is_dropped_counted_and_changes_nothing() {
     let sim = |cmd: &str, extra: &[String]| {
         let mut a = args(&[cmd, &paper.to_string_lossy(), "--dt", "0.001", "--duration", "1", "--json"]);
         a.extend_from_slice(extra);
-        let (code, out, err) = run(&a, Duration::from_secs(120));
-        assert_eq!(code, Some(0), "{cmd} failed: {err}");
-        serde_json::from_str::<serde_json::Value>(&out).unwrap()
+        run(&a, Duration::from_secs(120)).json(cmd)
     };
     let mut flags = client_flags(&endpoint);
     flags.push("--lockstep".into());
