@@ -259,19 +259,39 @@ impl Coordinator {
     }
 
     /// An agent's own account: parameters, and the lease it holds when newer than ours.
+    ///
+    /// A lease learnt once in charge that we cannot have issued (a term above ours, or our term
+    /// with a seq above ours) comes from another coordinator of that term: one in charge
+    /// before us, whose leases we did not learn in our learning window. Our leases would look
+    /// no newer to their holders, which would refuse them for ever; so we take a term above
+    /// it, and the next plan's leases are newer. (A foreign lease of our term with a seq we
+    /// also issued is not told apart here: its holder refuses our offers until the next term.)
     fn learn(&mut self, state: AgentState) -> bool {
         let member = self.members.entry(state.defender).or_default();
         let before = (member.plannable(), member.params);
         member.params = Some(Params { max_speed: state.max_speed, guard: state.guard });
+        let mut newer_term = false;
         if let Some(lease) = state.lease {
             if member.held.as_ref().is_none_or(|h| lease.epoch > h.epoch) {
                 if lease.grant.is_some() && !self.in_charge && !member.deployed() {
                     member.deployment = Deployment::Deployed { at: None };
                 }
+                let foreign = lease.epoch > Epoch { term: self.term, seq: self.seq };
+                if self.in_charge && foreign {
+                    tracing::warn!(
+                        defender = %lease.defender,
+                        their = lease.epoch.term,
+                        ours = self.term,
+                        "a lease from another coordinator of our term or later: taking a higher term"
+                    );
+                    self.term = lease.epoch.term + 1;
+                    self.seq = 0;
+                    newer_term = true;
+                }
                 member.held = Some(lease);
             }
         }
-        before != (member.plannable(), member.params) && (before.0 || member.plannable())
+        newer_term || before != (member.plannable(), member.params) && (before.0 || member.plannable())
     }
 
     fn on_ack(&mut self, ack: LeaseAck) {

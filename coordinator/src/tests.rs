@@ -296,6 +296,39 @@ fn a_new_coordinator_learns_the_leases_takes_a_higher_term_and_changes_nothing()
 }
 
 #[test]
+fn a_coordinator_that_learnt_nothing_in_time_takes_a_term_above_the_leases_it_learns_later() {
+    let (old, held) = deployed_trio();
+    let mut c = Coordinator::new(old.scenario.clone());
+    // The learning window closed before any agent answered: in charge at term 1, the term of
+    // the leases the agents hold.
+    c.handle(CoordinatorEvent::TakeCharge, 0.0);
+    assert_eq!(c.epoch().term, 1);
+    let mut issued = Vec::new();
+    for (lease, name) in held.iter().zip(["a", "b", "c"]) {
+        c.handle(CoordinatorEvent::AgentAlive(id(name)), 0.0);
+        let state = AgentState {
+            defender: id(name),
+            max_speed: 5.5,
+            guard: 0.5,
+            lease: Some(lease.clone()),
+            degraded: false,
+            h: None,
+            sample_age_p50: 0.0,
+            sample_age_max: 0.0,
+            dropped: 0,
+            budget_exceeded: false,
+            over_budget_samples: 0,
+        };
+        issued.extend(leases(&c.handle(CoordinatorEvent::AgentState(Box::new(state)), 0.0)));
+    }
+    assert_eq!(c.epoch().term, 2, "a term above the learnt leases' term 1");
+    assert!(
+        issued.iter().all(|l| l.epoch.term == 2 && held.iter().all(|h| l.epoch > h.epoch)),
+        "every lease issued is newer than every lease held: {issued:?}"
+    );
+}
+
+#[test]
 fn status_shows_the_roster_and_the_uncovered_stretches() {
     let mut c = in_charge();
     join(&mut c, "d1", 10.0);
