@@ -26,7 +26,7 @@ use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant, SystemTime};
 
 use fleet::*;
-use kit::logs::{log_times, ms_between, tail};
+use kit::logs::{log_times, logged_at, ms_between, tail};
 use kit::{
     alarms, bridge_changed, defender, defenders_of, epochs, leased, lockstep, offline_report, secs,
     unguarded_alarms,
@@ -426,6 +426,7 @@ fn a_restarted_coordinator_container_changes_no_lease() {
     let started_at = |c: &Value| c["State"]["StartedAt"].as_str().unwrap_or_default().to_string();
     let first_start = started_at(&inspect(&id));
     let started = Instant::now();
+    let restarted_at = SystemTime::now();
     fleet.engine("restart", "coordinator");
     // The engine's own account, so that a failure below tells a container that did not restart
     // from a coordinator that did not take charge.
@@ -436,9 +437,22 @@ fn a_restarted_coordinator_container_changes_no_lease() {
         "docker restart left the container as it was: {}",
         restarted["State"]
     );
+    // What the restarted coordinator took charge with, for the message of a failure below: a
+    // term no higher than before's means it learnt no agent's lease in its learning window.
+    let charged = fleet.wait_log("coordinator", &["in charge term="], restarted_at, secs(60));
+    let logs = fleet.logs("coordinator");
+    let charge_line = logs
+        .lines()
+        .find(|l| l.contains("in charge term=") && logged_at(l) == Some(charged))
+        .unwrap_or_default();
     let term = before["term"].as_u64().expect("a term");
-    let (after, took) = fleet.wait_status("the restarted coordinator in charge", started, secs(60), |s| {
-        s["term"].as_u64() > Some(term)
+    // The new term's first status may come before every agent's lease is learnt (a late one is
+    // learnt when its token shows): compare once every defender holds its lease again.
+    let ids = paper_ids();
+    let what =
+        format!("the restarted coordinator in charge with every lease learnt (it logged: {charge_line})");
+    let (after, took) = fleet.wait_status(&what, started, secs(60), |s| {
+        s["term"].as_u64() > Some(term) && ids.iter().all(|id| leased(s, id))
     });
     eprintln!(
         "coordinator restarted: in charge again (term {}) after {:.0} ms",
@@ -508,6 +522,7 @@ fn a_mesh_of_three_routers_gives_the_single_router_report_and_survives_one_route
     let (after, took) = mesh.wait_status("d3 and d6 lost, d9 failed over", started, secs(30), |s| {
         defender(s, "d3").is_none() && defender(s, "d6").is_none() && leased(s, "d9")
     });
+    let keeping = ["d1", "d2", "d4", "d5", "d7", "d8"];
     eprintln!(
         "router 3 stopped: its single-homed agents out of the roster, d9 leased, after {:.0} ms",
         took.as_secs_f64() * 1e3
@@ -519,9 +534,11 @@ fn a_mesh_of_three_routers_gives_the_single_router_report_and_survives_one_route
     for side in lost_sides {
         assert!(alarms(&after).iter().any(|a| a["side"] == side), "side {side} is alarmed: {after}");
     }
-    for id in ["d1", "d2", "d4", "d5", "d7", "d8"] {
-        assert!(leased(&after, id), "{id} keeps defending: {after}");
-    }
+    // d2 and d5 are offered stretches over part of d3's and d6's, so `after` may show their
+    // offers not yet acknowledged: every one of the others holds an acknowledged lease once they
+    // have answered.
+    let what = format!("{keeping:?} defending under acknowledged leases");
+    mesh.wait_status(&what, started, secs(30), |s| keeping.iter().all(|id| leased(s, id)));
     let same = |s: &Value| epochs(s).into_iter().find(|(d, _, _)| d == "d9");
     eprintln!(
         "d9's lease across the failover: {:?} -> {:?} ({})",

@@ -79,12 +79,24 @@ impl Run {
 /// `tracing` prints the message, then the fields, and a `key=value` needle is a whole field);
 /// returns that line.
 fn wait_log(p: &mut Proc, needles: &str, timeout: Duration) -> String {
+    wait_log_after(p, 0, needles, timeout)
+}
+
+/// [`wait_log`] for a line after the first `from` bytes of the log (its length at an earlier
+/// moment): what the process logged before that moment does not count.
+fn wait_log_after(p: &mut Proc, from: usize, needles: &str, timeout: Duration) -> String {
     let parts: Vec<&str> = needles.split(" & ").collect();
     let what = format!("{}: a log line with {needles:?}", p.name);
     poll(&what, timeout, ms(20), || {
         let log = p.stderr_text();
-        line_with(&log, &parts).map(str::to_string).ok_or_else(|| Text(tail(&log, 30)))
+        let new = log.get(from..).unwrap_or_default();
+        line_with(new, &parts).map(str::to_string).ok_or_else(|| Text(tail(new, 30)))
     })
+}
+
+/// The paper scenario's defender ids.
+fn paper_ids() -> Vec<String> {
+    defenders_of(&scenario("paper.toml")).into_iter().map(|(id, _, _)| id).collect()
 }
 
 /// The time a line of the log was written.
@@ -93,8 +105,9 @@ fn stamp(line: &str) -> SystemTime {
 }
 
 /// Kills (or stops) `id`, waits for the coordinator to drop it and for the neighbours'
-/// leases; prints the measured times. Returns the status then.
-fn lose(run: &mut Run, id: &str, signal: &str) -> Value {
+/// leases; prints the measured times. Returns the status then, and the milliseconds from the
+/// signal to the coordinator's log line that dropped it.
+fn lose(run: &mut Run, id: &str, signal: &str) -> (Value, f64) {
     let before = status(&run.endpoint()).expect("status before");
     let sent = SystemTime::now();
     run.fleet.agent(id).signal(signal);
@@ -117,16 +130,17 @@ fn lose(run: &mut Run, id: &str, signal: &str) -> Value {
             epochs(&before).into_iter().find(|(x, _, _)| *x == d).map(|(_, t, s)| (t, s)).unwrap_or((0, 0));
         assert!((term, seq) >= old, "{d}'s epoch went back: {old:?} -> {:?}", (term, seq));
     }
-    after
+    (after, ms_between(sent, gone))
 }
 
 #[test]
 fn a_killed_agent_is_detected_at_once_and_its_stretch_replanned_or_alarmed() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "6");
-    let after = lose(&mut run, "d5", "KILL");
+    let (after, _) = lose(&mut run, "d5", "KILL");
     // d4 and d6 stretch over d5's 2 m as far as 0.99 l* allows; the rest of it is alarmed.
-    let alarm = alarms(&after).into_iter().find(|a| a["side"] == 2).expect("part of d5's stretch is alarmed");
+    let alarm = alarms(&after).into_iter().find(|a| a["side"] == 2);
+    let alarm = alarm.unwrap_or_else(|| panic!("part of d5's stretch is alarmed: {after}"));
     assert!(alarm["since"].is_f64(), "{alarm}");
     let switched = run.wait_status("d4 and d6 to hold their stretched leases", Duration::from_secs(5), |s| {
         s["pending"].as_array().is_some_and(|p| p.is_empty())
@@ -151,9 +165,10 @@ fn a_killed_agent_is_detected_at_once_and_its_stretch_replanned_or_alarmed() {
 fn a_hung_agent_is_detected_within_its_liveliness_lease() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "6");
-    let sent = Instant::now();
-    lose(&mut run, "d5", "STOP");
-    assert!(sent.elapsed() < Duration::from_secs(3), "a 1 s lease, but detected after {:?}", sent.elapsed());
+    // Timed by the coordinator's log, not by the test's clock: the status queries around the
+    // loss take most of a second each on a loaded machine.
+    let (_, gone) = lose(&mut run, "d5", "STOP");
+    assert!(gone < 3000.0, "a 1 s lease, but out of the roster {gone:.0} ms after SIGSTOP");
     run.report();
 }
 
@@ -178,8 +193,8 @@ fn an_agent_stopped_with_sigterm_leaves_cleanly_and_at_once() {
 fn a_spare_that_joins_is_given_the_alarmed_stretch_and_the_alarm_clears() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "8");
-    let after = lose(&mut run, "d5", "KILL");
-    assert!(!alarms(&after).is_empty());
+    let (after, _) = lose(&mut run, "d5", "KILL");
+    assert!(!alarms(&after).is_empty(), "d5's stretch is alarmed: {after}");
     let raised = Instant::now();
     run.fleet.start_agent("d10", 5.5, 0.5, &agent_flags());
     // The spare covers what was unguarded. (The neighbours stretched towards their capacity may
@@ -197,7 +212,7 @@ fn a_spare_that_joins_is_given_the_alarmed_stretch_and_the_alarm_clears() {
         "alarm lasted about {:.0} ms (until the spare's lease was accepted)",
         raised.elapsed().as_secs_f64() * 1e3
     );
-    assert!(epochs(&cleared).iter().any(|(d, _, _)| d == "d10"));
+    assert!(epochs(&cleared).iter().any(|(d, _, _)| d == "d10"), "d10 holds a lease: {cleared}");
     eprintln!("alarms left: {:?}", alarms(&cleared));
     let report = run.report();
     assert_eq!(report["missed_unexpected"], 0, "{report}");
@@ -214,9 +229,15 @@ fn a_restarted_coordinator_learns_the_leases_takes_a_higher_term_and_changes_not
     run.fleet.coordinator.wait_exit(Duration::from_secs(5));
     assert!(status(&run.endpoint()).is_none(), "nobody answers while no coordinator runs");
     run.fleet.coordinator = run.fleet.start_coordinator("coordinator-2");
-    let after = run.wait_status("the new coordinator", Duration::from_secs(20), |s| s["term"] == 2);
+    // The new term's first status may come before the coordinator learnt every agent's lease
+    // (it asks them for half a second, then learns a late one when its token shows): compare
+    // once every defender holds its lease again.
+    let ids = paper_ids();
+    let after = run.wait_status("the new coordinator, every lease learnt", Duration::from_secs(20), |s| {
+        s["term"] == 2 && ids.iter().all(|id| leased(s, id))
+    });
     assert_eq!(epochs(&after), epochs(&before), "nothing changed, so no lease changed");
-    assert!(alarms(&after).is_empty());
+    assert!(alarms(&after).is_empty(), "nothing is alarmed: {after}");
     run.report();
 }
 
@@ -229,13 +250,15 @@ fn of_two_coordinators_one_is_in_charge_and_the_other_takes_over_when_it_dies() 
     let before = status(&run.endpoint()).expect("status");
     assert_eq!(before["term"], 1, "the first coordinator is still in charge");
     assert!(
-        !second.stderr_text().contains("service: in charge"),
+        !second.stderr_text().contains("in charge term="),
         "the second one must not take charge while the first lives:\n{}",
         second.stderr_text()
     );
     run.fleet.coordinator.signal("KILL");
-    let after =
-        run.wait_status("the second coordinator to take over", Duration::from_secs(20), |s| s["term"] == 2);
+    let ids = paper_ids();
+    let after = run.wait_status("the second coordinator to take over, every lease learnt", secs(20), |s| {
+        s["term"] == 2 && ids.iter().all(|id| leased(s, id))
+    });
     assert_eq!(epochs(&after), epochs(&before), "no agent changed lease: one term at a time");
     run.fleet.coordinator = second;
     run.report();
@@ -252,9 +275,14 @@ fn after_a_router_restart_everyone_reconnects_and_stale_agents_degrade_then_reco
     let dir = TempDir::new("router-restart");
     let mut run = Run::start(&dir.write("paper-still.toml", &still), "8");
     let port = run.fleet.router.port;
+    // Every agent logged `degraded` and `recovered` once already, leased before the run's
+    // first sample and then given it: only lines written after the router went count.
+    wait_log(run.fleet.agent("d1"), "recovered", Duration::from_secs(10));
+    let mark = run.fleet.agent("d1").stderr_text().len();
     run.fleet.router.proc.signal("KILL");
     run.fleet.router.proc.wait_exit(Duration::from_secs(5));
-    wait_log(run.fleet.agent("d1"), "degraded", Duration::from_secs(10));
+    wait_log_after(run.fleet.agent("d1"), mark, "degraded", Duration::from_secs(10));
+    let mark = run.fleet.agent("d1").stderr_text().len();
     run.fleet.router = Router::start_on(RouterKind::Perimeter, port);
     let back = run.wait_status("everyone to reconnect", Duration::from_secs(30), |s| {
         s["defenders"].as_array().is_some_and(|d| {
@@ -262,7 +290,7 @@ fn after_a_router_restart_everyone_reconnects_and_stale_agents_degrade_then_reco
         })
     });
     assert!(alarms(&back).is_empty(), "{back}");
-    wait_log(run.fleet.agent("d1"), "recovered", Duration::from_secs(10));
+    wait_log_after(run.fleet.agent("d1"), mark, "recovered", Duration::from_secs(30));
     let report = run.report();
     assert_eq!(report["crossings"], 0);
     // The bridge lost the defenders with the router, and simulates every one of them again.

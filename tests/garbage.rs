@@ -110,7 +110,16 @@ fn garbage_on_every_key_is_dropped_counted_and_changes_nothing() {
     let sent = runtime.block_on(publish_garbage(&endpoint));
     assert_eq!(sent, 50);
 
-    let after = status(&endpoint).expect("the coordinator still answers");
+    // The coordinator fills `degraded` (and the ages) in from the agents' own answers, which it
+    // waits 300 ms for: a status in which one agent answered late would differ from `before`
+    // without any state having changed. Take one in which all nine answered, as `before` was.
+    let after = wait_status(
+        "the coordinator to answer with all 9 agents' reports",
+        Duration::from_secs(30),
+        Duration::from_millis(100),
+        || status(&endpoint),
+        all_degraded,
+    );
     for field in ["term", "seq", "defenders", "uncovered", "alarms", "pending"] {
         let strip = |v: &serde_json::Value| {
             let mut v = v.clone();

@@ -11,9 +11,10 @@
 
 mod kit;
 
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime};
 
 use kit::hosts::{wait_status_since, Hosts};
+use kit::logs::{line_with, logged_at, ms_between, tail};
 use kit::secured::*;
 use kit::{args, defender, defenders_of, leased, scenario, Crew, Member, RouterKind};
 use serde_json::Value;
@@ -53,7 +54,7 @@ fn a_cut_link_is_a_lost_defender_and_a_restored_link_brings_it_back() {
         hosts.exec_in(&hosts.ns(name))
     };
     let net = |m: Member| pki.client_args(m.role(), m.user(), &endpoint);
-    let _crew = Crew::start(&paper, net, host, &args(&["--cfg", &lease]));
+    let crew = Crew::start(&paper, net, host, &args(&["--cfg", &lease]));
     let fleet = defenders_of(&paper);
     let fetch = || status(&hosts, &pki, &endpoint);
     let start = Instant::now();
@@ -72,7 +73,7 @@ fn a_cut_link_is_a_lost_defender_and_a_restored_link_brings_it_back() {
     );
 
     // Cut d1's host off: the router stops hearing it and, after d1's lease, drops its token.
-    let cut = Instant::now();
+    let (cut, cut_at) = (Instant::now(), SystemTime::now());
     hosts.link("h1", false);
     let (after, lost) =
         wait_status_since("d1 lost", cut, Duration::from_secs(30), fetch, |s| defender(s, "d1").is_none());
@@ -80,11 +81,17 @@ fn a_cut_link_is_a_lost_defender_and_a_restored_link_brings_it_back() {
         "d1's cut link: out of the roster {:.2} s after the cut (lease {AGENT_LEASE_MS} ms)",
         lost.as_secs_f64()
     );
-    let lease_s = AGENT_LEASE_MS as f64 / 1000.0;
-    // The lease, one keep-alive period of slack, and one status round trip (about 1 s here).
+    // Timed by the coordinator's log: the status probes above take about a second each, and the
+    // one that first sees d1 gone may have started just before it went.
+    let log = crew.coordinator.stderr_text();
+    let left = line_with(&log, &["left the roster", "defender=d1"]).and_then(logged_at);
+    let left = left.unwrap_or_else(|| panic!("the coordinator logged no loss of d1:\n{}", tail(&log, 30)));
+    let left_ms = ms_between(cut_at, left);
+    // The lease, one keep-alive period of slack, and 1.5 s (the bound this test had on the status's
+    // time, less the one status round trip it allowed for).
     assert!(
-        lost.as_secs_f64() < lease_s * 1.25 + 2.5,
-        "d1's loss took {lost:?} with a {AGENT_LEASE_MS} ms lease"
+        left_ms < AGENT_LEASE_MS as f64 * 1.25 + 1500.0,
+        "d1 left the roster {left_ms:.0} ms after the cut, with a {AGENT_LEASE_MS} ms lease"
     );
     let epoch = |s: &Value| (s["term"].as_u64().unwrap_or(0), s["seq"].as_u64().unwrap_or(0));
     assert!(epoch(&after) > epoch(&before), "the coordinator re-planned: {after}");

@@ -167,12 +167,20 @@ fn a_recorded_lockstep_run_has_its_channels_and_the_bridges_report_and_replays()
     let mut replay = args(&["replay", &file.to_string_lossy()]);
     replay.extend(client_flags(&other.endpoint));
     let mut replaying = Proc::spawn("replay", bin(), &replay);
+    // The replay serves the newest status recorded so far, one a second from before the fleet
+    // formed: one may list all nine while the last of them is still being planned. Wait for the
+    // formed fleet's, every defender leased.
+    let formed = |s: &Value| {
+        s["defenders"].as_array().is_some_and(|d| {
+            d.len() == 9 && d.iter().all(|d| leased(s, d["defender"].as_str().unwrap_or_default()))
+        })
+    };
     let status = wait_status(
-        "the replayed status",
+        "the replayed status of the formed fleet",
         secs(60),
         ms(200),
         || kit::status(&other.endpoint),
-        |s| s["defenders"].as_array().is_some_and(|d| d.len() == 9),
+        formed,
     );
     assert_eq!(status["uncovered"].as_array().map(Vec::len), Some(0), "{status}");
     let (code, out) = replaying.wait_exit(secs(120));
@@ -203,6 +211,8 @@ fn duration_and_sigterm_end_a_recording_with_a_valid_file() {
     let mut coordinator = args(&["coordinator", &scenario("paper.toml").to_string_lossy()]);
     coordinator.extend(client_flags(&router.endpoint));
     let _coordinator = Proc::spawn("coordinator", bin(), &coordinator);
+    // Its token must be up before the 1.5 s recording starts: once it answers the status, it is.
+    wait_status("the coordinator to answer", secs(60), ms(100), || kit::status(&router.endpoint), |_| true);
     let timed = dir.join("timed.mcap");
     let mut rec = recorder(&timed, &router.endpoint, &["--duration", "1.5"]);
     let (code, out) = rec.wait_exit(secs(30));

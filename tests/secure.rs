@@ -19,7 +19,7 @@ use std::time::Duration;
 use kit::lockstep::{self, assert_same_outcome};
 use kit::secured::*;
 use kit::{args, free_udp_and_tcp_port, ms, poll, run, scenario, Crew, Proc, RouterKind};
-use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease};
+use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease, StatusReport};
 use protocol::{encode, keys, DefenderId, Site};
 use zenoh::Wait;
 
@@ -140,6 +140,29 @@ fn heard_contains(heard: &Heard, key: &str, payload: &[u8]) -> bool {
 fn lease_of(observer: &zenoh::Session, site: &Site, id: &DefenderId) -> Option<Lease> {
     let states = query::<AgentState>(observer, &keys::agent_state(site, id));
     states.into_iter().find(|s| &s.defender == id).and_then(|s| s.lease)
+}
+
+/// `id`'s lease once the coordinator has planned the whole fleet: all nine defenders alive with
+/// acknowledged leases, nothing pending, and `id` holding the lease the status names. (A lease
+/// held while the others were still joining is replaced by the whole fleet's plan, which would
+/// read as a forgery's effect.)
+fn settled_lease(d: &Deployment, id: &DefenderId) -> Lease {
+    poll(&format!("the whole fleet leased, and {id}'s lease"), Duration::from_secs(60), ms(100), || {
+        let status = query::<StatusReport>(&d.observer, &keys::status(&d.site))
+            .into_iter()
+            .max_by_key(|s| (s.term, s.seq));
+        let planned = status.as_ref().and_then(|s| {
+            let settled = s.defenders.len() == 9
+                && s.pending.is_empty()
+                && s.defenders.iter().all(|x| x.alive && x.acknowledged && x.lease.is_some());
+            let epoch = s.defenders.iter().find(|x| &x.defender == id)?.lease.as_ref()?.epoch;
+            settled.then_some(epoch)
+        });
+        match (planned, lease_of(&d.observer, &d.site, id)) {
+            (Some(epoch), Some(lease)) if lease.epoch == epoch => Ok(lease),
+            (_, lease) => Err((status, lease)),
+        }
+    })
 }
 
 /// A mark no real command carries (its sample age, in seconds), to recognise the forgeries.
@@ -268,9 +291,7 @@ fn flush(d: &Deployment, forger: &zenoh::Session) {
 fn an_authenticated_agent_cannot_forge_a_lease_an_intruder_sample_or_another_defenders_command() {
     let d = deployment("secure-forge");
     let d1 = DefenderId::new("d1").expect("valid id");
-    let held = poll("d1 to hold a lease", Duration::from_secs(60), ms(100), || {
-        lease_of(&d.observer, &d.site, &d1).ok_or("no lease")
-    });
+    let held = settled_lease(&d, &d1);
 
     // Agent d9, logged in with its own valid credentials, forges against d1.
     let forger = d.pki.session("agent", "d9", &d.endpoint);
@@ -332,9 +353,7 @@ fn serve_state(session: &zenoh::Session, key: String, state: AgentState) -> Join
 fn an_agent_cannot_speak_for_another_defender_on_its_own_keys() {
     let d = deployment("secure-spoof");
     let (d1, d9) = (DefenderId::new("d1").expect("valid id"), DefenderId::new("d9").expect("valid id"));
-    let held = poll("d1 to hold a lease", Duration::from_secs(60), ms(100), || {
-        lease_of(&d.observer, &d.site, &d1).ok_or("no lease")
-    });
+    let held = settled_lease(&d, &d1);
     let f = forgeries(&held, &d1);
     // d9 may publish on its own keys, but what it puts there speaks for d1: d1 leaves, and
     // d1's state (served on d9's queryable) says that d1 holds the revoked lease.
@@ -366,6 +385,17 @@ fn an_agent_cannot_speak_for_another_defender_on_its_own_keys() {
     // d9 back to its real guard, then a run during which d9 sends d1's commands on its own key.
     let back = Announce { guard: 0.5, ..own };
     forger.put(keys::agent_announce(&d.site, &d9), encode(&back)).wait().expect("put");
+    // The bridge starts from the leases the agents hold: wait until d9 holds one with its real
+    // guard again, or the run could start from the 0.6 one and differ from the offline run.
+    poll("d9 to hold a lease with its real guard", Duration::from_secs(20), ms(100), || {
+        let lease = lease_of(&d.observer, &d.site, &d9);
+        let real = lease.as_ref().and_then(|l| l.grant.as_ref()).is_some_and(|g| g.guard == back.guard);
+        if real {
+            Ok(())
+        } else {
+            Err(lease)
+        }
+    });
     let stop = Arc::new(AtomicBool::new(false));
     let spammer = keep_forging(forger, d.site.clone(), f, keys::agent_command(&d.site, &d9), stop.clone());
     let report = run_secured_sim(&d.pki, &d.endpoint);
