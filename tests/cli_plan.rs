@@ -232,3 +232,74 @@ fn an_unreadable_file_is_named() {
     assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
     assert!(stderr.contains(&format!("error: cannot read {}", path.display())), "{stderr}");
 }
+
+/// The report's assignments and uncovered stretches of one layer, as a report of their own.
+fn layer_of(report: &Value, layer: u64) -> Value {
+    let of = |key: &str| -> Vec<Value> {
+        report[key].as_array().unwrap().iter().filter(|a| a["layer"] == layer).cloned().collect()
+    };
+    serde_json::json!({ "assignments": of("assignments"), "uncovered": of("uncovered") })
+}
+
+const PENTAGON: [[f64; 2]; 5] = [[-6.0, 5.196152], [-3.0, 0.0], [3.0, 0.0], [6.0, 5.196152], [0.0, 3.464102]];
+
+#[test]
+fn two_intruders_at_once_are_planned_in_two_complete_layers() {
+    let output = plan(&scenario("paper-two-intruders.toml"), true);
+    assert_eq!(output.code, Some(0), "{}", output.stderr);
+    let report = output.stdout_json();
+    assert_eq!((report["layers"].as_u64(), report["guaranteed"].as_u64()), (Some(2), Some(2)));
+    assert_eq!(report["intruder"]["starts"].as_array().map(Vec::len), Some(2));
+    for layer in 0..2 {
+        let alone = layer_of(&report, layer);
+        assert_eq!(alone["assignments"].as_array().map(Vec::len), Some(9), "layer {layer}");
+        check_cover(&alone, &PENTAGON);
+    }
+    let table = plan(&scenario("paper-two-intruders.toml"), false);
+    assert_eq!(table.code, Some(0));
+    assert!(table.stdout.contains("layers: 2 (one complete cover per intruder at once)"), "{}", table.stdout);
+    let verdict = table.stdout.lines().last().unwrap();
+    assert!(
+        verdict.contains("18 defender(s) guard the whole perimeter 2 times over, in 2 layers"),
+        "{verdict}"
+    );
+}
+
+#[test]
+fn one_fleet_asked_for_two_intruders_exits_3_and_says_it_guarantees_one() {
+    let dir = TempDir::new("layers");
+    let path = dir.join("two-of-nine.toml");
+    let text = kit::scenario_edited(
+        "paper-auto.toml",
+        &[("epsilon = 0.001\n", "epsilon = 0.001\nsimultaneous = 2\n")],
+    );
+    std::fs::write(&path, text).unwrap();
+    let output = plan(&path, true);
+    assert_eq!(output.code, Some(3), "{}", output.stderr);
+    let report = output.stdout_json();
+    assert_eq!((report["layers"].as_u64(), report["guaranteed"].as_u64()), (Some(2), Some(1)));
+    let uncovered = report["uncovered"].as_array().unwrap();
+    assert!(!uncovered.is_empty() && uncovered.iter().all(|s| s["shortfall"].as_f64() > Some(0.0)));
+    let table = plan(&path, false);
+    assert_eq!(table.code, Some(3));
+    let verdict = table.stdout.lines().last().unwrap();
+    assert!(verdict.starts_with("verdict: INFEASIBLE"), "{verdict}");
+    assert!(verdict.contains("2 intruders at once need 2 complete layers (layer "), "{verdict}");
+    assert!(verdict.contains("capacity short"), "{verdict}");
+    assert!(verdict.contains("this fleet guarantees 1 at once"), "{verdict}");
+}
+
+#[test]
+fn commands_that_run_one_intruder_refuse_several_in_one_line() {
+    let path = scenario("paper-two-intruders.toml");
+    let path = path.to_string_lossy();
+    for (command, expected) in [
+        ("coordinator", "intruder.simultaneous = 2: the coordinator guards against one intruder only"),
+        ("simulate", "intruder.simultaneous = 2: the offline simulator guards against one intruder only"),
+    ] {
+        let output = kit::cli(&[command, path.as_ref()]);
+        assert_eq!(output.code, Some(1), "{command}: {}", output.stderr);
+        assert_eq!(output.stderr.trim_end().lines().count(), 1, "{command}: {}", output.stderr);
+        assert!(output.stderr.contains(expected), "{command}: {}", output.stderr);
+    }
+}

@@ -125,9 +125,21 @@ impl GuardLaw {
     /// `x_a`. `h_L` falls and `h_R` rises at rate `1/v_D` as the defender moves right, so the
     /// best point equalises them (clamped to the subsegment).
     pub fn best_position(&self, x_a: &Vec2) -> Vec2 {
-        let at_left = self.barriers(&self.segment.left, x_a);
-        // h_L(p) = h_L(0) - p/v_D and h_R(p) = h_R(0) + p/v_D: equal at p below.
-        let along = (at_left.h_l - at_left.h_r) * self.defender.v_d() / 2.0;
+        self.best_position_against(std::slice::from_ref(x_a))
+    }
+
+    /// The position that maximises the least barrier `min_j min(h_L, h_R)` against intruders
+    /// at `intruders` (the midpoint when there are none). Every `h_L` falls and every `h_R`
+    /// rises at the same rate `1/v_D` as the defender moves right, so the least of each is
+    /// `A - p/v_D` and `B + p/v_D` with `A`, `B` the least values at the left end, and the best
+    /// point equalises those two (clamped to the subsegment).
+    pub fn best_position_against(&self, intruders: &[Vec2]) -> Vec2 {
+        if intruders.is_empty() {
+            return self.neutral_position();
+        }
+        let at_left = intruders.iter().map(|x_a| self.barriers(&self.segment.left, x_a));
+        let (a, b) = at_left.fold((f64::INFINITY, f64::INFINITY), |(a, b), h| (a.min(h.h_l), b.min(h.h_r)));
+        let along = (a - b) * self.defender.v_d() / 2.0;
         self.segment.point_at(along.clamp(0.0, self.length()))
     }
 
@@ -155,6 +167,26 @@ mod tests {
         let x_a = Vec2::new(1.0, 7.0);
         let b = law.barriers(&law.best_position(&x_a), &x_a);
         assert!((b.h_l - b.h_r).abs() < 1e-12, "{b:?}");
+    }
+
+    #[test]
+    fn best_position_against_several_intruders_maximises_the_least_barrier() {
+        let law = law(6.0);
+        let intruders = [Vec2::new(1.0, 7.0), Vec2::new(5.5, 3.0), Vec2::new(-2.0, 9.0)];
+        let least = |p: &Vec2| {
+            intruders
+                .iter()
+                .map(|x| law.barriers(p, x))
+                .map(|b| b.h_l.min(b.h_r))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let best = least(&law.best_position_against(&intruders));
+        for k in 0..=600 {
+            let p = law.segment().point_at(6.0 * f64::from(k) / 600.0);
+            assert!(least(&p) <= best + 1e-12, "at {p:?}: {} > {best}", least(&p));
+        }
+        assert_eq!(law.best_position_against(&intruders[..1]), law.best_position(&intruders[0]));
+        assert_eq!(law.best_position_against(&[]), law.neutral_position());
     }
 
     #[test]

@@ -83,18 +83,23 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
         .uncovered
         .iter()
         .map(|s| Stretch {
+            layer: 0,
             side: s.side as usize,
             segment: Segment::new(Vec2::from(s.from), Vec2::from(s.to)),
             shortfall: 0.0,
         })
         .collect::<Vec<_>>();
+    let feasible = uncovered.is_empty();
     Ok(Plan {
-        feasible: uncovered.is_empty(),
+        feasible,
         limits: scenario.limits,
         assignments,
         uncovered,
         unused: Vec::new(),
-        intruder_at: scenario.motion.as_ref().map(|m| m.initial_position()),
+        intruders: scenario.intruder_starts(),
+        // The distributed runtime plans one layer (the coordinator refuses more).
+        layers: 1,
+        guaranteed: usize::from(feasible),
         search: None,
         control: scenario.control,
     })
@@ -109,6 +114,7 @@ pub fn assignment_of(lease: &Lease) -> Result<Assignment, String> {
     let position = grant.position.map(Vec2::from).unwrap_or_else(|| law.neutral_position());
     Ok(Assignment {
         defender: lease.defender.to_string(),
+        layer: 0,
         side: grant.side as usize,
         capacity: law.defender().capacity(law.limits()),
         law,

@@ -21,6 +21,12 @@
 //!
 //! The gain is the bound (63) itself.
 //!
+//! **Layers** (`docs/multi-intruder.md`): for `k` intruders at once the fleet is split into
+//! `k` layers, each a complete cover of its own. That is one allocation problem with every
+//! layer's gaps side by side (a defender goes to at most one gap, so to at most one layer),
+//! solved by the same search; the detection condition is checked against every intruder's
+//! start. When `k` layers cannot be made, [`Plan::guaranteed`] says how many can.
+//!
 //! 5. **A timing budget** (the scenario's `[control]`, [`control`]): with one, every capacity
 //!    above is the robust capacity `ℓ*(v_D, s, τ + Δt)` of `docs/robust-control.md` (R11), the
 //!    gain is the lower end of the window (R4)-(R5) instead of (63), a placement or a
@@ -62,11 +68,20 @@ const FILL_SCAN: usize = 64;
 pub struct Plan {
     pub feasible: bool,
     pub limits: IntruderLimits,
+    /// In layer order, then side order, then along the side.
     pub assignments: Vec<Assignment>,
     pub uncovered: Vec<Stretch>,
     pub unused: Vec<String>,
-    /// The intruder's initial position the detection check used, when known.
-    pub intruder_at: Option<Vec2>,
+    /// The intruders' initial positions the detection check used (the first intruder's
+    /// first); empty when unknown.
+    pub intruders: Vec<Vec2>,
+    /// How many layers, each a complete cover, the plan was asked for: the number of
+    /// intruders it guarantees at once when feasible.
+    pub layers: usize,
+    /// How many intruders at once this fleet can guarantee, at most `layers`: `layers` when
+    /// the plan is feasible, else the most layers a plan of the same fleet makes feasible
+    /// (0 when not even one).
+    pub guaranteed: usize,
     /// How the defenders without a placement were allocated; `None` when the explicit
     /// placements left nothing to cover.
     pub search: Option<Search>,
@@ -79,6 +94,8 @@ pub struct Plan {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Assignment {
     pub defender: String,
+    /// The layer (`0..layers`) whose cover the subsegment is part of.
+    pub layer: usize,
     pub side: usize,
     /// The subsegment, the defender's parameters and the gain in use (with a budget, the
     /// lower end of the robust window (R4)-(R5), and the law is `barrier::RobustGuardLaw`
@@ -90,8 +107,8 @@ pub struct Assignment {
     pub capacity: Option<f64>,
     /// Whether the scenario fixed this subsegment (rather than the planner).
     pub explicit: bool,
-    /// Whether both barriers are non-negative at `t = 0` against the intruder's initial
-    /// position (the detection condition (53)-(54)); `true` when that position is unknown.
+    /// Whether both barriers are non-negative at `t = 0` against every intruder's initial
+    /// position (the detection condition (53)-(54)); `true` when no position is known.
     pub initially_safe: bool,
     /// The timing budget this subsegment was planned with (the plan's), `None` for the
     /// paper's continuous-time law. The lease carries it to the agent.
@@ -133,9 +150,10 @@ impl Plan {
     }
 }
 
-/// A stretch of a side that no defender covers with the guarantee.
+/// A stretch of a side that no defender of a layer covers with the guarantee.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stretch {
+    pub layer: usize,
     pub side: usize,
     pub segment: Segment,
     /// The capacity that would be needed, beyond what is assigned, to cover it: one more
@@ -177,17 +195,44 @@ pub enum PlanError {
     Invalid(String),
 }
 
-/// Plans `scenario`, with the intruder where its motion starts (if it has one), for the
-/// timing budget of its `[control]` (if it has one).
+/// Plans `scenario` in `intruder.simultaneous` layers, with every intruder where its motion
+/// starts, for the timing budget of its `[control]` (if it has one).
 pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
-    let intruder_at = scenario.motion.as_ref().map(|m| m.initial_position());
-    plan_fleet_with_control(
-        &scenario.polygon,
-        &scenario.limits,
-        &scenario.defenders,
-        intruder_at,
-        scenario.control,
-    )
+    let request = Request {
+        polygon: &scenario.polygon,
+        limits: &scenario.limits,
+        fleet: &scenario.defenders,
+        intruders: &scenario.intruder_starts(),
+        control: scenario.control,
+        layers: scenario.simultaneous,
+    };
+    plan_layers(&request)
+}
+
+/// What the planner is asked: a fleet on a polygon against intruders of these limits,
+/// starting at `intruders` (empty when unknown), for agents with the timing budget `control`
+/// (`None`: the paper's continuous-time law), in `layers` complete covers.
+#[derive(Debug, Clone, Copy)]
+pub struct Request<'a> {
+    pub polygon: &'a Polygon,
+    pub limits: &'a IntruderLimits,
+    pub fleet: &'a [DefenderSpec],
+    pub intruders: &'a [Vec2],
+    pub control: Option<Budget>,
+    pub layers: usize,
+}
+
+/// Plans `request`; when its layers cannot all be made, also finds how many can
+/// ([`Plan::guaranteed`]), by planning the same fleet in fewer layers.
+pub fn plan_layers(request: &Request) -> Result<Plan, PlanError> {
+    let mut plan = plan_once(request)?;
+    if !plan.feasible {
+        plan.guaranteed = (1..request.layers)
+            .rev()
+            .find(|&fewer| plan_once(&Request { layers: fewer, ..*request }).is_ok_and(|p| p.feasible))
+            .unwrap_or(0);
+    }
+    Ok(plan)
 }
 
 /// Plans `fleet` on `polygon` for the paper's continuous-time law; `intruder_at` is the
@@ -210,16 +255,27 @@ pub fn plan_fleet_with_control(
     intruder_at: Option<Vec2>,
     control: Option<Budget>,
 ) -> Result<Plan, PlanError> {
+    let intruders: Vec<Vec2> = intruder_at.into_iter().collect();
+    plan_layers(&Request { polygon, limits, fleet, intruders: &intruders, control, layers: 1 })
+}
+
+/// One plan of `request`, with [`Plan::guaranteed`] as `layers` or 0 by its verdict.
+fn plan_once(request: &Request) -> Result<Plan, PlanError> {
+    let Request { polygon, limits, fleet, intruders, control, layers } = *request;
+    if layers == 0 {
+        return Err(PlanError::Invalid("a plan needs at least one layer".to_string()));
+    }
     let mut ids = std::collections::HashSet::new();
     if let Some(twice) = fleet.iter().find(|spec| !ids.insert(spec.id.as_str())) {
         return Err(PlanError::Invalid(format!("defender id {} appears twice in the fleet", twice.id)));
     }
     let budget = control.as_ref();
-    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet, budget)?;
+    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet, budget, layers)?;
     let mut assignments = Vec::with_capacity(fleet.len());
     for f in &fixed {
         let given = fleet[f.index].placement.and_then(|p| p.position);
-        assignments.push(assignment(&fleet[f.index], f.side, f.law, given, true, intruder_at, control));
+        let place = Place { layer: f.layer, side: f.side, given, explicit: true };
+        assignments.push(assignment(&fleet[f.index], place, f.law, intruders, control));
     }
     let auto: Vec<usize> = (0..fleet.len()).filter(|&i| fleet[i].placement.is_none()).collect();
     for &i in &auto {
@@ -250,13 +306,14 @@ pub fn plan_fleet_with_control(
                     spec.id
                 ))
             })?;
-            assignments.push(assignment(spec, gap.side, law, None, false, intruder_at, control));
+            let place = Place { layer: gap.layer, side: gap.side, given: None, explicit: false };
+            assignments.push(assignment(spec, place, law, intruders, control));
         }
         uncovered.extend(rest);
     }
     assignments.sort_by(|a, b| {
         let along = |x: &Assignment| polygon.side(x.side).along(&x.law.segment().left);
-        a.side.cmp(&b.side).then(along(a).total_cmp(&along(b)))
+        (a.layer, a.side).cmp(&(b.layer, b.side)).then(along(a).total_cmp(&along(b)))
     });
     let assigned: std::collections::HashSet<&str> = assignments.iter().map(|a| a.defender.as_str()).collect();
     let unused = fleet
@@ -265,7 +322,20 @@ pub fn plan_fleet_with_control(
         .map(|spec| spec.id.clone())
         .collect();
     let feasible = uncovered.is_empty() && assignments.iter().all(|a| a.initially_safe);
-    Ok(Plan { feasible, limits: *limits, assignments, uncovered, unused, intruder_at, search, control })
+    let guaranteed = if feasible { layers } else { 0 };
+    let intruders = intruders.to_vec();
+    Ok(Plan {
+        feasible,
+        limits: *limits,
+        assignments,
+        uncovered,
+        unused,
+        intruders,
+        layers,
+        guaranteed,
+        search,
+        control,
+    })
 }
 
 /// The size of the polygon's coordinates, for the rounding guard.
@@ -337,22 +407,28 @@ fn fill(problem: &Problem, allocation: &mut Allocation) {
     }
 }
 
-fn assignment(
-    spec: &DefenderSpec,
+/// Where an assignment goes: its layer and side, the position the scenario gives (if any),
+/// and whether the scenario fixed the subsegment.
+struct Place {
+    layer: usize,
     side: usize,
-    law: GuardLaw,
     given: Option<Vec2>,
     explicit: bool,
-    intruder_at: Option<Vec2>,
+}
+
+fn assignment(
+    spec: &DefenderSpec,
+    place: Place,
+    law: GuardLaw,
+    intruders: &[Vec2],
     budget: Option<Budget>,
 ) -> Assignment {
-    let position = given.unwrap_or_else(|| match intruder_at {
-        Some(x_a) => law.best_position(&x_a),
-        None => law.neutral_position(),
-    });
-    let initially_safe = intruder_at.is_none_or(|x_a| law.barriers(&position, &x_a).in_safe_set());
+    let Place { layer, side, given, explicit } = place;
+    let position = given.unwrap_or_else(|| law.best_position_against(intruders));
+    let initially_safe = intruders.iter().all(|x_a| law.barriers(&position, x_a).in_safe_set());
     Assignment {
         defender: spec.id.clone(),
+        layer,
         side,
         law,
         position,
@@ -388,3 +464,6 @@ mod tests;
 
 #[cfg(test)]
 mod robust_tests;
+
+#[cfg(test)]
+mod layer_tests;

@@ -21,6 +21,9 @@ use std::path::{Path, PathBuf};
 use barrier::robust::Budget;
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
 
+/// The id of the first intruder, the one `[intruder.motion]` describes.
+pub const FIRST_INTRUDER: &str = "i1";
+
 /// The absolute tolerance of the contract for coordinates that must lie on a side or on a
 /// segment.
 pub const COORDINATE_TOLERANCE: f64 = 1e-3;
@@ -88,8 +91,15 @@ impl MotionSpec {
 pub struct Scenario {
     pub name: Option<String>,
     pub limits: IntruderLimits,
-    /// The intruder's motion, for the simulators; `None` when the file has none.
+    /// The first intruder's motion (id [`FIRST_INTRUDER`]), for the simulators; `None` when
+    /// the file has none.
     pub motion: Option<MotionSpec>,
+    /// `[[intruder.extra]]`: the further intruders of the simulators, in file order (never
+    /// without `motion`).
+    pub extra: Vec<ExtraIntruder>,
+    /// `intruder.simultaneous`: how many intruders the plan must guarantee at once, the number
+    /// of layers (`docs/multi-intruder.md`); at least 1.
+    pub simultaneous: usize,
     pub polygon: Polygon,
     pub defenders: Vec<DefenderSpec>,
     pub sim: SimSettings,
@@ -97,6 +107,28 @@ pub struct Scenario {
     /// they are planned for (`docs/robust-control.md`; the pose is taken as exact). `None`:
     /// the paper's continuous-time law, planned with the nominal capacity (25).
     pub control: Option<Budget>,
+}
+
+/// A further intruder: its id (never [`FIRST_INTRUDER`]) and its motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtraIntruder {
+    pub id: String,
+    pub motion: MotionSpec,
+}
+
+impl Scenario {
+    /// Every intruder of the file with its id, the first ([`FIRST_INTRUDER`]) first; empty
+    /// when the file has no motion.
+    pub fn intruders(&self) -> Vec<(&str, &MotionSpec)> {
+        let first = self.motion.iter().map(|m| (FIRST_INTRUDER, m));
+        first.chain(self.extra.iter().map(|e| (e.id.as_str(), &e.motion))).collect()
+    }
+
+    /// Where every intruder starts, in the order of [`Scenario::intruders`]: what the
+    /// detection condition is checked against.
+    pub fn intruder_starts(&self) -> Vec<Vec2> {
+        self.intruders().iter().map(|(_, m)| m.initial_position()).collect()
+    }
 }
 
 /// One defender of the fleet.
@@ -116,6 +148,8 @@ pub struct Placement {
     pub segment: Segment,
     /// The initial position, projected onto the segment; `None` lets the planner choose it.
     pub position: Option<Vec2>,
+    /// The layer (`0..simultaneous`) the subsegment belongs to; 0 when the file does not say.
+    pub layer: usize,
 }
 
 /// The intruder motions of the contract.
@@ -175,3 +209,6 @@ mod control_tests;
 
 #[cfg(test)]
 mod motion_tests;
+
+#[cfg(test)]
+mod intruder_tests;

@@ -33,6 +33,7 @@ pub fn assignment(
     let law = GuardLaw::new(Segment::new(from, to), params, limits, None).expect("test subsegments are held");
     Assignment {
         defender: id.to_string(),
+        layer: 0,
         side,
         law,
         position,
@@ -51,7 +52,9 @@ pub fn plan(assignments: Vec<Assignment>) -> Plan {
         assignments,
         uncovered: vec![],
         unused: vec![],
-        intruder_at: None,
+        intruders: vec![],
+        layers: 1,
+        guaranteed: 1,
         search: None,
         control: None,
     }

@@ -149,6 +149,7 @@ impl Args {
 
 pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
+    super::one_intruder_only(&scenario, "the sim bridge")?;
     let settings = args.settings(&scenario)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
     let intruder = IntruderMotion::new(&motion).map_err(|err| anyhow!("intruder.motion: {err}"))?;

@@ -51,6 +51,7 @@ pub struct Args {
 
 pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
+    super::one_intruder_only(&scenario, "the coordinator")?;
     let site = args.net.site()?;
     let session = args.net.open(WhatAmI::Peer).await?;
     let result = serve(&session, &site, scenario).await;

@@ -53,6 +53,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
+    super::one_intruder_only(&scenario, "the offline simulator")?;
     let settings = options::run_settings(&scenario, args.duration, args.dt)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
     let intruder = IntruderMotion::new(&motion).context("intruder.motion")?;

@@ -97,6 +97,7 @@ impl Args {
 
 pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
+    super::one_intruder_only(&scenario, "the sweep")?;
     let run = options::run_settings(&scenario, args.duration, args.dt)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
     let settings = SweepSettings {

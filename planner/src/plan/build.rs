@@ -48,7 +48,7 @@ pub(crate) fn lay_out(
         }
         let rest = Segment::new(at(reached), at(gap.to));
         let shortfall = gap.to - reached;
-        return (pieces, Some(Stretch { side: gap.side, segment: rest, shortfall }));
+        return (pieces, Some(Stretch { layer: gap.layer, side: gap.side, segment: rest, shortfall }));
     }
     let lengths = split(length, &members.iter().map(|&m| candidates[m]).collect::<Vec<_>>());
     let last = most_slack(&members, &lengths, candidates);

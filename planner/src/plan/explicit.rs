@@ -9,9 +9,10 @@ use super::{control, fmt_num, PlanError};
 use crate::scenario::COORDINATE_TOLERANCE;
 use crate::DefenderSpec;
 
-/// Part of side `side` from arc length `from` to `to` (from vertex `side`).
+/// Part of side `side` from arc length `from` to `to` (from vertex `side`), in layer `layer`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Gap {
+    pub layer: usize,
     pub side: usize,
     pub from: f64,
     pub to: f64,
@@ -23,27 +24,38 @@ impl Gap {
     }
 }
 
-/// A fixed placement, validated: fleet index, side, and the law on its subsegment.
+/// A fixed placement, validated: fleet index, layer, side, and the law on its subsegment.
 #[derive(Debug, Clone)]
 pub(crate) struct Fixed {
     pub index: usize,
+    pub layer: usize,
     pub side: usize,
     pub law: GuardLaw,
 }
 
-/// Validates every explicit placement of `fleet` and returns them with the gaps they leave.
-/// Ends closer than a billionth of the side's length count as shared (rounding), so two
-/// placements given with the same endpoint leave no gap.
+/// Validates every explicit placement of `fleet` and returns them with the gaps they leave in
+/// each of the `layers` layers (layer by layer, side by side). Ends closer than a billionth of
+/// the side's length count as shared (rounding), so two placements given with the same
+/// endpoint leave no gap. Placements of different layers may overlap; of one layer, not.
 pub(crate) fn fixed(
     polygon: &Polygon,
     limits: &IntruderLimits,
     fleet: &[DefenderSpec],
     budget: Option<&Budget>,
+    layers: usize,
 ) -> Result<(Vec<Fixed>, Vec<Gap>), PlanError> {
     let mut fixed = Vec::new();
-    let mut per_side: Vec<Vec<(f64, f64, usize)>> = vec![Vec::new(); polygon.side_count()];
+    let sides = polygon.side_count();
+    let mut per_side: Vec<Vec<(f64, f64, usize)>> = vec![Vec::new(); sides * layers];
     for (index, spec) in fleet.iter().enumerate() {
         let Some(placement) = &spec.placement else { continue };
+        let layer = placement.layer;
+        if layer >= layers {
+            return Err(PlanError::Invalid(format!(
+                "defender {}: layer {layer} does not exist (the plan has {layers} layer(s))",
+                spec.id
+            )));
+        }
         let (side, from, to, segment) = on_side(polygon, spec, placement.side, &placement.segment)?;
         let law =
             control::bind(segment, spec.params, *limits, budget).map_err(|e| {
@@ -52,11 +64,13 @@ pub(crate) fn fixed(
                     None => control::placement_error(spec, limits, budget, segment.length(), &e),
                 }
             })?;
-        per_side[side].push((from, to, index));
-        fixed.push(Fixed { index, side, law });
+        per_side[layer * sides + side].push((from, to, index));
+        fixed.push(Fixed { index, layer, side, law });
     }
     let mut gaps = Vec::new();
-    for (side, intervals) in per_side.iter_mut().enumerate() {
+    for (slot, intervals) in per_side.iter_mut().enumerate() {
+        let (layer, side) = (slot / sides, slot % sides);
+        let in_layer = if layers > 1 { format!(" in layer {layer}") } else { String::new() };
         intervals.sort_by(|a, b| a.0.total_cmp(&b.0));
         let length = polygon.side(side).length();
         let rounding = 1e-9 * length.max(1.0);
@@ -66,20 +80,20 @@ pub(crate) fn fixed(
             if from < reached - rounding {
                 let previous = last.map_or("", |i| fleet[i].id.as_str());
                 return Err(PlanError::Invalid(format!(
-                    "defenders {previous} and {} overlap on side {side} (from {} to {} along it)",
+                    "defenders {previous} and {} overlap on side {side}{in_layer} (from {} to {} along it)",
                     fleet[index].id,
                     fmt_num(from),
                     fmt_num(reached)
                 )));
             }
             if from - reached > rounding {
-                gaps.push(Gap { side, from: reached, to: from });
+                gaps.push(Gap { layer, side, from: reached, to: from });
             }
             reached = to;
             last = Some(index);
         }
         if length - reached > rounding {
-            gaps.push(Gap { side, from: reached, to: length });
+            gaps.push(Gap { layer, side, from: reached, to: length });
         }
     }
     Ok((fixed, gaps))

@@ -29,6 +29,18 @@ pub struct PlanReport {
     /// `control` is `null` (then it is the sum `τ + Δt` tolerated). `null` without any
     /// assignment.
     pub max_latency: Option<f64>,
+    /// Added: `intruder.simultaneous`, the number of layers the plan was asked for (each a
+    /// complete cover; `docs/multi-intruder.md`).
+    #[serde(default = "one")]
+    pub layers: usize,
+    /// Added: how many intruders at once the fleet guarantees: `layers` when feasible, else the
+    /// most layers a plan of this fleet makes feasible (0: not even one).
+    #[serde(default)]
+    pub guaranteed: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// The timing budget of a plan, in seconds (`docs/robust-control.md`).
@@ -44,13 +56,21 @@ pub struct PlannedBudget {
 pub struct IntruderReport {
     pub max_speed: f64,
     pub epsilon: f64,
-    /// Added: the initial position the detection check used, when known.
+    /// Added: the initial position the detection check used, when known (the first
+    /// intruder's).
     pub position: Option<[f64; 2]>,
+    /// Added: every intruder's initial position the detection check used, the first one's
+    /// first (empty when unknown).
+    #[serde(default)]
+    pub starts: Vec<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AssignmentReport {
     pub defender: String,
+    /// Added: the layer (`0..layers`) whose cover this subsegment is part of.
+    #[serde(default)]
+    pub layer: usize,
     pub side: usize,
     pub from: [f64; 2],
     pub to: [f64; 2],
@@ -72,7 +92,8 @@ pub struct AssignmentReport {
     pub explicit: bool,
     /// Added: both barriers non-negative at `t = 0` (the detection condition (53)-(54)).
     pub initially_safe: bool,
-    /// Added: `[h_L, h_R]` at `t = 0`, when the intruder's position is known.
+    /// Added: `[h_L, h_R]` at `t = 0`, when the intruder's position is known; with several
+    /// intruders, the least `h_L` and the least `h_R` over their starts.
     pub barriers: Option<[f64; 2]>,
     /// Added: the capacity the plan respects, `ℓ*(v_D, s, τ + Δt)` (R11) for the plan's
     /// budget; equal to `capacity` without one; `null` when unbounded. `margin` is against it.
@@ -91,6 +112,9 @@ pub struct AssignmentReport {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StretchReport {
+    /// Added: the layer whose cover misses this stretch.
+    #[serde(default)]
+    pub layer: usize,
     pub side: usize,
     pub from: [f64; 2],
     pub to: [f64; 2],
@@ -122,7 +146,7 @@ fn xy(p: &barrier::Vec2) -> [f64; 2] {
 impl From<&Plan> for PlanReport {
     fn from(plan: &Plan) -> Self {
         let assignments: Vec<AssignmentReport> =
-            plan.assignments.iter().map(|a| AssignmentReport::new(a, plan.intruder_at.as_ref())).collect();
+            plan.assignments.iter().map(|a| AssignmentReport::new(a, &plan.intruders)).collect();
         let margin = assignments.iter().map(|a| a.margin).reduce(f64::min);
         let max_latency = assignments.iter().map(|a| a.max_latency).reduce(f64::min);
         PlanReport {
@@ -130,7 +154,8 @@ impl From<&Plan> for PlanReport {
             intruder: IntruderReport {
                 max_speed: plan.limits.v_a(),
                 epsilon: plan.limits.epsilon(),
-                position: plan.intruder_at.as_ref().map(xy),
+                position: plan.intruders.first().map(xy),
+                starts: plan.intruders.iter().map(xy).collect(),
             },
             assignments,
             uncovered: plan.uncovered.iter().map(StretchReport::from).collect(),
@@ -139,16 +164,19 @@ impl From<&Plan> for PlanReport {
             search: plan.search.as_ref().map(SearchReport::from),
             control: plan.control.map(|b| PlannedBudget { period: b.period(), latency_budget: b.latency() }),
             max_latency,
+            layers: plan.layers,
+            guaranteed: plan.guaranteed,
         }
     }
 }
 
 impl AssignmentReport {
-    fn new(a: &Assignment, intruder_at: Option<&barrier::Vec2>) -> Self {
+    fn new(a: &Assignment, intruders: &[barrier::Vec2]) -> Self {
         let segment = a.law.segment();
         let defender = a.law.defender();
         Self {
             defender: a.defender.clone(),
+            layer: a.layer,
             side: a.side,
             from: xy(&segment.left),
             to: xy(&segment.right),
@@ -162,9 +190,9 @@ impl AssignmentReport {
             margin: a.margin(),
             explicit: a.explicit,
             initially_safe: a.initially_safe,
-            barriers: intruder_at.map(|x_a| {
-                let b = a.law.barriers(&a.position, x_a);
-                [b.h_l, b.h_r]
+            barriers: intruders.iter().map(|x_a| a.law.barriers(&a.position, x_a)).fold(None, |least, b| {
+                let [l, r] = least.unwrap_or([f64::INFINITY; 2]);
+                Some([l.min(b.h_l), r.min(b.h_r)])
             }),
             robust_capacity: a.robust_capacity(),
             gamma_max: a.budget.map(|b| bounds::gain_upper_bound(b.period())),
@@ -177,6 +205,7 @@ impl AssignmentReport {
 impl From<&Stretch> for StretchReport {
     fn from(s: &Stretch) -> Self {
         Self {
+            layer: s.layer,
             side: s.side,
             from: xy(&s.segment.left),
             to: xy(&s.segment.right),

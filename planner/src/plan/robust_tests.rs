@@ -199,6 +199,7 @@ fn an_explicit_placement_keeps_its_robust_law() {
         side: 0,
         segment: Segment::new(Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0)),
         position: None,
+        layer: 0,
     });
     let fleet = [DefenderSpec { placement, ..defender("a", 8.5, 0.5) }];
     let control = Some(Budget::new(0.002, 0.001).unwrap());

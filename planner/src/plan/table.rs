@@ -26,9 +26,12 @@ pub fn render(plan: &Plan, name: Option<&str>) -> String {
     );
     let _ = writeln!(out, "control: {}", control_line(report.control.as_ref()));
     out.push('\n');
-    out.push_str(&assignments_table(&report.assignments, report.control.is_some()));
+    if report.layers > 1 {
+        let _ = writeln!(out, "layers: {} (one complete cover per intruder at once)", report.layers);
+    }
+    out.push_str(&assignments_table(&report.assignments, report.control.is_some(), report.layers > 1));
     out.push('\n');
-    out.push_str(&uncovered_lines(&report.uncovered));
+    out.push_str(&uncovered_lines(&report.uncovered, report.layers > 1));
     let unused = if report.unused.is_empty() { "none".to_string() } else { report.unused.join(", ") };
     let _ = writeln!(out, "unused: {unused}");
     if let Some(search) = &report.search {
@@ -57,10 +60,13 @@ fn control_line(control: Option<&PlannedBudget>) -> String {
     }
 }
 
-fn assignments_table(rows: &[AssignmentReport], robust: bool) -> String {
+fn assignments_table(rows: &[AssignmentReport], robust: bool, layered: bool) -> String {
     let mut header = vec!["defender", "v_D", "s", "l*"];
     if robust {
         header.push("l* robust");
+    }
+    if layered {
+        header.push("layer");
     }
     header.extend([
         "side", "from", "to", "length", "margin", "gamma", "d_LR", "position", "h_L, h_R", "safe", "tau_max",
@@ -77,6 +83,9 @@ fn assignments_table(rows: &[AssignmentReport], robust: bool) -> String {
             ];
             if robust {
                 row.push(capacity(a.robust_capacity));
+            }
+            if layered {
+                row.push(a.layer.to_string());
             }
             row.extend([
                 a.side.to_string(),
@@ -117,16 +126,17 @@ fn assignments_table(rows: &[AssignmentReport], robust: bool) -> String {
     out
 }
 
-fn uncovered_lines(stretches: &[StretchReport]) -> String {
+fn uncovered_lines(stretches: &[StretchReport], layered: bool) -> String {
     if stretches.is_empty() {
         return "uncovered: none\n".to_string();
     }
     let mut out = format!("uncovered: {} stretch(es)\n", stretches.len());
     for s in stretches {
         let need = fmt_num(s.shortfall);
+        let layer = if layered { format!("layer {}, ", s.layer) } else { String::new() };
         let _ = writeln!(
             out,
-            "  side {} from {} to {}, length {}: needs {need} more capacity: one more defender with l* > {need} and 2s <= {need}",
+            "  {layer}side {} from {} to {}, length {}: needs {need} more capacity: one more defender with l* > {need} and 2s <= {need}",
             s.side,
             point(s.from),
             point(s.to),
@@ -178,8 +188,12 @@ fn verdict(report: &PlanReport) -> String {
         let weakest = report.assignments.iter().min_by(|a, b| a.margin.total_cmp(&b.margin));
         let margin = weakest
             .map_or(String::new(), |a| format!(", smallest margin {} ({})", percent(a.margin), a.defender));
+        let whole = match report.layers {
+            1 => "the whole perimeter".to_string(),
+            k => format!("the whole perimeter {k} times over, in {k} layers ({k} intruders at once)"),
+        };
         return format!(
-            "feasible: {} defender(s) guard the whole perimeter{margin}, every one initially safe{latency}",
+            "feasible: {} defender(s) guard {whole}{margin}, every one initially safe{latency}",
             report.assignments.len()
         );
     }
@@ -194,5 +208,31 @@ fn verdict(report: &PlanReport) -> String {
             unsafe_ids.join(", ")
         ));
     }
+    if report.layers > 1 {
+        reasons.push(layers_short(report));
+    }
     format!("INFEASIBLE: {}{latency}", reasons.join("; "))
+}
+
+/// For a layered plan that is not feasible: how many intruders the fleet guarantees, and
+/// what each layer lacks for all of them.
+fn layers_short(report: &PlanReport) -> String {
+    let k = report.layers;
+    let mut lacks = Vec::new();
+    for layer in 0..k {
+        let missing: Vec<&StretchReport> = report.uncovered.iter().filter(|s| s.layer == layer).collect();
+        if !missing.is_empty() {
+            let short: f64 = missing.iter().map(|s| s.shortfall).sum();
+            lacks.push(format!(
+                "layer {layer} {} stretch(es) uncovered, capacity short {}",
+                missing.len(),
+                fmt_num(short)
+            ));
+        }
+    }
+    let lacks = if lacks.is_empty() { String::new() } else { format!(" ({})", lacks.join(", ")) };
+    format!(
+        "{k} intruders at once need {k} complete layers{lacks}; this fleet guarantees {} at once",
+        report.guaranteed
+    )
 }

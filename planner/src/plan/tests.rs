@@ -28,7 +28,7 @@ pub(super) fn defender(id: &str, v_d: f64, s: f64) -> DefenderSpec {
 }
 
 fn placed(id: &str, v_d: f64, s: f64, side: usize, left: Vec2, right: Vec2) -> DefenderSpec {
-    let placement = Some(Placement { side, segment: Segment::new(left, right), position: None });
+    let placement = Some(Placement { side, segment: Segment::new(left, right), position: None, layer: 0 });
     DefenderSpec { placement, ..defender(id, v_d, s) }
 }
 

@@ -57,6 +57,18 @@ pub(super) struct RawIntruder {
     pub max_speed: f64,
     pub epsilon: f64,
     pub motion: Option<RawMotion>,
+    /// Signed, so that 0 or a negative count is refused naming the key.
+    pub simultaneous: Option<i64>,
+    #[serde(default)]
+    pub extra: Vec<RawExtraIntruder>,
+}
+
+/// `[[intruder.extra]]`: a further intruder for the simulators.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawExtraIntruder {
+    pub id: String,
+    pub motion: RawMotion,
 }
 
 #[derive(Debug, Deserialize)]
@@ -106,6 +118,8 @@ pub(super) struct RawDefender {
     pub guard: f64,
     pub segment: Option<RawSegment>,
     pub position: Option<RawPoint>,
+    /// Signed, so that a negative layer is refused naming the key.
+    pub layer: Option<i64>,
 }
 
 #[derive(Debug, Deserialize)]

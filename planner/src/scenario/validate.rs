@@ -8,8 +8,13 @@ use std::path::Path;
 use barrier::robust::Budget;
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
 
-use super::raw::{RawControl, RawDefender, RawMotion, RawPoint, RawScenario, RawSegment, RawSim};
-use super::{DefenderSpec, MotionSpec, Placement, Scenario, SimSettings, COORDINATE_TOLERANCE};
+use super::raw::{
+    RawControl, RawDefender, RawExtraIntruder, RawMotion, RawPoint, RawScenario, RawSegment, RawSim,
+};
+use super::{
+    DefenderSpec, ExtraIntruder, MotionSpec, Placement, Scenario, SimSettings, COORDINATE_TOLERANCE,
+    FIRST_INTRUDER,
+};
 
 /// The paper's run (Sec. V): 10 s at a 0.1 ms step.
 const DEFAULT_SIM: SimSettings = SimSettings { duration: 10.0, dt: 0.0001 };
@@ -17,7 +22,9 @@ const DEFAULT_SIM: SimSettings = SimSettings { duration: 10.0, dt: 0.0001 };
 /// `base` is the directory the files a scenario names are relative to.
 pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String> {
     let limits = intruder_limits(raw.intruder.max_speed, raw.intruder.epsilon)?;
-    let motion = raw.intruder.motion.map(|m| motion(m, &limits, base)).transpose()?;
+    let motion = raw.intruder.motion.map(|m| motion(m, &limits, base, "intruder.motion")).transpose()?;
+    let simultaneous = simultaneous(raw.intruder.simultaneous)?;
+    let extra = extra_intruders(raw.intruder.extra, motion.is_some(), &limits, base)?;
     let vertices = raw
         .perimeter
         .vertices
@@ -27,11 +34,52 @@ pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String
         .collect::<Result<Vec<_>, _>>()?;
     let polygon = Polygon::new(vertices).map_err(|e| format!("perimeter.vertices: {e}"))?;
     check_unique_ids(&raw.defenders)?;
-    let defenders =
-        raw.defenders.iter().map(|d| defender(d, &polygon, &limits)).collect::<Result<Vec<_>, _>>()?;
+    let defenders = raw
+        .defenders
+        .iter()
+        .map(|d| defender(d, &polygon, &limits, simultaneous))
+        .collect::<Result<Vec<_>, _>>()?;
     let sim = raw.sim.map_or(Ok(DEFAULT_SIM), sim)?;
     let control = raw.control.map(control).transpose()?;
-    Ok(Scenario { name: raw.name, limits, motion, polygon, defenders, sim, control })
+    Ok(Scenario { name: raw.name, limits, motion, extra, simultaneous, polygon, defenders, sim, control })
+}
+
+/// `intruder.simultaneous`: a whole number, at least 1 (1 when absent).
+fn simultaneous(raw: Option<i64>) -> Result<usize, String> {
+    let k = raw.unwrap_or(1);
+    usize::try_from(k).ok().filter(|&k| k >= 1).ok_or_else(|| {
+        format!("intruder.simultaneous must be a whole number of intruders, at least 1, got {k}")
+    })
+}
+
+/// `[[intruder.extra]]`: each with an id of `[A-Za-z0-9_-]` (at most 64), none of them `i1`
+/// (the first intruder's) or used twice, and a valid motion; only beside a first intruder.
+fn extra_intruders(
+    raw: Vec<RawExtraIntruder>,
+    has_first: bool,
+    limits: &IntruderLimits,
+    base: &Path,
+) -> Result<Vec<ExtraIntruder>, String> {
+    if !raw.is_empty() && !has_first {
+        return Err("intruder.extra needs intruder.motion, the first intruder (i1)".to_string());
+    }
+    let mut seen = vec![FIRST_INTRUDER.to_string()];
+    let mut extra = Vec::with_capacity(raw.len());
+    for (k, intruder) in raw.into_iter().enumerate() {
+        let at = format!("intruder.extra[{k}]");
+        let id = intruder.id;
+        let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+        if id.is_empty() || id.len() > 64 || !id.chars().all(valid) {
+            return Err(format!("{at}.id must be 1 to 64 characters of [A-Za-z0-9_-], got {id:?}"));
+        }
+        if seen.contains(&id) {
+            return Err(format!("{at}.id {id} is already used (the first intruder is {FIRST_INTRUDER})"));
+        }
+        let motion = motion(intruder.motion, limits, base, &format!("{at}.motion"))?;
+        seen.push(id.clone());
+        extra.push(ExtraIntruder { id, motion });
+    }
+    Ok(extra)
 }
 
 fn finite(field: &str, value: f64) -> Result<f64, String> {
@@ -64,12 +112,12 @@ fn intruder_limits(max_speed: f64, epsilon: f64) -> Result<IntruderLimits, Strin
     IntruderLimits::new(max_speed, epsilon).map_err(|e| format!("intruder: {e}"))
 }
 
-fn motion(raw: RawMotion, limits: &IntruderLimits, base: &Path) -> Result<MotionSpec, String> {
+fn motion(raw: RawMotion, limits: &IntruderLimits, base: &Path, at: &str) -> Result<MotionSpec, String> {
     let speed = |value: f64| -> Result<f64, String> {
-        positive("intruder.motion.speed", value)?;
+        positive(&format!("{at}.speed"), value)?;
         if value > limits.v_a() {
             return Err(format!(
-                "intruder.motion.speed = {value} exceeds intruder.max_speed = {} (the guarantee assumes it never does)",
+                "{at}.speed = {value} exceeds intruder.max_speed = {} (the guarantee assumes it never does)",
                 limits.v_a()
             ));
         }
@@ -77,51 +125,50 @@ fn motion(raw: RawMotion, limits: &IntruderLimits, base: &Path) -> Result<Motion
     };
     match raw {
         RawMotion::Lissajous { amplitude, frequency, center, theta0, speed: v } => {
-            let a = point("intruder.motion.amplitude", amplitude)?;
-            let f = point("intruder.motion.frequency", frequency)?;
+            let a = point(&format!("{at}.amplitude"), amplitude)?;
+            let f = point(&format!("{at}.frequency"), frequency)?;
             if a.x * f.x == 0.0 && a.y * f.y == 0.0 {
-                return Err(
-                    "intruder.motion: amplitude * frequency is zero on both axes, the curve does not move"
-                        .to_string(),
-                );
+                return Err(format!(
+                    "{at}: amplitude * frequency is zero on both axes, the curve does not move"
+                ));
             }
             Ok(MotionSpec::Lissajous {
                 amplitude: [a.x, a.y],
                 frequency: [f.x, f.y],
-                center: point("intruder.motion.center", center)?,
-                theta0: finite("intruder.motion.theta0", theta0)?,
+                center: point(&format!("{at}.center"), center)?,
+                theta0: finite(&format!("{at}.theta0"), theta0)?,
                 speed: speed(v)?,
             })
         }
         RawMotion::Waypoints { points, speed: v, repeat } => {
             if points.is_empty() {
-                return Err("intruder.motion.points needs at least 1 waypoint, got none".to_string());
+                return Err(format!("{at}.points needs at least 1 waypoint, got none"));
             }
             let points = points
                 .iter()
                 .enumerate()
-                .map(|(k, p)| point(&format!("intruder.motion.points[{k}]"), *p))
+                .map(|(k, p)| point(&format!("{at}.points[{k}]"), *p))
                 .collect::<Result<Vec<_>, _>>()?;
             Ok(MotionSpec::Waypoints { points, speed: speed(v)?, repeat })
         }
         RawMotion::Still { position } => {
-            Ok(MotionSpec::Still { position: point("intruder.motion.position", position)? })
+            Ok(MotionSpec::Still { position: point(&format!("{at}.position"), position)? })
         }
         RawMotion::Adversarial { start, speed: v, seed, reaim_every, depth } => {
             let seed = seed.unwrap_or(0);
             let seed = u64::try_from(seed)
-                .map_err(|_| format!("intruder.motion.seed must be a non-negative integer, got {seed}"))?;
+                .map_err(|_| format!("{at}.seed must be a non-negative integer, got {seed}"))?;
             let reaim_every = reaim_every.unwrap_or(1);
             let reaim_every = u32::try_from(reaim_every).ok().filter(|&k| k >= 1).ok_or_else(|| {
-                format!("intruder.motion.reaim_every must be a whole number of steps, at least 1, got {reaim_every}")
+                format!("{at}.reaim_every must be a whole number of steps, at least 1, got {reaim_every}")
             })?;
             Ok(MotionSpec::Adversarial {
-                start: point("intruder.motion.start", start)?,
+                start: point(&format!("{at}.start"), start)?,
                 speed: speed(v.unwrap_or(limits.v_a()))?,
                 seed,
                 reaim_every,
                 depth: positive(
-                    "intruder.motion.depth",
+                    &format!("{at}.depth"),
                     depth.unwrap_or(MotionSpec::DEFAULT_ADVERSARY_DEPTH),
                 )?,
             })
@@ -129,9 +176,9 @@ fn motion(raw: RawMotion, limits: &IntruderLimits, base: &Path) -> Result<Motion
         RawMotion::Replay { file } => {
             let path = base.join(&file);
             let text = std::fs::read_to_string(&path)
-                .map_err(|e| format!("intruder.motion.file: cannot read {}: {e}", path.display()))?;
-            let track = super::track::parse(&text, limits.v_a())
-                .map_err(|e| format!("intruder.motion.file {file}: {e}"))?;
+                .map_err(|e| format!("{at}.file: cannot read {}: {e}", path.display()))?;
+            let track =
+                super::track::parse(&text, limits.v_a()).map_err(|e| format!("{at}.file {file}: {e}"))?;
             Ok(MotionSpec::Replay { file: path, track })
         }
     }
@@ -155,7 +202,12 @@ fn check_unique_ids(defenders: &[RawDefender]) -> Result<(), String> {
     Ok(())
 }
 
-fn defender(raw: &RawDefender, polygon: &Polygon, limits: &IntruderLimits) -> Result<DefenderSpec, String> {
+fn defender(
+    raw: &RawDefender,
+    polygon: &Polygon,
+    limits: &IntruderLimits,
+    layers: usize,
+) -> Result<DefenderSpec, String> {
     let id = &raw.id;
     let in_defender = |e: String| format!("defender {id}: {e}");
     positive("max_speed", raw.max_speed).map_err(in_defender)?;
@@ -171,6 +223,23 @@ fn defender(raw: &RawDefender, polygon: &Polygon, limits: &IntruderLimits) -> Re
             ))
         }
         (Some(segment), position) => Some(placement(polygon, segment, position).map_err(in_defender)?),
+    };
+    let placement = match (placement, raw.layer) {
+        (_, None) => placement,
+        (None, Some(_)) => {
+            return Err(in_defender(
+                "layer needs a segment (the planner chooses the layer of a defender it places)".to_string(),
+            ))
+        }
+        (Some(p), Some(layer)) => {
+            let layer = usize::try_from(layer).ok().filter(|&j| j < layers).ok_or_else(|| {
+                in_defender(format!(
+                    "layer must be from 0 to {} (intruder.simultaneous = {layers}), got {layer}",
+                    layers - 1
+                ))
+            })?;
+            Some(Placement { layer, ..p })
+        }
     };
     Ok(DefenderSpec { id: id.clone(), params, placement })
 }
@@ -214,7 +283,7 @@ fn placement(
             Ok(segment.point_at(segment.along(&x).clamp(0.0, segment.length())))
         })
         .transpose()?;
-    Ok(Placement { side, segment, position })
+    Ok(Placement { side, segment, position, layer: 0 })
 }
 
 /// Arc length of `p`'s projection on `edge`, clamped to it and snapped to an end within the
