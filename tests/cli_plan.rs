@@ -295,7 +295,7 @@ fn commands_that_run_one_intruder_refuse_several_in_one_line() {
     let path = path.to_string_lossy();
     for (command, expected) in [
         ("coordinator", "intruder.simultaneous = 2: the coordinator guards against one intruder only"),
-        ("simulate", "intruder.simultaneous = 2: the offline simulator guards against one intruder only"),
+        ("demo", "intruder.simultaneous = 2: the demo guards against one intruder only"),
     ] {
         let output = kit::cli(&[command, path.as_ref()]);
         assert_eq!(output.code, Some(1), "{command}: {}", output.stderr);

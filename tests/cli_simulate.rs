@@ -149,3 +149,27 @@ fn the_bridges_bad_network_flags_are_one_line_errors_before_it_connects() {
         assert_one_line_error(&cli(&args), needle);
     }
 }
+
+#[test]
+fn two_intruders_against_two_layers_are_both_intercepted_and_both_drawn() {
+    let two = scenario("paper-two-intruders.toml").display().to_string();
+    let tmp = TempDir::new("two-intruders");
+    let dir = tmp.join("figures");
+    let output = cli(&["simulate", &two, "--json", "--plots", &dir.display().to_string()]);
+    let report = output.json("simulate");
+    assert_eq!(report["missed"], 0, "{report}");
+    let intruders = report["intruders"].as_array().expect("an intruders list");
+    let ids: Vec<&str> = intruders.iter().filter_map(|i| i["id"].as_str()).collect();
+    assert_eq!(ids, ["i1", "i2"]);
+    for i in intruders {
+        assert!(i["crossings"].as_u64() > Some(0), "{i}");
+        assert_eq!(i["intercepted"], i["crossings"], "{i}");
+    }
+    let events = report["crossing_events"].as_array().unwrap();
+    assert!(events.iter().any(|c| c["intruder"] == "i2") && events.iter().all(|c| c["outnumbered"] == false));
+    let svg = std::fs::read_to_string(dir.join("perimeter.svg")).expect("the figure exists");
+    assert!(svg.contains("intruder 2 (start and path)"), "both paths are drawn");
+    let text = cli(&["simulate", &two, "--duration", "2"]);
+    assert!(text.success(), "{}", text.stderr);
+    assert!(text.stdout.lines().any(|l| l.starts_with("intruder i2:")), "{}", text.stdout);
+}

@@ -69,6 +69,12 @@ pub struct Crossing {
     pub late: bool,
     /// The index of the defender that intercepted it, if any.
     pub defender: Option<usize>,
+    /// The intruder that crossed, by index in the run's intruders (0, the first, for an
+    /// oracle's own verdicts: the simulation sets it).
+    pub intruder: usize,
+    /// Whether that intruder had no layer of its own (more intruders than layers,
+    /// docs/multi-intruder.md): nothing was guaranteed against it, and a miss is expected.
+    pub outnumbered: bool,
 }
 
 /// A side's line, with the sign of the signed distance on the polygon's interior side.
@@ -176,6 +182,8 @@ impl Oracle {
                     covered: !assigned.is_empty(),
                     late: !assigned.is_empty() && assigned.iter().all(is_late),
                     defender,
+                    intruder: 0,
+                    outnumbered: false,
                 })
             })
             .collect()

@@ -16,9 +16,10 @@
 //! stretches, which tile every side.
 
 use barrier::{Barriers, GuardLaw, Polygon, Segment, Vec2};
+use planner::scenario::FIRST_INTRUDER;
 
 use crate::oracle::{Guard, Oracle};
-use crate::report::{CrossingRecord, Report};
+use crate::report::{CrossingRecord, Names, Report};
 use crate::stats::{DefenderStats, Statistics};
 
 /// Distance (m) within which a crossing lies on an alarmed stretch, and two stretch ends are
@@ -270,7 +271,8 @@ impl Judge {
         stats.record_crossings(&step);
         if !step.is_empty() {
             let ids: Vec<&str> = self.tracked.iter().map(|t| t.id.as_str()).collect();
-            self.crossings.extend(step.iter().map(|c| CrossingRecord::new(c, &ids)));
+            let names = Names { defenders: &ids, intruders: &[FIRST_INTRUDER] };
+            self.crossings.extend(step.iter().map(|c| CrossingRecord::new(c, &names)));
         }
     }
 
@@ -311,7 +313,8 @@ impl Judge {
 
     fn report(&self, stats: &Statistics, duration: f64) -> Report {
         let ids: Vec<&str> = self.tracked.iter().map(|t| t.id.as_str()).collect();
-        Report::from_statistics(stats, &ids, self.crossings.clone(), self.dt, duration)
+        let names = Names { defenders: &ids, intruders: &[FIRST_INTRUDER] };
+        Report::from_statistics(stats, &names, self.crossings.clone(), self.dt, duration)
     }
 
     /// A miss is expected on a stretch alarmed as unguarded at that instant, or on a late

@@ -50,6 +50,18 @@ pub struct Report {
     /// ([`crate::control`]); absent for a run of the law at every step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub control: Option<ControlReport>,
+    /// Each intruder's crossings, the first (`i1`) first (docs/multi-intruder.md).
+    #[serde(default)]
+    pub intruders: Vec<IntruderReport>,
+}
+
+/// One intruder's line of the report.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct IntruderReport {
+    pub id: String,
+    pub crossings: usize,
+    pub intercepted: usize,
+    pub missed: usize,
 }
 
 /// One defender's line of the report.
@@ -79,6 +91,17 @@ pub struct CrossingRecord {
     /// not in force, and a miss is expected (`late` episodes of the report).
     #[serde(default)]
     pub late: bool,
+    /// The intruder that crossed.
+    #[serde(default = "first_intruder")]
+    pub intruder: String,
+    /// Whether that intruder had no layer of its own (more intruders than layers): a miss is
+    /// expected.
+    #[serde(default)]
+    pub outnumbered: bool,
+}
+
+fn first_intruder() -> String {
+    planner::scenario::FIRST_INTRUDER.to_string()
 }
 
 impl Report {
@@ -86,19 +109,33 @@ impl Report {
     /// its current (final) state.
     pub fn from_simulation(sim: &Simulation, duration: f64) -> Self {
         let ids: Vec<&str> = sim.defenders().iter().map(|d| d.id.as_str()).collect();
-        let crossings = sim.crossings().iter().map(|c| CrossingRecord::new(c, &ids)).collect();
-        Self::from_statistics(&sim.final_statistics(), &ids, crossings, sim.dt(), duration)
+        let intruders = sim.intruder_ids();
+        let named = Names { defenders: &ids, intruders: &intruders };
+        let crossings = sim.crossings().iter().map(|c| CrossingRecord::new(c, &named)).collect();
+        Self::from_statistics(&sim.final_statistics(), &named, crossings, sim.dt(), duration)
     }
 
-    /// The report of a run of step `dt` asked to last `duration` s, from its statistics, its
-    /// defenders' ids (in the statistics' order) and its crossings.
+    /// The report of a run of step `dt` asked to last `duration` s, from its statistics, the
+    /// names of its defenders and intruders (in the statistics' order) and its crossings.
     pub fn from_statistics(
         stats: &Statistics,
-        ids: &[&str],
+        names: &Names,
         crossing_events: Vec<CrossingRecord>,
         dt: f64,
         duration: f64,
     ) -> Self {
+        let ids = names.defenders;
+        let intruders = names
+            .intruders
+            .iter()
+            .zip(&stats.intruders)
+            .map(|(id, s)| IntruderReport {
+                id: id.to_string(),
+                crossings: s.crossings,
+                intercepted: s.intercepted,
+                missed: s.missed,
+            })
+            .collect();
         let defenders = ids
             .iter()
             .zip(&stats.defenders)
@@ -124,13 +161,23 @@ impl Report {
             crossing_events,
             late: Vec::new(),
             control: None,
+            intruders,
         }
     }
 }
 
+/// The names of a run's defenders and intruders, by simulation index.
+#[derive(Debug, Clone, Copy)]
+pub struct Names<'a> {
+    pub defenders: &'a [&'a str],
+    pub intruders: &'a [&'a str],
+}
+
 impl CrossingRecord {
-    /// The record of `crossing`, naming its defender by `ids` (by simulation index).
-    pub fn new(crossing: &Crossing, ids: &[&str]) -> Self {
+    /// The record of `crossing`, naming its defender and its intruder by `names`.
+    pub fn new(crossing: &Crossing, names: &Names) -> Self {
+        let ids = names.defenders;
+        let intruder = names.intruders.get(crossing.intruder).map_or_else(first_intruder, |id| id.to_string());
         Self {
             time: crossing.time,
             point: [crossing.point.x, crossing.point.y],
@@ -139,6 +186,8 @@ impl CrossingRecord {
             defender: crossing.defender.and_then(|i| ids.get(i)).map(|id| id.to_string()),
             covered: crossing.covered,
             late: crossing.late,
+            intruder,
+            outnumbered: crossing.outnumbered,
         }
     }
 }
@@ -171,6 +220,17 @@ impl fmt::Display for Report {
             self.crossings, self.intercepted, self.missed, self.missed_expected, self.missed_unexpected
         )?;
         writeln!(f, "max intruder speed: {:.6}", self.max_intruder_speed)?;
+        let several = self.intruders.len() > 1;
+        for i in self.intruders.iter().filter(|_| several) {
+            writeln!(
+                f,
+                "intruder {:<11} {} crossings, {} intercepted, {} missed",
+                format!("{}:", i.id),
+                i.crossings,
+                i.intercepted,
+                i.missed
+            )?;
+        }
         if let Some(control) = &self.control {
             write!(f, "{control}")?;
         }
@@ -212,10 +272,12 @@ impl fmt::Display for Report {
         for c in &self.crossing_events {
             let by = match (&c.defender, c.covered, c.late) {
                 (Some(id), _, _) => id.as_str(),
+                (None, _, _) if c.outnumbered => "missed (outnumbered)",
                 (None, true, false) => "MISSED",
                 (None, true, true) => "missed (late)",
                 (None, false, _) => "missed (uncovered)",
             };
+            let by = if several { format!("{by} ({})", c.intruder) } else { by.to_string() };
             let point = format!("({:.4}, {:.4})", no_negative_zero(c.point[0]), no_negative_zero(c.point[1]));
             let way = if c.direction == Direction::In { "in" } else { "out" };
             writeln!(f, "{:>10.4}  {:>21}  {:>4}  {:>3}  {by}", c.time, point, c.side, way)?;

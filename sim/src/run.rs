@@ -69,7 +69,24 @@ pub fn run_offline(
     settings: RunSettings,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, SimError> {
-    let mut sim = Simulation::new(polygon, plan, intruder, settings.dt)?;
+    let sim = Simulation::new(polygon, plan, intruder, settings.dt)?;
+    run(sim, settings, progress)
+}
+
+/// [`run_offline`] against several intruders at once, each with its id, the first first
+/// ([`Simulation::with_intruders`]: layer `j` of the plan follows intruder `j`).
+pub fn run_offline_against(
+    polygon: &Polygon,
+    plan: &Plan,
+    intruders: Vec<(String, IntruderMotion)>,
+    settings: RunSettings,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Outcome, SimError> {
+    let sim = Simulation::with_intruders(polygon, plan, intruders, settings.dt)?;
+    run(sim, settings, progress)
+}
+
+fn run(mut sim: Simulation, settings: RunSettings, progress: &mut dyn FnMut(u64, u64)) -> Result<Outcome, SimError> {
     let steps = settings.steps();
     let mut trace = Trace::new(&sim, steps);
     let every = (steps / 100).max(1);
@@ -83,6 +100,7 @@ pub fn run_offline(
             tracing::debug!(
                 time = crossing.time,
                 side = crossing.side,
+                intruder = crossing.intruder,
                 intercepted = crossing.defender.is_some(),
                 "crossing"
             );

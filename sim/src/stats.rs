@@ -16,6 +16,14 @@ pub struct DefenderStats {
     pub interceptions: usize,
 }
 
+/// Per-intruder counts of the oracle's verdicts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct IntruderStats {
+    pub crossings: usize,
+    pub intercepted: usize,
+    pub missed: usize,
+}
+
 /// The accumulators of one run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Statistics {
@@ -31,13 +39,21 @@ pub struct Statistics {
     pub missed_expected: usize,
     /// Missed crossings on a covered stretch: the guarantee failed there.
     pub missed_unexpected: usize,
+    /// The counts of each intruder, by index (one for a single-intruder run).
+    pub intruders: Vec<IntruderStats>,
     /// The largest `|Δx_A|^2` over the steps, the one `max_intruder_speed` was computed from.
     largest_step_squared: f64,
 }
 
 impl Statistics {
-    /// The statistics before the first step, from the barriers of the initial state.
+    /// The statistics before the first step, from the barriers of the initial state, for a
+    /// run of one intruder.
     pub fn new(initial: &[Barriers]) -> Self {
+        Self::with_intruders(initial, 1)
+    }
+
+    /// [`Statistics::new`] for a run of `intruders` intruders.
+    pub fn with_intruders(initial: &[Barriers], intruders: usize) -> Self {
         Self {
             initially_safe: initial.iter().all(Barriers::in_safe_set),
             defenders: initial
@@ -50,6 +66,7 @@ impl Statistics {
             intercepted: 0,
             missed_expected: 0,
             missed_unexpected: 0,
+            intruders: vec![IntruderStats::default(); intruders],
             largest_step_squared: 0.0,
         }
     }
@@ -84,9 +101,13 @@ impl Statistics {
         }
     }
 
+    /// The oracle's verdicts on some crossings. A miss is expected where no defender is
+    /// assigned, where the defenders assigned were late, or by an intruder that had no layer
+    /// of its own (outnumbered); unexpected otherwise.
     pub fn record_crossings(&mut self, crossings: &[Crossing]) {
         for c in crossings {
             self.crossings += 1;
+            let intruder = self.intruders.get_mut(c.intruder);
             match c.defender {
                 Some(i) => {
                     self.intercepted += 1;
@@ -94,8 +115,16 @@ impl Statistics {
                         stats.interceptions += 1;
                     }
                 }
-                None if c.covered && !c.late => self.missed_unexpected += 1,
+                None if c.covered && !c.late && !c.outnumbered => self.missed_unexpected += 1,
                 None => self.missed_expected += 1,
+            }
+            if let Some(counts) = intruder {
+                counts.crossings += 1;
+                if c.defender.is_some() {
+                    counts.intercepted += 1;
+                } else {
+                    counts.missed += 1;
+                }
             }
         }
     }
@@ -162,6 +191,8 @@ mod tests {
             covered,
             late: false,
             defender,
+            intruder: 0,
+            outnumbered: false,
         };
         let mut stats = Statistics::new(&[b(1.0, 1.0), b(1.0, 1.0)]);
         stats.record_crossings(&[crossing(true, Some(1)), crossing(true, None), crossing(false, None)]);
@@ -172,5 +203,26 @@ mod tests {
         assert_eq!(stats.missed_expected, 2, "a miss on a late defender's stretch is expected");
         assert_eq!(stats.defenders[1].interceptions, 2);
         assert_eq!(stats.defenders[0].interceptions, 0);
+        assert_eq!(stats.intruders, [IntruderStats { crossings: 5, intercepted: 2, missed: 3 }]);
+    }
+
+    #[test]
+    fn counts_each_intruder_and_expects_the_misses_of_an_outnumbered_one() {
+        let crossing = |intruder, defender, outnumbered| Crossing {
+            time: 0.0,
+            point: Vec2::zeros(),
+            side: 0,
+            direction: Direction::In,
+            covered: true,
+            late: false,
+            defender,
+            intruder,
+            outnumbered,
+        };
+        let mut stats = Statistics::with_intruders(&[b(1.0, 1.0)], 3);
+        stats.record_crossings(&[crossing(0, Some(0), false), crossing(1, None, false), crossing(2, None, true)]);
+        assert_eq!((stats.missed_expected, stats.missed_unexpected), (1, 1));
+        let counts = |c, i, m| IntruderStats { crossings: c, intercepted: i, missed: m };
+        assert_eq!(stats.intruders, [counts(1, 1, 0), counts(1, 0, 1), counts(1, 0, 1)]);
     }
 }

@@ -26,7 +26,10 @@ pub struct DefenderTrace {
 pub struct Trace {
     stride: u64,
     pub time: Vec<f64>,
+    /// The first intruder's positions.
     pub intruder: Vec<Vec2>,
+    /// Each further intruder's positions, in the run's order (empty with one intruder).
+    pub others: Vec<Vec<Vec2>>,
     pub defenders: Vec<DefenderTrace>,
 }
 
@@ -49,6 +52,7 @@ impl Trace {
             stride: steps.div_ceil(TARGET_SAMPLES).max(1),
             time: Vec::new(),
             intruder: Vec::new(),
+            others: vec![Vec::new(); sim.intruder_ids().len() - 1],
             defenders,
         }
     }
@@ -77,6 +81,9 @@ impl Trace {
         }
         self.time.push(observation.time);
         self.intruder.push(observation.intruder);
+        for (path, at) in self.others.iter_mut().zip(&observation.others) {
+            path.push(*at);
+        }
         for ((series, obs), u) in self.defenders.iter_mut().zip(&observation.defenders).zip(controls) {
             series.position.push(obs.position);
             series.h_l.push(obs.barriers.h_l);

@@ -1,6 +1,11 @@
 //! The simulated world: the intruder, the assigned defenders' kinematics, the oracle and the
 //! statistics, stepped one control period at a time.
 //!
+//! With several intruders (docs/multi-intruder.md) each defender's law reacts to the intruder
+//! of its layer (layer `j` to intruder `j`), every intruder moves and is judged by an oracle of
+//! its own, and the crossings of an intruder beyond the plan's layers are *outnumbered*: a
+//! miss of theirs is expected.
+//!
 //! The controls come from outside ([`Simulation::advance`] takes them as given), so the same
 //! stepping serves the offline simulator, which computes them with the law in the same
 //! process, and a networked bridge, whose controls come from agent processes. One step is:
@@ -10,6 +15,7 @@
 //! them, as the defenders react to it), and let the oracle judge the step.
 
 use barrier::{Barriers, GuardLaw, Polygon, Vec2};
+use planner::scenario::FIRST_INTRUDER;
 use planner::Plan;
 
 use crate::adversary::{Field, FieldGuard, View};
@@ -30,6 +36,8 @@ pub enum SimError {
     ControlCount { expected: usize, got: usize },
     #[error("the control of defender {defender} is not a finite number: {value}")]
     NonFiniteControl { defender: String, value: f64 },
+    #[error("a simulation needs at least one intruder")]
+    NoIntruder,
 }
 
 /// One assigned defender: its identity, its law (subsegment, parameters, gain) and where it
@@ -53,7 +61,10 @@ pub struct DefenderObservation {
 pub struct Observation {
     pub tick: u64,
     pub time: f64,
+    /// The first intruder's position.
     pub intruder: Vec2,
+    /// The further intruders' positions, in the run's order (empty with one intruder).
+    pub others: Vec<Vec2>,
     /// In the order of the plan's assignments.
     pub defenders: Vec<DefenderObservation>,
 }
@@ -72,18 +83,33 @@ impl Drive {
     }
 }
 
+/// One intruder of a run: its id, its motion, and the oracle that judges its crossings (an
+/// oracle remembers which side of each line its intruder was last on).
+#[derive(Debug, Clone)]
+struct Track {
+    id: String,
+    motion: IntruderMotion,
+    oracle: Oracle,
+}
+
 /// The world, one control period `dt` at a time.
 #[derive(Debug, Clone)]
 pub struct Simulation {
     defenders: Vec<Defender>,
-    /// The barriers of the current state, kept in step with the positions.
+    /// The barriers of the current state, kept in step with the positions: each against the
+    /// intruder its defender follows.
     barriers: Vec<Barriers>,
-    intruder: IntruderMotion,
+    /// Never empty; the first is the run's first intruder.
+    intruders: Vec<Track>,
+    /// Per defender, the index of the intruder its law reacts to: its layer's.
+    follows: Vec<usize>,
+    /// How many intruders have a layer of their own (the first ones); the others are
+    /// outnumbered.
+    guarded: usize,
     /// The perimeter and the subsegments, as an adversarial intruder sees them.
     field: Field,
     dt: f64,
     tick: u64,
-    oracle: Oracle,
     stats: Statistics,
     crossings: Vec<Crossing>,
     /// What moving each defender takes, kept in step with its law.
@@ -98,9 +124,26 @@ impl Simulation {
     /// The world at tick 0: each assigned defender at its planned position, the intruder at
     /// its initial state.
     pub fn new(polygon: &Polygon, plan: &Plan, intruder: IntruderMotion, dt: f64) -> Result<Self, SimError> {
+        Self::with_intruders(polygon, plan, vec![(FIRST_INTRUDER.to_string(), intruder)], dt)
+    }
+
+    /// [`Simulation::new`] with several intruders, each with its id, the first first: the
+    /// defenders of layer `j` follow intruder `j` (those of a layer beyond the intruders
+    /// follow intruder `j mod m`), and intruders beyond the plan's layers are outnumbered.
+    pub fn with_intruders(
+        polygon: &Polygon,
+        plan: &Plan,
+        intruders: Vec<(String, IntruderMotion)>,
+        dt: f64,
+    ) -> Result<Self, SimError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(SimError::BadStep(dt));
         }
+        if intruders.is_empty() {
+            return Err(SimError::NoIntruder);
+        }
+        let count = intruders.len();
+        let follows: Vec<usize> = plan.assignments.iter().map(|a| a.layer % count).collect();
         let defenders: Vec<Defender> = plan
             .assignments
             .iter()
@@ -112,19 +155,28 @@ impl Simulation {
             .map(|a| Guard { side: a.side, stretch: *a.law.segment(), s: a.law.defender().s() })
             .collect();
         let field = Field::new(polygon, field_guards(&guards, &defenders));
-        let x_a = intruder.position();
-        let barriers: Vec<Barriers> = defenders.iter().map(|d| d.law.barriers(&d.position, &x_a)).collect();
-        let stats = Statistics::new(&barriers);
+        let oracle = Oracle::new(polygon, guards);
+        let intruders: Vec<Track> = intruders
+            .into_iter()
+            .map(|(id, motion)| Track { id, motion, oracle: oracle.clone() })
+            .collect();
+        let barriers: Vec<Barriers> = defenders
+            .iter()
+            .zip(&follows)
+            .map(|(d, &j)| d.law.barriers(&d.position, &intruders[j].motion.position()))
+            .collect();
+        let stats = Statistics::with_intruders(&barriers, count);
         let drives = defenders.iter().map(|d| Drive::of(&d.law)).collect();
         let positions: Vec<Vec2> = defenders.iter().map(|d| d.position).collect();
         Ok(Self {
             defenders,
             barriers,
-            intruder,
+            intruders,
+            follows,
+            guarded: plan.layers.min(count),
             field,
             dt,
             tick: 0,
-            oracle: Oracle::new(polygon, guards),
             stats,
             crossings: Vec::new(),
             drives,
@@ -150,8 +202,20 @@ impl Simulation {
         &self.defenders
     }
 
+    /// The first intruder.
     pub fn intruder(&self) -> &IntruderMotion {
-        &self.intruder
+        &self.intruders[0].motion
+    }
+
+    /// The intruders' ids, the first first.
+    pub fn intruder_ids(&self) -> Vec<&str> {
+        self.intruders.iter().map(|t| t.id.as_str()).collect()
+    }
+
+    /// Where the intruder that defender `index`'s law reacts to is now.
+    fn followed_position(&self, index: usize) -> Vec2 {
+        let followed = self.follows.get(index).copied().unwrap_or(0);
+        self.intruders[followed].motion.position()
     }
 
     /// The perimeter and the subsegments, as the adversary sees them.
@@ -178,7 +242,8 @@ impl Simulation {
         Observation {
             tick: self.tick,
             time: self.time(),
-            intruder: self.intruder.position(),
+            intruder: self.intruder().position(),
+            others: self.intruders[1..].iter().map(|t| t.motion.position()).collect(),
             defenders: self
                 .defenders
                 .iter()
@@ -219,17 +284,28 @@ impl Simulation {
             d.position += self.drives[i].unit * (controls[i] * self.dt);
             self.after[i] = d.position;
         }
-        let (t0, x_a0) = (self.time(), self.intruder.position());
-        self.intruder.advance_watching(self.dt, &View { field: &self.field, defenders: &self.before });
-        let x_a1 = self.intruder.position();
-        self.stats.record_intruder_step(&(x_a1 - x_a0), self.dt);
-        let step =
-            self.oracle.observe_with_late(t0, self.dt, (&x_a0, &x_a1), (&self.before, &self.after), late);
+        let t0 = self.time();
+        let view = View { field: &self.field, defenders: &self.before };
+        let mut step = Vec::new();
+        for (j, track) in self.intruders.iter_mut().enumerate() {
+            let x_a0 = track.motion.position();
+            track.motion.advance_watching(self.dt, &view);
+            let x_a1 = track.motion.position();
+            self.stats.record_intruder_step(&(x_a1 - x_a0), self.dt);
+            let crossings =
+                track.oracle.observe_with_late(t0, self.dt, (&x_a0, &x_a1), (&self.before, &self.after), late);
+            let outnumbered = j >= self.guarded;
+            step.extend(crossings.into_iter().map(|c| Crossing { intruder: j, outnumbered, ..c }));
+        }
+        if self.intruders.len() > 1 {
+            step.sort_by(|a, b| a.time.total_cmp(&b.time));
+        }
         self.stats.record_crossings(&step);
         self.crossings.extend_from_slice(&step);
         self.tick += 1;
-        for (b, d) in self.barriers.iter_mut().zip(&self.defenders) {
-            *b = d.law.barriers(&d.position, &x_a1);
+        for (i, b) in self.barriers.iter_mut().enumerate() {
+            let d = &self.defenders[i];
+            *b = d.law.barriers(&d.position, &self.intruders[self.follows[i]].motion.position());
         }
         Ok(step)
     }
@@ -246,7 +322,9 @@ impl Simulation {
     /// with them.
     fn set_guards(&mut self, guards: Vec<Guard>) {
         self.field.set_guards(field_guards(&guards, &self.defenders));
-        self.oracle.set_guards(guards);
+        for track in &mut self.intruders {
+            track.oracle.set_guards(guards.clone());
+        }
         self.drives = self.defenders.iter().map(|d| Drive::of(&d.law)).collect();
         self.before = self.defenders.iter().map(|d| d.position).collect();
         self.after.clone_from(&self.before);

@@ -7,6 +7,10 @@
 //! With any of the control flags ([`options::ControlArgs`]) the agents command at their own
 //! period over impaired links, with the paper's law or the robust one (`sim::control`), and
 //! the report gains a `control` section; without them it is the contract's run.
+//!
+//! Every intruder of the scenario runs (`[[intruder.extra]]`, docs/multi-intruder.md), each
+//! layer of the plan following its own; `--motion adversarial` replaces the first one only.
+//! The control flags run one intruder only.
 
 pub mod options;
 
@@ -18,7 +22,8 @@ use anyhow::Context;
 use planner::Scenario;
 use sim::control::run_controlled;
 use sim::motion::IntruderMotion;
-use sim::run::{run_offline, Outcome};
+use planner::scenario::FIRST_INTRUDER;
+use sim::run::{run_offline_against, Outcome};
 
 use self::options::{ControlArgs, MotionChoice};
 use crate::Exit;
@@ -53,11 +58,18 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
-    super::one_intruder_only(&scenario, "the offline simulator")?;
     let settings = options::run_settings(&scenario, args.duration, args.dt)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
     let intruder = IntruderMotion::new(&motion).context("intruder.motion")?;
     let control = args.control.any().then(|| args.control.settings(settings.dt(), args.seed)).transpose()?;
+    if control.is_some() {
+        super::one_intruder_only(&scenario, "a run with the control flags")?;
+    }
+    let mut intruders = vec![(FIRST_INTRUDER.to_string(), intruder)];
+    for extra in &scenario.extra {
+        let motion = IntruderMotion::new(&extra.motion).with_context(|| format!("intruder {}", extra.id))?;
+        intruders.push((extra.id.clone(), motion));
+    }
     let plan = planner::plan::plan(&scenario)?;
     if !plan.feasible {
         eprintln!(
@@ -70,9 +82,12 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     let mut progress = Progress::on_terminal("simulating");
     let mut show = |done, total| progress.show(done, total);
     let outcome: Outcome = match &control {
-        None => run_offline(&scenario.polygon, &plan, intruder, settings, &mut show)?,
-        Some(control) => run_controlled(&scenario.polygon, &plan, intruder, settings, control, &mut show)
-            .map_err(options::period_error)?,
+        None => run_offline_against(&scenario.polygon, &plan, intruders, settings, &mut show)?,
+        Some(control) => {
+            let (_, intruder) = intruders.swap_remove(0);
+            run_controlled(&scenario.polygon, &plan, intruder, settings, control, &mut show)
+                .map_err(options::period_error)?
+        }
     };
     progress.finish();
     let report = &outcome.report;

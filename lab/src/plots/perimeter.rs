@@ -42,6 +42,7 @@ fn detection_circles(a: &Assignment) -> [DetectionCircle; 2] {
 fn bounds(polygon: &Polygon, plan: &Plan, trace: &Trace) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     let mut points: Vec<Vec2> = polygon.vertices().to_vec();
     points.extend(&trace.intruder);
+    points.extend(trace.others.iter().flatten());
     for circle in plan.assignments.iter().flat_map(detection_circles) {
         points.push(circle.centre - Vec2::repeat(circle.radius));
         points.push(circle.centre + Vec2::repeat(circle.radius));
@@ -109,18 +110,30 @@ fn xy(p: &Vec2) -> (f64, f64) {
     (p.x, p.y)
 }
 
-/// The intruder's path dotted red, its start a red circle.
+/// The intruder's path dotted red, its start a red circle; further intruders likewise, in
+/// their own colours.
 fn draw_intruder(chart: &mut Chart, trace: &Trace) -> DrawResult {
-    let path: Vec<(f64, f64)> = trace.intruder.iter().map(xy).collect();
-    chart.draw_series(DottedLineSeries::new(path, 0, 5, |c| Circle::new(c, 1, RED.filled())))?;
-    if let Some(start) = trace.intruder.first() {
-        chart
-            .draw_series(std::iter::once(Circle::new(xy(start), 7, RED.filled())))?
-            .label("intruder (start and path)")
-            .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.filled()));
+    let paths = std::iter::once(&trace.intruder).chain(&trace.others);
+    for (k, path) in paths.enumerate() {
+        let colour = INTRUDER_COLOURS[k % INTRUDER_COLOURS.len()];
+        let points: Vec<(f64, f64)> = path.iter().map(xy).collect();
+        chart.draw_series(DottedLineSeries::new(points, 0, 5, move |c| Circle::new(c, 1, colour.filled())))?;
+        if let Some(start) = path.first() {
+            let label = match k {
+                0 if trace.others.is_empty() => "intruder (start and path)".to_string(),
+                k => format!("intruder {} (start and path)", k + 1),
+            };
+            chart
+                .draw_series(std::iter::once(Circle::new(xy(start), 7, colour.filled())))?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+        }
     }
     Ok(())
 }
+
+/// The intruders' colours: red for the first, as in the paper's Fig. 2.
+const INTRUDER_COLOURS: [RGBColor; 4] = [RED, RGBColor(230, 120, 0), RGBColor(150, 0, 150), RGBColor(120, 60, 0)];
 
 /// A defender's subsegment, its guard bar at the initial position, its detection circles and
 /// its label.

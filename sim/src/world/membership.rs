@@ -10,6 +10,11 @@ use crate::oracle::Guard;
 use crate::stats::DefenderStats;
 
 impl Simulation {
+    /// The oracles' guards (every intruder's oracle has the same).
+    fn guards(&self) -> &[Guard] {
+        self.intruders[0].oracle.guards()
+    }
+
     /// The index of the defender called `id`.
     pub fn index_of(&self, id: &str) -> Option<usize> {
         self.defenders.iter().position(|d| d.id == id)
@@ -17,15 +22,17 @@ impl Simulation {
 
     /// A new defender at `position`, under `law`, on `side`; returns its index.
     pub fn add_defender(&mut self, id: String, side: usize, law: GuardLaw, position: Vec2) -> usize {
-        let barriers = law.barriers(&position, &self.intruder.position());
+        // A defender added at run time follows the first intruder (the runtime plans one layer).
+        let barriers = law.barriers(&position, &self.intruder().position());
         self.defenders.push(super::Defender { id, law, position });
+        self.follows.push(0);
         self.barriers.push(barriers);
         self.stats.defenders.push(DefenderStats {
             min_h: barriers.min(),
             max_u_ratio: 0.0,
             interceptions: 0,
         });
-        let mut guards = self.oracle.guards().to_vec();
+        let mut guards = self.guards().to_vec();
         guards.push(Guard { side, stretch: *law.segment(), s: law.defender().s() });
         self.set_guards(guards);
         self.defenders.len() - 1
@@ -33,10 +40,11 @@ impl Simulation {
 
     /// Defender `index` switches to `law` on `side`, from where it stands.
     pub fn reassign(&mut self, index: usize, side: usize, law: GuardLaw) {
+        let followed = self.followed_position(index);
         let Some(defender) = self.defenders.get_mut(index) else { return };
         defender.law = law;
-        self.barriers[index] = law.barriers(&defender.position, &self.intruder.position());
-        let mut guards = self.oracle.guards().to_vec();
+        self.barriers[index] = law.barriers(&defender.position, &followed);
+        let mut guards = self.guards().to_vec();
         guards[index] = Guard { side, stretch: *law.segment(), s: law.defender().s() };
         self.set_guards(guards);
     }
@@ -45,7 +53,7 @@ impl Simulation {
     /// its record should stay at: from now on its barriers say nothing).
     pub fn retire(&mut self, index: usize) -> Option<DefenderStats> {
         let defender = self.defenders.get(index)?;
-        let mut guards = self.oracle.guards().to_vec();
+        let mut guards = self.guards().to_vec();
         guards[index] = Guard::unassigned(defender.law.defender().s(), defender.position);
         self.set_guards(guards);
         self.stats.defenders.get(index).copied()

@@ -1,0 +1,129 @@
+//! Several intruders at once (docs/multi-intruder.md), offline: a layer per intruder
+//! intercepts every crossing of both; one layer against two does not, and says so (the second
+//! intruder is outnumbered, so its misses are expected, never unexpected).
+
+use planner::scenario::FIRST_INTRUDER;
+use planner::{MotionSpec, Plan, Scenario};
+use sim::motion::IntruderMotion;
+use sim::report::Report;
+use sim::run::{run_offline_against, RunSettings};
+
+const TWO_INTRUDERS: &str = include_str!("../../scenarios/paper-two-intruders.toml");
+const PAPER: &str = include_str!("../../scenarios/paper.toml");
+
+fn scenario(text: &str, origin: &str) -> (Scenario, Plan) {
+    let scenario = Scenario::parse(text, origin).expect("the scenario parses");
+    let plan = planner::plan::plan(&scenario).expect("the scenario plans");
+    (scenario, plan)
+}
+
+/// Every intruder of `scenario` (the first replaced by `first` when given), in file order.
+fn intruders(scenario: &Scenario, first: Option<MotionSpec>) -> Vec<(String, IntruderMotion)> {
+    scenario
+        .intruders()
+        .into_iter()
+        .enumerate()
+        .map(|(k, (id, motion))| {
+            let motion = match (k, &first) {
+                (0, Some(first)) => first.clone(),
+                _ => motion.clone(),
+            };
+            (id.to_string(), IntruderMotion::new(&motion).expect("a valid motion"))
+        })
+        .collect()
+}
+
+fn run(scenario: &Scenario, plan: &Plan, intruders: Vec<(String, IntruderMotion)>, duration: f64) -> Report {
+    let settings = RunSettings::new(duration, 1e-4).expect("valid settings");
+    run_offline_against(&scenario.polygon, plan, intruders, settings, &mut |_, _| {}).expect("the run").report
+}
+
+/// `(crossings, intercepted, missed)` of intruder `id` in `report`.
+fn counts(report: &Report, id: &str) -> (usize, usize, usize) {
+    let line = report.intruders.iter().find(|i| i.id == id).unwrap_or_else(|| panic!("{id} in the report"));
+    (line.crossings, line.intercepted, line.missed)
+}
+
+#[test]
+fn two_intruders_against_two_layers_are_intercepted_at_every_crossing_for_ten_seconds() {
+    let (scenario, plan) = scenario(TWO_INTRUDERS, "paper-two-intruders.toml");
+    assert!(plan.feasible);
+    let report = run(&scenario, &plan, intruders(&scenario, None), 10.0);
+    eprintln!("two layers, two intruders, 10 s: {:?}", report.intruders);
+    assert!(report.initially_safe);
+    assert_eq!(report.missed, 0, "{report}");
+    for id in ["i1", "i2"] {
+        let (crossings, intercepted, missed) = counts(&report, id);
+        assert!(crossings >= 10, "{id} crossed {crossings} times: {report}");
+        assert_eq!((intercepted, missed), (crossings, 0), "{id}");
+    }
+    // The invariant behind it: every defender stays in its C_i against its own layer's intruder.
+    for d in &report.defenders {
+        assert!(d.min_h >= -1e-9, "{}: min h {}", d.defender, d.min_h);
+        assert!(d.max_u_ratio <= 1.0 + 1e-12, "{}", d.defender);
+    }
+    assert!(report.crossing_events.iter().all(|c| !c.outnumbered));
+}
+
+#[test]
+fn one_intruder_in_a_multi_intruder_run_is_the_single_intruder_run_to_the_bit() {
+    let (scenario, plan) = scenario(PAPER, "paper.toml");
+    let motion = scenario.motion.clone().expect("a motion");
+    let single = sim::run::run_offline(
+        &scenario.polygon,
+        &plan,
+        IntruderMotion::new(&motion).expect("a valid motion"),
+        RunSettings::new(2.0, 1e-4).expect("valid settings"),
+        &mut |_, _| {},
+    )
+    .expect("the run")
+    .report;
+    let many = run(&scenario, &plan, intruders(&scenario, None), 2.0);
+    assert_eq!(single, many);
+    assert_eq!(single.intruders.len(), 1);
+    assert_eq!(single.intruders[0].id, FIRST_INTRUDER);
+}
+
+/// The paper's one layer against its intruder and a second one: the second gets through,
+/// and every one of its misses is announced as expected (it is outnumbered).
+#[test]
+fn a_second_intruder_gets_through_one_layer_and_every_miss_is_expected() {
+    let (scenario, plan) = scenario(PAPER, "paper.toml");
+    let (two, _) = self::scenario(TWO_INTRUDERS, "paper-two-intruders.toml");
+    let mut both = intruders(&scenario, None);
+    both.extend(intruders(&two, None).into_iter().skip(1));
+    let report = run(&scenario, &plan, both, 10.0);
+    eprintln!("one layer, two intruders, 10 s: {:?}", report.intruders);
+    let (_, _, missed_i1) = counts(&report, "i1");
+    let (_, _, missed_i2) = counts(&report, "i2");
+    assert_eq!(missed_i1, 0, "the layer's own intruder is intercepted: {report}");
+    assert!(missed_i2 > 0, "the second intruder gets through: {report}");
+    assert_eq!(report.missed_unexpected, 0, "{report}");
+    assert!(report.crossing_events.iter().filter(|c| c.intruder == "i2").all(|c| c.outnumbered));
+}
+
+/// Two adversaries, each going for the weakest point of the fleet, from the two intruders'
+/// starts: one layer lets them through, two layers do not.
+#[test]
+fn two_adversaries_get_through_one_layer_but_not_two() {
+    let (two, two_plan) = scenario(TWO_INTRUDERS, "paper-two-intruders.toml");
+    let (one, one_plan) = scenario(PAPER, "paper.toml");
+    let adversaries = || -> Vec<(String, IntruderMotion)> {
+        two.intruders()
+            .into_iter()
+            .enumerate()
+            .map(|(k, (id, m))| {
+                let spec = MotionSpec::adversary_from(m.initial_position(), two.limits.v_a(), k as u64);
+                (id.to_string(), IntruderMotion::new(&spec).expect("a valid adversary"))
+            })
+            .collect()
+    };
+    let layered = run(&two, &two_plan, adversaries(), 3.0);
+    eprintln!("two layers, two adversaries, 3 s: {:?}", layered.intruders);
+    assert!(layered.crossings > 0, "{layered}");
+    assert_eq!(layered.missed, 0, "{layered}");
+    let single = run(&one, &one_plan, adversaries(), 3.0);
+    eprintln!("one layer, two adversaries, 3 s: {:?}", single.intruders);
+    assert!(single.missed > 0, "{single}");
+    assert_eq!(single.missed_unexpected, 0, "{single}");
+}
