@@ -127,3 +127,78 @@ fn two_adversaries_get_through_one_layer_but_not_two() {
     assert!(single.missed > 0, "{single}");
     assert_eq!(single.missed_unexpected, 0, "{single}");
 }
+
+/// The paper's nine robots of Table I, `copies` times over, unplaced, for `k` intruders at once.
+fn paper_fleet(copies: usize, k: usize) -> Scenario {
+    let text = include_str!("../../scenarios/paper-auto.toml");
+    let mut scenario = Scenario::parse(text, "paper-auto.toml").expect("the scenario parses");
+    let nine = scenario.defenders.clone();
+    scenario.defenders = (0..copies)
+        .flat_map(|c| nine.iter().map(move |d| planner::DefenderSpec { id: format!("{}-{c}", d.id), ..d.clone() }))
+        .collect();
+    scenario.simultaneous = k;
+    scenario
+}
+
+/// Adversaries from the first `k` of three starts the paper's fleet detects in time (the
+/// paper's own and two further phases of its curve).
+fn adversaries(scenario: &Scenario, k: usize) -> Vec<(String, IntruderMotion)> {
+    let curve = |theta0: f64| MotionSpec::Lissajous {
+        amplitude: [5.0, 5.0],
+        frequency: [5.0, 6.0],
+        center: barrier::Vec2::new(0.0, 2.7713),
+        theta0,
+        speed: 10.0,
+    };
+    [0.23, 3.9, 3.4]
+        .iter()
+        .take(k)
+        .enumerate()
+        .map(|(j, &theta0)| {
+            let spec = MotionSpec::adversary_from(curve(theta0).initial_position(), scenario.limits.v_a(), j as u64);
+            (format!("i{}", j + 1), IntruderMotion::new(&spec).expect("a valid adversary"))
+        })
+        .collect()
+}
+
+/// Fleets of one to three copies of the paper's nine against one to three adversaries at
+/// once: a plan for `k` exists exactly when there are `k` copies, and then none gets
+/// through; with fewer, the plan guarantees as many as there are copies, and the outnumbered
+/// adversaries' misses are all expected.
+#[test]
+fn a_sweep_over_the_number_of_intruders_and_the_fleet_size() {
+    eprintln!("copies  k  feasible  guaranteed  crossings  missed  missed_unexpected");
+    for copies in 1..=3 {
+        for k in 1..=3 {
+            let mut scenario = paper_fleet(copies, k);
+            let starts: Vec<_> = adversaries(&scenario, k).iter().map(|(_, m)| m.position()).collect();
+            let request = |layers| planner::plan::Request {
+                polygon: &scenario.polygon,
+                limits: &scenario.limits,
+                fleet: &scenario.defenders,
+                intruders: &starts,
+                control: None,
+                layers,
+            };
+            let plan = planner::plan::plan_layers(&request(k)).expect("the fleet plans");
+            let guaranteed = plan.guaranteed;
+            // What the fleet can guarantee is what it runs with.
+            let plan = if plan.feasible { plan } else { planner::plan::plan_layers(&request(guaranteed)).unwrap() };
+            scenario.simultaneous = plan.layers;
+            let report = run(&scenario, &plan, adversaries(&scenario, k), 3.0);
+            eprintln!(
+                "{copies:>6} {k:>2}  {:>8}  {guaranteed:>10}  {:>9}  {:>6}  {:>17}",
+                guaranteed == k,
+                report.crossings,
+                report.missed,
+                report.missed_unexpected
+            );
+            assert_eq!(guaranteed, copies.min(k), "{copies} copies, {k} intruders");
+            assert!(report.crossings > 0);
+            assert_eq!(report.missed_unexpected, 0, "{copies} copies, {k} intruders: {report}");
+            if copies >= k {
+                assert_eq!(report.missed, 0, "{copies} copies, {k} intruders: {report}");
+            }
+        }
+    }
+}
