@@ -293,11 +293,21 @@ fn one_fleet_asked_for_two_intruders_exits_3_and_says_it_guarantees_one() {
 fn commands_that_run_one_intruder_refuse_several_in_one_line() {
     let path = scenario("paper-two-intruders.toml");
     let path = path.to_string_lossy();
-    for (command, expected) in [
-        ("coordinator", "intruder.simultaneous = 2: the coordinator guards against one intruder only"),
-        ("demo", "intruder.simultaneous = 2: the demo guards against one intruder only"),
+    let out = TempDir::new("refused-demo");
+    let out = out.path().to_string_lossy().to_string();
+    for (command, extra, expected) in [
+        (
+            "coordinator",
+            &[][..],
+            "intruder.simultaneous = 2: the coordinator guards against one intruder only",
+        ),
+        (
+            "demo",
+            &["--out", out.as_str()][..],
+            "intruder.simultaneous = 2: the demo guards against one intruder only",
+        ),
     ] {
-        let output = kit::cli(&[command, path.as_ref()]);
+        let output = kit::cli(&[&[command, path.as_ref()][..], extra].concat());
         assert_eq!(output.code, Some(1), "{command}: {}", output.stderr);
         assert_eq!(output.stderr.trim_end().lines().count(), 1, "{command}: {}", output.stderr);
         assert!(output.stderr.contains(expected), "{command}: {}", output.stderr);

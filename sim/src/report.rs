@@ -177,7 +177,8 @@ impl CrossingRecord {
     /// The record of `crossing`, naming its defender and its intruder by `names`.
     pub fn new(crossing: &Crossing, names: &Names) -> Self {
         let ids = names.defenders;
-        let intruder = names.intruders.get(crossing.intruder).map_or_else(first_intruder, |id| id.to_string());
+        let intruder =
+            names.intruders.get(crossing.intruder).map_or_else(first_intruder, |id| id.to_string());
         Self {
             time: crossing.time,
             point: [crossing.point.x, crossing.point.y],

@@ -86,7 +86,11 @@ pub fn run_offline_against(
     run(sim, settings, progress)
 }
 
-fn run(mut sim: Simulation, settings: RunSettings, progress: &mut dyn FnMut(u64, u64)) -> Result<Outcome, SimError> {
+fn run(
+    mut sim: Simulation,
+    settings: RunSettings,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Outcome, SimError> {
     let steps = settings.steps();
     let mut trace = Trace::new(&sim, steps);
     let every = (steps / 100).max(1);

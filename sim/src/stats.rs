@@ -220,7 +220,11 @@ mod tests {
             outnumbered,
         };
         let mut stats = Statistics::with_intruders(&[b(1.0, 1.0)], 3);
-        stats.record_crossings(&[crossing(0, Some(0), false), crossing(1, None, false), crossing(2, None, true)]);
+        stats.record_crossings(&[
+            crossing(0, Some(0), false),
+            crossing(1, None, false),
+            crossing(2, None, true),
+        ]);
         assert_eq!((stats.missed_expected, stats.missed_unexpected), (1, 1));
         let counts = |c, i, m| IntruderStats { crossings: c, intercepted: i, missed: m };
         assert_eq!(stats.intruders, [counts(1, 1, 0), counts(1, 0, 1), counts(1, 0, 1)]);

@@ -156,10 +156,8 @@ impl Simulation {
             .collect();
         let field = Field::new(polygon, field_guards(&guards, &defenders));
         let oracle = Oracle::new(polygon, guards);
-        let intruders: Vec<Track> = intruders
-            .into_iter()
-            .map(|(id, motion)| Track { id, motion, oracle: oracle.clone() })
-            .collect();
+        let intruders: Vec<Track> =
+            intruders.into_iter().map(|(id, motion)| Track { id, motion, oracle: oracle.clone() }).collect();
         let barriers: Vec<Barriers> = defenders
             .iter()
             .zip(&follows)
@@ -292,8 +290,13 @@ impl Simulation {
             track.motion.advance_watching(self.dt, &view);
             let x_a1 = track.motion.position();
             self.stats.record_intruder_step(&(x_a1 - x_a0), self.dt);
-            let crossings =
-                track.oracle.observe_with_late(t0, self.dt, (&x_a0, &x_a1), (&self.before, &self.after), late);
+            let crossings = track.oracle.observe_with_late(
+                t0,
+                self.dt,
+                (&x_a0, &x_a1),
+                (&self.before, &self.after),
+                late,
+            );
             let outnumbered = j >= self.guarded;
             step.extend(crossings.into_iter().map(|c| Crossing { intruder: j, outnumbered, ..c }));
         }

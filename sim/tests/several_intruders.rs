@@ -134,7 +134,9 @@ fn paper_fleet(copies: usize, k: usize) -> Scenario {
     let mut scenario = Scenario::parse(text, "paper-auto.toml").expect("the scenario parses");
     let nine = scenario.defenders.clone();
     scenario.defenders = (0..copies)
-        .flat_map(|c| nine.iter().map(move |d| planner::DefenderSpec { id: format!("{}-{c}", d.id), ..d.clone() }))
+        .flat_map(|c| {
+            nine.iter().map(move |d| planner::DefenderSpec { id: format!("{}-{c}", d.id), ..d.clone() })
+        })
         .collect();
     scenario.simultaneous = k;
     scenario
@@ -155,7 +157,8 @@ fn adversaries(scenario: &Scenario, k: usize) -> Vec<(String, IntruderMotion)> {
         .take(k)
         .enumerate()
         .map(|(j, &theta0)| {
-            let spec = MotionSpec::adversary_from(curve(theta0).initial_position(), scenario.limits.v_a(), j as u64);
+            let spec =
+                MotionSpec::adversary_from(curve(theta0).initial_position(), scenario.limits.v_a(), j as u64);
             (format!("i{}", j + 1), IntruderMotion::new(&spec).expect("a valid adversary"))
         })
         .collect()
@@ -183,7 +186,8 @@ fn a_sweep_over_the_number_of_intruders_and_the_fleet_size() {
             let plan = planner::plan::plan_layers(&request(k)).expect("the fleet plans");
             let guaranteed = plan.guaranteed;
             // What the fleet can guarantee is what it runs with.
-            let plan = if plan.feasible { plan } else { planner::plan::plan_layers(&request(guaranteed)).unwrap() };
+            let plan =
+                if plan.feasible { plan } else { planner::plan::plan_layers(&request(guaranteed)).unwrap() };
             scenario.simultaneous = plan.layers;
             let report = run(&scenario, &plan, adversaries(&scenario, k), 3.0);
             eprintln!(

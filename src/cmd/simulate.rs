@@ -19,10 +19,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
+use planner::scenario::FIRST_INTRUDER;
 use planner::Scenario;
 use sim::control::run_controlled;
 use sim::motion::IntruderMotion;
-use planner::scenario::FIRST_INTRUDER;
 use sim::run::{run_offline_against, Outcome};
 
 use self::options::{ControlArgs, MotionChoice};

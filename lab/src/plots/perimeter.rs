@@ -117,7 +117,8 @@ fn draw_intruder(chart: &mut Chart, trace: &Trace) -> DrawResult {
     for (k, path) in paths.enumerate() {
         let colour = INTRUDER_COLOURS[k % INTRUDER_COLOURS.len()];
         let points: Vec<(f64, f64)> = path.iter().map(xy).collect();
-        chart.draw_series(DottedLineSeries::new(points, 0, 5, move |c| Circle::new(c, 1, colour.filled())))?;
+        chart
+            .draw_series(DottedLineSeries::new(points, 0, 5, move |c| Circle::new(c, 1, colour.filled())))?;
         if let Some(start) = path.first() {
             let label = match k {
                 0 if trace.others.is_empty() => "intruder (start and path)".to_string(),
@@ -133,7 +134,8 @@ fn draw_intruder(chart: &mut Chart, trace: &Trace) -> DrawResult {
 }
 
 /// The intruders' colours: red for the first, as in the paper's Fig. 2.
-const INTRUDER_COLOURS: [RGBColor; 4] = [RED, RGBColor(230, 120, 0), RGBColor(150, 0, 150), RGBColor(120, 60, 0)];
+const INTRUDER_COLOURS: [RGBColor; 4] =
+    [RED, RGBColor(230, 120, 0), RGBColor(150, 0, 150), RGBColor(120, 60, 0)];
 
 /// A defender's subsegment, its guard bar at the initial position, its detection circles and
 /// its label.
