@@ -61,7 +61,7 @@ pub fn replan(
             let left = span.from_point.unwrap_or_else(|| edge.point_at(span.from));
             let right = span.to_point.unwrap_or_else(|| edge.point_at(span.to));
             let h = &holders[span.holder];
-            let placement = Placement { side, segment: Segment::new(left, right), position: None };
+            let placement = Placement { side, segment: Segment::new(left, right), position: None, layer: 0 };
             fleet.push(DefenderSpec { id: h.id.clone(), params: h.params, placement: Some(placement) });
         }
     }
