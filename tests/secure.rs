@@ -160,7 +160,7 @@ fn settled_lease(d: &Deployment, id: &DefenderId) -> Lease {
         });
         match (planned, lease_of(&d.observer, &d.site, id)) {
             (Some(epoch), Some(lease)) if lease.epoch == epoch => Ok(lease),
-            (_, lease) => Err((status, lease)),
+            (_, lease) => Err(Box::new((status, lease))),
         }
     })
 }
@@ -393,7 +393,7 @@ fn an_agent_cannot_speak_for_another_defender_on_its_own_keys() {
         if real {
             Ok(())
         } else {
-            Err(lease)
+            Err(Box::new(lease))
         }
     });
     let stop = Arc::new(AtomicBool::new(false));
