@@ -159,8 +159,9 @@ pub fn world_velocity(u: f64, grant: Option<&Grant>) -> [f64; 2] {
     if !(length.is_finite() && length > 0.0) {
         return [0.0, 0.0];
     }
-    // The unit vector first, so that no product overflows for any finite u.
-    [u * (dx / length), u * (dy / length)]
+    // The unit vector first, each component clamped to [-1, 1] (rounding can put one a hair
+    // above 1), so that no product overflows for any finite u.
+    [u * (dx / length).clamp(-1.0, 1.0), u * (dy / length).clamp(-1.0, 1.0)]
 }
 
 /// An intruder sample from its JSON form (the checks of the module documentation; the
@@ -203,8 +204,12 @@ pub(super) fn command_from_json(json: &[u8], _received: &Received<'_>) -> Result
 
 fn check_velocity(u: f64, velocity: [f64; 2]) -> Result<(), InvalidMessage> {
     let speed = velocity[0].hypot(velocity[1]);
-    // A non-finite u or velocity fails here too (every comparison with NaN is false).
-    if (speed - u.abs()).abs() <= VELOCITY_SLACK * u.abs().max(1.0) {
+    // |speed - |u|| <= slack * max(|u|, 1), computed on the scaled values so that the length
+    // of a velocity near the largest float cannot overflow. A non-finite u or velocity fails
+    // here too (every comparison with NaN is false).
+    let scale = u.abs().max(1.0);
+    let scaled = (velocity[0] / scale).hypot(velocity[1] / scale);
+    if (scaled - u.abs() / scale).abs() <= VELOCITY_SLACK {
         Ok(())
     } else {
         Err(InvalidMessage::VelocityNotU { speed, u })
