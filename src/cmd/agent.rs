@@ -159,11 +159,11 @@ async fn serve(
     let commands = publisher(session, keys::agent_command(site, &id)).await?;
     let out = Outbox { session, site, commands, encoding };
     let mut agent = Agent::new(config);
+    let stop = shutdown::install();
     tracing::info!(defender = %id, command_encoding = ?encoding, "agent up");
     let actions = agent.handle(AgentEvent::Started);
     out.execute(actions, &agent).await;
     let mut tick = tokio::time::interval(TICK);
-    let stop = shutdown::signal();
     tokio::pin!(stop);
     loop {
         tokio::select! {

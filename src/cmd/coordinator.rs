@@ -74,7 +74,7 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
         .declare_token(keys::alive_coordinator(site, &name))
         .await
         .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
-    let stop = shutdown::signal();
+    let stop = shutdown::install();
     tokio::pin!(stop);
     tracing::info!(%site, coordinator = %name, "coordinator up; waiting to be in charge");
     tokio::select! {

@@ -63,7 +63,7 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let mut children = Supervisor::default();
     let result = tokio::select! {
         result = run_children(&args, &scenario_path, &scenario, &logs, &mut children) => result,
-        _ = shutdown::signal() => Err(anyhow!("interrupted")),
+        _ = shutdown::install() => Err(anyhow!("interrupted")),
     };
     children.stop_all(GRACE).await;
     let report = result?;

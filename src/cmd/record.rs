@@ -70,14 +70,15 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
         .map_err(|err| anyhow!("cannot start the writing thread: {err}"))?;
     let subscriptions = subscribe(&session, &site, &feed).await?;
     ask_fleet(&session, &site, &feed).await;
+    let stop = shutdown::install();
     println!("recording {} into {}", keys::everything(&site), args.file.display());
     let watch = tokio::spawn(watch(session.clone(), site.clone(), feed.clone(), counters.clone()));
     match args.duration {
         Some(seconds) => tokio::select! {
-            _ = shutdown::signal() => {}
+            _ = stop => {}
             _ = tokio::time::sleep(Duration::from_secs_f64(seconds)) => {}
         },
-        None => shutdown::signal().await,
+        None => stop.await,
     }
     watch.abort();
     drop(subscriptions);

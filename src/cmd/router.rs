@@ -14,6 +14,7 @@ pub struct Args {
 
 pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let session = args.net.open(WhatAmI::Router).await?;
+    let stop = shutdown::install();
     let listen = args.net.listen.join(", ");
     tracing::info!(zid = %session.zid(), listen, "router up");
     println!(
@@ -21,7 +22,7 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
         session.zid(),
         if listen.is_empty() { "the configured endpoints" } else { &listen }
     );
-    shutdown::signal().await;
+    stop.await;
     session.close().await.map_err(|err| anyhow::anyhow!("closing the router: {err}"))?;
     Ok(Exit::Success)
 }

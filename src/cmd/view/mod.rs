@@ -78,11 +78,11 @@ async fn serve(
     let asking = tokio::spawn(feed::keep_asking(session.clone(), site.clone(), inbox.clone()));
     let (latest, watched) = watch::channel(to_json(&state, &inbox)?);
     let mut server = tokio::spawn(http::serve(listener, watched));
+    let stop = shutdown::install();
     println!("view: http://{address}/");
     tracing::info!(%address, %site, "view up");
     let mut publish = tokio::time::interval(Duration::from_millis(1000 / PUBLISH_HZ));
     publish.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let stop = shutdown::signal();
     tokio::pin!(stop);
     let outcome = loop {
         tokio::select! {
