@@ -24,8 +24,10 @@
 //! **Layers** (`docs/multi-intruder.md`): for `k` intruders at once the fleet is split into
 //! `k` layers, each a complete cover of its own. That is one allocation problem with every
 //! layer's gaps side by side (a defender goes to at most one gap, so to at most one layer),
-//! solved by the same search; the detection condition is checked against every intruder's
-//! start. When `k` layers cannot be made, [`Plan::guaranteed`] says how many can.
+//! solved by the same search, and, when that search is not exhaustive, also layer by layer
+//! with the fleet dealt out ([`layers`]), the better kept; the detection condition is checked
+//! against every intruder's start. When `k` layers cannot be made, [`Plan::guaranteed`] says
+//! how many can.
 //!
 //! 5. **A timing budget** (the scenario's `[control]`, [`control`]): with one, every capacity
 //!    above is the robust capacity `ℓ*(v_D, s, τ + Δt)` of `docs/robust-control.md` (R11), the
@@ -41,6 +43,7 @@ mod exact;
 mod explicit;
 mod heuristic;
 pub mod json;
+mod layers;
 mod model;
 pub mod synthetic;
 pub mod table;
@@ -294,7 +297,8 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
         .filter(|(_, c)| c.best_margin() > 0.0 && c.min_length <= longest)
         .unzip();
     let problem = Problem { lengths: &lengths, candidates: &candidates };
-    let (allocation, search) = allocate(&problem);
+    let gap_layers: Vec<usize> = gaps.iter().map(|g| g.layer).collect();
+    let (allocation, search) = layers::better(&problem, allocate(&problem), &gap_layers, layers);
     let mut uncovered = Vec::new();
     for (gap, load) in gaps.iter().zip(&allocation.loads) {
         let (pieces, rest) = build::lay_out(polygon, gap, load, &candidates);

@@ -59,6 +59,12 @@ fn the_doubled_paper_fleet_makes_two_complete_layers() {
         assert!(alone.uncovered.is_empty());
         check_cover(&alone, &scenario.polygon);
     }
+    // Dealt out, each layer gets one copy of the nine: as good as the best single-layer plan of
+    // one copy (the joint heuristic alone reached 6.17% against its 6.26%).
+    let (_, nine) = paper_fleet(1);
+    let single = plan_layers(&request(&scenario, &nine, &starts, 1)).unwrap();
+    let least = |p: &Plan| p.assignments.iter().map(Assignment::margin).fold(f64::INFINITY, f64::min);
+    assert!(least(&plan) >= least(&single) - 1e-12, "{} < {}", least(&plan), least(&single));
     // Each defender in one layer only: check_cover saw each once per layer, and no id twice overall.
     let mut ids: Vec<&str> = plan.assignments.iter().map(|a| a.defender.as_str()).collect();
     ids.sort_unstable();
