@@ -96,3 +96,39 @@ fn refuses_bad_steps_and_bad_controls() {
     assert!(matches!(sim.advance(&[f64::NAN]), Err(SimError::NonFiniteControl { .. })));
     assert_eq!(sim.tick(), 0, "a refused step changes nothing");
 }
+
+/// Two defenders on the square's bottom, one per layer, and two intruders: each defender's
+/// barriers are against its own layer's intruder, each intruder's crossing is judged and
+/// named, and a third intruder (beyond the two layers) is outnumbered.
+#[test]
+fn each_layer_follows_its_own_intruder() {
+    let mut plan = crate::testing::plan(vec![
+        crate::testing::assignment("a", 0, v(0.0, 0.0), v(4.0, 0.0), (8.5, 0.5), v(2.0, 0.0)),
+        crate::testing::assignment("b", 0, v(0.0, 0.0), v(4.0, 0.0), (8.5, 0.5), v(2.0, 0.0)),
+    ]);
+    plan.assignments[1].layer = 1;
+    plan.layers = 2;
+    let intruders = vec![
+        ("i1".to_string(), straight(v(1.0, -3.0), v(1.0, 2.0), 10.0)),
+        ("i2".to_string(), straight(v(3.0, -6.0), v(3.0, 2.0), 10.0)),
+        ("i3".to_string(), straight(v(2.0, 4.5), v(2.0, 3.0), 10.0)),
+    ];
+    let mut sim = Simulation::with_intruders(&square(), &plan, intruders, 1e-3).unwrap();
+    let laws: Vec<_> = sim.defenders().iter().map(|d| d.law).collect();
+    assert_eq!(sim.barriers()[0], laws[0].barriers(&v(2.0, 0.0), &v(1.0, -3.0)));
+    assert_eq!(sim.barriers()[1], laws[1].barriers(&v(2.0, 0.0), &v(3.0, -6.0)));
+    assert_eq!(sim.observe().others, [v(3.0, -6.0), v(2.0, 4.5)]);
+    run_law(&mut sim, 1000);
+    let crossings = sim.crossings();
+    let by = |j: usize| crossings.iter().filter(|c| c.intruder == j).collect::<Vec<_>>();
+    assert_eq!((by(0).len(), by(1).len(), by(2).len()), (1, 1, 1), "{crossings:?}");
+    assert_eq!(by(0)[0].defender, Some(0), "a, following i1, is under it");
+    assert_eq!(by(1)[0].defender, Some(1), "b, following i2, is under it");
+    assert!(!by(0)[0].outnumbered && !by(1)[0].outnumbered);
+    assert!(by(2)[0].outnumbered, "i3 has no layer of its own");
+    assert_eq!(sim.final_statistics().intruders.len(), 3);
+    assert!(matches!(
+        Simulation::with_intruders(&square(), &plan, Vec::new(), 1e-3),
+        Err(SimError::NoIntruder)
+    ));
+}
