@@ -19,25 +19,30 @@
 //! - **Charge.** The machine acts only once in charge ([`CoordinatorEvent::TakeCharge`]),
 //!   after learning from the agents the leases in force; it then takes a term above every term
 //!   it saw, so its leases supersede the old coordinator's and an unchanged plan issues none.
+//!   A lease learnt later that it cannot have issued makes it take a higher term again.
+//! - **Reports** (`report`): the status, the alarms in force, the plan as announced and the
+//!   lease terms of an assignment, built from the state.
 
 pub mod coverage;
 mod member;
 pub mod replan;
+mod report;
 
 use std::collections::BTreeMap;
 
 use barrier::{DefenderParams, GuardLaw, Segment, Vec2};
 use protocol::messages::{
-    AgentState, Alarm, AlarmReason, Alarms, Announce, DefenderStatus, Epoch, Grant, Lateness, Lease,
-    LeaseAck, LeaseSummary, PlanAnnouncement, PlannedStretch, StatusReport, StretchMsg, Tolerance,
+    AgentState, Alarm, Alarms, Announce, DefenderStatus, Epoch, Grant, Lateness, Lease, LeaseAck,
+    PlanAnnouncement,
 };
 use protocol::DefenderId;
 
 pub use member::GONE_GRACE;
 use member::{Deployment, Member, Offer, Params, Target, Token};
-use planner::plan::{plan_fleet_with_control, Assignment, Plan};
+use planner::plan::{plan_fleet_with_control, Plan};
 use planner::{DefenderSpec, Scenario};
 use replan::Holder;
+pub use report::{announcement, grant_of};
 
 /// Run seconds after which an unanswered lease is sent again.
 pub const RESEND_AFTER: f64 = 0.5;
@@ -506,65 +511,6 @@ impl Coordinator {
         self.published_alarms = alarms.clone();
         vec![CoordinatorAction::Alarms(Alarms { epoch: self.epoch(), alarms })]
     }
-
-    /// The alarms in force: every unguarded stretch, then every held stretch whose driver
-    /// reports its defender late.
-    fn alarm_messages(&self) -> Vec<Alarm> {
-        let mut alarms = self.alarms.messages(&self.scenario.polygon);
-        alarms.extend(self.members.iter().filter(|(_, m)| m.token_present()).filter_map(|(id, m)| {
-            let (report, _) = m.lateness.as_ref().filter(|(l, _)| l.late)?;
-            let grant = m.held.as_ref()?.grant.as_ref()?;
-            Some(Alarm {
-                side: grant.side,
-                from: grant.from,
-                to: grant.to,
-                since: Some(report.since),
-                reason: AlarmReason::Late,
-                defender: Some(id.clone()),
-            })
-        }));
-        alarms
-    }
-
-    /// The roster, leases, pending switches, alarms and coverage as `perimeter status` shows
-    /// them.
-    pub fn status(&self) -> StatusReport {
-        let defenders = self
-            .members
-            .iter()
-            .map(|(id, m)| DefenderStatus {
-                defender: id.clone(),
-                alive: m.token_present(),
-                degraded: false,
-                lease: m.held.as_ref().and_then(summary),
-                acknowledged: m.held.is_some() && m.offer.is_none() && !m.pending,
-                h: None,
-                sample_age: None,
-                sample_age_max: None,
-                budget_exceeded: None,
-                over_budget_samples: None,
-                late: m.lateness.as_ref().map(|(l, _)| l.late),
-            })
-            .collect();
-        let pending = self
-            .members
-            .iter()
-            .filter(|(_, m)| m.pending || m.offer.is_some())
-            .filter_map(|(id, m)| {
-                let g = &m.target.as_ref()?.grant;
-                Some(PlannedStretch { defender: id.clone(), side: g.side, from: g.from, to: g.to })
-            })
-            .collect();
-        StatusReport {
-            term: self.term,
-            seq: self.seq,
-            defenders,
-            alarms: self.alarm_messages(),
-            pending,
-            uncovered: self.plan.as_ref().map(uncovered_of).unwrap_or_default(),
-            dropped: 0,
-        }
-    }
 }
 
 /// Whether `member` can switch to its target now: a revocation always can; a stretch only
@@ -590,66 +536,6 @@ fn target_of(grant: Grant, scenario: &Scenario) -> Option<Target> {
 /// does not matter to a defender already deployed).
 fn same_terms(a: &Grant, b: &Grant) -> bool {
     Grant { position: None, ..a.clone() } == Grant { position: None, ..b.clone() }
-}
-
-/// The lease terms of one assignment.
-pub fn grant_of(a: &Assignment) -> Grant {
-    let seg = a.law.segment();
-    let limits = a.law.limits();
-    let defender = a.law.defender();
-    Grant {
-        side: a.side as u32,
-        from: seg.left.into(),
-        to: seg.right.into(),
-        intruder_speed: limits.v_a(),
-        epsilon: limits.epsilon(),
-        gamma: a.law.gamma(),
-        guard: defender.s(),
-        max_speed: defender.v_d(),
-        position: Some(a.position.into()),
-        period: a.budget.map(|b| b.period()),
-        latency_budget: a.budget.map(|b| b.latency()),
-        tolerance: {
-            let barrier::Tolerance { age, hold } = a.tolerance();
-            Tolerance { age, hold }
-        },
-    }
-}
-
-fn summary(lease: &Lease) -> Option<LeaseSummary> {
-    let g = lease.grant.as_ref()?;
-    Some(LeaseSummary { epoch: lease.epoch, side: g.side, from: g.from, to: g.to })
-}
-
-fn uncovered_of(plan: &Plan) -> Vec<StretchMsg> {
-    plan.uncovered
-        .iter()
-        .map(|s| StretchMsg {
-            side: s.side as u32,
-            from: s.segment.left.into(),
-            to: s.segment.right.into(),
-            since: None,
-        })
-        .collect()
-}
-
-/// The plan as announced to everyone.
-pub fn announcement(epoch: Epoch, plan: &Plan) -> PlanAnnouncement {
-    let assignments = plan
-        .assignments
-        .iter()
-        .filter_map(|a| {
-            let defender = DefenderId::new(a.defender.as_str()).ok()?;
-            let seg = a.law.segment();
-            Some(PlannedStretch {
-                defender,
-                side: a.side as u32,
-                from: seg.left.into(),
-                to: seg.right.into(),
-            })
-        })
-        .collect();
-    PlanAnnouncement { epoch, assignments, uncovered: uncovered_of(plan) }
 }
 
 #[cfg(test)]

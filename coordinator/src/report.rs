@@ -1,0 +1,133 @@
+//! What the coordinator tells the others, built from its state: the status `perimeter status`
+//! shows, the alarms in force, the plan as announced, and the lease terms of an assignment.
+
+use protocol::messages::{
+    Alarm, AlarmReason, DefenderStatus, Epoch, Grant, Lease, LeaseSummary, PlanAnnouncement, PlannedStretch,
+    StatusReport, StretchMsg, Tolerance,
+};
+use protocol::DefenderId;
+
+use planner::plan::{Assignment, Plan};
+
+use crate::Coordinator;
+
+impl Coordinator {
+    /// The alarms in force: every unguarded stretch, then every held stretch whose driver
+    /// reports its defender late.
+    pub(crate) fn alarm_messages(&self) -> Vec<Alarm> {
+        let mut alarms = self.alarms.messages(&self.scenario.polygon);
+        alarms.extend(self.members.iter().filter(|(_, m)| m.token_present()).filter_map(|(id, m)| {
+            let (report, _) = m.lateness.as_ref().filter(|(l, _)| l.late)?;
+            let grant = m.held.as_ref()?.grant.as_ref()?;
+            Some(Alarm {
+                side: grant.side,
+                from: grant.from,
+                to: grant.to,
+                since: Some(report.since),
+                reason: AlarmReason::Late,
+                defender: Some(id.clone()),
+            })
+        }));
+        alarms
+    }
+
+    /// The roster, leases, pending switches, alarms and coverage as `perimeter status` shows
+    /// them.
+    pub fn status(&self) -> StatusReport {
+        let defenders = self
+            .members
+            .iter()
+            .map(|(id, m)| DefenderStatus {
+                defender: id.clone(),
+                alive: m.token_present(),
+                degraded: false,
+                lease: m.held.as_ref().and_then(summary),
+                acknowledged: m.held.is_some() && m.offer.is_none() && !m.pending,
+                h: None,
+                sample_age: None,
+                sample_age_max: None,
+                budget_exceeded: None,
+                over_budget_samples: None,
+                late: m.lateness.as_ref().map(|(l, _)| l.late),
+            })
+            .collect();
+        let pending = self
+            .members
+            .iter()
+            .filter(|(_, m)| m.pending || m.offer.is_some())
+            .filter_map(|(id, m)| {
+                let g = &m.target.as_ref()?.grant;
+                Some(PlannedStretch { defender: id.clone(), side: g.side, from: g.from, to: g.to })
+            })
+            .collect();
+        StatusReport {
+            term: self.term,
+            seq: self.seq,
+            defenders,
+            alarms: self.alarm_messages(),
+            pending,
+            uncovered: self.plan.as_ref().map(uncovered_of).unwrap_or_default(),
+            dropped: 0,
+        }
+    }
+}
+
+/// The lease terms of one assignment.
+pub fn grant_of(a: &Assignment) -> Grant {
+    let seg = a.law.segment();
+    let limits = a.law.limits();
+    let defender = a.law.defender();
+    Grant {
+        side: a.side as u32,
+        from: seg.left.into(),
+        to: seg.right.into(),
+        intruder_speed: limits.v_a(),
+        epsilon: limits.epsilon(),
+        gamma: a.law.gamma(),
+        guard: defender.s(),
+        max_speed: defender.v_d(),
+        position: Some(a.position.into()),
+        period: a.budget.map(|b| b.period()),
+        latency_budget: a.budget.map(|b| b.latency()),
+        tolerance: {
+            let barrier::Tolerance { age, hold } = a.tolerance();
+            Tolerance { age, hold }
+        },
+    }
+}
+
+fn summary(lease: &Lease) -> Option<LeaseSummary> {
+    let g = lease.grant.as_ref()?;
+    Some(LeaseSummary { epoch: lease.epoch, side: g.side, from: g.from, to: g.to })
+}
+
+fn uncovered_of(plan: &Plan) -> Vec<StretchMsg> {
+    plan.uncovered
+        .iter()
+        .map(|s| StretchMsg {
+            side: s.side as u32,
+            from: s.segment.left.into(),
+            to: s.segment.right.into(),
+            since: None,
+        })
+        .collect()
+}
+
+/// The plan as announced to everyone.
+pub fn announcement(epoch: Epoch, plan: &Plan) -> PlanAnnouncement {
+    let assignments = plan
+        .assignments
+        .iter()
+        .filter_map(|a| {
+            let defender = DefenderId::new(a.defender.as_str()).ok()?;
+            let seg = a.law.segment();
+            Some(PlannedStretch {
+                defender,
+                side: a.side as u32,
+                from: seg.left.into(),
+                to: seg.right.into(),
+            })
+        })
+        .collect();
+    PlanAnnouncement { epoch, assignments, uncovered: uncovered_of(plan) }
+}
