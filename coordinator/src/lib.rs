@@ -32,8 +32,7 @@ use std::collections::BTreeMap;
 
 use barrier::{DefenderParams, GuardLaw, Segment, Vec2};
 use protocol::messages::{
-    AgentState, Alarm, Alarms, Announce, DefenderStatus, Epoch, Grant, Lateness, Lease, LeaseAck,
-    PlanAnnouncement,
+    AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck, PlanAnnouncement,
 };
 use protocol::DefenderId;
 

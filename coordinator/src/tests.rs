@@ -1,7 +1,7 @@
 //! One test per transition of the coordinator's state machine.
 
 use super::*;
-use protocol::messages::{AlarmReason, Epoch, Lateness, Tolerance};
+use protocol::messages::{AlarmReason, DefenderStatus, Epoch, Lateness, Tolerance};
 
 /// A 6 x 6 square; d1 has an explicit placement on the bottom side; d2, d3 and spares are
 /// placed by the planner. Defenders with v_D = 5.5, s = 0.5 have l* = 2.2198.
