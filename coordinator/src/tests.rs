@@ -268,25 +268,30 @@ fn a_leaving_announcement_is_a_departure() {
     assert_eq!(alarms(&actions).map(|a| a.alarms.len()), Some(4), "nobody covers the square any more");
 }
 
+/// What agent `name` (v_D 5.5, s 0.5) answers when asked, holding `lease`.
+fn holding(name: &str, lease: &Lease) -> AgentState {
+    AgentState {
+        defender: id(name),
+        max_speed: 5.5,
+        guard: 0.5,
+        lease: Some(lease.clone()),
+        degraded: false,
+        h: None,
+        sample_age_p50: 0.0,
+        sample_age_max: 0.0,
+        dropped: 0,
+        budget_exceeded: false,
+        over_budget_samples: 0,
+    }
+}
+
 #[test]
 fn a_new_coordinator_learns_the_leases_takes_a_higher_term_and_changes_nothing() {
     let (old, held) = deployed_trio();
     let mut c = Coordinator::new(old.scenario.clone());
     for (lease, name) in held.iter().zip(["a", "b", "c"]) {
         c.handle(CoordinatorEvent::AgentAlive(id(name)), 0.0);
-        let state = AgentState {
-            defender: id(name),
-            max_speed: 5.5,
-            guard: 0.5,
-            lease: Some(lease.clone()),
-            degraded: false,
-            h: None,
-            sample_age_p50: 0.0,
-            sample_age_max: 0.0,
-            dropped: 0,
-            budget_exceeded: false,
-            over_budget_samples: 0,
-        };
+        let state = holding(name, lease);
         assert!(c.handle(CoordinatorEvent::AgentState(Box::new(state)), 0.0).is_empty(), "not in charge yet");
     }
     let actions = c.handle(CoordinatorEvent::TakeCharge, 0.0);
@@ -306,19 +311,7 @@ fn a_coordinator_that_learnt_nothing_in_time_takes_a_term_above_the_leases_it_le
     let mut issued = Vec::new();
     for (lease, name) in held.iter().zip(["a", "b", "c"]) {
         c.handle(CoordinatorEvent::AgentAlive(id(name)), 0.0);
-        let state = AgentState {
-            defender: id(name),
-            max_speed: 5.5,
-            guard: 0.5,
-            lease: Some(lease.clone()),
-            degraded: false,
-            h: None,
-            sample_age_p50: 0.0,
-            sample_age_max: 0.0,
-            dropped: 0,
-            budget_exceeded: false,
-            over_budget_samples: 0,
-        };
+        let state = holding(name, lease);
         issued.extend(leases(&c.handle(CoordinatorEvent::AgentState(Box::new(state)), 0.0)));
     }
     assert_eq!(c.epoch().term, 2, "a term above the learnt leases' term 1");
