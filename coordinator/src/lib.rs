@@ -50,6 +50,12 @@ pub const RESEND_AFTER: f64 = 0.5;
 /// changed or not.
 pub const ALARMS_AGAIN_AFTER: f64 = 1.0;
 
+/// Seconds of the coordinator's clock after which an agent whose token is present but whose
+/// parameters are still unknown is asked for its state again: one query can go unanswered (a
+/// token is routed before the agent's queryable, right after a router restarts), and an agent
+/// announces itself only when it starts.
+pub const ASK_AGAIN_AFTER: f64 = 1.0;
+
 /// Seconds of the coordinator's clock after which a driver's lateness report is forgotten if
 /// it was not repeated: the driver stopped (a run ended), and says nothing any more. Drivers
 /// repeat their reports every half second.
@@ -85,12 +91,16 @@ pub enum CoordinatorEvent {
     Tick { run_time: f64 },
 }
 
-/// What the coordinator asks the network layer to publish.
+/// What the coordinator asks the network layer to publish, or to ask.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CoordinatorAction {
     Lease(Lease),
     Plan(PlanAnnouncement),
     Alarms(Alarms),
+    /// Ask this agent for its state: its token is present but its speed and guard are unknown
+    /// (its announcement came before this coordinator listened, or was lost with a router).
+    /// The answer comes back as [`CoordinatorEvent::AgentState`].
+    AskState(DefenderId),
 }
 
 /// The coordinator's state.
@@ -195,12 +205,26 @@ impl Coordinator {
             return Vec::new();
         }
         let mut actions = if replan { self.replan() } else { Vec::new() };
+        actions.extend(self.ask_the_unannounced(now));
         actions.extend(self.resend_unanswered());
         actions.extend(self.issue_safe_switches());
         if coverage_may_change || now - self.alarms_sent_at >= ALARMS_AGAIN_AFTER {
             actions.extend(self.update_alarms(now));
         }
         actions
+    }
+
+    /// An [`CoordinatorAction::AskState`] for every member whose token is present and whose
+    /// parameters are unknown, at once and then every [`ASK_AGAIN_AFTER`] until they are known.
+    fn ask_the_unannounced(&mut self, now: f64) -> Vec<CoordinatorAction> {
+        let mut asks = Vec::new();
+        for (id, m) in self.members.iter_mut().filter(|(_, m)| m.token_present() && m.params.is_none()) {
+            if m.asked_at.is_none_or(|at| now - at >= ASK_AGAIN_AFTER) {
+                m.asked_at = Some(now);
+                asks.push(CoordinatorAction::AskState(id.clone()));
+            }
+        }
+        asks
     }
 
     /// Applies `change` to the member `id` (creating it); whether its plannability changed.

@@ -78,6 +78,9 @@ pub(crate) struct Member {
     /// Its driver's latest report on the age of what it executes, and when it came (the
     /// coordinator's clock).
     pub lateness: Option<(Lateness, f64)>,
+    /// When it was last asked for its state because its parameters were unknown (the
+    /// coordinator's clock).
+    pub asked_at: Option<f64>,
 }
 
 impl Member {

@@ -118,6 +118,21 @@ fn a_defender_is_planned_once_alive_and_announced() {
 }
 
 #[test]
+fn an_agent_alive_but_unannounced_is_asked_for_its_state_until_it_answers() {
+    let mut c = in_charge();
+    let asks = |actions: &[CoordinatorAction]| {
+        actions.iter().filter(|a| matches!(a, CoordinatorAction::AskState(d) if *d == id("d1"))).count()
+    };
+    assert_eq!(asks(&c.handle(CoordinatorEvent::AgentAlive(id("d1")), 10.0)), 1, "asked at once");
+    assert_eq!(asks(&c.handle(CoordinatorEvent::Tick { run_time: 0.1 }, 10.5)), 0, "not again too soon");
+    assert_eq!(asks(&c.handle(CoordinatorEvent::Tick { run_time: 0.2 }, 10.0 + ASK_AGAIN_AFTER)), 1);
+    // Its answer (or announcement) makes it plannable, and nobody asks any more.
+    let actions = c.handle(announce("d1", 10.0), 11.2);
+    assert_eq!(leases(&actions).len(), 1);
+    assert_eq!(asks(&c.handle(CoordinatorEvent::Tick { run_time: 0.3 }, 20.0)), 0);
+}
+
+#[test]
 fn an_announcement_before_liveliness_waits_for_the_token() {
     let mut c = in_charge();
     assert!(leases(&c.handle(announce("d1", 10.0), 0.0)).is_empty());

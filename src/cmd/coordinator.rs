@@ -96,19 +96,17 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
     }
     let published = Arc::new(Mutex::new(Published::default()));
     let actions = machine.handle(CoordinatorEvent::TakeCharge, now());
-    execute(session, site, &machine, &published, actions).await?;
+    execute(session, site, &machine, &published, &inbox, actions).await?;
     tracing::info!(epoch = %machine.epoch(), "in charge");
     let mut refresh = tokio::time::interval(REFRESH);
     loop {
         tokio::select! {
             Some(event) = events.recv() => {
-                match &event {
-                    CoordinatorEvent::AgentVanished(id) => tracing::info!(defender = %id, "liveliness token vanished"),
-                    CoordinatorEvent::AgentAlive(id) => learn_parameters(session, site, id, &inbox),
-                    _ => {}
+                if let CoordinatorEvent::AgentVanished(id) = &event {
+                    tracing::info!(defender = %id, "liveliness token vanished");
                 }
                 let actions = machine.handle(event, now());
-                execute(session, site, &machine, &published, actions).await?;
+                execute(session, site, &machine, &published, &inbox, actions).await?;
             }
             Ok(query) = plan_queries.recv_async() => {
                 let plan = published.lock().ok().and_then(|p| p.plan.clone());
@@ -130,7 +128,7 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
                 for event in updates {
                     actions.extend(machine.handle(event, now()));
                 }
-                execute(session, site, &machine, &published, actions).await?;
+                execute(session, site, &machine, &published, &inbox, actions).await?;
             }
             _ = &mut stop => break,
         }
@@ -241,7 +239,8 @@ fn coordinator_name() -> anyhow::Result<CoordinatorName> {
 
 /// An agent's announcement may have been published before this coordinator subscribed (or
 /// lost while the router restarted); its state queryable says the same and more (the lease it
-/// holds), so ask it once when its token appears.
+/// holds), so the machine asks it ([`CoordinatorAction::AskState`]) when its token appears,
+/// and again while no answer came.
 fn learn_parameters(session: &Session, site: &Site, id: &DefenderId, inbox: &Inbox<CoordinatorEvent>) {
     let (session, key, inbox, id) = (session.clone(), keys::agent_state(site, id), inbox.clone(), id.clone());
     tokio::spawn(async move {
@@ -266,6 +265,7 @@ async fn execute(
     site: &Site,
     machine: &Coordinator,
     published: &Arc<Mutex<Published>>,
+    inbox: &Inbox<CoordinatorEvent>,
     actions: Vec<CoordinatorAction>,
 ) -> anyhow::Result<()> {
     for action in actions {
@@ -273,6 +273,10 @@ async fn execute(
             CoordinatorAction::Lease(lease) => put(session, &keys::lease(site, &lease.defender), lease).await,
             CoordinatorAction::Plan(plan) => put(session, &keys::plan(site), plan).await,
             CoordinatorAction::Alarms(alarms) => put(session, &keys::alarms(site), alarms).await,
+            CoordinatorAction::AskState(id) => {
+                learn_parameters(session, site, id, inbox);
+                Ok(())
+            }
         };
         if let Err(err) = sent {
             tracing::warn!(error = %err, "cannot publish");
@@ -284,7 +288,7 @@ async fn execute(
                     p.leases.push(lease);
                 }
                 CoordinatorAction::Plan(plan) => p.plan = Some(plan),
-                CoordinatorAction::Alarms(_) => {}
+                CoordinatorAction::Alarms(_) | CoordinatorAction::AskState(_) => {}
             }
         }
     }
