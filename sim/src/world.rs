@@ -306,9 +306,9 @@ impl Simulation {
         self.stats.record_crossings(&step);
         self.crossings.extend_from_slice(&step);
         self.tick += 1;
-        for (i, b) in self.barriers.iter_mut().enumerate() {
-            let d = &self.defenders[i];
-            *b = d.law.barriers(&d.position, &self.intruders[self.follows[i]].motion.position());
+        for i in 0..self.defenders.len() {
+            let (d, x_a) = (&self.defenders[i], self.followed_position(i));
+            self.barriers[i] = d.law.barriers(&d.position, &x_a);
         }
         Ok(step)
     }
