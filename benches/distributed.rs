@@ -17,6 +17,9 @@
 
 #[path = "../tests/kit/mod.rs"]
 mod kit;
+/// The thread layout of the project's processes, which the baseline's processes share.
+#[path = "../src/net/threads.rs"]
+mod threads;
 
 use std::time::{Duration, Instant};
 
@@ -37,10 +40,19 @@ fn main() {
     if std::env::var_os("RUST_LOG").is_none() {
         std::env::set_var("RUST_LOG", "warn");
     }
+    // The same threads as a `perimeter` process (`ZENOH_RUNTIME='()'` measures Zenoh's default
+    // layout, for the baseline and the fleet alike).
+    threads::lean_zenoh_runtime();
     match std::env::var(ECHO_ENV) {
         Ok(spec) => echo(&spec),
         Err(_) => bench(),
     }
+}
+
+/// A runtime with a `perimeter` process's workers.
+fn runtime() -> tokio::runtime::Runtime {
+    let mut builder = tokio::runtime::Builder::new_multi_thread();
+    builder.worker_threads(threads::TOKIO_WORKERS).enable_all().build().expect("a runtime")
 }
 
 fn env_or(name: &str, default: f64) -> f64 {
@@ -50,7 +62,7 @@ fn env_or(name: &str, default: f64) -> f64 {
 fn bench() {
     let router = Router::start(RouterKind::Perimeter);
     let endpoint = router.endpoint.clone();
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("a runtime");
+    let runtime = runtime();
     let rounds = env_or("BENCH_ROUNDS", 3000.0) as usize;
     let base = runtime.block_on(baseline(&endpoint, rounds));
     let (b50, b99) = percentiles(base.clone());
@@ -160,7 +172,7 @@ fn sizes() -> (usize, usize) {
 fn echo(spec: &str) {
     let (endpoint, index) = spec.rsplit_once(',').expect("ENDPOINT,INDEX");
     let index: usize = index.parse().expect("an index");
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("a runtime");
+    let runtime = runtime();
     runtime.block_on(async {
         let session = client(endpoint).await;
         let (_, command_len) = sizes();

@@ -107,9 +107,12 @@ fn usage_error(err: clap::Error) -> ExitCode {
     ExitCode::FAILURE
 }
 
-/// Runs a networked command on a multi-thread runtime (Zenoh refuses a current-thread one).
+/// Runs a networked command on a multi-thread runtime (Zenoh refuses a current-thread one)
+/// with few threads ([`net::threads`]).
 fn networked(command: impl std::future::Future<Output = anyhow::Result<Exit>>) -> anyhow::Result<Exit> {
+    net::threads::lean_zenoh_runtime();
     let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(net::threads::TOKIO_WORKERS)
         .enable_all()
         .build()
         .map_err(|err| anyhow::anyhow!("cannot start the async runtime: {err}"))?;

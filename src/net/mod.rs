@@ -9,6 +9,7 @@ pub mod inbox;
 pub mod query;
 pub mod session;
 pub mod shutdown;
+pub mod threads;
 pub mod wire;
 
 pub use inbox::Inbox;
