@@ -4,7 +4,10 @@
 //! - lockstep ticks per second (`perimeter sim --lockstep`, 2 s of run time at dt 1 ms);
 //! - real time at the ring's 20 ms period for 10 s: sample-to-all-commands p50 and p99, missed
 //!   crossings, and the router's CPU (its `/proc` user + system time over the run's wall time);
-//! - the agents' resident memory (`VmRSS`), median and largest.
+//! - the agents' resident memory (`VmRSS`), median and largest, and their proportional set
+//!   size (`Pss` of `smaps_rollup`, which divides each shared page, the program's text above
+//!   all, among the processes that map it) and the anonymous part of it (heap and stacks): what
+//!   one more agent costs.
 //!
 //! It prints a table and writes `scale.svg` (ticks per second and p99 latency against N) into
 //! `SCALE_SVG_DIR` (default `target/`). `SCALE_SIZES=9,27` chooses the sizes. Run with
@@ -30,6 +33,8 @@ struct Row {
     router_cpu: f64,
     rss_median_mb: f64,
     rss_max_mb: f64,
+    pss_median_mb: f64,
+    anon_median_mb: f64,
 }
 
 fn main() {
@@ -41,8 +46,8 @@ fn main() {
         .split(',')
         .map(|s| s.trim().parse().expect("SCALE_SIZES: a list of numbers"))
         .collect();
-    println!("| N | lockstep ticks/s | real time 20 ms p50 / p99 (ms) | missed / crossings | router CPU | agent RSS median / max (MB) |");
-    println!("|---|---|---|---|---|---|");
+    println!("| N | lockstep ticks/s | real time 20 ms p50 / p99 (ms) | missed / crossings | router CPU | agent RSS median / max (MB) | agent PSS / anonymous, median (MB) |");
+    println!("|---|---|---|---|---|---|---|");
     let rows: Vec<Row> = sizes.iter().map(|&n| measure(n)).collect();
     let dir = std::env::var_os("SCALE_SVG_DIR").map_or_else(|| PathBuf::from("target"), PathBuf::from);
     let svg = dir.join("scale.svg");
@@ -69,8 +74,13 @@ fn measure(n: usize) -> Row {
     let router_cpu =
         (cpu_seconds(fleet.router.proc.pid()) - cpu_before) / wall_before.elapsed().as_secs_f64();
     let latency = &realtime["bridge"]["command_latency"];
-    let mut rss: Vec<f64> = fleet.agents.iter().map(|a| rss_mb(a.pid())).collect();
-    rss.sort_by(f64::total_cmp);
+    let agents_mb = |file: &str, field: &str| -> Vec<f64> {
+        let mut mb: Vec<f64> = fleet.agents.iter().map(|a| memory_mb(a.pid(), file, field)).collect();
+        mb.sort_by(f64::total_cmp);
+        mb
+    };
+    let rss = agents_mb("status", "VmRSS:");
+    let (pss, anon) = (agents_mb("smaps_rollup", "Pss:"), agents_mb("smaps_rollup", "Pss_Anon:"));
     let row = Row {
         n,
         ticks_per_s,
@@ -81,9 +91,11 @@ fn measure(n: usize) -> Row {
         router_cpu,
         rss_median_mb: rss[rss.len() / 2],
         rss_max_mb: rss[rss.len() - 1],
+        pss_median_mb: pss[pss.len() / 2],
+        anon_median_mb: anon[anon.len() / 2],
     };
     println!(
-        "| {} | {:.0} | {:.1} / {:.1} | {} / {} | {:.0} % | {:.1} / {:.1} |",
+        "| {} | {:.0} | {:.1} / {:.1} | {} / {} | {:.0} % | {:.1} / {:.1} | {:.1} / {:.1} |",
         row.n,
         row.ticks_per_s,
         row.p50_ms,
@@ -92,7 +104,9 @@ fn measure(n: usize) -> Row {
         row.crossings,
         100.0 * row.router_cpu,
         row.rss_median_mb,
-        row.rss_max_mb
+        row.rss_max_mb,
+        row.pss_median_mb,
+        row.anon_median_mb
     );
     row
 }
@@ -109,11 +123,11 @@ fn cpu_seconds(pid: u32) -> f64 {
     (ticks(11) + ticks(12)) / per_second
 }
 
-/// Resident memory of a process, MB (`VmRSS` of `/proc/PID/status`).
-fn rss_mb(pid: u32) -> f64 {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("an agent's /proc status");
-    let line = status.lines().find(|l| l.starts_with("VmRSS:")).expect("a VmRSS line");
-    let kb: f64 = line.split_whitespace().nth(1).and_then(|v| v.parse().ok()).expect("VmRSS in kB");
+/// One memory figure of a process, MB: the `field` line (in kB) of `/proc/PID/{file}`.
+fn memory_mb(pid: u32, file: &str, field: &str) -> f64 {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/{file}")).expect("an agent's /proc file");
+    let line = text.lines().find(|l| l.starts_with(field)).expect("the memory field");
+    let kb: f64 = line.split_whitespace().nth(1).and_then(|v| v.parse().ok()).expect("a size in kB");
     kb / 1024.0
 }
 
