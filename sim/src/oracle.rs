@@ -27,6 +27,9 @@ use barrier::{Polygon, Segment, Vec2};
 pub const TOLERANCE: f64 = 1e-9;
 /// Distance (m) within which the intruder is taken to stand on a side's line.
 const ON_LINE: f64 = 1e-12;
+/// Clearance (m) held back from a measured distance, for rounding (far above the error of a
+/// distance or of a sum of step lengths, about 1e-15 of a coordinate).
+const CLEARANCE_MARGIN: f64 = 1e-9;
 
 /// One defender's guard as the oracle sees it: the stretch of a side it is assigned to and
 /// its guard half-length `s`. Its index in the oracle's list is the defender's index.
@@ -112,6 +115,20 @@ pub struct Oracle {
     /// The end of the last step observed and its signed distance to each side's line: the
     /// start of the next step, in a run.
     last_end: Option<(Vec2, Vec<f64>)>,
+    /// Where the intruder was when the oracle last measured its distances to every line, and
+    /// how far it may go from there, along the steps that followed, without coming within
+    /// [`ON_LINE`] of any line (see [`Oracle::line_hits`]).
+    clear: Option<Clearance>,
+}
+
+/// A stretch of the intruder's path that can cross no side's line: from `end`, the end of the
+/// last step observed, the path can go `left` metres more before it might come within
+/// [`ON_LINE`] of a line. (By the triangle inequality, a point within `r` of a point at distance
+/// `d` from a line is at least `d - r` from it.)
+#[derive(Debug, Clone, Copy)]
+struct Clearance {
+    end: Vec2,
+    left: f64,
 }
 
 impl Oracle {
@@ -121,7 +138,7 @@ impl Oracle {
             .sides()
             .map(|segment| SideLine { segment, length: segment.length(), unit: segment.unit(), interior })
             .collect::<Vec<_>>();
-        Self { last_side: vec![0; sides.len()], sides, guards, last_end: None }
+        Self { last_side: vec![0; sides.len()], sides, guards, last_end: None, clear: None }
     }
 
     pub fn guards(&self) -> &[Guard] {
@@ -190,7 +207,18 @@ impl Oracle {
     }
 
     /// Every strict change of side of a side's line during the step, within the side.
+    ///
+    /// Most steps are far from every line: a step that continues the last one and fits in
+    /// what is left of the path's clearance crosses nothing and changes no remembered side, so
+    /// it is not measured against each line.
     fn line_hits(&mut self, x_a0: &Vec2, x_a1: &Vec2) -> Vec<Hit> {
+        if let Some(clear) = self.clear.take() {
+            let travel = (x_a1 - x_a0).norm();
+            if clear.end == *x_a0 && travel < clear.left {
+                self.clear = Some(Clearance { end: *x_a1, left: clear.left - travel });
+                return Vec::new();
+            }
+        }
         let mut hits = Vec::new();
         // The distances of the step's end replace those of the last step's end; those are the
         // distances of this step's start when it starts there.
@@ -219,6 +247,9 @@ impl Oracle {
                 hits.push(Hit { side: k, fraction, point, direction });
             }
         }
+        let nearest = distances.iter().fold(f64::INFINITY, |m, d| m.min(d.abs()));
+        // The margin covers the rounding of the distances and of the travelled lengths.
+        self.clear = Some(Clearance { end: *x_a1, left: nearest - ON_LINE - CLEARANCE_MARGIN });
         self.last_end = Some((*x_a1, distances));
         hits
     }

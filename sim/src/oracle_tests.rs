@@ -198,3 +198,32 @@ mod properties {
         }
     }
 }
+
+/// Steps far from every line are not measured against each line (the clearance), so a path of
+/// small steps that wanders in and out across a side must still be judged at every crossing,
+/// and one that comes within a hair of a line and turns back at none.
+#[test]
+fn a_path_of_small_steps_is_judged_at_every_crossing_and_only_there() {
+    let mut oracle = bottom_guard();
+    let dt = 1e-3;
+    // y(t) = 0.3 sin(2 pi t) from inside: five periods of 1 s cross the bottom side ten times.
+    let path = |k: usize| v(2.0, 0.3 + 0.6 * (2.0 * std::f64::consts::PI * (k as f64 * dt)).sin());
+    let mut times = Vec::new();
+    for k in 0..5_000 {
+        for c in oracle.observe(k as f64 * dt, dt, &path(k), &path(k + 1), &[v(2.0, 0.0)], &[v(2.0, 0.0)]) {
+            times.push(c.time);
+        }
+    }
+    assert_eq!(times.len(), 10, "{times:?}");
+    // y = 0 where sin(2 pi t) = -1/2: t = 7/12 and 11/12 of each period.
+    for (i, t) in times.iter().enumerate() {
+        let expected = (i / 2) as f64 + if i % 2 == 0 { 7.0 / 12.0 } else { 11.0 / 12.0 };
+        assert!((t - expected).abs() < 1e-6, "crossing {i} at {t}, expected {expected}");
+    }
+    // Down to 1e-10 above the side and back up, in steps of 1 mm: no crossing.
+    let mut oracle = bottom_guard();
+    let depth = |k: usize| v(1.0, 1e-10 + 1e-3 * (k as f64 - 1_000.0).abs());
+    for k in 0..2_000 {
+        assert!(step(&mut oracle, depth(k), depth(k + 1), &[v(1.0, 0.0)]).is_empty(), "step {k}");
+    }
+}

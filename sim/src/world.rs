@@ -103,6 +103,9 @@ pub struct Simulation {
     intruders: Vec<Track>,
     /// Per defender, the index of the intruder its law reacts to: its layer's.
     follows: Vec<usize>,
+    /// Where each intruder is now, in the order of `intruders` (read once per defender and step,
+    /// so kept at hand).
+    intruders_at: Vec<Vec2>,
     /// How many intruders have a layer of their own (the first ones); the others are
     /// outnumbered.
     guarded: usize,
@@ -158,10 +161,11 @@ impl Simulation {
         let oracle = Oracle::new(polygon, guards);
         let intruders: Vec<Track> =
             intruders.into_iter().map(|(id, motion)| Track { id, motion, oracle: oracle.clone() }).collect();
+        let intruders_at: Vec<Vec2> = intruders.iter().map(|t| t.motion.position()).collect();
         let barriers: Vec<Barriers> = defenders
             .iter()
             .zip(&follows)
-            .map(|(d, &j)| d.law.barriers(&d.position, &intruders[j].motion.position()))
+            .map(|(d, &j)| d.law.barriers(&d.position, &intruders_at[j]))
             .collect();
         let stats = Statistics::with_intruders(&barriers, count);
         let drives = defenders.iter().map(|d| Drive::of(&d.law)).collect();
@@ -171,6 +175,7 @@ impl Simulation {
             barriers,
             intruders,
             follows,
+            intruders_at,
             guarded: plan.layers.min(count),
             field,
             dt,
@@ -213,7 +218,7 @@ impl Simulation {
     /// Where the intruder that defender `index`'s law reacts to is now.
     fn followed_position(&self, index: usize) -> Vec2 {
         let followed = self.follows.get(index).copied().unwrap_or(0);
-        self.intruders[followed].motion.position()
+        self.intruders_at[followed]
     }
 
     /// The perimeter and the subsegments, as the adversary sees them.
@@ -289,6 +294,7 @@ impl Simulation {
             let x_a0 = track.motion.position();
             track.motion.advance_watching(self.dt, &view);
             let x_a1 = track.motion.position();
+            self.intruders_at[j] = x_a1;
             self.stats.record_intruder_step(&(x_a1 - x_a0), self.dt);
             let crossings = track.oracle.observe_with_late(
                 t0,

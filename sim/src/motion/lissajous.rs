@@ -1,5 +1,12 @@
 //! The paper's intruder: a Lissajous curve travelled at constant speed, its parameter
 //! integrated by RK4 with step doubling (paper-notes 3).
+//!
+//! Step doubling compares one RK4 step with two of half the length. A simulation steps the
+//! intruder by the same `dt` tick after tick, so the two halves can be the ticks themselves:
+//! [`Lissajous::advance`] integrates two ticks at once, checks them against one step of `2 dt`,
+//! and keeps the second tick for the next call. That is 11 evaluations of `θ̇` per two ticks
+//! instead of 11 per tick. Where the pair fails the check, or the step changes between calls,
+//! each tick is integrated on its own with step doubling, subdivided as deep as it needs.
 
 use barrier::Vec2;
 
@@ -41,6 +48,9 @@ pub(super) struct Lissajous {
     at: Anchor,
     /// Steps since the phases were last computed exactly.
     since_exact: u32,
+    /// The anchor one tick of `dt` after [`Lissajous::at`], when the last step integrated two
+    /// ticks at once: `(dt, anchor)`.
+    pending: Option<(f64, Anchor)>,
 }
 
 /// A parameter `θ` of the curve with the phases `f_x θ`, `f_y θ` of its axes.
@@ -144,7 +154,8 @@ impl Lissajous {
             return Err(MotionError::DegenerateCurve);
         }
         let at = exact_anchor(frequency, theta0);
-        Ok(Self { amplitude, frequency, center, speed, floor: DERIVATIVE_FLOOR * scale, at, since_exact: 0 })
+        let floor = DERIVATIVE_FLOOR * scale;
+        Ok(Self { amplitude, frequency, center, speed, floor, at, since_exact: 0, pending: None })
     }
 
     /// The anchor at `theta`, near `at`. (`theta - at.theta` is exact when the two are within
@@ -227,8 +238,30 @@ impl Lissajous {
         self.step(middle, h / 2.0, depth + 1)
     }
 
+    /// Two steps of `h` from `at` with their step-doubling check against one step of `2 h`:
+    /// the anchors after the first and the second, each refined on its own when the pair
+    /// fails the check.
+    fn pair(&self, at: Anchor, h: f64) -> (Anchor, Anchor) {
+        let [double, single] = self.rk4(&at, self.theta_rate(&at), [2.0 * h, h]);
+        let (double, first) = (self.moved(&at, double), self.moved(&at, single));
+        let [second] = self.rk4(&first, self.theta_rate(&first), [h]);
+        let second = self.moved(&first, second);
+        if (self.point(&double) - self.point(&second)).norm() <= STEP_TOLERANCE {
+            return (first, second);
+        }
+        let first = self.step(at, h, 0);
+        (first, self.step(first, h, 0))
+    }
+
     pub(super) fn advance(&mut self, dt: f64) {
-        let next = self.step(self.at, dt, 0);
+        let next = match self.pending.take() {
+            Some((h, next)) if h == dt => next,
+            _ => {
+                let (first, second) = self.pair(self.at, dt);
+                self.pending = Some((dt, second));
+                first
+            }
+        };
         self.since_exact += 1;
         self.at = if self.since_exact >= EXACT_EVERY {
             self.since_exact = 0;
@@ -302,6 +335,31 @@ mod tests {
             let ratio = rk4_error(steps) / rk4_error(2 * steps);
             assert!((12.0..20.0).contains(&ratio), "halving the step divides the error by {ratio}");
         }
+    }
+
+    /// Ticks integrated two at a time land where ticks integrated one by one, each with its
+    /// own step doubling, do: both are within the step tolerance of the truth.
+    #[test]
+    fn paired_ticks_agree_with_ticks_taken_one_at_a_time() {
+        let (mut paired, mut single) = (paper(), paper());
+        for tick in 0..20_000 {
+            paired.advance(1e-4);
+            single.at = single.step(single.at, 1e-4, 0);
+            let gap = (paired.position() - single.position()).norm();
+            assert!(gap < 1e-10, "tick {tick}: {gap:e} apart");
+        }
+    }
+
+    /// A step of another length is integrated afresh, not answered from the pair.
+    #[test]
+    fn a_changed_step_is_not_taken_from_the_pair() {
+        let mut curve = paper();
+        curve.advance(1e-4);
+        let mut fresh = curve.clone();
+        fresh.pending = None;
+        curve.advance(3e-4);
+        fresh.advance(3e-4);
+        assert_eq!(curve.position(), fresh.position());
     }
 
     /// A curve with turning points: `a_x = 0` makes the intruder run back and forth on a
