@@ -10,10 +10,14 @@
 //!    every sample over budget and raises the budget alarm; with a budget well above, the
 //!    typical sample is well within and at most 10% arrive over (scheduling stalls, not the
 //!    link);
-//! 3. the adversarial intruder gets through the paper's nominal law on a 5 ms link, and not
-//!    through the robust law whose budget covers the link's round trip and the period (a run
-//!    in which it gets through while samples arrived over budget, the guarantee's premise
-//!    broken by a stall of the machine, is repeated).
+//! 3. against the adversarial intruder on a 5 ms link, the paper's nominal law (whose
+//!    guarantee allows no delay) runs under a `late` alarm for every defender until the end, so
+//!    that a miss is never unannounced, while the robust law, whose budget covers the link's
+//!    round trip and the period, lets nothing through (a run in which it gets through while
+//!    samples arrived over budget, the guarantee's premise broken by a stall of the machine, is
+//!    repeated). Whether the adversary actually gets through the nominal law is measured and
+//!    printed, not asserted: with every message delayed alike (the poses with the samples) it
+//!    often does not (docs/performance.md, "Latency on real links").
 //!
 //! The same three checks run with a userspace delay line in place of netem (`delay_line_*`,
 //! [`hosts::delay_line`], which needs only TUN devices), so that they are shown on kernels built
@@ -39,8 +43,8 @@ use std::time::Duration;
 use kit::hosts::delay_line::DelayLine;
 use kit::hosts::{Forward, Hosts};
 use kit::{
-    args, client_config, client_flags, defender, defenders_of, leased, poll, scenario, scenario_edited,
-    wait_status, Crew, Member, RouterKind, TempDir, Text,
+    args, assert_misses_announced_late, client_config, client_flags, defender, defenders_of, leased, poll,
+    scenario, scenario_edited, wait_status, Crew, Member, RouterKind, TempDir, Text,
 };
 use protocol::messages::AgentState;
 use protocol::{keys, Site};
@@ -212,6 +216,13 @@ fn slow_paper(latency_budget: Option<f64>) -> String {
     text
 }
 
+/// Whether the report's lateness watch has defender `id` late when the run ended: an episode
+/// of its that never closed (`"to": null`).
+fn late_at_the_end(report: &Value, id: &str) -> bool {
+    let episodes = report["late"].as_array().map(Vec::as_slice).unwrap_or_default();
+    episodes.iter().any(|e| e["defender"] == id && e["to"].is_null())
+}
+
 fn ms(seconds: f64) -> String {
     format!("{:.3} ms", seconds / MS)
 }
@@ -299,7 +310,7 @@ fn a_budget_below_the_delay_raises_the_alarm(delayer: Delayer) {
 }
 
 /// Item 3: the adversary against the nominal law and against the robust law on a 5 ms link.
-fn the_adversary_beats_only_the_nominal_law(delayer: Delayer) {
+fn the_adversary_is_announced_under_the_nominal_law_and_held_by_the_robust_one(delayer: Delayer) {
     let delay = Duration::from_millis(5);
     let dir = TempDir::new("netem-adversary");
     let nominal = dir.write("nominal.toml", &slow_paper(None));
@@ -318,7 +329,14 @@ fn the_adversary_beats_only_the_nominal_law(delayer: Delayer) {
         (run, over)
     };
     let (n, _) = attack(&nominal, "nominal");
-    assert!(n.missed() > 0, "the adversary got through nothing under the nominal law: {}", n.report);
+    assert_misses_announced_late(&n.report);
+    for (id, _, _) in defenders_of(&nominal) {
+        assert!(
+            late_at_the_end(&n.report, &id),
+            "{id} is not late at the end under the nominal law: {}",
+            n.report
+        );
+    }
     // The guarantee holds for samples within the budget. A run in which the adversary got
     // through while the agents counted samples over budget (a stall of the machine, the alarm
     // up) says nothing about the law: it is run again, at most three times. It passes only on
@@ -348,8 +366,8 @@ fn netem_delay_above_the_budget_raises_the_budget_alarm() {
 
 #[test]
 #[ignore = "needs a kernel with sch_netem (CONFIG_NET_SCH_NETEM), which this CI machine lacks; run with --ignored where it has it"]
-fn netem_delay_lets_the_adversary_through_the_nominal_law_only() {
-    the_adversary_beats_only_the_nominal_law(Delayer::Netem);
+fn netem_delay_puts_the_nominal_law_under_alarm_and_the_robust_law_holds() {
+    the_adversary_is_announced_under_the_nominal_law_and_held_by_the_robust_one(Delayer::Netem);
 }
 
 #[test]
@@ -363,6 +381,6 @@ fn delay_line_delay_above_the_budget_raises_the_budget_alarm() {
 }
 
 #[test]
-fn delay_line_delay_lets_the_adversary_through_the_nominal_law_only() {
-    the_adversary_beats_only_the_nominal_law(Delayer::DelayLine);
+fn delay_line_delay_puts_the_nominal_law_under_alarm_and_the_robust_law_holds() {
+    the_adversary_is_announced_under_the_nominal_law_and_held_by_the_robust_one(Delayer::DelayLine);
 }
