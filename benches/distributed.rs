@@ -5,7 +5,8 @@
 //!   and nine poses, what the bridge sends each tick), nine echo processes (raw Zenoh, no
 //!   project code: this bench binary started again with `PERIMETER_BENCH_ECHO`) each answer
 //!   with a command-sized message, one collector waits for the nine; the same payload sizes,
-//!   QoS and client configuration as the project's loop;
+//!   QoS and client configuration as the project's loop; then the same round peer to peer,
+//!   every echo connected straight to the collector, without the router;
 //! - **lockstep**: the real fleet (coordinator, nine `perimeter agent` processes) and
 //!   `perimeter sim --lockstep`, ticks per second from the bridge's own wall time;
 //! - **real time**: the same fleet and `perimeter sim` at a 4 ms and a 2 ms period, the
@@ -64,13 +65,23 @@ fn bench() {
     let endpoint = router.endpoint.clone();
     let runtime = runtime();
     let rounds = env_or("BENCH_ROUNDS", 3000.0) as usize;
-    let base = runtime.block_on(baseline(&endpoint, rounds));
+    let base = runtime.block_on(baseline(Topology::Router, &endpoint, rounds));
     let (b50, b99) = percentiles(base.clone());
     println!(
         "baseline (raw zenoh, 1 out, 9 echo processes, 9 back): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s",
         b50 * 1e6,
         b99 * 1e6,
         1.0 / b50
+    );
+    // The same round without the router: the floor that peer links could bring the loop to.
+    let peer_endpoint = format!("tcp/127.0.0.1:{}", kit::free_port());
+    let (p50, p99) = percentiles(runtime.block_on(baseline(Topology::Peer, &peer_endpoint, rounds)));
+    println!(
+        "baseline peer to peer (no router): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s ({:.2}x the routed round's median)",
+        p50 * 1e6,
+        p99 * 1e6,
+        1.0 / p50,
+        p50 / b50
     );
 
     let fleet = Crew::start(&scenario("paper.toml"), |_| client_flags(&endpoint), here, &[]);
@@ -126,6 +137,34 @@ async fn client(endpoint: &str) -> Session {
     zenoh::open(client_config(endpoint)).await.expect("a client session")
 }
 
+/// How the baseline's processes reach each other.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Topology {
+    /// Every process a client of the router, as the project's processes are.
+    Router,
+    /// The collector a peer listening on the endpoint, every echo a peer connected to it: one
+    /// hop each way, no router (what peer links beside the router would give the loop at best).
+    Peer,
+}
+
+/// A session of the baseline: a client of the router, or a peer (`listen`ing on the endpoint,
+/// the collector, or connected to it, an echo).
+async fn session(topology: Topology, endpoint: &str, listen: bool) -> Session {
+    if topology == Topology::Router {
+        return client(endpoint).await;
+    }
+    let mut config = zenoh::Config::default();
+    let side = if listen { "listen/endpoints" } else { "connect/endpoints" };
+    for (key, value) in [
+        ("mode", "\"peer\"".to_string()),
+        (side, format!("[{endpoint:?}]")),
+        ("scouting/multicast/enabled", "false".into()),
+    ] {
+        config.insert_json5(key, &value).unwrap_or_else(|e| panic!("{key} = {value}: {e}"));
+    }
+    zenoh::open(config).await.expect("a peer session")
+}
+
 /// The loop's QoS (`protocol::qos`): the loop's lane, batched, dropped under congestion.
 async fn put(session: &Session, key: String, payload: Vec<u8>) {
     session
@@ -169,12 +208,15 @@ fn sizes() -> (usize, usize) {
 }
 
 /// An echo process: answers every `bench/world` with a command-sized `bench/command/{i}`.
+/// `spec` is `peer|router,ENDPOINT,INDEX`.
 fn echo(spec: &str) {
-    let (endpoint, index) = spec.rsplit_once(',').expect("ENDPOINT,INDEX");
+    let (topology, rest) = spec.split_once(',').expect("TOPOLOGY,ENDPOINT,INDEX");
+    let topology = if topology == "peer" { Topology::Peer } else { Topology::Router };
+    let (endpoint, index) = rest.rsplit_once(',').expect("ENDPOINT,INDEX");
     let index: usize = index.parse().expect("an index");
     let runtime = runtime();
     runtime.block_on(async {
-        let session = client(endpoint).await;
+        let session = session(topology, endpoint, false).await;
         let (_, command_len) = sizes();
         let worlds = session.declare_subscriber("bench/world").await.expect("a subscriber");
         let _token =
@@ -186,16 +228,18 @@ fn echo(spec: &str) {
 }
 
 /// The baseline's round times, s.
-async fn baseline(endpoint: &str, rounds: usize) -> Vec<f64> {
+async fn baseline(topology: Topology, endpoint: &str, rounds: usize) -> Vec<f64> {
     let me = std::env::current_exe().expect("the bench binary");
     let me = me.to_string_lossy();
+    let collector = session(topology, endpoint, true).await;
+    let mode = if topology == Topology::Peer { "peer" } else { "router" };
     let _echoes: Vec<Proc> = (0..AGENTS)
         .map(|i| {
-            let spec = format!("{endpoint},{i}");
+            let spec = format!("{mode},{endpoint},{i}");
             Proc::spawn_env(&format!("echo-{i}"), &me, &[], &[(ECHO_ENV, Some(spec.as_str()))])
         })
         .collect();
-    let session = client(endpoint).await;
+    let session = collector;
     let commands = session.declare_subscriber("bench/command/*").await.expect("a subscriber");
     let tokens = session.liveliness().declare_subscriber("bench/echo/*").history(true).await.expect("tokens");
     let deadline = Instant::now() + Duration::from_secs(30);
