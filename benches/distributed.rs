@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 use kit::{args, client_config, client_flags, has_python_zenoh, here, run, scenario, watcher, Crew, Proc};
 use kit::{Router, RouterKind};
 use protocol::messages::{Command as AgentCommand, Epoch, IntruderSample, Pose, Tolerance, World};
-use protocol::{encode, DefenderId};
+use protocol::{encode, DefenderId, IntruderId};
 use serde_json::Value;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Session;
@@ -187,6 +187,7 @@ fn sizes() -> (usize, usize) {
         velocity: Some([3.0, 4.0]),
         stamp_ns: 1 << 60,
         lockstep: true,
+        intruder: IntruderId::first(),
     };
     let pose = Pose { defender: id.clone(), tick: 123_456, time: 12.3456, position: [1.0, 2.0] };
     let world = World { sample, poses: vec![pose; AGENTS] };

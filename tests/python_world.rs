@@ -11,7 +11,7 @@ use std::time::Duration;
 use kit::*;
 use protocol::codec::json::{intruder_json, pose_json};
 use protocol::messages::{AgentState, Command, IntruderSample, Pose};
-use protocol::{decode_payload, keys, DefenderId, Encoding, Received, Site};
+use protocol::{decode_payload, keys, DefenderId, Encoding, IntruderId, Received, Site};
 use serde_json::Value;
 use zenoh::bytes::Encoding as ZenohEncoding;
 
@@ -119,8 +119,15 @@ async fn json_command_answering(
     time: f64,
 ) -> Command {
     let commands = session.declare_subscriber(keys::agent_command(site, d1)).await.unwrap();
-    let sample =
-        IntruderSample { tick: 0, time, position: [-4.0, 6.0], velocity: None, stamp_ns: 0, lockstep: false };
+    let sample = IntruderSample {
+        tick: 0,
+        time,
+        position: [-4.0, 6.0],
+        velocity: None,
+        stamp_ns: 0,
+        lockstep: false,
+        intruder: IntruderId::first(),
+    };
     let pose = Pose { defender: d1.clone(), tick: 0, time, position: [-4.5, 2.5981] };
     let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
     loop {

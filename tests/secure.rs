@@ -20,7 +20,7 @@ use kit::lockstep::{self, assert_same_outcome};
 use kit::secured::*;
 use kit::{args, free_udp_and_tcp_port, ms, poll, run, scenario, Crew, Proc, RouterKind};
 use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease, StatusReport};
-use protocol::{encode, keys, DefenderId, Site};
+use protocol::{encode, keys, DefenderId, IntruderId, Site};
 use zenoh::Wait;
 
 fn secured_report(kind: RouterKind) -> serde_json::Value {
@@ -190,6 +190,7 @@ fn forgeries(held: &Lease, d1: &DefenderId) -> Forgeries {
             velocity: None,
             stamp_ns: 1,
             lockstep: false,
+            intruder: IntruderId::first(),
         },
         command: Command {
             defender: d1.clone(),

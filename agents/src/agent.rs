@@ -100,6 +100,8 @@ pub struct AgentCounters {
     pub leases_refused: u64,
     pub leases_not_addressed: u64,
     pub poses_not_addressed: u64,
+    /// Samples of an intruder other than the one the agent follows.
+    pub samples_of_other_intruders: u64,
 }
 
 /// One defender agent.
@@ -239,6 +241,12 @@ impl Agent {
     }
 
     fn on_intruder(&mut self, sample: IntruderSample, age: f64, now: f64) -> Vec<AgentAction> {
+        // Several tracks can share the intruder key (docs/multi-intruder.md); the law reacts
+        // to one intruder, and mixing tracks would make it jump between them.
+        if !sample.intruder.is_first() {
+            self.counters.samples_of_other_intruders += 1;
+            return Vec::new();
+        }
         if self
             .intruder
             .as_ref()

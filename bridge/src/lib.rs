@@ -37,7 +37,7 @@ pub mod stats;
 
 use barrier::Polygon;
 use protocol::messages::{Alarms, Command, IntruderSample, Lateness, Lease, LeaseAck, Pose, SimClock, World};
-use protocol::DefenderId;
+use protocol::{DefenderId, IntruderId};
 use sim::control::Links;
 use sim::motion::IntruderMotion;
 use sim::report::Report;
@@ -360,7 +360,8 @@ impl Bridge {
 }
 
 /// The tracker's sample of the intruder now, stamped `unix_ns` on the wall clock (a lockstep
-/// control tick marks what it asks as `lockstep`).
+/// control tick marks what it asks as `lockstep`). The bridge simulates one intruder, the
+/// first (`perimeter sim` refuses scenarios with more).
 fn intruder_sample(sim: &Simulation, unix_ns: u64) -> IntruderSample {
     let intruder = sim.intruder();
     IntruderSample {
@@ -370,6 +371,7 @@ fn intruder_sample(sim: &Simulation, unix_ns: u64) -> IntruderSample {
         velocity: Some(intruder.velocity().into()),
         stamp_ns: unix_ns,
         lockstep: false,
+        intruder: IntruderId::first(),
     }
 }
 

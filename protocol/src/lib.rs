@@ -28,4 +28,4 @@ pub use codec::{
     decode, decode_payload, encode, DecodeError, DropCounter, Encoding, Message, MessageKind, Received,
     PROTOCOL_VERSION,
 };
-pub use names::{CoordinatorName, DefenderId, KeyError, Site, MAX_NAME_LEN};
+pub use names::{CoordinatorName, DefenderId, IntruderId, KeyError, Site, FIRST_INTRUDER, MAX_NAME_LEN};

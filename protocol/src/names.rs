@@ -1,11 +1,11 @@
-//! Validated names that become segments of key expressions: the site, a defender's id and a
-//! coordinator's name.
+//! Validated names that become segments of key expressions or name things on the wire: the
+//! site, a defender's id, a coordinator's name and an intruder's id.
 //!
 //! A name is spliced into a Zenoh key such as `perimeter/{site}/pose/{id}`. Characters like
 //! `*`, `$`, `/`, `#` or `?` would change what the key means (a wildcard, a new chunk, a
 //! selector), so every name is checked once, when it is made, and the types carry the proof:
 //! a function that takes a [`Site`] or a [`DefenderId`] can build its key without failing.
-//! The rule is the same for all three: 1 to [`MAX_NAME_LEN`] characters of `[A-Za-z0-9_-]`.
+//! The rule is the same for all of them: 1 to [`MAX_NAME_LEN`] characters of `[A-Za-z0-9_-]`.
 
 use std::fmt;
 
@@ -114,6 +114,29 @@ name_type!(
     CoordinatorName,
     "coordinator name"
 );
+
+name_type!(
+    /// An intruder's id, as in the scenario's `[[intruder.extra]] id` (the first intruder's is
+    /// [`FIRST_INTRUDER`]): which track an `IntruderSample` is of.
+    IntruderId,
+    "intruder id"
+);
+
+/// The id of the first intruder, the scenario's `[intruder.motion]`, and of every sample that
+/// names none (a tracker's JSON without `id`).
+pub const FIRST_INTRUDER: &str = "i1";
+
+impl IntruderId {
+    /// [`FIRST_INTRUDER`].
+    pub fn first() -> Self {
+        Self(FIRST_INTRUDER.to_owned())
+    }
+
+    /// Whether this is [`FIRST_INTRUDER`].
+    pub fn is_first(&self) -> bool {
+        self.0 == FIRST_INTRUDER
+    }
+}
 
 #[cfg(test)]
 mod tests {

@@ -25,7 +25,7 @@ fn from_json<M: Message>(json: &[u8], key: &str) -> Result<M, DecodeError> {
 
 /// The forms of the common samples, byte for byte. A change here changes what outside
 /// programs read: update docs/protocol.md with it.
-const GOLDEN_INTRUDER: &str = r#"{"time":0.03,"position":[5.0,2.7713],"velocity":[-1.5,9.0]}"#;
+const GOLDEN_INTRUDER: &str = r#"{"time":0.03,"position":[5.0,2.7713],"velocity":[-1.5,9.0],"id":"i2"}"#;
 const GOLDEN_POSE: &str = r#"{"time":0.0007,"position":[-4.5,2.598076]}"#;
 const GOLDEN_COMMAND: &str = concat!(
     r#"{"defender":"d1","time":0.03,"u":-8.5,"velocity":[-4.2500002593029125,7.361215782459116],"#,

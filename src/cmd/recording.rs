@@ -248,8 +248,9 @@ mod tests {
     fn any_frame_decodes_as_its_own_kind_and_garbage_does_not() {
         let clock = SimClock { tick: 3, time: 0.003, done: false };
         assert_eq!(decode_any(&encode(&clock)), Ok(Msg::Clock(clock)));
-        assert_eq!(decode_any(&[6, 0]), Err(DecodeError::Truncated(2)));
-        assert!(matches!(decode_any(&[6, 0, 200, 1]), Err(DecodeError::Kind { found: 200, .. })));
+        let [low, high] = protocol::PROTOCOL_VERSION.to_le_bytes();
+        assert_eq!(decode_any(&[low, high]), Err(DecodeError::Truncated(2)));
+        assert!(matches!(decode_any(&[low, high, 200, 1]), Err(DecodeError::Kind { found: 200, .. })));
         assert_eq!(schema_name(MessageKind::World), "perimeter.World");
     }
 

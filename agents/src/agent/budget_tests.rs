@@ -9,6 +9,7 @@ use super::*;
 use crate::lease::tests::{grant, id, robust_grant};
 use barrier::Law;
 use protocol::messages::Epoch;
+use protocol::IntruderId;
 
 /// The latency budget of the leases below, in seconds.
 const TAU: f64 = 0.004;
@@ -35,7 +36,15 @@ fn robust_law(a: &Agent) -> RobustGuardLaw {
 
 /// The one command the agent answers a sample of `age` seconds with.
 fn answer(a: &mut Agent, tick: u64, position: [f64; 2], age: f64, now: f64) -> Command {
-    let sample = IntruderSample { tick, time: now, position, velocity: None, stamp_ns: 0, lockstep: false };
+    let sample = IntruderSample {
+        tick,
+        time: now,
+        position,
+        velocity: None,
+        stamp_ns: 0,
+        lockstep: false,
+        intruder: IntruderId::first(),
+    };
     let mut commands: Vec<Command> = a
         .handle(AgentEvent::Intruder { sample, age, now })
         .into_iter()
@@ -155,6 +164,7 @@ fn on_the_run_clock_the_age_is_the_newest_pose_time_minus_the_sample_time() {
         velocity: None,
         stamp_ns: 0,
         lockstep: false,
+        intruder: IntruderId::first(),
     };
     // The wall clock says 9 ms (a loaded machine); the run's clock says 3 ms: within budget.
     a.handle(AgentEvent::Intruder { sample: taken_at(10, 0.007), age: 0.009, now: 1.0 });

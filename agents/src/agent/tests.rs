@@ -3,6 +3,7 @@
 use super::*;
 use crate::lease::tests::{id, lease};
 use protocol::messages::{Epoch, Tolerance};
+use protocol::IntruderId;
 
 /// Defender d1 (v_D = 8.5, s = 0.5), ages on the wall clock.
 pub(super) fn agent() -> Agent {
@@ -18,7 +19,15 @@ fn pose(name: &str, x: f64) -> AgentEvent {
 }
 
 fn intruder(tick: u64, position: [f64; 2], now: f64) -> AgentEvent {
-    let sample = IntruderSample { tick, time: now, position, velocity: None, stamp_ns: 0, lockstep: false };
+    let sample = IntruderSample {
+        tick,
+        time: now,
+        position,
+        velocity: None,
+        stamp_ns: 0,
+        lockstep: false,
+        intruder: IntruderId::first(),
+    };
     AgentEvent::Intruder { sample, age: 0.002, now }
 }
 
@@ -43,6 +52,19 @@ fn leased() -> Agent {
     a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
     a.handle(pose("d1", 3.0));
     a
+}
+
+/// Samples of another track on the intruder key are dropped and counted: the law follows one
+/// intruder, the first, and is not pulled towards a second one.
+#[test]
+fn samples_of_another_intruder_are_dropped_and_counted() {
+    let mut a = leased();
+    let AgentEvent::Intruder { mut sample, age, now } = intruder(1, [3.0, 1.0], 0.1) else { unreachable!() };
+    sample.intruder = IntruderId::new("i2").unwrap();
+    assert!(commands(a.handle(AgentEvent::Intruder { sample, age, now })).is_empty());
+    assert_eq!(a.counters().samples_of_other_intruders, 1);
+    let answer = one(commands(a.handle(intruder(2, [3.0, 1.0], 0.2))));
+    assert_eq!(answer.tick, 2, "the first intruder's sample is answered");
 }
 
 #[test]
@@ -194,6 +216,7 @@ fn a_new_run_of_the_source_is_followed_though_its_ticks_start_again() {
             velocity: None,
             stamp_ns,
             lockstep: false,
+            intruder: IntruderId::first(),
         },
         age: 0.001,
         now: 1.0,
@@ -234,6 +257,7 @@ fn by_default_the_sample_says_which_clock_its_age_is_on() {
         velocity: None,
         stamp_ns: 0,
         lockstep,
+        intruder: IntruderId::first(),
     };
     // A tracker's sample: the age measured on arrival (wall clock) stands.
     let tracked = AgentEvent::Intruder { sample: sample(false), age: 0.25, now: 1.0 };
@@ -260,6 +284,7 @@ fn a_command_says_which_sample_it_answers_and_the_tolerance_of_its_lease() {
         velocity: None,
         stamp_ns: 987_654_321,
         lockstep: false,
+        intruder: IntruderId::first(),
     };
     let c = one(commands(a.handle(AgentEvent::Intruder { sample, age: 0.002, now: 1.3 })));
     assert_eq!((c.tick, c.sample_time, c.sample_stamp_ns), (42, 1.25, 987_654_321));
@@ -282,6 +307,7 @@ fn a_world_is_its_pose_then_its_sample() {
         velocity: None,
         stamp_ns: 0,
         lockstep: true,
+        intruder: IntruderId::first(),
     };
     apart.handle(AgentEvent::Pose(pose.clone()));
     let one_by_one = apart.handle(AgentEvent::Intruder { sample: sample.clone(), age: 0.0, now: 1.0 });

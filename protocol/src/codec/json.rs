@@ -12,7 +12,7 @@
 //! (JSON has no NaN or infinity; `1e400` is refused), and then the message's `validate()`.
 //!
 //! # What the JSON forms leave out, and what the receiver puts in
-//! - intruder `{"time", "position", "velocity"?}`: `tick` 0 (a tracker has no bridge tick;
+//! - intruder `{"time", "position", "velocity"?, "id"?}` (`id` the track, default `i1`): `tick` 0 (a tracker has no bridge tick;
 //!   with equal ticks an agent takes no sample for out of order), `stamp_ns` the receiver's wall
 //!   clock on arrival (so the sample's age counts from its arrival: transit time is not
 //!   measured), `lockstep` false (a tracker's world runs on its own);
@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 use super::{DecodeError, Received};
 use crate::keys;
 use crate::messages::{Command, Epoch, Grant, IntruderSample, InvalidMessage, Pose, Tolerance};
-use crate::names::DefenderId;
+use crate::names::{DefenderId, IntruderId};
 
 /// The Zenoh encoding of a JSON payload.
 pub const JSON_ENCODING: &str = "application/json";
@@ -73,6 +73,9 @@ struct IntruderJson {
     position: [f64; 2],
     #[serde(default, skip_serializing_if = "Option::is_none")]
     velocity: Option<[f64; 2]>,
+    /// The track; absent means the first intruder's.
+    #[serde(default = "IntruderId::first", skip_serializing_if = "IntruderId::is_first")]
+    id: IntruderId,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -116,10 +119,16 @@ struct ToleranceJson {
     hold: f64,
 }
 
-/// The JSON form of an intruder sample: `{"time", "position", "velocity"}` (no `velocity`
-/// when the sample has none). Its tick, stamp and lockstep flag are not part of the form.
+/// The JSON form of an intruder sample: `{"time", "position", "velocity", "id"}` (no
+/// `velocity` when the sample has none, no `id` for the first intruder's). Its tick, stamp and
+/// lockstep flag are not part of the form.
 pub fn intruder_json(sample: &IntruderSample) -> Json<IntruderSample> {
-    Json::of(&IntruderJson { time: sample.time, position: sample.position, velocity: sample.velocity })
+    Json::of(&IntruderJson {
+        time: sample.time,
+        position: sample.position,
+        velocity: sample.velocity,
+        id: sample.intruder.clone(),
+    })
 }
 
 /// The JSON form of a pose: `{"time", "position"}`; the defender is the key's, the tick is not
@@ -170,8 +179,16 @@ pub(super) fn intruder_from_json(
     json: &[u8],
     received: &Received<'_>,
 ) -> Result<IntruderSample, DecodeError> {
-    let IntruderJson { time, position, velocity } = parse(json)?;
-    Ok(IntruderSample { tick: 0, time, position, velocity, stamp_ns: received.at_ns, lockstep: false })
+    let IntruderJson { time, position, velocity, id } = parse(json)?;
+    Ok(IntruderSample {
+        tick: 0,
+        time,
+        position,
+        velocity,
+        stamp_ns: received.at_ns,
+        lockstep: false,
+        intruder: id,
+    })
 }
 
 /// A pose from its JSON form, for the defender its key names.
@@ -296,6 +313,27 @@ mod tests {
         }
     }
 
+    /// A sample names its track with `id`; without one it is the first intruder's, and the
+    /// first intruder's sample is written without it (the form outside programs already read).
+    #[test]
+    fn an_intruder_sample_names_its_track() {
+        let second: IntruderSample =
+            decode_as(r#"{"time": 1, "position": [0, 0], "id": "i2"}"#, "k").unwrap();
+        assert_eq!(second.intruder.as_str(), "i2");
+        assert_eq!(
+            String::from_utf8_lossy(intruder_json(&second).as_bytes()),
+            r#"{"time":1.0,"position":[0.0,0.0],"id":"i2"}"#
+        );
+        let first: IntruderSample = decode_as(r#"{"time": 1, "position": [0, 0]}"#, "k").unwrap();
+        assert!(first.intruder.is_first());
+        assert_eq!(
+            String::from_utf8_lossy(intruder_json(&first).as_bytes()),
+            r#"{"time":1.0,"position":[0.0,0.0]}"#
+        );
+        let bad = decode_as::<IntruderSample>(r#"{"time": 1, "position": [0, 0], "id": "a/b"}"#, "k");
+        assert!(matches!(bad, Err(DecodeError::Json(ref e)) if e.contains("intruder id")), "{bad:?}");
+    }
+
     #[test]
     fn intruder_takes_the_receivers_stamp_and_no_tick() {
         let sample: IntruderSample = decode_as(r#"{"time": 1.5, "position": [1, -2.5]}"#, "k").unwrap();
@@ -307,7 +345,8 @@ mod tests {
                 position: [1.0, -2.5],
                 velocity: None,
                 stamp_ns: 42,
-                lockstep: false
+                lockstep: false,
+                intruder: IntruderId::first(),
             }
         );
         let with_velocity: IntruderSample =

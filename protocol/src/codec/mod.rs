@@ -69,7 +69,8 @@ pub use payload::{decode_payload, Encoding, Received, FRAME_ENCODING};
 ///   (and the `defender` of a late one); `DefenderStatus` gains `late`.
 /// - 6: the sim bridge's `World` (kind 14): the intruder sample and every pose of an instant in
 ///   one message, instead of one message each.
-pub const PROTOCOL_VERSION: u16 = 6;
+/// - 7: several intruders: `IntruderSample` gains `intruder`, the id of the track it is of.
+pub const PROTOCOL_VERSION: u16 = 7;
 
 /// Bytes before the body: the version (2) and the kind (1).
 pub const HEADER_LEN: usize = 3;
@@ -279,7 +280,7 @@ mod tests {
     #[test]
     fn frame_starts_with_version_and_kind() {
         let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
-        assert_eq!(frame[..HEADER_LEN], [0x06, 0x00, MessageKind::SimClock.byte()]);
+        assert_eq!(frame[..HEADER_LEN], [0x07, 0x00, MessageKind::SimClock.byte()]);
     }
 
     #[test]

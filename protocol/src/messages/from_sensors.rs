@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::checks::{finite, non_negative, optional_point, point, InvalidMessage};
 use super::from_coordinator::Tolerance;
-use crate::names::DefenderId;
+use crate::names::{DefenderId, IntruderId};
 
 /// One observation of the intruder. Published on `keys::intruder`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,6 +27,9 @@ pub struct IntruderSample {
     /// age is the run time since `time`, not the wall-clock time it spent in transit. False for
     /// a tracker and a real-time bridge, whose world runs on its own.
     pub lockstep: bool,
+    /// Which intruder the sample is of: a tracker publishes each track it follows, a sim
+    /// bridge each intruder it simulates, on the same key.
+    pub intruder: IntruderId,
 }
 
 impl IntruderSample {

@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use protocol::messages::*;
-use protocol::{decode, encode, DecodeError, DefenderId, MessageKind};
+use protocol::{decode, encode, DecodeError, DefenderId, IntruderId, MessageKind};
 
 pub fn id(name: &str) -> DefenderId {
     DefenderId::new(name).expect("test ids are valid")
@@ -40,6 +40,7 @@ pub fn sample_intruder() -> IntruderSample {
         velocity: Some([-1.5, 9.0]),
         stamp_ns: 1 << 40,
         lockstep: true,
+        intruder: IntruderId::new("i2").expect("a valid id"),
     }
 }
 
@@ -258,14 +259,16 @@ pub fn any_epoch() -> impl Strategy<Value = Epoch> {
 }
 
 pub fn intruder_samples() -> impl Strategy<Value = IntruderSample> {
-    (any::<u64>(), finite(), point(), prop::option::of(point()), any::<u64>(), any::<bool>()).prop_map(
-        |(tick, time, position, velocity, stamp_ns, lockstep)| IntruderSample {
+    let ids = prop::sample::select(vec!["i1", "i2", "track-17"]).prop_map(|id| IntruderId::new(id).unwrap());
+    (any::<u64>(), finite(), point(), prop::option::of(point()), any::<u64>(), any::<bool>(), ids).prop_map(
+        |(tick, time, position, velocity, stamp_ns, lockstep, intruder)| IntruderSample {
             tick,
             time,
             position,
             velocity,
             stamp_ns,
             lockstep,
+            intruder,
         },
     )
 }

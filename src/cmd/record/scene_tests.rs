@@ -2,7 +2,7 @@ use super::*;
 use protocol::messages::{
     AlarmReason, Alarms, Epoch, IntruderSample, PlannedStretch, Pose, StretchMsg, World,
 };
-use protocol::DefenderId;
+use protocol::{DefenderId, IntruderId};
 
 fn id(name: &str) -> DefenderId {
     DefenderId::new(name).expect("valid id")
@@ -26,6 +26,7 @@ fn world(x: f64) -> Msg {
         velocity: None,
         stamp_ns: 0,
         lockstep: true,
+        intruder: IntruderId::first(),
     };
     Msg::World(World {
         sample,

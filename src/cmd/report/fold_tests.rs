@@ -1,7 +1,7 @@
 use super::*;
 use crate::cmd::recording::{schema_name, Origin, POSTCARD};
 use protocol::messages::{Command, Epoch, IntruderSample, LeaseAck, Pose, SimClock};
-use protocol::{encode, DefenderId, Message};
+use protocol::{encode, DefenderId, IntruderId, Message};
 use sim::motion::IntruderMotion;
 use sim::world::Simulation;
 
@@ -52,7 +52,15 @@ fn recorded_paper_run() -> (Simulation, Tape) {
         let u = sim.law_controls();
         let (tick, time) = (sim.tick(), sim.time());
         let position = sim.intruder().position().into();
-        let sample = IntruderSample { tick, time, position, velocity: None, stamp_ns: 0, lockstep: true };
+        let sample = IntruderSample {
+            tick,
+            time,
+            position,
+            velocity: None,
+            stamp_ns: 0,
+            lockstep: true,
+            intruder: IntruderId::first(),
+        };
         let poses = sim
             .defenders()
             .iter()

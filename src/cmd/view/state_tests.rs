@@ -3,6 +3,7 @@
 use protocol::messages::{
     AlarmReason, DefenderStatus, Grant, LeaseSummary, PlannedStretch, StretchMsg, Tolerance,
 };
+use protocol::IntruderId;
 
 use super::*;
 
@@ -15,7 +16,15 @@ fn epoch(term: u64, seq: u64) -> Epoch {
 }
 
 fn sample(time: f64, position: [f64; 2]) -> IntruderSample {
-    IntruderSample { tick: 0, time, position, velocity: None, stamp_ns: 0, lockstep: false }
+    IntruderSample {
+        tick: 0,
+        time,
+        position,
+        velocity: None,
+        stamp_ns: 0,
+        lockstep: false,
+        intruder: IntruderId::first(),
+    }
 }
 
 fn pose(name: &str, position: [f64; 2]) -> Pose {
