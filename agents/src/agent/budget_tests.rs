@@ -4,12 +4,11 @@
 
 use barrier::robust::RobustGuardLaw;
 
-use super::tests::{agent, agent_on};
+use super::tests::{agent, agent_on, sample};
 use super::*;
 use crate::lease::tests::{grant, id, robust_grant};
 use barrier::Law;
 use protocol::messages::Epoch;
-use protocol::IntruderId;
 
 /// The latency budget of the leases below, in seconds.
 const TAU: f64 = 0.004;
@@ -36,15 +35,7 @@ fn robust_law(a: &Agent) -> RobustGuardLaw {
 
 /// The one command the agent answers a sample of `age` seconds with.
 fn answer(a: &mut Agent, tick: u64, position: [f64; 2], age: f64, now: f64) -> Command {
-    let sample = IntruderSample {
-        tick,
-        time: now,
-        position,
-        velocity: None,
-        stamp_ns: 0,
-        lockstep: false,
-        intruder: IntruderId::first(),
-    };
+    let sample = sample(tick, position, now);
     let mut commands: Vec<Command> = a
         .handle(AgentEvent::Intruder { sample, age, now })
         .into_iter()
@@ -157,15 +148,7 @@ fn on_the_run_clock_the_age_is_the_newest_pose_time_minus_the_sample_time() {
     let mut a = agent_on(AgeClock::Run);
     a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)));
     a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 10, time: 0.010, position: [3.0, 0.0] }));
-    let taken_at = |tick, time| IntruderSample {
-        tick,
-        time,
-        position: [3.0, 3.0],
-        velocity: None,
-        stamp_ns: 0,
-        lockstep: false,
-        intruder: IntruderId::first(),
-    };
+    let taken_at = |tick, time| sample(tick, [3.0, 3.0], time);
     // The wall clock says 9 ms (a loaded machine); the run's clock says 3 ms: within budget.
     a.handle(AgentEvent::Intruder { sample: taken_at(10, 0.007), age: 0.009, now: 1.0 });
     assert!(!a.budget_exceeded());

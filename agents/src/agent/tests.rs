@@ -18,8 +18,9 @@ fn pose(name: &str, x: f64) -> AgentEvent {
     AgentEvent::Pose(Pose { defender: id(name), tick: 0, time: 0.0, position: [x, 0.0] })
 }
 
-fn intruder(tick: u64, position: [f64; 2], now: f64) -> AgentEvent {
-    let sample = IntruderSample {
+/// A tracker's sample of the first intruder at `position`, taken at `now`.
+pub(super) fn sample(tick: u64, position: [f64; 2], now: f64) -> IntruderSample {
+    IntruderSample {
         tick,
         time: now,
         position,
@@ -27,8 +28,11 @@ fn intruder(tick: u64, position: [f64; 2], now: f64) -> AgentEvent {
         stamp_ns: 0,
         lockstep: false,
         intruder: IntruderId::first(),
-    };
-    AgentEvent::Intruder { sample, age: 0.002, now }
+    }
+}
+
+fn intruder(tick: u64, position: [f64; 2], now: f64) -> AgentEvent {
+    AgentEvent::Intruder { sample: sample(tick, position, now), age: 0.002, now }
 }
 
 fn commands(actions: Vec<AgentAction>) -> Vec<Command> {
