@@ -1,8 +1,9 @@
 //! JSON for outside programs, against the real fleet: the Python tracker-and-driver world of
 //! `examples/python/world.py` (only `eclipse-zenoh`) moves the intruder and the robots for nine
 //! agents that command in JSON and judges the crossings itself; a lockstep sim bridge executes
-//! the same agents' JSON commands exactly as frames; and bad JSON on the intruder's key is
-//! dropped and counted while the agent keeps answering good JSON.
+//! the same agents' JSON commands exactly as frames; bad JSON on the intruder's key is
+//! dropped and counted while the agent keeps answering good JSON; and a tracker that publishes
+//! two tracks on the intruder's key has the agents answer the first intruder's samples only.
 
 mod kit;
 
@@ -197,4 +198,54 @@ fn bad_json_on_the_intruder_key_is_dropped_counted_and_the_agent_keeps_working()
         status["dropped"].as_u64().unwrap_or(0) >= intruder_payloads,
         "the coordinator (an intruder subscriber too) counted the bad payloads: {status}"
     );
+}
+
+/// A tracker following two intruders publishes both tracks on the intruder key, `i2`'s named,
+/// `i1`'s without an id (the form of a single-intruder tracker). The agent answers every
+/// sample of `i1` and none of `i2`: no command is computed from the second track.
+#[test]
+fn of_two_tracks_on_the_intruder_key_the_agents_answer_the_first_only() {
+    let paper = scenario("paper.toml");
+    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
+    wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
+    let site = Site::new("default").unwrap();
+    let d1 = DefenderId::new("d1").unwrap();
+    runtime.block_on(async {
+        let session = zenoh::open(client_config(fleet.endpoint())).await.expect("the test client connects");
+        let commands = session.declare_subscriber(keys::agent_command(&site, &d1)).await.unwrap();
+        // i2's samples carry times from 1000 s on, i1's from 0: a command names the time of the
+        // sample it answers.
+        let second = |time| {
+            let intruder = IntruderId::new("i2").unwrap();
+            let sample = IntruderSample {
+                tick: 0,
+                time,
+                position: [-4.5, 3.0],
+                velocity: None,
+                stamp_ns: 0,
+                lockstep: false,
+                intruder,
+            };
+            intruder_json(&sample).into_bytes()
+        };
+        let mut answered_first = 0;
+        for k in 0..20 {
+            let time = 1.0 + k as f64 * 0.01;
+            let json = ZenohEncoding::APPLICATION_JSON;
+            session.put(keys::intruder(&site), second(1000.0 + time)).encoding(json.clone()).await.unwrap();
+            let command = json_command_answering(&session, &site, &d1, time).await;
+            answered_first += usize::from(command.sample_time == time);
+            while let Ok(Some(got)) =
+                tokio::time::timeout(Duration::from_millis(20), commands.recv_async()).await.map(Result::ok)
+            {
+                let received = Received { key: got.key_expr().as_str(), at_ns: 0 };
+                let command: Command =
+                    decode_payload(&got.payload().to_bytes(), Encoding::Json, &received).unwrap();
+                assert!(command.sample_time < 1000.0, "d1 answered the second track's sample: {command:?}");
+            }
+        }
+        assert_eq!(answered_first, 20, "d1 answers every sample of the first track");
+        session.close().await.unwrap();
+    });
 }

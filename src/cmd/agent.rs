@@ -169,10 +169,11 @@ async fn serve(
         tokio::select! {
             Some(event) = events.recv() => {
                 for event in newest_samples_only(event, &mut events) {
-                    let was = agent.degraded();
+                    let (was, others) = (agent.degraded(), agent.counters().samples_of_other_intruders);
                     let actions = agent.handle(event);
                     out.execute(actions, &agent).await;
                     log_degradation(was, &agent);
+                    log_first_other_intruder(others, &agent);
                 }
             }
             Ok(query) = queries.recv_async() => {
@@ -199,8 +200,9 @@ async fn serve(
 }
 
 /// `first` and every event already queued behind it, in order, except intruder samples that a
-/// newer queued sample supersedes: an agent that fell behind acts on the newest sample rather
-/// than working through stale ones (in lockstep there is never more than one to answer).
+/// newer queued sample of the same intruder supersedes: an agent that fell behind acts on the
+/// newest sample rather than working through stale ones (in lockstep there is never more than
+/// one to answer).
 fn newest_samples_only(
     first: AgentEvent,
     events: &mut tokio::sync::mpsc::Receiver<AgentEvent>,
@@ -209,23 +211,31 @@ fn newest_samples_only(
     while let Ok(event) = events.try_recv() {
         batch.push(event);
     }
-    let is_sample = |e: &AgentEvent| matches!(e, AgentEvent::Intruder { .. } | AgentEvent::World { .. });
-    let last_sample = batch.iter().rposition(is_sample);
-    let mut skipped = 0usize;
-    let kept: Vec<AgentEvent> = batch
-        .into_iter()
-        .enumerate()
-        .filter(|(i, e)| {
-            let superseded = is_sample(e) && Some(*i) != last_sample;
-            skipped += usize::from(superseded);
-            !superseded
-        })
-        .map(|(_, e)| e)
-        .collect();
+    let (kept, skipped) = drop_superseded_samples(batch);
     if skipped > 0 {
         tracing::debug!(skipped, "skipped superseded intruder samples");
     }
     kept
+}
+
+/// The events of `batch` in order without the samples that a later sample of the same
+/// intruder supersedes, and how many were dropped. Per intruder: with several tracks on the
+/// intruder key, the newest sample of another track must not hide the one the agent follows.
+fn drop_superseded_samples(batch: Vec<AgentEvent>) -> (Vec<AgentEvent>, usize) {
+    let intruder_of = |e: &AgentEvent| match e {
+        AgentEvent::Intruder { sample, .. } | AgentEvent::World { sample, .. } => {
+            Some(sample.intruder.clone())
+        }
+        _ => None,
+    };
+    let tracks: Vec<_> = batch.iter().map(intruder_of).collect();
+    let superseded = |i: usize| {
+        tracks[i].as_ref().is_some_and(|id| tracks[i + 1..].iter().any(|later| later.as_ref() == Some(id)))
+    };
+    let kept: Vec<AgentEvent> =
+        batch.into_iter().enumerate().filter(|(i, _)| !superseded(*i)).map(|(_, e)| e).collect();
+    let skipped = tracks.len() - kept.len();
+    (kept, skipped)
 }
 
 /// Logs the agent's passage into and out of degraded mode.
@@ -236,6 +246,17 @@ fn log_degradation(was: bool, agent: &Agent) {
         }
         (true, false) => tracing::info!(defender = %agent.id(), "recovered: fresh intruder data"),
         _ => {}
+    }
+}
+
+/// Logs the first sample of an intruder the agent does not follow (it drops them all and
+/// counts them).
+fn log_first_other_intruder(before: u64, agent: &Agent) {
+    if before == 0 && agent.counters().samples_of_other_intruders > 0 {
+        tracing::warn!(
+            defender = %agent.id(),
+            "samples of another intruder arrive on the intruder key; this agent follows i1 only and drops them"
+        );
     }
 }
 
@@ -295,4 +316,52 @@ impl Outbox<'_> {
 fn grant_of<'a>(command: &Command, agent: &'a Agent) -> Option<&'a Grant> {
     let held = agent.held()?;
     (command.epoch == Some(held.epoch())).then_some(held.lease.grant.as_ref()).flatten()
+}
+
+#[cfg(test)]
+mod tests {
+    use protocol::IntruderId;
+
+    use super::*;
+
+    fn sample(tick: u64, intruder: &str) -> AgentEvent {
+        let intruder = IntruderId::new(intruder).unwrap();
+        let sample = IntruderSample {
+            tick,
+            time: 0.0,
+            position: [0.0, 0.0],
+            velocity: None,
+            stamp_ns: 0,
+            lockstep: false,
+            intruder,
+        };
+        AgentEvent::Intruder { sample, age: 0.0, now: 0.0 }
+    }
+
+    fn ticks(events: &[AgentEvent]) -> Vec<(u64, String)> {
+        events
+            .iter()
+            .filter_map(|e| match e {
+                AgentEvent::Intruder { sample, .. } => Some((sample.tick, sample.intruder.to_string())),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Only a newer sample of the same intruder supersedes one: the newest of another track
+    /// does not hide the newest of the followed one.
+    #[test]
+    fn the_newest_sample_of_each_intruder_is_kept() {
+        let batch = vec![
+            sample(1, "i1"),
+            sample(1, "i2"),
+            sample(2, "i1"),
+            AgentEvent::Tick { now: 1.0 },
+            sample(2, "i2"),
+        ];
+        let (kept, skipped) = drop_superseded_samples(batch);
+        assert_eq!(ticks(&kept), [(2, "i1".to_string()), (2, "i2".to_string())]);
+        assert_eq!(skipped, 2);
+        assert!(kept.iter().any(|e| matches!(e, AgentEvent::Tick { .. })), "other events are kept");
+    }
 }

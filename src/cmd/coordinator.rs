@@ -188,7 +188,10 @@ async fn subscribe(
     let store = latest.clone();
     let intruder = inbox
         .subscribe(session, keys::intruder(site), move |s: IntruderSample, _| {
-            store.lock().map(|mut l| l.intruder = Some(s.position)).ok();
+            // Re-plans are checked against the intruder the agents follow, the first.
+            if s.intruder.is_first() {
+                store.lock().map(|mut l| l.intruder = Some(s.position)).ok();
+            }
             None
         })
         .await?;
