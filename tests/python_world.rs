@@ -146,11 +146,7 @@ async fn json_command_answering(
         while let Ok(Some(got)) =
             tokio::time::timeout(Duration::from_millis(100), commands.recv_async()).await.map(Result::ok)
         {
-            assert_eq!(got.encoding().to_string(), "application/json", "the agent commands in JSON");
-            let key = got.key_expr().as_str();
-            let received = Received { key, at_ns: 0 };
-            let command: Command = decode_payload(&got.payload().to_bytes(), Encoding::Json, &received)
-                .expect("the agent's JSON command decodes");
+            let command = json_command(&got);
             if command.sample_time == time {
                 return command;
             }
@@ -158,14 +154,26 @@ async fn json_command_answering(
     }
 }
 
-#[test]
-fn bad_json_on_the_intruder_key_is_dropped_counted_and_the_agent_keeps_working() {
-    let paper = scenario("paper.toml");
-    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
+/// An agent's command as it arrived: JSON, decoded.
+fn json_command(got: &zenoh::sample::Sample) -> Command {
+    assert_eq!(got.encoding().to_string(), "application/json", "the agent commands in JSON");
+    let received = Received { key: got.key_expr().as_str(), at_ns: 0 };
+    decode_payload(&got.payload().to_bytes(), Encoding::Json, &received)
+        .expect("the agent's JSON command decodes")
+}
+
+/// The paper's fleet commanding in JSON, every defender leased, with a runtime for the test's
+/// own client, the default site and d1.
+fn json_fleet() -> (Fleet, tokio::runtime::Runtime, Site, DefenderId) {
+    let fleet = Fleet::start(RouterKind::Perimeter, &scenario("paper.toml"), &json_flags());
     wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
-    let site = Site::new("default").unwrap();
-    let d1 = DefenderId::new("d1").unwrap();
+    (fleet, runtime, Site::new("default").unwrap(), DefenderId::new("d1").unwrap())
+}
+
+#[test]
+fn bad_json_on_the_intruder_key_is_dropped_counted_and_the_agent_keeps_working() {
+    let (fleet, runtime, site, d1) = json_fleet();
     runtime.block_on(async {
         let session = zenoh::open(client_config(fleet.endpoint())).await.expect("the test client connects");
         let before = agent_state(&session, &site, &d1).await;
@@ -205,12 +213,7 @@ fn bad_json_on_the_intruder_key_is_dropped_counted_and_the_agent_keeps_working()
 /// sample of `i1` and none of `i2`: no command is computed from the second track.
 #[test]
 fn of_two_tracks_on_the_intruder_key_the_agents_answer_the_first_only() {
-    let paper = scenario("paper.toml");
-    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
-    wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
-    let site = Site::new("default").unwrap();
-    let d1 = DefenderId::new("d1").unwrap();
+    let (fleet, runtime, site, d1) = json_fleet();
     runtime.block_on(async {
         let session = zenoh::open(client_config(fleet.endpoint())).await.expect("the test client connects");
         let commands = session.declare_subscriber(keys::agent_command(&site, &d1)).await.unwrap();
@@ -239,9 +242,7 @@ fn of_two_tracks_on_the_intruder_key_the_agents_answer_the_first_only() {
             while let Ok(Some(got)) =
                 tokio::time::timeout(Duration::from_millis(20), commands.recv_async()).await.map(Result::ok)
             {
-                let received = Received { key: got.key_expr().as_str(), at_ns: 0 };
-                let command: Command =
-                    decode_payload(&got.payload().to_bytes(), Encoding::Json, &received).unwrap();
+                let command = json_command(&got);
                 assert!(command.sample_time < 1000.0, "d1 answered the second track's sample: {command:?}");
             }
         }
