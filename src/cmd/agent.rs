@@ -16,7 +16,7 @@ use agents::{AgeClock, Agent, AgentAction, AgentConfig, AgentEvent};
 use anyhow::{anyhow, bail};
 use protocol::codec::json::command_json;
 use protocol::messages::{Command, Grant, IntruderSample, Lease, Pose, World};
-use protocol::{encode, keys, DefenderId, Site};
+use protocol::{encode, keys, DefenderId, IntruderId, Site};
 use zenoh::config::WhatAmI;
 use zenoh::Session;
 
@@ -222,19 +222,19 @@ fn newest_samples_only(
 /// intruder supersedes, and how many were dropped. Per intruder: with several tracks on the
 /// intruder key, the newest sample of another track must not hide the one the agent follows.
 fn drop_superseded_samples(batch: Vec<AgentEvent>) -> (Vec<AgentEvent>, usize) {
-    let intruder_of = |e: &AgentEvent| match e {
-        AgentEvent::Intruder { sample, .. } | AgentEvent::World { sample, .. } => {
-            Some(sample.intruder.clone())
+    fn track(e: &AgentEvent) -> Option<&IntruderId> {
+        match e {
+            AgentEvent::Intruder { sample, .. } | AgentEvent::World { sample, .. } => Some(&sample.intruder),
+            _ => None,
         }
-        _ => None,
-    };
-    let tracks: Vec<_> = batch.iter().map(intruder_of).collect();
-    let superseded = |i: usize| {
-        tracks[i].as_ref().is_some_and(|id| tracks[i + 1..].iter().any(|later| later.as_ref() == Some(id)))
-    };
-    let kept: Vec<AgentEvent> =
-        batch.into_iter().enumerate().filter(|(i, _)| !superseded(*i)).map(|(_, e)| e).collect();
-    let skipped = tracks.len() - kept.len();
+    }
+    let superseded: Vec<bool> = (0..batch.len())
+        .map(|i| {
+            track(&batch[i]).is_some_and(|id| batch[i + 1..].iter().any(|later| track(later) == Some(id)))
+        })
+        .collect();
+    let skipped = superseded.iter().filter(|&&s| s).count();
+    let kept = batch.into_iter().zip(superseded).filter(|(_, s)| !s).map(|(e, _)| e).collect();
     (kept, skipped)
 }
 
@@ -320,8 +320,6 @@ fn grant_of<'a>(command: &Command, agent: &'a Agent) -> Option<&'a Grant> {
 
 #[cfg(test)]
 mod tests {
-    use protocol::IntruderId;
-
     use super::*;
 
     fn sample(tick: u64, intruder: &str) -> AgentEvent {
