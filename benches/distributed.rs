@@ -147,6 +147,16 @@ enum Topology {
     Peer,
 }
 
+impl Topology {
+    /// How an echo's spec names it.
+    fn name(self) -> &'static str {
+        match self {
+            Topology::Router => "router",
+            Topology::Peer => "peer",
+        }
+    }
+}
+
 /// A session of the baseline: a client of the router, or a peer (`listen`ing on the endpoint,
 /// the collector, or connected to it, an echo).
 async fn session(topology: Topology, endpoint: &str, listen: bool) -> Session {
@@ -212,7 +222,7 @@ fn sizes() -> (usize, usize) {
 /// `spec` is `peer|router,ENDPOINT,INDEX`.
 fn echo(spec: &str) {
     let (topology, rest) = spec.split_once(',').expect("TOPOLOGY,ENDPOINT,INDEX");
-    let topology = if topology == "peer" { Topology::Peer } else { Topology::Router };
+    let topology = if topology == Topology::Peer.name() { Topology::Peer } else { Topology::Router };
     let (endpoint, index) = rest.rsplit_once(',').expect("ENDPOINT,INDEX");
     let index: usize = index.parse().expect("an index");
     let runtime = runtime();
@@ -233,16 +243,15 @@ async fn baseline(topology: Topology, endpoint: &str, rounds: usize) -> Vec<f64>
     let me = std::env::current_exe().expect("the bench binary");
     let me = me.to_string_lossy();
     let collector = session(topology, endpoint, true).await;
-    let mode = if topology == Topology::Peer { "peer" } else { "router" };
     let _echoes: Vec<Proc> = (0..AGENTS)
         .map(|i| {
-            let spec = format!("{mode},{endpoint},{i}");
+            let spec = format!("{},{endpoint},{i}", topology.name());
             Proc::spawn_env(&format!("echo-{i}"), &me, &[], &[(ECHO_ENV, Some(spec.as_str()))])
         })
         .collect();
-    let session = collector;
-    let commands = session.declare_subscriber("bench/command/*").await.expect("a subscriber");
-    let tokens = session.liveliness().declare_subscriber("bench/echo/*").history(true).await.expect("tokens");
+    let commands = collector.declare_subscriber("bench/command/*").await.expect("a subscriber");
+    let tokens =
+        collector.liveliness().declare_subscriber("bench/echo/*").history(true).await.expect("tokens");
     let deadline = Instant::now() + Duration::from_secs(30);
     for _ in 0..AGENTS {
         let left = deadline.saturating_duration_since(Instant::now());
@@ -252,7 +261,7 @@ async fn baseline(topology: Topology, endpoint: &str, rounds: usize) -> Vec<f64>
     let mut times = Vec::with_capacity(rounds);
     for round in 0..rounds + 200 {
         let started = Instant::now();
-        put(&session, "bench/world".into(), vec![2u8; world_len]).await;
+        put(&collector, "bench/world".into(), vec![2u8; world_len]).await;
         for _ in 0..AGENTS {
             // A round whose answers were dropped is not measured: ask again.
             if tokio::time::timeout(Duration::from_secs(1), commands.recv_async()).await.is_err() {
