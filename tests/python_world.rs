@@ -120,15 +120,7 @@ async fn json_command_answering(
     time: f64,
 ) -> Command {
     let commands = session.declare_subscriber(keys::agent_command(site, d1)).await.unwrap();
-    let sample = IntruderSample {
-        tick: 0,
-        time,
-        position: [-4.0, 6.0],
-        velocity: None,
-        stamp_ns: 0,
-        lockstep: false,
-        intruder: IntruderId::first(),
-    };
+    let sample = tracker_sample(IntruderId::first(), time, [-4.0, 6.0]);
     let pose = Pose { defender: d1.clone(), tick: 0, time, position: [-4.5, 2.5981] };
     let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
     loop {
@@ -152,6 +144,12 @@ async fn json_command_answering(
             }
         }
     }
+}
+
+/// What a tracker sends of `intruder` at `time`: no tick, stamp or velocity (the JSON form's
+/// receiver fills in the first two).
+fn tracker_sample(intruder: IntruderId, time: f64, position: [f64; 2]) -> IntruderSample {
+    IntruderSample { tick: 0, time, position, velocity: None, stamp_ns: 0, lockstep: false, intruder }
 }
 
 /// An agent's command as it arrived: JSON, decoded.
@@ -220,17 +218,7 @@ fn of_two_tracks_on_the_intruder_key_the_agents_answer_the_first_only() {
         // i2's samples carry times from 1000 s on, i1's from 0: a command names the time of the
         // sample it answers.
         let second = |time| {
-            let intruder = IntruderId::new("i2").unwrap();
-            let sample = IntruderSample {
-                tick: 0,
-                time,
-                position: [-4.5, 3.0],
-                velocity: None,
-                stamp_ns: 0,
-                lockstep: false,
-                intruder,
-            };
-            intruder_json(&sample).into_bytes()
+            intruder_json(&tracker_sample(IntruderId::new("i2").unwrap(), time, [-4.5, 3.0])).into_bytes()
         };
         let mut answered_first = 0;
         for k in 0..20 {
