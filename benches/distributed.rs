@@ -200,7 +200,7 @@ fn sizes() -> (usize, usize) {
         intruder: IntruderId::first(),
     };
     let pose = Pose { defender: id.clone(), tick: 123_456, time: 12.3456, position: [1.0, 2.0] };
-    let world = World { sample, poses: vec![pose; AGENTS] };
+    let world = World { sample, poses: vec![pose; AGENTS], others: Vec::new() };
     let command = AgentCommand {
         defender: id,
         tick: 123_456,

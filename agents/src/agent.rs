@@ -16,7 +16,7 @@
 
 use barrier::{Barriers, Vec2};
 use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease, LeaseAck, Pose};
-use protocol::DefenderId;
+use protocol::{DefenderId, IntruderId};
 
 use crate::ages::SampleAges;
 use barrier::Law;
@@ -77,9 +77,11 @@ pub enum AgentEvent {
     Intruder { sample: IntruderSample, age: f64, now: f64 },
     /// This defender's own pose.
     Pose(Pose),
-    /// A sim bridge's world: the sample, with this defender's pose of the same tick when the
-    /// world has one (it is handled as that pose, then that sample).
-    World { pose: Option<Pose>, sample: IntruderSample, age: f64, now: f64 },
+    /// A sim bridge's world: the samples of every intruder it simulates, with this defender's
+    /// pose of the same tick when the world has one (it is handled as that pose, then the
+    /// sample of the intruder the agent follows; `age` is that of the samples, which share
+    /// their stamp).
+    World { pose: Option<Pose>, samples: Vec<IntruderSample>, age: f64, now: f64 },
     /// A periodic clock tick at local time `now`: staleness is checked here.
     Tick { now: f64 },
     /// The process is stopping.
@@ -100,7 +102,7 @@ pub struct AgentCounters {
     pub leases_refused: u64,
     pub leases_not_addressed: u64,
     pub poses_not_addressed: u64,
-    /// Samples of an intruder other than the one the agent follows.
+    /// Samples on the intruder key of an intruder other than the one the agent follows.
     pub samples_of_other_intruders: u64,
 }
 
@@ -122,6 +124,8 @@ pub struct Agent {
     /// The newest sample was older on arrival than the lease's latency budget.
     budget_exceeded: bool,
     over_budget_samples: u64,
+    /// The first intruder's id, followed without a lease.
+    first: IntruderId,
 }
 
 impl Agent {
@@ -140,6 +144,7 @@ impl Agent {
             counters: AgentCounters::default(),
             budget_exceeded: false,
             over_budget_samples: 0,
+            first: IntruderId::first(),
         }
     }
 
@@ -165,6 +170,15 @@ impl Agent {
         self.counters
     }
 
+    /// The intruder whose samples the agent answers: the one its lease names (its layer's,
+    /// docs/multi-intruder.md), the first (`i1`) without a lease.
+    pub fn follows(&self) -> &IntruderId {
+        match self.held.as_ref().and_then(|h| h.lease.grant.as_ref()) {
+            Some(grant) => &grant.intruder,
+            None => &self.first,
+        }
+    }
+
     /// Handles one event and returns what to send.
     pub fn handle(&mut self, event: AgentEvent) -> Vec<AgentAction> {
         match event {
@@ -173,9 +187,12 @@ impl Agent {
             AgentEvent::Lease(lease) => self.on_lease(lease),
             AgentEvent::Pose(pose) => self.on_pose(pose),
             AgentEvent::Intruder { sample, age, now } => self.on_intruder(sample, age, now),
-            AgentEvent::World { pose, sample, age, now } => {
+            AgentEvent::World { pose, samples, age, now } => {
                 let mut actions = pose.map(|p| self.on_pose(p)).unwrap_or_default();
-                actions.extend(self.on_intruder(sample, age, now));
+                let follows = self.follows().clone();
+                if let Some(sample) = samples.into_iter().find(|s| s.intruder == follows) {
+                    actions.extend(self.on_intruder(sample, age, now));
+                }
                 actions
             }
             AgentEvent::Tick { now } => self.on_tick(now),
@@ -217,7 +234,15 @@ impl Agent {
                 return Vec::new();
             }
             LeaseDecision::Accept(held) => {
+                let before = self.follows().clone();
                 self.held = Some(*held);
+                if *self.follows() != before {
+                    // The last sample is of the intruder it no longer follows: it is not
+                    // answered again, and the agent holds its neutral point until the new
+                    // intruder's first sample.
+                    self.intruder = None;
+                    self.last_sample_at = None;
+                }
                 (true, None)
             }
             LeaseDecision::Repeat => (true, None),
@@ -243,7 +268,7 @@ impl Agent {
     fn on_intruder(&mut self, sample: IntruderSample, age: f64, now: f64) -> Vec<AgentAction> {
         // Several tracks can share the intruder key (docs/multi-intruder.md); the law reacts
         // to one intruder, and mixing tracks would make it jump between them.
-        if !sample.intruder.is_first() {
+        if sample.intruder != *self.follows() {
             self.counters.samples_of_other_intruders += 1;
             return Vec::new();
         }

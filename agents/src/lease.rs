@@ -124,6 +124,8 @@ pub(crate) mod tests {
             period: None,
             latency_budget: None,
             tolerance: Tolerance { age: 0.0, hold: 0.0057824 },
+            layer: 0,
+            intruder: protocol::IntruderId::first(),
         }
     }
 

@@ -111,7 +111,7 @@ pub enum Event {
 /// What the bridge asks the shell to do, in order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
-    /// Publish the world: the intruder sample the agents are to answer, with every guarding
+    /// Publish the world: the intruder samples the agents are to answer, with every guarding
     /// defender's pose of the same tick.
     World(World),
     /// Publish the run clock.
@@ -138,11 +138,15 @@ pub enum BridgeError {
     Sim(#[from] SimError),
     #[error("defender {defender}: {reason}")]
     Defender { defender: String, reason: String },
+    #[error("intruder: {0}")]
+    Intruder(String),
 }
 
 /// The bridge's state for one run.
 pub struct Bridge {
     sim: Simulation,
+    /// The simulation's intruders' ids, as the samples carry them.
+    intruder_ids: Vec<IntruderId>,
     roster: Roster,
     network: EmulatedNetwork,
     trace: Trace,
@@ -158,14 +162,15 @@ pub struct Bridge {
 }
 
 impl Bridge {
-    /// A run of `start` on `polygon` against `intruder`.
+    /// A run of `start` on `polygon` against `intruders`, each with its id, the first (`i1`)
+    /// first: layer `j` of the start's plan is simulated against intruder `j`, as offline.
     pub fn new(
         polygon: &Polygon,
         start: Start,
-        intruder: IntruderMotion,
+        intruders: Vec<(String, IntruderMotion)>,
         settings: Settings,
     ) -> Result<Bridge, BridgeError> {
-        let sim = Simulation::new(polygon, &start.plan, intruder, settings.dt)?;
+        let sim = Simulation::with_intruders(polygon, &start.plan, intruders, settings.dt)?;
         let ids = start
             .plan
             .assignments
@@ -178,12 +183,18 @@ impl Bridge {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let roster = Roster::new(&ids, start.leases, start.alarms);
-        let network = EmulatedNetwork::new(settings.links, intruder_sample(&sim, 0));
+        let intruder_ids = sim
+            .intruder_ids()
+            .into_iter()
+            .map(|id| IntruderId::new(id).map_err(|err| BridgeError::Intruder(err.to_string())))
+            .collect::<Result<Vec<_>, _>>()?;
+        let network = EmulatedNetwork::new(settings.links, Sighting::of(&sim, &intruder_ids, 0));
         let trace = Trace::new(&sim, settings.steps);
         let clock_every = (CLOCK_EVERY / sim.dt()).round().max(1.0) as u64;
         let stats = BridgeStats { mode: settings.mode, ..BridgeStats::default() };
         Ok(Bridge {
             sim,
+            intruder_ids,
             roster,
             network,
             trace,
@@ -317,6 +328,11 @@ impl Bridge {
             .collect()
     }
 
+    /// The tracker's samples of every intruder now, stamped `unix_ns`.
+    fn sighting(&self, unix_ns: u64) -> Sighting {
+        Sighting::of(&self.sim, &self.intruder_ids, unix_ns)
+    }
+
     /// The pose of every guarding defender for the current tick, in index order.
     fn poses(&self) -> Vec<Pose> {
         let (tick, time, defenders) = (self.sim.tick(), self.sim.time(), self.sim.defenders());
@@ -359,19 +375,46 @@ impl Bridge {
     }
 }
 
-/// The tracker's sample of the intruder now, stamped `unix_ns` on the wall clock (a lockstep
-/// control tick marks what it asks as `lockstep`). The bridge simulates one intruder, the
-/// first (`perimeter sim` refuses scenarios with more).
-fn intruder_sample(sim: &Simulation, unix_ns: u64) -> IntruderSample {
-    let intruder = sim.intruder();
-    IntruderSample {
-        tick: sim.tick(),
-        time: sim.time(),
-        position: intruder.position().into(),
-        velocity: Some(intruder.velocity().into()),
-        stamp_ns: unix_ns,
-        lockstep: false,
-        intruder: IntruderId::first(),
+/// The tracker's samples of every intruder at one instant: the first intruder's (`i1`), then
+/// the others' in the scenario's order. They travel together, as one tracker's output, and
+/// cross the emulated sample link together.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sighting {
+    pub first: IntruderSample,
+    pub others: Vec<IntruderSample>,
+}
+
+impl Sighting {
+    /// Every intruder of `sim` now, named by `ids` (the simulation's, validated), stamped
+    /// `unix_ns` on the wall clock.
+    fn of(sim: &Simulation, ids: &[IntruderId], unix_ns: u64) -> Sighting {
+        let mut samples = sim.intruders().zip(ids).map(|((_, motion), intruder)| IntruderSample {
+            tick: sim.tick(),
+            time: sim.time(),
+            position: motion.position().into(),
+            velocity: Some(motion.velocity().into()),
+            stamp_ns: unix_ns,
+            lockstep: false,
+            intruder: intruder.clone(),
+        });
+        // A simulation has at least one intruder, and the ids are its own.
+        let first = samples.next().unwrap_or_else(|| unreachable!("a simulation without an intruder"));
+        Sighting { first, others: samples.collect() }
+    }
+
+    /// The sighting with `change` applied to every sample (a tick, a stamp, the lockstep flag).
+    fn map(self, change: impl Fn(IntruderSample) -> IntruderSample) -> Sighting {
+        Sighting { first: change(self.first), others: self.others.into_iter().map(change).collect() }
+    }
+
+    /// When the samples were taken, on the run's clock.
+    fn time(&self) -> f64 {
+        self.first.time
+    }
+
+    /// The world of these samples with `poses`.
+    fn world(self, poses: Vec<Pose>) -> World {
+        World { sample: self.first, poses, others: self.others }
     }
 }
 

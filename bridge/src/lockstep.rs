@@ -8,10 +8,10 @@
 //! that flapped, and an agent answers the same tick with the same command. After that the
 //! missing defenders keep the commands they hold, and the tick counts as timed out.
 
-use protocol::messages::{Command, IntruderSample, World};
+use protocol::messages::{Command, IntruderSample};
 use sim::control::ends::Setpoint;
 
-use crate::{Action, Bridge, BridgeError, Now};
+use crate::{Action, Bridge, BridgeError, Now, Sighting};
 
 /// How many times a lockstep tick is published again before the missing commands are held.
 pub const RETRIES: usize = 2;
@@ -32,8 +32,8 @@ pub(crate) enum State {
 #[derive(Debug)]
 pub(crate) struct Asking {
     tick: u64,
-    /// The sample asked, as published (the tick number and the stamp the agents age it by).
-    asked: IntruderSample,
+    /// The samples asked, as published (the tick number and the stamp the agents age them by).
+    asked: Sighting,
     /// The simulated time of the tick, s.
     now: f64,
     /// The commands in so far, by simulation index.
@@ -105,11 +105,9 @@ impl Bridge {
                     if self.sim.tick() >= self.settings.steps {
                         // The state after the last step, so that a watcher (a recorder)
                         // sees every step's end; nobody waits for its answers.
-                        let last = crate::intruder_sample(&self.sim, now.unix_ns);
-                        out.push(Action::World(World {
-                            sample: IntruderSample { lockstep: true, ..last },
-                            poses: self.poses(),
-                        }));
+                        let last = self.sighting(now.unix_ns);
+                        let last = last.map(|s| IntruderSample { lockstep: true, ..s });
+                        out.push(Action::World(last.world(self.poses())));
                         self.done(out);
                         return Ok(());
                     }
@@ -131,16 +129,16 @@ impl Bridge {
             }
         }
         let sim_now = self.sim.time();
-        self.network.sense(sim_now, crate::intruder_sample(&self.sim, now.unix_ns));
+        self.network.sense(sim_now, self.sighting(now.unix_ns));
         if tick % self.settings.steps_per_command != 0 {
             let mut controls = self.actuate(sim_now);
             return self.step(&mut controls, now.mono, out);
         }
-        let sample = self.network.newest_sample(sim_now).clone();
+        let sighting = self.network.newest_sample(sim_now).clone();
         // A sample the emulated link delayed is stamped as old as it is on the run's clock.
-        let age_ns = ((sim_now - sample.time).max(0.0) * 1e9).round() as u64;
-        let asked =
-            IntruderSample { tick, stamp_ns: now.unix_ns.saturating_sub(age_ns), lockstep: true, ..sample };
+        let age_ns = ((sim_now - sighting.time()).max(0.0) * 1e9).round() as u64;
+        let stamp_ns = now.unix_ns.saturating_sub(age_ns);
+        let asked = sighting.map(|s| IntruderSample { tick, stamp_ns, lockstep: true, ..s });
         let deadline = now.mono + self.settings.tick_timeout;
         self.lockstep =
             State::Asking(Asking { tick, asked, now: sim_now, answers: Vec::new(), attempt: 0, deadline });
@@ -151,7 +149,7 @@ impl Bridge {
     /// Publishes the asked sample of the tick in hand with the poses.
     fn ask(&self, out: &mut Vec<Action>) {
         if let State::Asking(asking) = &self.lockstep {
-            out.push(Action::World(World { sample: asking.asked.clone(), poses: self.poses() }));
+            out.push(Action::World(asking.asked.clone().world(self.poses())));
         }
     }
 
@@ -220,7 +218,7 @@ impl Bridge {
     /// steps.
     fn apply_tick(&mut self, now: Now, out: &mut Vec<Action>) -> Result<(), BridgeError> {
         let State::Asking(asking) = std::mem::take(&mut self.lockstep) else { return Ok(()) };
-        let sample_time = asking.asked.time;
+        let sample_time = asking.asked.time();
         for (i, Answered { u, degraded }) in asking.answers {
             // The answer counted only if computed from the pose of this tick, where the
             // defender still is.

@@ -12,21 +12,21 @@
 //! In lockstep the links run on simulated time; in real time on the bridge's wall-clock run
 //! time, so the agents measure the injected delay in the samples' ages.
 
+use crate::Sighting;
 use barrier::Vec2;
-use protocol::messages::IntruderSample;
 use serde::Serialize;
 use sim::control::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
 use sim::control::Links;
 use sim::impair::LinkCounts;
 use sim::report::control::{LinkReport, Observed};
 
-/// A sample as it crosses the emulated link.
+/// The samples of one instant as they cross the emulated link.
 #[derive(Debug, Clone)]
-struct InFlight(IntruderSample);
+struct InFlight(Sighting);
 
 impl Stamped for InFlight {
     fn taken_at(&self) -> f64 {
-        self.0.time
+        self.0.time()
     }
 }
 
@@ -56,8 +56,8 @@ pub struct NetworkReport {
 }
 
 impl EmulatedNetwork {
-    /// The links, with `initial` as the sample every agent starts from.
-    pub fn new(links: Links, initial: IntruderSample) -> Self {
+    /// The links, with `initial` as the samples every agent starts from.
+    pub fn new(links: Links, initial: Sighting) -> Self {
         Self {
             samples: SampleFeed::new(links.samples, link_seed(links.seed, 0, 0), InFlight(initial)),
             links,
@@ -66,18 +66,18 @@ impl EmulatedNetwork {
         }
     }
 
-    /// The tracker's sample, sent at `now`.
-    pub fn sense(&mut self, now: f64, sample: IntruderSample) {
-        self.samples.send(now, InFlight(sample));
+    /// The tracker's samples, sent at `now`.
+    pub fn sense(&mut self, now: f64, samples: Sighting) {
+        self.samples.send(now, InFlight(samples));
     }
 
-    /// The newest sample the agents have at `now`.
-    pub fn newest_sample(&mut self, now: f64) -> &IntruderSample {
+    /// The newest samples the agents have at `now`.
+    pub fn newest_sample(&mut self, now: f64) -> &Sighting {
         &self.samples.newest(now).0
     }
 
     /// The samples that arrive at `now`, in arrival order.
-    pub fn arriving_samples(&mut self, now: f64) -> Vec<IntruderSample> {
+    pub fn arriving_samples(&mut self, now: f64) -> Vec<Sighting> {
         self.samples.arrivals(now).into_iter().map(|s| s.0).collect()
     }
 

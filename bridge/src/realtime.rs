@@ -17,7 +17,7 @@ use std::collections::{HashMap, VecDeque};
 
 use barrier::Vec2;
 
-use protocol::messages::{Command, World};
+use protocol::messages::Command;
 use sim::control::ends::Setpoint;
 
 use crate::stats::Answers;
@@ -144,8 +144,8 @@ impl Bridge {
 
     /// The intruder sample into its link, and what has come out of it.
     fn sense_and_publish(&mut self, now: Now, out: &mut Vec<Action>) {
-        let sample = crate::intruder_sample(&self.sim, now.unix_ns);
-        self.network.sense(self.run_time(now), sample);
+        let sighting = self.sighting(now.unix_ns);
+        self.network.sense(self.run_time(now), sighting);
         self.publish_arrivals(now, out);
     }
 
@@ -157,9 +157,9 @@ impl Bridge {
             let defenders = self.sim.defenders();
             self.realtime.poses.publish(self.sim.tick(), || defenders.iter().map(|d| d.position).collect());
         }
-        for sample in arriving {
-            self.realtime.answers.published(sample.tick, at);
-            out.push(Action::World(World { sample, poses: self.poses() }));
+        for sighting in arriving {
+            self.realtime.answers.published(sighting.first.tick, at);
+            out.push(Action::World(sighting.world(self.poses())));
         }
     }
 }

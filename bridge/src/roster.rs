@@ -291,7 +291,7 @@ impl Roster {
         for c in report.crossing_events.iter_mut().filter(|c| c.defender.is_none()) {
             let point = Vec2::from(c.point);
             c.late |= !c.covered && late.iter().any(|e| e.covers(c.time, c.side, point));
-            let alarmed = self.alarmed_at(c.time, c.side, point);
+            let alarmed = self.alarmed_at(c.time, c.side, point, &c.intruder);
             c.covered = !alarmed;
             expected += usize::from(alarmed || c.late);
         }
@@ -300,14 +300,16 @@ impl Roster {
         report
     }
 
-    /// Whether `point` on `side` was on a stretch alarmed as unguarded at run time `time`.
-    /// (The coordinator's `late` alarms echo the bridge's own measurement, which classifies
-    /// each step at once: `CrossingRecord::late`.)
-    fn alarmed_at(&self, time: f64, side: usize, point: Vec2) -> bool {
+    /// Whether `point` on `side` was on a stretch alarmed at run time `time` against
+    /// `intruder`: unguarded, or with no layer following that intruder (outnumbered, or its
+    /// layer still switching). (The coordinator's `late` alarms echo the bridge's own
+    /// measurement, which classifies each step at once: `CrossingRecord::late`.)
+    fn alarmed_at(&self, time: f64, side: usize, point: Vec2, intruder: &str) -> bool {
         let in_force =
             self.alarms.iter().rev().find(|(at, _)| *at <= time).map(|(_, a)| a.as_slice()).unwrap_or(&[]);
         in_force.iter().any(|a| {
-            a.reason == AlarmReason::Unguarded
+            a.reason != AlarmReason::Late
+                && a.applies_to(intruder)
                 && a.side as usize == side
                 && Segment::new(Vec2::from(a.from), Vec2::from(a.to)).distance_to(&point) <= ON_STRETCH
         })

@@ -90,6 +90,7 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
         })
         .collect::<Vec<_>>();
     let feasible = uncovered.is_empty();
+    let layers = assignments.iter().map(|a| a.layer + 1).max().unwrap_or(1).max(scenario.simultaneous);
     Ok(Plan {
         feasible,
         limits: scenario.limits,
@@ -97,9 +98,8 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
         uncovered,
         unused: Vec::new(),
         intruders: scenario.intruder_starts(),
-        // The distributed runtime plans one layer (the coordinator refuses more).
-        layers: 1,
-        guaranteed: usize::from(feasible),
+        layers,
+        guaranteed: if feasible { layers } else { 0 },
         search: None,
         control: scenario.control,
     })
@@ -114,7 +114,7 @@ pub fn assignment_of(lease: &Lease) -> Result<Assignment, String> {
     let position = grant.position.map(Vec2::from).unwrap_or_else(|| law.neutral_position());
     Ok(Assignment {
         defender: lease.defender.to_string(),
-        layer: 0,
+        layer: grant.layer as usize,
         side: grant.side as usize,
         capacity: law.defender().capacity(law.limits()),
         law,

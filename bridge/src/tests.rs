@@ -3,7 +3,7 @@
 
 use planner::{MotionSpec, Plan};
 use protocol::messages::{Alarm, AlarmReason, Alarms, Command, Epoch, Lease, LeaseAck};
-use protocol::DefenderId;
+use protocol::{DefenderId, IntruderId};
 use sim::control::Links;
 use sim::motion::IntruderMotion;
 use sim::testing::{assignment, bottom_plan, plan, square, v};
@@ -43,7 +43,7 @@ fn leases_of(plan: &Plan) -> Vec<Lease> {
         .map(|a| Lease {
             defender: id(&a.defender),
             epoch: Epoch { term: 1, seq: 1 },
-            grant: Some(coordinator::grant_of(a)),
+            grant: Some(coordinator::grant_of(a, IntruderId::first())),
         })
         .collect()
 }
@@ -71,7 +71,12 @@ fn crossing_at(x: f64) -> IntruderMotion {
 }
 
 fn bridge(plan: Plan, intruder: IntruderMotion, settings: Settings) -> Bridge {
-    Bridge::new(&square(), start_of(plan), intruder, settings).expect("a valid bridge")
+    Bridge::new(&square(), start_of(plan), first_only(intruder), settings).expect("a valid bridge")
+}
+
+/// `intruder` as the run's only intruder, `i1`.
+fn first_only(intruder: IntruderMotion) -> Vec<(String, IntruderMotion)> {
+    vec![(IntruderId::first().to_string(), intruder)]
 }
 
 /// `defender`'s command `u` answering the sample of `tick` (taken at `tick * DT`).
@@ -250,6 +255,7 @@ fn top_side_unguarded() -> Alarm {
         since: Some(0.0),
         reason: AlarmReason::Unguarded,
         defender: None,
+        intruder: None,
     }
 }
 
@@ -416,7 +422,7 @@ fn tolerant_bridge() -> Bridge {
             grant.tolerance = protocol::messages::Tolerance { age: 0.004, hold: 0.008 };
         }
     }
-    Bridge::new(&square(), start, still_intruder(), s).expect("a valid bridge")
+    Bridge::new(&square(), start, first_only(still_intruder()), s).expect("a valid bridge")
 }
 
 /// Runs [`tolerant_bridge`] with a first command `u` in time, then the answer to tick 8 a
@@ -463,4 +469,54 @@ fn a_degraded_command_is_late_however_fresh() {
     assert!(back.iter().any(|l| !l.late && l.since == 0.008), "within from the first law command: {back:?}");
     let episodes = b.finish(at(0.008)).run.report.late;
     assert!(episodes[0].degraded && episodes[0].to == Some(0.008), "{episodes:?}");
+}
+
+fn named(name: &str, motion: IntruderMotion) -> (String, IntruderMotion) {
+    (name.to_string(), motion)
+}
+
+#[test]
+fn a_world_carries_every_intruders_sample_of_the_tick() {
+    let intruders = vec![named("i1", still_intruder()), named("i2", crossing_at(1.0))];
+    let mut b =
+        Bridge::new(&square(), start_of(two_on_the_bottom()), intruders, settings(Mode::Lockstep, 0.003))
+            .expect("a valid bridge");
+    let first = handle(&mut b, Event::Start, 0.0);
+    let Some(Action::World(world)) = first.first() else { panic!("a world first: {first:?}") };
+    assert_eq!(world.sample.intruder.as_str(), "i1");
+    let others: Vec<(&str, u64, bool, [f64; 2])> =
+        world.others.iter().map(|s| (s.intruder.as_str(), s.tick, s.lockstep, s.position)).collect();
+    assert_eq!(others, [("i2", 0, true, [1.0, -1.0])], "i2's sample of the same tick, asked the same way");
+}
+
+#[test]
+fn a_miss_by_one_intruder_is_expected_only_under_an_alarm_that_names_it() {
+    // d1 stands at the bottom's left end; i1 stays away, i2 crosses the bottom at x = 3.9
+    // and goes out through the top.
+    let lone = plan(vec![assignment("d1", 0, v(0.0, 0.0), v(4.0, 0.0), (8.5, 0.5), v(0.0, 0.0))]);
+    let run = |alarm: Alarm| {
+        let intruders = vec![named("i1", still_intruder()), named("i2", crossing_at(3.9))];
+        let mut b = Bridge::new(&square(), start_of(lone.clone()), intruders, settings(Mode::Lockstep, 0.7))
+            .expect("a valid bridge");
+        let alarms = Alarms { epoch: Epoch::default(), alarms: vec![alarm] };
+        b.handle(Event::Alarms(alarms), at(0.0)).expect("alarms");
+        run_still(b).run.report
+    };
+    let bottom = Alarm { side: 0, from: [0.0, 0.0], to: [4.0, 0.0], ..top_side_unguarded() };
+    let i = |name: &str| Some(IntruderId::new(name).expect("a valid id"));
+    let for_i1 = run(Alarm { reason: AlarmReason::Outnumbered, intruder: i("i1"), ..bottom.clone() });
+    assert_eq!(
+        (for_i1.missed, for_i1.missed_expected),
+        (2, 0),
+        "an alarm about i1 covers no i2 crossing: {for_i1}"
+    );
+    let for_i2 = run(Alarm { reason: AlarmReason::Outnumbered, intruder: i("i2"), ..bottom.clone() });
+    assert_eq!(
+        (for_i2.missed, for_i2.missed_expected),
+        (2, 1),
+        "the bottom crossing was announced: {for_i2}"
+    );
+    let for_all = run(Alarm { intruder: None, ..bottom });
+    assert_eq!(for_all.missed_expected, 1, "an alarm naming no intruder is about every one");
+    assert!(for_all.crossing_events.iter().all(|c| c.intruder == "i2"));
 }

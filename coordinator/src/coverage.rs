@@ -8,6 +8,7 @@
 
 use barrier::{Polygon, Segment};
 use protocol::messages::{Alarm, AlarmReason};
+use protocol::IntruderId;
 
 /// Relative tolerance under which two stretch ends are the same point.
 const SAME: f64 = 1e-9;
@@ -82,8 +83,14 @@ impl Alarms {
         changed
     }
 
-    /// The alarms as published, with their ends as points.
-    pub fn messages(&self, polygon: &Polygon) -> Vec<Alarm> {
+    /// The alarms as published, with their ends as points, for `reason` against `intruder`
+    /// (`None`: every intruder).
+    pub fn messages(
+        &self,
+        polygon: &Polygon,
+        reason: AlarmReason,
+        intruder: Option<&IntruderId>,
+    ) -> Vec<Alarm> {
         self.active
             .iter()
             .map(|(i, since)| {
@@ -93,8 +100,9 @@ impl Alarms {
                     from: edge.point_at(i.from).into(),
                     to: edge.point_at(i.to).into(),
                     since: Some(*since),
-                    reason: AlarmReason::Unguarded,
+                    reason,
                     defender: None,
+                    intruder: intruder.cloned(),
                 }
             })
             .collect()
@@ -102,6 +110,46 @@ impl Alarms {
 
     pub fn is_empty(&self) -> bool {
         self.active.is_empty()
+    }
+}
+
+/// Every side whole: the stretches without the guarantee against an intruder no layer
+/// follows.
+pub fn whole(polygon: &Polygon) -> Vec<Interval> {
+    (0..polygon.side_count())
+        .map(|side| Interval { side, from: 0.0, to: polygon.side(side).length() })
+        .collect()
+}
+
+/// What one set of alarms is about: an intruder (`None`: every intruder) and a reason.
+pub type Subject = (Option<IntruderId>, AlarmReason);
+
+/// The alarms in force for every subject, each set keeping its own `since`s.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AlarmSets {
+    sets: Vec<(Subject, Alarms)>,
+}
+
+impl AlarmSets {
+    /// Sets the alarmed stretches of every subject in `next` at run time `now` (a subject not
+    /// in `next` has none).
+    pub fn update(&mut self, next: Vec<(Subject, Vec<Interval>)>, now: f64) {
+        let mut sets = Vec::with_capacity(next.len());
+        for (subject, stretches) in next {
+            let mut alarms =
+                self.sets.iter().find(|(s, _)| *s == subject).map(|(_, a)| a.clone()).unwrap_or_default();
+            alarms.update(stretches, now);
+            sets.push((subject, alarms));
+        }
+        self.sets = sets;
+    }
+
+    /// Every alarm in force, subject by subject.
+    pub fn messages(&self, polygon: &Polygon) -> Vec<Alarm> {
+        self.sets
+            .iter()
+            .flat_map(|((intruder, reason), alarms)| alarms.messages(polygon, *reason, intruder.as_ref()))
+            .collect()
     }
 }
 
@@ -134,10 +182,34 @@ mod tests {
         let gap = Interval { side: 0, from: 2.0, to: 4.0 };
         assert!(alarms.update(vec![gap], 1.5));
         assert!(!alarms.update(vec![gap], 2.5), "the same alarm: no change");
-        assert_eq!(alarms.messages(&square())[0].since, Some(1.5));
+        assert_eq!(alarms.messages(&square(), AlarmReason::Unguarded, None)[0].since, Some(1.5));
         assert!(alarms.update(Vec::new(), 3.0), "cleared");
         assert!(alarms.is_empty());
         assert!(alarms.update(vec![gap], 4.0));
-        assert_eq!(alarms.messages(&square())[0].since, Some(4.0), "raised again: a new since");
+        assert_eq!(
+            alarms.messages(&square(), AlarmReason::Unguarded, None)[0].since,
+            Some(4.0),
+            "raised again: a new since"
+        );
+    }
+
+    #[test]
+    fn each_subject_keeps_its_own_alarms_and_sinces() {
+        let i2 = IntruderId::new("i2").expect("a valid id");
+        let gap = Interval { side: 0, from: 2.0, to: 4.0 };
+        let mut sets = AlarmSets::default();
+        let outnumbered = (Some(i2.clone()), AlarmReason::Outnumbered);
+        sets.update(
+            vec![((None, AlarmReason::Unguarded), vec![gap]), (outnumbered.clone(), whole(&square()))],
+            1.0,
+        );
+        sets.update(vec![((None, AlarmReason::Unguarded), vec![]), (outnumbered, whole(&square()))], 2.0);
+        let alarms = sets.messages(&square());
+        assert_eq!(alarms.len(), 4, "the unguarded gap cleared; i2 is outnumbered on every side");
+        assert!(alarms
+            .iter()
+            .all(|a| a.reason == AlarmReason::Outnumbered && a.intruder.as_ref() == Some(&i2)));
+        assert!(alarms.iter().all(|a| a.since == Some(1.0)), "kept from the first update");
+        assert!(alarms[0].applies_to("i2") && !alarms[0].applies_to("i1"));
     }
 }

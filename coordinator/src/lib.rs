@@ -12,8 +12,12 @@
 //!   `C_i` (both barriers non-negative). Until then it keeps the old lease and the switch is
 //!   *pending*; pending switches are retried on every tick, pose and intruder update. An
 //!   unchanged stretch keeps its lease and epoch.
+//! - **Layers** ([`layers`]): a plan for `k` intruders has `k` layers, each a complete
+//!   cover, and each layer follows one intruder, named in its leases. A new track takes a
+//!   free layer only when every defender of the layer is inside its `C_i` for it; meanwhile
+//!   it is alarmed as `switching`, and a track with no layer at all as `outnumbered`.
 //! - **Alarms** ([`coverage`]): what no live defender holds an accepted lease for, with the
-//!   run time it became so. A defender whose token has vanished counts as not holding its
+//!   run time it became so (in a plan of several layers, against each layer's intruder). A defender whose token has vanished counts as not holding its
 //!   stretch at once ([`CoordinatorEvent::AgentVanished`]), before the network layer decides
 //!   that it is gone and the machine re-plans: the alarm says at once what may be unguarded.
 //! - **Charge.** The machine acts only once in charge ([`CoordinatorEvent::TakeCharge`]),
@@ -23,7 +27,9 @@
 //! - **Reports** (`report`): the status, the alarms in force, the plan as announced and the
 //!   lease terms of an assignment, built from the state.
 
+mod alarming;
 pub mod coverage;
+pub mod layers;
 mod member;
 pub mod replan;
 mod report;
@@ -34,13 +40,14 @@ use barrier::{DefenderParams, GuardLaw, Segment, Vec2};
 use protocol::messages::{
     AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck, PlanAnnouncement,
 };
-use protocol::DefenderId;
+use protocol::{DefenderId, IntruderId};
 
+use layers::Layers;
 pub use member::GONE_GRACE;
 use member::{Deployment, Member, Offer, Params, Target, Token};
-use planner::plan::{plan_fleet_with_control, Plan};
+use planner::plan::{plan_layers, Plan, Request};
 use planner::{DefenderSpec, Scenario};
-use replan::Holder;
+use replan::{Holder, Released};
 pub use report::{announcement, grant_of};
 
 /// Run seconds after which an unanswered lease is sent again.
@@ -78,8 +85,8 @@ pub enum CoordinatorEvent {
     /// What an agent says of itself (its answer to a state query): its parameters and the
     /// lease it acts under.
     AgentState(Box<AgentState>),
-    /// The latest intruder position.
-    Intruder([f64; 2]),
+    /// The latest position of one intruder's track.
+    Intruder { intruder: IntruderId, position: [f64; 2] },
     /// A defender's latest position: it is deployed on its side.
     Pose { defender: DefenderId, position: [f64; 2] },
     /// A defender's driver (or the sim bridge) reports how old the information behind what
@@ -112,21 +119,27 @@ pub struct Coordinator {
     in_charge: bool,
     members: BTreeMap<DefenderId, Member>,
     plan: Option<Plan>,
-    intruder_at: Option<Vec2>,
-    alarms: coverage::Alarms,
+    /// Which intruder each layer follows, and the live tracks.
+    layers: Layers,
+    alarms: coverage::AlarmSets,
     /// The alarms last published, and when (the coordinator's clock).
     published_alarms: Vec<Alarm>,
     alarms_sent_at: f64,
     now: f64,
     /// Stretches of deployed defenders lost since the last plan: their neighbours may take
     /// them over.
-    released: Vec<(usize, Segment)>,
+    released: Vec<Released>,
 }
 
 impl Coordinator {
     /// A coordinator for `scenario`, not yet in charge.
     pub fn new(scenario: Scenario) -> Self {
-        let intruder_at = scenario.motion.as_ref().map(|m| m.initial_position());
+        let intruders = scenario
+            .intruders()
+            .into_iter()
+            .filter_map(|(id, motion)| Some((IntruderId::new(id).ok()?, motion.initial_position())))
+            .collect();
+        let layers = Layers::new(scenario.simultaneous, intruders);
         Self {
             scenario,
             term: 0,
@@ -134,8 +147,8 @@ impl Coordinator {
             in_charge: false,
             members: BTreeMap::new(),
             plan: None,
-            intruder_at,
-            alarms: coverage::Alarms::default(),
+            layers,
+            alarms: coverage::AlarmSets::default(),
             published_alarms: Vec::new(),
             alarms_sent_at: f64::NEG_INFINITY,
             now: 0.0,
@@ -162,7 +175,7 @@ impl Coordinator {
     pub fn handle(&mut self, event: CoordinatorEvent, now: f64) -> Vec<CoordinatorAction> {
         // Positions move pending switches but never what is held: coverage stays as it was.
         let mut coverage_may_change =
-            !matches!(event, CoordinatorEvent::Pose { .. } | CoordinatorEvent::Intruder(_));
+            !matches!(event, CoordinatorEvent::Pose { .. } | CoordinatorEvent::Intruder { .. });
         let lost = self.lose_the_overdue(now);
         coverage_may_change |= lost | self.forget_old_lateness(now);
         let replan = lost
@@ -179,8 +192,8 @@ impl Coordinator {
                     self.on_ack(ack);
                     false
                 }
-                CoordinatorEvent::Intruder(position) => {
-                    self.intruder_at = Some(Vec2::from(position));
+                CoordinatorEvent::Intruder { intruder, position } => {
+                    self.layers.observe(intruder, Vec2::from(position), now);
                     false
                 }
                 CoordinatorEvent::Pose { defender, position } => {
@@ -201,10 +214,14 @@ impl Coordinator {
                     false
                 }
             };
+        coverage_may_change |= self.layers.update(now);
         if !self.in_charge {
             return Vec::new();
         }
         let mut actions = if replan { self.replan() } else { Vec::new() };
+        let switches = self.switch_layers();
+        coverage_may_change |= !switches.is_empty();
+        actions.extend(switches);
         actions.extend(self.ask_the_unannounced(now));
         actions.extend(self.resend_unanswered());
         actions.extend(self.issue_safe_switches());
@@ -280,7 +297,8 @@ impl Coordinator {
     fn remove(&mut self, id: &DefenderId) -> bool {
         let Some(member) = self.members.remove(id) else { return false };
         if let Some(t) = member.target.as_ref().filter(|_| member.deployed()) {
-            self.released.push((t.grant.side as usize, *t.law.segment()));
+            let (layer, side) = (t.grant.layer as usize, t.grant.side as usize);
+            self.released.push(Released { layer, side, segment: *t.law.segment() });
         }
         tracing::info!(defender = %id, "left the roster");
         member.plannable()
@@ -348,6 +366,10 @@ impl Coordinator {
         for m in self.members.values_mut() {
             m.target =
                 m.held.as_ref().and_then(|l| l.grant.clone()).and_then(|g| target_of(g, &self.scenario));
+            if let Some(grant) = m.target.as_ref().map(|t| &t.grant) {
+                // The layers follow what the leases in force say, not the scenario's pairing.
+                self.layers.adopt(grant.layer as usize, grant.intruder.clone());
+            }
         }
         tracing::info!(term = self.term, members = self.members.len(), "in charge");
         self.members.values().any(Member::plannable)
@@ -369,7 +391,7 @@ impl Coordinator {
                 .assignments
                 .iter()
                 .find(|a| a.defender == id.as_str())
-                .map(|a| Target { grant: grant_of(a), law: a.law });
+                .map(|a| Target { grant: grant_of(a, self.layers.following(a.layer)), law: a.law });
             let unchanged = match (&member.target, &target) {
                 (Some(a), Some(b)) => same_terms(&a.grant, &b.grant),
                 (None, None) => true,
@@ -381,9 +403,37 @@ impl Coordinator {
             }
         }
         tracing::info!(epoch = %self.epoch(), feasible = plan.feasible, uncovered = plan.uncovered.len(), "re-planned");
-        let announcement = announcement(self.epoch(), &plan);
+        let announcement = announcement(self.epoch(), &plan, &self.layers);
         self.plan = Some(plan);
         vec![CoordinatorAction::Plan(announcement)]
+    }
+
+    /// Completes every pending layer switch that is safe now: every defender the plan puts in
+    /// the layer is inside its `C_i` for the new intruder. The layer's targets then name it, and
+    /// the new leases go out under a new epoch, announced with the plan.
+    fn switch_layers(&mut self) -> Vec<CoordinatorAction> {
+        let mut switched = false;
+        for (layer, to) in self.layers.pending_switches() {
+            let at = self.layers.position(&to);
+            let in_layer = |m: &Member| {
+                m.plannable() && m.target.as_ref().is_some_and(|t| t.grant.layer as usize == layer)
+            };
+            if !self.members.values().filter(|m| in_layer(m)).all(|m| safe_against(m, at)) {
+                continue;
+            }
+            let Some(to) = self.layers.complete_switch(layer) else { continue };
+            for member in self.members.values_mut().filter(|m| in_layer(m)) {
+                if let Some(target) = member.target.as_mut() {
+                    target.grant.intruder = to.clone();
+                    member.pending = true;
+                }
+            }
+            switched = true;
+        }
+        let Some(plan) = self.plan.as_ref().filter(|_| switched) else { return Vec::new() };
+        self.seq += 1;
+        tracing::info!(epoch = %self.epoch(), "layers switched");
+        vec![CoordinatorAction::Plan(announcement(self.epoch(), plan, &self.layers))]
     }
 
     /// The plan for the current roster: deployed defenders stay on their sides.
@@ -391,9 +441,18 @@ impl Coordinator {
         let limits = &self.scenario.limits;
         let polygon = &self.scenario.polygon;
         let roster = self.roster();
+        let intruders = self.layers.positions();
+        let (control, layers) = (self.scenario.control, self.layers.count());
         if !roster.iter().any(|(_, m, _)| m.deployed()) {
             let fleet = self.scenario_fleet(&roster);
-            return plan_fleet_with_control(polygon, limits, &fleet, self.intruder_at, self.scenario.control);
+            return plan_layers(&Request {
+                polygon,
+                limits,
+                fleet: &fleet,
+                intruders: &intruders,
+                control,
+                layers,
+            });
         }
         let holders: Vec<Holder> = roster
             .iter()
@@ -405,6 +464,7 @@ impl Coordinator {
                     .as_ref()
                     .filter(|_| m.deployed())
                     .map(|t| (t.grant.side as usize, *t.law.segment())),
+                layer: m.target.as_ref().filter(|_| m.deployed()).map_or(0, |t| t.grant.layer as usize),
                 placement: self
                     .scenario
                     .defenders
@@ -413,7 +473,7 @@ impl Coordinator {
                     .and_then(|d| d.placement),
             })
             .collect();
-        replan::replan(polygon, limits, &holders, &self.released, self.intruder_at, self.scenario.control)
+        replan::replan(polygon, limits, &holders, &self.released, &intruders, control, layers)
     }
 
     /// The plannable members with their validated parameters, in id order.
@@ -477,7 +537,7 @@ impl Coordinator {
     /// Issues every pending switch that is safe now.
     fn issue_safe_switches(&mut self) -> Vec<CoordinatorAction> {
         let epoch = self.epoch();
-        let intruder = self.intruder_at;
+        let layers = &self.layers;
         let mut actions = Vec::new();
         for (id, member) in self.members.iter_mut().filter(|(_, m)| m.pending && m.plannable()) {
             if member.offer.is_some() {
@@ -493,6 +553,7 @@ impl Coordinator {
                 member.pending = false;
                 continue;
             }
+            let intruder = member.target.as_ref().and_then(|t| layers.position(&t.grant.intruder));
             if !switch_is_safe(member, intruder) {
                 continue;
             }
@@ -503,44 +564,19 @@ impl Coordinator {
         }
         actions
     }
-
-    /// Recomputes the alarms; publishes them when they changed, and every
-    /// [`ALARMS_AGAIN_AFTER`] of the coordinator's clock in any case (a watcher that missed
-    /// one, or joined late, has them again).
-    fn update_alarms(&mut self, now: f64) -> Vec<CoordinatorAction> {
-        let held: Vec<(usize, Segment)> = self
-            .members
-            .values()
-            .filter(|m| m.token_present())
-            .filter_map(|m| m.held.as_ref()?.grant.as_ref())
-            .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
-            .collect();
-        let gaps = coverage::uncovered(&self.scenario.polygon, &held);
-        self.alarms.update(gaps, self.now);
-        let alarms = self.alarm_messages();
-        let changed = alarms != self.published_alarms;
-        if !changed && now - self.alarms_sent_at < ALARMS_AGAIN_AFTER {
-            return Vec::new();
-        }
-        if changed {
-            for a in &alarms {
-                tracing::warn!(side = a.side, from = ?a.from, to = ?a.to, since = ?a.since, reason = %a.reason, "alarm");
-            }
-            if alarms.is_empty() {
-                tracing::info!(now = self.now, "every stretch is covered");
-            }
-        }
-        self.alarms_sent_at = now;
-        self.published_alarms = alarms.clone();
-        vec![CoordinatorAction::Alarms(Alarms { epoch: self.epoch(), alarms })]
-    }
 }
 
 /// Whether `member` can switch to its target now: a revocation always can; a stretch only
-/// when its barriers are non-negative at the defender's position (its planned position if it
-/// is not deployed yet) and the intruder's.
+/// when [`safe_against`] the intruder the target names, at `intruder`.
 fn switch_is_safe(member: &Member, intruder: Option<Vec2>) -> bool {
-    let Some(target) = &member.target else { return true };
+    member.target.is_none() || safe_against(member, intruder)
+}
+
+/// Whether `member` is inside the safe set `C_i` of its target's law against an intruder at
+/// `intruder` (unknown: yes): both barriers non-negative at the defender's position, its
+/// planned one if it is not deployed yet. A member without a target is in no set.
+fn safe_against(member: &Member, intruder: Option<Vec2>) -> bool {
+    let Some(target) = &member.target else { return false };
     let Some(x_a) = intruder else { return true };
     let position = member.position().or(target.grant.position.map(Vec2::from));
     position.is_some_and(|x_d| target.law.barriers(&x_d, &x_a).in_safe_set())
@@ -563,3 +599,6 @@ fn same_terms(a: &Grant, b: &Grant) -> bool {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod layer_tests;

@@ -7,13 +7,17 @@
 //! (spares) are then placed by the planner on what is left, as in the first plan. Stretch
 //! endpoints that do not move are kept bit for bit, so an unchanged stretch gives an unchanged
 //! lease.
+//!
+//! A plan of several layers (docs/multi-intruder.md) is re-planned layer by layer in the same
+//! way: a defender keeps its layer as well as its side, a lost defender's neighbours in its
+//! layer stretch over its gap, and the spares go wherever a layer has a gap left.
 
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
 
 use barrier::robust::Budget;
 
 use crate::coverage::spans_on;
-use planner::plan::{plan_fleet_with_control, Plan, PlanError};
+use planner::plan::{plan_layers, Plan, PlanError, Request};
 use planner::{DefenderSpec, Placement};
 
 /// The largest share of its capacity `ℓ*` a neighbour stretches to over a lost defender's
@@ -27,8 +31,18 @@ pub struct Holder {
     pub params: DefenderParams,
     /// The side and stretch it holds now; `None` for a spare.
     pub stretch: Option<(usize, Segment)>,
+    /// The layer of that stretch (0 for a spare).
+    pub layer: usize,
     /// For a spare: where the scenario would place it, if it names it.
     pub placement: Option<Placement>,
+}
+
+/// A lost defender's stretch, which its neighbours in its layer may take over.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Released {
+    pub layer: usize,
+    pub side: usize,
+    pub segment: Segment,
 }
 
 /// A stretch along one side, as distances from the side's first vertex, with the exact
@@ -43,38 +57,48 @@ struct Span {
     max_length: f64,
 }
 
-/// Re-plans `holders` on `polygon`: every holder keeps its side; next to a `released`
-/// stretch (a lost defender's) its neighbours stretch over as much of it as they can; spares
-/// are placed by the planner on the rest.
+/// Re-plans `holders` on `polygon` in `layers` layers: every holder keeps its layer and its
+/// side; next to a `released` stretch (a lost defender's) its neighbours in that layer stretch
+/// over as much of it as they can; spares are placed by the planner on the rest. `intruders`
+/// are the positions the detection condition is checked against.
 pub fn replan(
     polygon: &Polygon,
     limits: &IntruderLimits,
     holders: &[Holder],
-    released: &[(usize, Segment)],
-    intruder_at: Option<Vec2>,
+    released: &[Released],
+    intruders: &[Vec2],
     control: Option<Budget>,
+    layers: usize,
 ) -> Result<Plan, PlanError> {
     let mut fleet: Vec<DefenderSpec> = Vec::with_capacity(holders.len());
-    for side in 0..polygon.side_count() {
-        for span in stretched(polygon, limits, holders, released, side) {
-            let edge = polygon.side(side);
-            let left = span.from_point.unwrap_or_else(|| edge.point_at(span.from));
-            let right = span.to_point.unwrap_or_else(|| edge.point_at(span.to));
-            let h = &holders[span.holder];
-            let placement = Placement { side, segment: Segment::new(left, right), position: None, layer: 0 };
-            fleet.push(DefenderSpec { id: h.id.clone(), params: h.params, placement: Some(placement) });
+    for layer in 0..layers {
+        let in_layer: Vec<Holder> = holders.iter().filter(|h| h.layer == layer).cloned().collect();
+        let freed: Vec<(usize, Segment)> =
+            released.iter().filter(|r| r.layer == layer).map(|r| (r.side, r.segment)).collect();
+        for side in 0..polygon.side_count() {
+            for span in stretched(polygon, limits, &in_layer, &freed, side) {
+                let edge = polygon.side(side);
+                let left = span.from_point.unwrap_or_else(|| edge.point_at(span.from));
+                let right = span.to_point.unwrap_or_else(|| edge.point_at(span.to));
+                let h = &in_layer[span.holder];
+                let placement = Placement { side, segment: Segment::new(left, right), position: None, layer };
+                fleet.push(DefenderSpec { id: h.id.clone(), params: h.params, placement: Some(placement) });
+            }
         }
     }
     let deployed = fleet.len();
     for spare in holders.iter().filter(|h| h.stretch.is_none()) {
         fleet.push(DefenderSpec { id: spare.id.clone(), params: spare.params, placement: spare.placement });
     }
-    plan_fleet_with_control(polygon, limits, &fleet, intruder_at, control).or_else(|err| {
+    let plan = |fleet: &[DefenderSpec]| {
+        plan_layers(&Request { polygon, limits, fleet, intruders, control, layers: layers.max(1) })
+    };
+    plan(&fleet).or_else(|err| {
         // A scenario placement that the deployed defenders' stretches now overlap: place the
         // spares freely instead.
         tracing::debug!(error = %err, "spare placements refused; placing the spares freely");
         fleet[deployed..].iter_mut().for_each(|d| d.placement = None);
-        plan_fleet_with_control(polygon, limits, &fleet, intruder_at, control)
+        plan(&fleet)
     })
 }
 
@@ -197,11 +221,11 @@ mod tests {
             let edge = square().side(side);
             (side, Segment::new(edge.point_at(a), edge.point_at(b)))
         });
-        Holder { id: id.into(), params, stretch, placement: None }
+        Holder { id: id.into(), params, stretch, layer: 0, placement: None }
     }
 
-    fn bottom(a: f64, b: f64) -> (usize, Segment) {
-        (0, Segment::new(v(a, 0.0), v(b, 0.0)))
+    fn bottom(a: f64, b: f64) -> Released {
+        Released { layer: 0, side: 0, segment: Segment::new(v(a, 0.0), v(b, 0.0)) }
     }
 
     fn stretch_of(plan: &Plan, id: &str) -> (usize, f64, f64) {
@@ -217,7 +241,7 @@ mod tests {
             holder("b", Some((0, 2.0, 4.0))),
             holder("c", Some((0, 4.0, 6.0))),
         ];
-        let plan = replan(&square(), &limits(), &holders, &[], None, None).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, 1).unwrap();
         for (h, (a, b)) in holders.iter().zip([(0.0, 2.0), (2.0, 4.0), (4.0, 6.0)]) {
             let (side, from, to) = stretch_of(&plan, &h.id);
             assert_eq!((side, from, to), (0, a, b));
@@ -233,7 +257,7 @@ mod tests {
         // can hold up to 0.99 l* = 2.1976 m: together they close it, meeting where their
         // lengths (equal capacities) are equal, at 2.0.
         let holders = [holder("a", Some((0, 0.0, 1.6))), holder("c", Some((0, 2.2, 4.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[bottom(1.6, 2.2)], None, None).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[bottom(1.6, 2.2)], &[], None, 1).unwrap();
         let (_, _, a_to) = stretch_of(&plan, "a");
         let (_, c_from, _) = stretch_of(&plan, "c");
         assert!((a_to - c_from).abs() < 1e-12, "the gap is closed: {a_to} vs {c_from}");
@@ -246,7 +270,7 @@ mod tests {
     #[test]
     fn what_the_neighbours_cannot_reach_stays_uncovered() {
         let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], None, None).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], &[], None, 1).unwrap();
         let reach = 2.219_8 * STRETCH_LIMIT;
         let (_, _, a_to) = stretch_of(&plan, "a");
         let (_, c_from, _) = stretch_of(&plan, "c");
@@ -258,7 +282,7 @@ mod tests {
     #[test]
     fn a_gap_nobody_released_is_left_to_spares() {
         let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[], None, None).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, 1).unwrap();
         assert_eq!(stretch_of(&plan, "a"), (0, 0.0, 2.0));
         assert_eq!(stretch_of(&plan, "c"), (0, 4.0, 6.0));
     }
@@ -269,7 +293,13 @@ mod tests {
             .map(|side| {
                 let params = DefenderParams::new(10.0, 0.5, &limits()).unwrap();
                 let edge = square().side(side);
-                Holder { id: format!("n{side}"), params, stretch: Some((side, edge)), placement: None }
+                Holder {
+                    id: format!("n{side}"),
+                    params,
+                    stretch: Some((side, edge)),
+                    layer: 0,
+                    placement: None,
+                }
             })
             .collect()
     }
@@ -279,7 +309,7 @@ mod tests {
         let mut holders =
             vec![holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0))), holder("spare", None)];
         holders.extend(the_other_sides());
-        let plan = replan(&square(), &limits(), &holders, &[], None, None).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, 1).unwrap();
         let (side, from, to) = stretch_of(&plan, "spare");
         assert_eq!(side, 0);
         assert!((from, to) == (2.0, 4.0), "the spare takes the gap of side 0: {from}..{to}");
@@ -287,9 +317,40 @@ mod tests {
     }
 
     #[test]
+    fn a_gap_in_one_layer_is_closed_by_its_own_layer_only() {
+        // Layer 0: a, e, b hold [0, 2], [2, 4], [4, 6]; layer 1: c [0, 1.6], d [2.2, 4], g [4, 6],
+        // with [1.6, 2.2] released there (a lost defender's). The other sides are held in both.
+        let thirds = [("a", 0.0, 2.0), ("e", 2.0, 4.0), ("b", 4.0, 6.0)];
+        let mut holders: Vec<Holder> = thirds.iter().map(|&(id, x, y)| holder(id, Some((0, x, y)))).collect();
+        let gapped = [("c", 0.0, 1.6), ("d", 2.2, 4.0), ("g", 4.0, 6.0)];
+        holders.extend(gapped.iter().map(|&(id, x, y)| Holder { layer: 1, ..holder(id, Some((0, x, y))) }));
+        for layer in 0..2 {
+            holders.extend(the_other_sides().into_iter().map(|h| Holder {
+                id: format!("{}-{layer}", h.id),
+                layer,
+                ..h
+            }));
+        }
+        let freed = Released { layer: 1, ..bottom(1.6, 2.2) };
+        let plan = replan(&square(), &limits(), &holders, &[freed], &[], None, 2).unwrap();
+        for (id, x, y) in thirds {
+            assert_eq!(stretch_of(&plan, id), (0, x, y), "layer 0 as it was");
+        }
+        let (_, _, c_to) = stretch_of(&plan, "c");
+        let (_, d_from, _) = stretch_of(&plan, "d");
+        assert!(
+            (c_to - 2.0).abs() < 1e-9 && (d_from - 2.0).abs() < 1e-9,
+            "layer 1 closes its gap: {c_to} {d_from}"
+        );
+        let layer_of = |id: &str| plan.assignments.iter().find(|a| a.defender == id).map(|a| a.layer);
+        assert_eq!([layer_of("a"), layer_of("c"), layer_of("n1-1")], [Some(0), Some(1), Some(1)]);
+        assert!(plan.feasible && plan.layers == 2, "both layers are complete covers");
+    }
+
+    #[test]
     fn an_end_of_a_side_is_reached_from_the_nearest_defender() {
         let holders = [holder("b", Some((0, 2.0, 4.0))), holder("c", Some((0, 4.0, 6.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[bottom(0.0, 2.0)], None, None).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[bottom(0.0, 2.0)], &[], None, 1).unwrap();
         let (_, from, _) = stretch_of(&plan, "b");
         assert!((from - (4.0 - 2.2198 * STRETCH_LIMIT)).abs() < 1e-3, "{from}");
     }

@@ -1,36 +1,19 @@
 //! What the coordinator tells the others, built from its state: the status `perimeter status`
-//! shows, the alarms in force, the plan as announced, and the lease terms of an assignment.
+//! shows, the plan as announced, and the lease terms of an assignment.
 
 use protocol::messages::{
-    Alarm, AlarmReason, DefenderStatus, Epoch, Grant, Lease, LeaseSummary, PlanAnnouncement, PlannedStretch,
+    DefenderStatus, Epoch, Grant, LayerFollowing, Lease, LeaseSummary, PlanAnnouncement, PlannedStretch,
     StatusReport, StretchMsg, Tolerance,
 };
-use protocol::DefenderId;
+use protocol::{DefenderId, IntruderId};
+
+use crate::layers::Layers;
 
 use planner::plan::{Assignment, Plan};
 
 use crate::Coordinator;
 
 impl Coordinator {
-    /// The alarms in force: every unguarded stretch, then every held stretch whose driver
-    /// reports its defender late.
-    pub(crate) fn alarm_messages(&self) -> Vec<Alarm> {
-        let mut alarms = self.alarms.messages(&self.scenario.polygon);
-        alarms.extend(self.members.iter().filter(|(_, m)| m.token_present()).filter_map(|(id, m)| {
-            let (report, _) = m.lateness.as_ref().filter(|(l, _)| l.late)?;
-            let grant = m.held.as_ref()?.grant.as_ref()?;
-            Some(Alarm {
-                side: grant.side,
-                from: grant.from,
-                to: grant.to,
-                since: Some(report.since),
-                reason: AlarmReason::Late,
-                defender: Some(id.clone()),
-            })
-        }));
-        alarms
-    }
-
     /// The roster, leases, pending switches, alarms and coverage as `perimeter status` shows
     /// them.
     pub fn status(&self) -> StatusReport {
@@ -57,7 +40,13 @@ impl Coordinator {
             .filter(|(_, m)| m.pending || m.offer.is_some())
             .filter_map(|(id, m)| {
                 let g = &m.target.as_ref()?.grant;
-                Some(PlannedStretch { defender: id.clone(), side: g.side, from: g.from, to: g.to })
+                Some(PlannedStretch {
+                    defender: id.clone(),
+                    side: g.side,
+                    from: g.from,
+                    to: g.to,
+                    layer: g.layer,
+                })
             })
             .collect();
         StatusReport {
@@ -72,8 +61,8 @@ impl Coordinator {
     }
 }
 
-/// The lease terms of one assignment.
-pub fn grant_of(a: &Assignment) -> Grant {
+/// The lease terms of one assignment, whose layer follows `intruder`.
+pub fn grant_of(a: &Assignment, intruder: IntruderId) -> Grant {
     let seg = a.law.segment();
     let limits = a.law.limits();
     let defender = a.law.defender();
@@ -93,6 +82,8 @@ pub fn grant_of(a: &Assignment) -> Grant {
             let barrier::Tolerance { age, hold } = a.tolerance();
             Tolerance { age, hold }
         },
+        layer: a.layer as u32,
+        intruder,
     }
 }
 
@@ -113,8 +104,8 @@ fn uncovered_of(plan: &Plan) -> Vec<StretchMsg> {
         .collect()
 }
 
-/// The plan as announced to everyone.
-pub fn announcement(epoch: Epoch, plan: &Plan) -> PlanAnnouncement {
+/// The plan as announced to everyone, with the intruder each of its layers follows.
+pub fn announcement(epoch: Epoch, plan: &Plan, layers: &Layers) -> PlanAnnouncement {
     let assignments = plan
         .assignments
         .iter()
@@ -126,8 +117,12 @@ pub fn announcement(epoch: Epoch, plan: &Plan) -> PlanAnnouncement {
                 side: a.side as u32,
                 from: seg.left.into(),
                 to: seg.right.into(),
+                layer: a.layer as u32,
             })
         })
         .collect();
-    PlanAnnouncement { epoch, assignments, uncovered: uncovered_of(plan) }
+    let layers = (0..layers.count())
+        .map(|j| LayerFollowing { layer: j as u32, intruder: layers.following(j) })
+        .collect();
+    PlanAnnouncement { epoch, assignments, uncovered: uncovered_of(plan), layers }
 }

@@ -24,8 +24,13 @@ guard = 0.5
 segment = [[0.0, 0.0], [6.0, 0.0]]
 "#;
 
-fn id(name: &str) -> DefenderId {
+pub(super) fn id(name: &str) -> DefenderId {
     DefenderId::new(name).expect("valid id")
+}
+
+/// A sample of the first intruder's track at `position`.
+fn intruder_at(position: [f64; 2]) -> CoordinatorEvent {
+    CoordinatorEvent::Intruder { intruder: IntruderId::first(), position }
 }
 
 fn in_charge() -> Coordinator {
@@ -37,11 +42,11 @@ fn in_charge() -> Coordinator {
     c
 }
 
-fn announce(name: &str, v_d: f64) -> CoordinatorEvent {
+pub(super) fn announce(name: &str, v_d: f64) -> CoordinatorEvent {
     CoordinatorEvent::Announce(Announce { defender: id(name), max_speed: v_d, guard: 0.5, leaving: false })
 }
 
-fn ack(lease: &Lease) -> CoordinatorEvent {
+pub(super) fn ack(lease: &Lease) -> CoordinatorEvent {
     CoordinatorEvent::Ack(LeaseAck {
         defender: lease.defender.clone(),
         epoch: lease.epoch,
@@ -50,7 +55,7 @@ fn ack(lease: &Lease) -> CoordinatorEvent {
     })
 }
 
-fn leases(actions: &[CoordinatorAction]) -> Vec<Lease> {
+pub(super) fn leases(actions: &[CoordinatorAction]) -> Vec<Lease> {
     actions
         .iter()
         .filter_map(|a| match a {
@@ -60,7 +65,7 @@ fn leases(actions: &[CoordinatorAction]) -> Vec<Lease> {
         .collect()
 }
 
-fn plans(actions: &[CoordinatorAction]) -> Vec<&PlanAnnouncement> {
+pub(super) fn plans(actions: &[CoordinatorAction]) -> Vec<&PlanAnnouncement> {
     actions
         .iter()
         .filter_map(|a| match a {
@@ -70,7 +75,7 @@ fn plans(actions: &[CoordinatorAction]) -> Vec<&PlanAnnouncement> {
         .collect()
 }
 
-fn alarms(actions: &[CoordinatorAction]) -> Option<&Alarms> {
+pub(super) fn alarms(actions: &[CoordinatorAction]) -> Option<&Alarms> {
     actions.iter().find_map(|a| match a {
         CoordinatorAction::Alarms(al) => Some(al),
         _ => None,
@@ -248,7 +253,7 @@ fn a_switch_waits_until_it_is_safe_and_is_reported_pending() {
     let (mut c, _) = deployed_trio();
     // The intruder sits at a's new right end: a at x = 0 cannot be inside its stretched set.
     c.handle(CoordinatorEvent::Pose { defender: id("a"), position: [0.0, 0.0] }, 0.0);
-    c.handle(CoordinatorEvent::Intruder([1.95, 0.05]), 0.0);
+    c.handle(intruder_at([1.95, 0.05]), 0.0);
     let actions = lose(&mut c, "b", 0.0);
     assert!(leases(&actions).iter().all(|l| l.defender != id("a")), "a's switch is not safe yet");
     assert!(c.status().pending.iter().any(|p| p.defender == id("a")));
@@ -256,7 +261,7 @@ fn a_switch_waits_until_it_is_safe_and_is_reported_pending() {
         .iter()
         .all(|l| l.defender != id("a")));
     // The intruder moves away: the switch goes out at once.
-    let actions = c.handle(CoordinatorEvent::Intruder([3.0, 20.0]), 0.0);
+    let actions = c.handle(intruder_at([3.0, 20.0]), 0.0);
     assert!(leases(&actions).iter().any(|l| l.defender == id("a")), "safe now: issued");
 }
 
@@ -396,14 +401,17 @@ fn the_lease_carries_the_plans_budget() {
     let robust = load(include_str!("../../scenarios/paper-robust.toml"));
     let plan = planner::plan::plan(&robust).expect("the robust paper plan");
     let d1 = plan.assignments.iter().find(|a| a.defender == "d1").expect("d1 is assigned");
-    let grant = grant_of(d1);
+    let grant = grant_of(d1, IntruderId::first());
     assert_eq!((grant.period, grant.latency_budget), (Some(0.001), Some(0.004)));
     assert_eq!(grant.gamma, d1.law.gamma());
     assert_eq!(grant.validate(), Ok(()));
     let nominal =
         planner::plan::plan(&load(include_str!("../../scenarios/paper.toml"))).expect("the paper plan");
     let d1 = nominal.assignments.iter().find(|a| a.defender == "d1").expect("d1 is assigned");
-    assert_eq!((grant_of(d1).period, grant_of(d1).latency_budget), (None, None));
+    assert_eq!(
+        (grant_of(d1, IntruderId::first()).period, grant_of(d1, IntruderId::first()).latency_budget),
+        (None, None)
+    );
 }
 
 fn late(name: &str, late: bool, since: f64) -> CoordinatorEvent {
@@ -451,9 +459,9 @@ fn a_vanished_late_defender_is_alarmed_once_as_unguarded() {
 fn the_alarms_in_force_are_published_again_every_second() {
     let (mut c, _) = deployed_trio();
     c.handle(late("b", true, 1.0), 10.0);
-    let within = c.handle(CoordinatorEvent::Intruder([3.0, 20.0]), 10.0 + 0.5 * ALARMS_AGAIN_AFTER);
+    let within = c.handle(intruder_at([3.0, 20.0]), 10.0 + 0.5 * ALARMS_AGAIN_AFTER);
     assert!(alarms(&within).is_none(), "nothing changed, and not a second yet");
-    let again = c.handle(CoordinatorEvent::Intruder([3.0, 20.0]), 10.0 + ALARMS_AGAIN_AFTER);
+    let again = c.handle(intruder_at([3.0, 20.0]), 10.0 + ALARMS_AGAIN_AFTER);
     assert_eq!(alarms(&again).expect("published again").alarms, c.status().alarms);
 }
 

@@ -210,6 +210,11 @@ impl Simulation {
         &self.intruders[0].motion
     }
 
+    /// Every intruder with its id, the first first.
+    pub fn intruders(&self) -> impl Iterator<Item = (&str, &IntruderMotion)> {
+        self.intruders.iter().map(|t| (t.id.as_str(), &t.motion))
+    }
+
     /// The intruders' ids, the first first.
     pub fn intruder_ids(&self) -> Vec<&str> {
         self.intruders.iter().map(|t| t.id.as_str()).collect()

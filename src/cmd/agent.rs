@@ -136,14 +136,15 @@ async fn serve(
             Some(AgentEvent::Intruder { sample, age, now: started.elapsed().as_secs_f64() })
         })
         .await?;
-    // A sim bridge publishes the sample and the poses together.
+    // A sim bridge publishes the samples and the poses together.
     let me = id.clone();
     let _world = inbox
         .subscribe(session, keys::sim_world(site), move |world: World, _| {
-            let World { sample, poses } = world;
+            let World { sample, poses, others } = world;
             let pose = poses.into_iter().find(|p| p.defender == me);
             let age = age_of(sample.stamp_ns);
-            Some(AgentEvent::World { pose, sample, age, now: started.elapsed().as_secs_f64() })
+            let samples = std::iter::once(sample).chain(others).collect();
+            Some(AgentEvent::World { pose, samples, age, now: started.elapsed().as_secs_f64() })
         })
         .await?;
     let state_key = keys::agent_state(site, &id);
@@ -221,16 +222,24 @@ fn newest_samples_only(
 /// The events of `batch` in order without the samples that a later sample of the same
 /// intruder supersedes, and how many were dropped. Per intruder: with several tracks on the
 /// intruder key, the newest sample of another track must not hide the one the agent follows.
+/// A world holds every intruder's sample, so a later world supersedes it.
 fn drop_superseded_samples(batch: Vec<AgentEvent>) -> (Vec<AgentEvent>, usize) {
-    fn track(e: &AgentEvent) -> Option<&IntruderId> {
+    #[derive(PartialEq)]
+    enum Track<'a> {
+        Of(&'a IntruderId),
+        World,
+    }
+    fn track(e: &AgentEvent) -> Option<Track<'_>> {
         match e {
-            AgentEvent::Intruder { sample, .. } | AgentEvent::World { sample, .. } => Some(&sample.intruder),
+            AgentEvent::Intruder { sample, .. } => Some(Track::Of(&sample.intruder)),
+            AgentEvent::World { .. } => Some(Track::World),
             _ => None,
         }
     }
     let superseded: Vec<bool> = (0..batch.len())
         .map(|i| {
-            track(&batch[i]).is_some_and(|id| batch[i + 1..].iter().any(|later| track(later) == Some(id)))
+            track(&batch[i])
+                .is_some_and(|t| batch[i + 1..].iter().any(|later| track(later).as_ref() == Some(&t)))
         })
         .collect();
     let skipped = superseded.iter().filter(|&&s| s).count();
@@ -253,9 +262,10 @@ fn log_degradation(was: bool, agent: &Agent) {
 /// counts them).
 fn log_first_other_intruder(before: u64, agent: &Agent) {
     if before == 0 && agent.counters().samples_of_other_intruders > 0 {
-        tracing::warn!(
+        tracing::info!(
             defender = %agent.id(),
-            "samples of another intruder arrive on the intruder key; this agent follows i1 only and drops them"
+            follows = %agent.follows(),
+            "samples of other intruders arrive on the intruder key; this agent answers the one its lease names and drops the others"
         );
     }
 }

@@ -24,7 +24,6 @@ use planner::Scenario;
 use protocol::keys;
 use protocol::messages::{SimClock, SimReportMsg};
 use sim::control::{ControlSettings, LawSpec};
-use sim::motion::IntruderMotion;
 use sim::run::RunSettings;
 use zenoh::config::WhatAmI;
 
@@ -149,10 +148,9 @@ impl Args {
 
 pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
-    super::one_intruder_only(&scenario, "the sim bridge")?;
     let settings = args.settings(&scenario)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
-    let intruder = IntruderMotion::new(&motion).map_err(|err| anyhow!("intruder.motion: {err}"))?;
+    let intruders = options::intruders(&scenario, &motion)?;
     let site = args.net.site()?;
     let session = args.net.open(WhatAmI::Peer).await?;
     let _token = session
@@ -164,7 +162,7 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let start = ready::wait_for_start(&session, &site, &scenario, ready_timeout).await?;
     let plan = start.plan.clone();
     tracing::info!(defenders = plan.assignments.len(), mode = %settings.mode, "starting the run");
-    let machine = bridge::Bridge::new(&scenario.polygon, start, intruder, settings)?;
+    let machine = bridge::Bridge::new(&scenario.polygon, start, intruders, settings)?;
     let bridge::Outcome { run: outcome, stats } = feed::run(&session, &site, machine).await?;
     let mut value = serde_json::to_value(&outcome.report).context("serializing the report")?;
     if let Some(map) = value.as_object_mut() {

@@ -21,7 +21,7 @@ use protocol::messages::{
     Announce, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock, StatusReport,
     World,
 };
-use protocol::{encode, keys, CoordinatorName, DefenderId, Site};
+use protocol::{encode, keys, CoordinatorName, DefenderId, IntruderId, Site};
 use zenoh::config::WhatAmI;
 use zenoh::pubsub::Subscriber;
 use zenoh::query::Query;
@@ -51,7 +51,6 @@ pub struct Args {
 
 pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
-    super::one_intruder_only(&scenario, "the coordinator")?;
     let site = args.net.site()?;
     let session = args.net.open(WhatAmI::Peer).await?;
     let result = serve(&session, &site, scenario).await;
@@ -141,7 +140,8 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
 /// latest of each, handed to the machine on every refresh.
 #[derive(Default)]
 struct Latest {
-    intruder: Option<[f64; 2]>,
+    /// The newest position of every track.
+    intruders: BTreeMap<IntruderId, [f64; 2]>,
     poses: BTreeMap<DefenderId, [f64; 2]>,
     clock: Option<f64>,
 }
@@ -154,7 +154,11 @@ impl Latest {
             .into_iter()
             .map(|(defender, position)| CoordinatorEvent::Pose { defender, position })
             .collect();
-        events.extend(self.intruder.take().map(CoordinatorEvent::Intruder));
+        events.extend(
+            std::mem::take(&mut self.intruders)
+                .into_iter()
+                .map(|(intruder, position)| CoordinatorEvent::Intruder { intruder, position }),
+        );
         let run_time = self.clock.unwrap_or_else(|| started.elapsed().as_secs_f64());
         events.push(CoordinatorEvent::Tick { run_time });
         events
@@ -188,10 +192,7 @@ async fn subscribe(
     let store = latest.clone();
     let intruder = inbox
         .subscribe(session, keys::intruder(site), move |s: IntruderSample, _| {
-            // Re-plans are checked against the intruder the agents follow, the first.
-            if s.intruder.is_first() {
-                store.lock().map(|mut l| l.intruder = Some(s.position)).ok();
-            }
+            store.lock().map(|mut l| l.intruders.insert(s.intruder, s.position)).ok();
             None
         })
         .await?;
@@ -208,7 +209,9 @@ async fn subscribe(
     let world = inbox
         .subscribe(session, keys::sim_world(site), move |w: World, _| {
             if let Ok(mut l) = store.lock() {
-                l.intruder = Some(w.sample.position);
+                for sample in std::iter::once(w.sample).chain(w.others) {
+                    l.intruders.insert(sample.intruder, sample.position);
+                }
                 l.poses.extend(w.poses.into_iter().map(|p| (p.defender, p.position)));
             }
             None

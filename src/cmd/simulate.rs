@@ -19,10 +19,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use planner::scenario::FIRST_INTRUDER;
 use planner::Scenario;
 use sim::control::run_controlled;
-use sim::motion::IntruderMotion;
 use sim::run::{run_offline_against, Outcome};
 
 use self::options::{ControlArgs, MotionChoice};
@@ -60,16 +58,11 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
     let settings = options::run_settings(&scenario, args.duration, args.dt)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
-    let intruder = IntruderMotion::new(&motion).context("intruder.motion")?;
     let control = args.control.any().then(|| args.control.settings(settings.dt(), args.seed)).transpose()?;
     if control.is_some() {
         super::one_intruder_only(&scenario, "a run with the control flags")?;
     }
-    let mut intruders = vec![(FIRST_INTRUDER.to_string(), intruder)];
-    for extra in &scenario.extra {
-        let motion = IntruderMotion::new(&extra.motion).with_context(|| format!("intruder {}", extra.id))?;
-        intruders.push((extra.id.clone(), motion));
-    }
+    let mut intruders = options::intruders(&scenario, &motion)?;
     let plan = planner::plan::plan(&scenario)?;
     if !plan.feasible {
         eprintln!(

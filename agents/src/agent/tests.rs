@@ -315,7 +315,50 @@ fn a_world_is_its_pose_then_its_sample() {
     };
     apart.handle(AgentEvent::Pose(pose.clone()));
     let one_by_one = apart.handle(AgentEvent::Intruder { sample: sample.clone(), age: 0.0, now: 1.0 });
-    let at_once = together.handle(AgentEvent::World { pose: Some(pose), sample, age: 0.0, now: 1.0 });
+    let at_once =
+        together.handle(AgentEvent::World { pose: Some(pose), samples: vec![sample], age: 0.0, now: 1.0 });
     assert_eq!(at_once, one_by_one);
     assert_eq!(one(commands(at_once)).pose_tick, 7);
+}
+
+fn of(intruder: &str, sample: IntruderSample) -> IntruderSample {
+    IntruderSample { intruder: IntruderId::new(intruder).expect("a valid id"), ..sample }
+}
+
+/// Lease `(1, seq)` of [`lease`], for the layer that follows `intruder`.
+fn following(intruder: &str, seq: u64) -> Lease {
+    let mut lease = lease("d1", 1, seq);
+    if let Some(grant) = lease.grant.as_mut() {
+        grant.intruder = IntruderId::new(intruder).expect("a valid id");
+    }
+    lease
+}
+
+#[test]
+fn of_a_world_of_several_intruders_the_agent_answers_its_leases_intruder() {
+    let mut a = leased();
+    a.handle(AgentEvent::Lease(following("i2", 2)));
+    assert_eq!(a.follows().as_str(), "i2");
+    let mut alone = a.clone();
+    let near = of("i1", sample(7, [3.2, 0.3], 1.0));
+    let far = of("i2", sample(7, [-20.0, 9.0], 1.0));
+    let world = AgentEvent::World { pose: None, samples: vec![near, far.clone()], age: 0.0, now: 1.0 };
+    let answered = one(commands(a.handle(world)));
+    let expected = one(commands(alone.handle(AgentEvent::Intruder { sample: far, age: 0.0, now: 1.0 })));
+    assert_eq!(answered, expected, "the command is i2's, as if i1 were not there");
+    assert_eq!(a.counters().samples_of_other_intruders, 0, "a world's other samples are no stray tracks");
+}
+
+#[test]
+fn a_lease_for_another_intruder_forgets_the_old_ones_sample_until_the_new_ones_arrives() {
+    let mut a = leased();
+    one(commands(a.handle(intruder(1, [3.0, 5.0], 1.0))));
+    a.handle(AgentEvent::Lease(following("i2", 2)));
+    assert!(commands(a.handle(AgentEvent::Tick { now: 1.1 })).is_empty(), "nothing of i2 to answer yet");
+    assert!(a.degraded(), "it holds its neutral point meanwhile");
+    assert!(commands(a.handle(intruder(2, [3.0, 5.0], 1.2))).is_empty(), "i1 is not followed any more");
+    assert_eq!(a.counters().samples_of_other_intruders, 1);
+    let sample = of("i2", sample(3, [3.0, 5.0], 1.3));
+    let c = one(commands(a.handle(AgentEvent::Intruder { sample, age: 0.002, now: 1.3 })));
+    assert!(!c.degraded && c.tick == 3);
 }

@@ -9,7 +9,7 @@
 use libfuzzer_sys::fuzz_target;
 use protocol::codec::json::{command_json, intruder_json, pose_json, Json};
 use protocol::messages::*;
-use protocol::{decode, decode_payload, encode, Encoding, Message, Received};
+use protocol::{decode, decode_payload, encode, Encoding, IntruderId, Message, Received};
 
 fn check<M: Message>(data: &[u8]) {
     if let Ok(msg) = decode::<M>(data) {
@@ -43,6 +43,8 @@ fn stretch() -> Grant {
         period: None,
         latency_budget: None,
         tolerance: Tolerance { age: 0.01, hold: 0.01 },
+        layer: 0,
+        intruder: IntruderId::first(),
     }
 }
 

@@ -293,6 +293,8 @@ mod tests {
             period: None,
             latency_budget: None,
             tolerance: Tolerance { age: 0.01, hold: 0.01 },
+            layer: 0,
+            intruder: IntruderId::first(),
         }
     }
 

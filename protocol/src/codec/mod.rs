@@ -70,7 +70,11 @@ pub use payload::{decode_payload, Encoding, Received, FRAME_ENCODING};
 /// - 6: the sim bridge's `World` (kind 14): the intruder sample and every pose of an instant in
 ///   one message, instead of one message each.
 /// - 7: several intruders: `IntruderSample` gains `intruder`, the id of the track it is of.
-pub const PROTOCOL_VERSION: u16 = 7;
+/// - 8: layers at runtime: `Grant` gains `layer` and `intruder` (the track its law answers),
+///   `PlannedStretch` gains `layer`, `PlanAnnouncement` gains `layers` (which intruder each
+///   layer follows), `Alarm` gains `intruder` and the reasons `outnumbered` and `switching`,
+///   `World` gains `others` (the other intruders' samples).
+pub const PROTOCOL_VERSION: u16 = 8;
 
 /// Bytes before the body: the version (2) and the kind (1).
 pub const HEADER_LEN: usize = 3;
@@ -280,7 +284,7 @@ mod tests {
     #[test]
     fn frame_starts_with_version_and_kind() {
         let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
-        assert_eq!(frame[..HEADER_LEN], [0x07, 0x00, MessageKind::SimClock.byte()]);
+        assert_eq!(frame[..HEADER_LEN], [0x08, 0x00, MessageKind::SimClock.byte()]);
     }
 
     #[test]

@@ -6,7 +6,7 @@ use std::fmt;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::checks::{finite, non_negative, optional_point, point, positive, InvalidMessage};
-use crate::names::DefenderId;
+use crate::names::{DefenderId, IntruderId};
 
 /// The version of a lease, ordered by `(term, seq)`: a receiver ignores anything older than
 /// what it already holds.
@@ -81,6 +81,12 @@ pub struct Grant {
     /// What the law's guarantee tolerates of the loop that executes it: whoever executes the
     /// commands (a driver, the sim bridge) raises the `late` alarm outside it.
     pub tolerance: Tolerance,
+    /// The layer (`0..layers`, docs/multi-intruder.md) whose cover the stretch is part of; 0
+    /// in a plan of one layer.
+    pub layer: u32,
+    /// The intruder whose samples the law answers: its layer's (`i1` in a plan of one layer).
+    /// The agent ignores every other track.
+    pub intruder: IntruderId,
 }
 
 /// What a law's guarantee tolerates of a sampled, delayed loop (docs/robust-control.md,
@@ -170,6 +176,10 @@ pub struct PlannedStretch {
     pub from: [f64; 2],
     /// The stretch's right end, in metres.
     pub to: [f64; 2],
+    /// The layer whose cover it is part of (0 in a plan of one layer). `#[serde(default)]`
+    /// lets a reader take JSON without it.
+    #[serde(default)]
+    pub layer: u32,
 }
 
 impl PlannedStretch {
@@ -209,6 +219,18 @@ pub struct PlanAnnouncement {
     pub assignments: Vec<PlannedStretch>,
     /// The stretches the plan cannot cover.
     pub uncovered: Vec<StretchMsg>,
+    /// Which intruder each layer's leases of this epoch follow, in layer order: one entry per
+    /// layer of the plan.
+    pub layers: Vec<LayerFollowing>,
+}
+
+/// The intruder one layer of the plan follows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LayerFollowing {
+    /// The layer (`0..layers`).
+    pub layer: u32,
+    /// The intruder its leases name (`Grant::intruder`).
+    pub intruder: IntruderId,
 }
 
 impl PlanAnnouncement {
@@ -229,6 +251,13 @@ pub enum AlarmReason {
     /// Its defender holds it, but executes commands from information older than its lease's
     /// tolerance (or none at all): the loop is too slow for the guarantee.
     Late,
+    /// The alarm's intruder has no layer: there are more tracks than layers, and the whole
+    /// perimeter is without the guarantee against it (docs/multi-intruder.md).
+    Outnumbered,
+    /// The alarm's intruder has a layer, but the layer has not switched to it yet: some
+    /// defender of the layer is still outside its safe set `C_i` for it. The whole perimeter
+    /// is without the guarantee against it until the layer follows it.
+    Switching,
 }
 
 impl fmt::Display for AlarmReason {
@@ -236,6 +265,8 @@ impl fmt::Display for AlarmReason {
         f.write_str(match self {
             AlarmReason::Unguarded => "unguarded",
             AlarmReason::Late => "late",
+            AlarmReason::Outnumbered => "outnumbered",
+            AlarmReason::Switching => "switching",
         })
     }
 }
@@ -254,6 +285,18 @@ pub struct Alarm {
     pub reason: AlarmReason,
     /// The defender whose stretch it is, for a `late` alarm.
     pub defender: Option<DefenderId>,
+    /// The intruder the alarm is about; `None`: every intruder (the alarms of a plan of one
+    /// layer). Against the other intruders the stretch keeps its guarantee. `#[serde(default)]`
+    /// lets a reader take JSON without it.
+    #[serde(default)]
+    pub intruder: Option<IntruderId>,
+}
+
+impl Alarm {
+    /// Whether the alarm applies to a crossing by `intruder`.
+    pub fn applies_to(&self, intruder: &str) -> bool {
+        self.intruder.as_ref().is_none_or(|id| id.as_str() == intruder)
+    }
 }
 
 impl Alarm {
@@ -324,6 +367,8 @@ mod tests {
             period: None,
             latency_budget: None,
             tolerance: Tolerance { age: 0.0, hold: 0.0057 },
+            layer: 0,
+            intruder: IntruderId::first(),
         }
     }
 

@@ -13,15 +13,20 @@ use super::from_sensors::{IntruderSample, Pose};
 /// and an agent answering the sample always has its pose of the same instant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct World {
+    /// The first intruder's sample (`i1`).
     pub sample: IntruderSample,
     pub poses: Vec<Pose>,
+    /// The samples of the other intruders the bridge simulates, of the same tick, in the
+    /// scenario's order (docs/multi-intruder.md): each agent answers its lease's intruder.
+    pub others: Vec<IntruderSample>,
 }
 
 impl World {
-    /// Validates the sample and every pose.
+    /// Validates every sample and every pose.
     pub fn validate(&self) -> Result<(), InvalidMessage> {
         self.sample.validate()?;
-        self.poses.iter().try_for_each(Pose::validate)
+        self.poses.iter().try_for_each(Pose::validate)?;
+        self.others.iter().try_for_each(IntruderSample::validate)
     }
 }
 

@@ -23,7 +23,8 @@ pub mod status;
 pub use checks::InvalidMessage;
 pub use from_agent::{AgentState, Announce, Command, LeaseAck};
 pub use from_coordinator::{
-    Alarm, AlarmReason, Alarms, Epoch, Grant, Lease, PlanAnnouncement, PlannedStretch, StretchMsg, Tolerance,
+    Alarm, AlarmReason, Alarms, Epoch, Grant, LayerFollowing, Lease, PlanAnnouncement, PlannedStretch,
+    StretchMsg, Tolerance,
 };
 pub use from_sensors::{IntruderSample, Lateness, Pose};
 pub use from_sim::{SimClock, SimReportMsg, World};

@@ -143,8 +143,15 @@ mod tests {
                 since: Some(12.5),
                 reason: AlarmReason::Unguarded,
                 defender: None,
+                intruder: None,
             }],
-            pending: vec![PlannedStretch { defender: id("d10"), side: 3, from: [0.0, 0.0], to: [0.0, 0.0] }],
+            pending: vec![PlannedStretch {
+                defender: id("d10"),
+                side: 3,
+                from: [0.0, 0.0],
+                to: [0.0, 0.0],
+                layer: 0,
+            }],
             uncovered: vec![],
             dropped: 0,
         };
@@ -157,8 +164,9 @@ mod tests {
                   "sample_age_max": 0.004, "budget_exceeded": false, "over_budget_samples": 3,
                   "late": false } ],
               "alarms": [ { "side": 3, "from": [6.0, 5.196152], "to": [3.9, 4.46], "since": 12.5,
-                            "reason": "unguarded", "defender": null } ],
-              "pending": [ { "defender": "d10", "side": 3, "from": [0.0, 0.0], "to": [0.0, 0.0] } ],
+                            "reason": "unguarded", "defender": null, "intruder": null } ],
+              "pending": [ { "defender": "d10", "side": 3, "from": [0.0, 0.0], "to": [0.0, 0.0],
+                             "layer": 0 } ],
               "uncovered": [], "dropped": 0 }"#,
         )
         .expect("the contract example is JSON");

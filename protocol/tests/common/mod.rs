@@ -29,6 +29,8 @@ pub fn grant() -> Grant {
         period: Some(0.001),
         latency_budget: Some(0.004),
         tolerance: Tolerance { age: 0.004, hold: 0.001 },
+        layer: 1,
+        intruder: IntruderId::new("i2").expect("a valid id"),
     }
 }
 
@@ -105,11 +107,12 @@ pub fn alarm() -> Alarm {
         since: Some(12.5),
         reason: AlarmReason::Late,
         defender: Some(id("d8")),
+        intruder: Some(IntruderId::new("i2").expect("a valid id")),
     }
 }
 
 pub fn planned() -> PlannedStretch {
-    PlannedStretch { defender: id("d10"), side: 3, from: [0.0, 3.464102], to: [6.0, 5.196152] }
+    PlannedStretch { defender: id("d10"), side: 3, from: [0.0, 3.464102], to: [6.0, 5.196152], layer: 1 }
 }
 
 pub fn sample_plan() -> PlanAnnouncement {
@@ -117,13 +120,21 @@ pub fn sample_plan() -> PlanAnnouncement {
         epoch: epoch(2, 5),
         assignments: vec![planned()],
         uncovered: vec![StretchMsg { since: None, ..stretch() }],
+        layers: vec![
+            LayerFollowing { layer: 0, intruder: IntruderId::first() },
+            LayerFollowing { layer: 1, intruder: IntruderId::new("i2").expect("a valid id") },
+        ],
     }
 }
 
 pub fn sample_alarms() -> Alarms {
     Alarms {
         epoch: epoch(2, 6),
-        alarms: vec![alarm(), Alarm { reason: AlarmReason::Unguarded, defender: None, ..alarm() }],
+        alarms: vec![
+            alarm(),
+            Alarm { reason: AlarmReason::Unguarded, defender: None, intruder: None, ..alarm() },
+            Alarm { reason: AlarmReason::Outnumbered, defender: None, ..alarm() },
+        ],
     }
 }
 
@@ -168,6 +179,10 @@ pub fn sample_world() -> World {
     World {
         sample: sample_intruder(),
         poses: vec![sample_pose(), Pose { defender: id("d2"), ..sample_pose() }],
+        others: vec![IntruderSample {
+            intruder: IntruderId::new("i3").expect("a valid id"),
+            ..sample_intruder()
+        }],
     }
 }
 
@@ -258,10 +273,13 @@ pub fn any_epoch() -> impl Strategy<Value = Epoch> {
     (any::<u64>(), any::<u64>()).prop_map(|(term, seq)| Epoch { term, seq })
 }
 
+pub fn intruder_ids() -> impl Strategy<Value = IntruderId> {
+    prop::sample::select(vec!["i1", "i2", "track-17"]).prop_map(|id| IntruderId::new(id).unwrap())
+}
+
 pub fn intruder_samples() -> impl Strategy<Value = IntruderSample> {
-    let ids = prop::sample::select(vec!["i1", "i2", "track-17"]).prop_map(|id| IntruderId::new(id).unwrap());
-    (any::<u64>(), finite(), point(), prop::option::of(point()), any::<u64>(), any::<bool>(), ids).prop_map(
-        |(tick, time, position, velocity, stamp_ns, lockstep, intruder)| IntruderSample {
+    (any::<u64>(), finite(), point(), prop::option::of(point()), any::<u64>(), any::<bool>(), intruder_ids())
+        .prop_map(|(tick, time, position, velocity, stamp_ns, lockstep, intruder)| IntruderSample {
             tick,
             time,
             position,
@@ -269,8 +287,7 @@ pub fn intruder_samples() -> impl Strategy<Value = IntruderSample> {
             stamp_ns,
             lockstep,
             intruder,
-        },
-    )
+        })
 }
 
 pub fn poses() -> impl Strategy<Value = Pose> {
@@ -300,6 +317,7 @@ pub fn grants() -> impl Strategy<Value = Grant> {
         prop::option::of(point()),
         prop::option::of((positive(), non_negative())),
         tolerances(),
+        (any::<u32>(), intruder_ids()),
     )
         .prop_map(
             |(
@@ -310,6 +328,7 @@ pub fn grants() -> impl Strategy<Value = Grant> {
                 position,
                 budget,
                 tolerance,
+                (layer, intruder),
             )| Grant {
                 side,
                 from,
@@ -323,6 +342,8 @@ pub fn grants() -> impl Strategy<Value = Grant> {
                 period: budget.map(|b| b.0),
                 latency_budget: budget.map(|b| b.1),
                 tolerance,
+                layer,
+                intruder,
             },
         )
 }
@@ -408,12 +429,8 @@ pub fn agent_states() -> impl Strategy<Value = AgentState> {
 }
 
 pub fn planned_stretches() -> impl Strategy<Value = PlannedStretch> {
-    (defender_id(), any::<u32>(), point(), point()).prop_map(|(defender, side, from, to)| PlannedStretch {
-        defender,
-        side,
-        from,
-        to,
-    })
+    (defender_id(), any::<u32>(), point(), point(), any::<u32>())
+        .prop_map(|(defender, side, from, to, layer)| PlannedStretch { defender, side, from, to, layer })
 }
 
 pub fn stretches() -> impl Strategy<Value = StretchMsg> {
@@ -422,21 +439,43 @@ pub fn stretches() -> impl Strategy<Value = StretchMsg> {
 }
 
 pub fn alarms() -> impl Strategy<Value = Alarm> {
-    let reason = prop_oneof![Just(AlarmReason::Unguarded), Just(AlarmReason::Late)];
-    (any::<u32>(), point(), point(), prop::option::of(finite()), reason, prop::option::of(defender_id()))
-        .prop_map(|(side, from, to, since, reason, defender)| Alarm {
+    let reason = prop_oneof![
+        Just(AlarmReason::Unguarded),
+        Just(AlarmReason::Late),
+        Just(AlarmReason::Outnumbered),
+        Just(AlarmReason::Switching)
+    ];
+    let who = (prop::option::of(defender_id()), prop::option::of(intruder_ids()));
+    (any::<u32>(), point(), point(), prop::option::of(finite()), reason, who).prop_map(
+        |(side, from, to, since, reason, (defender, intruder))| Alarm {
             side,
             from,
             to,
             since,
             reason,
             defender,
-        })
+            intruder,
+        },
+    )
 }
 
 pub fn plans() -> impl Strategy<Value = PlanAnnouncement> {
-    (any_epoch(), prop::collection::vec(planned_stretches(), 0..6), prop::collection::vec(stretches(), 0..6))
-        .prop_map(|(epoch, assignments, uncovered)| PlanAnnouncement { epoch, assignments, uncovered })
+    let layers = prop::collection::vec(
+        (any::<u32>(), intruder_ids()).prop_map(|(layer, intruder)| LayerFollowing { layer, intruder }),
+        0..4,
+    );
+    (
+        any_epoch(),
+        prop::collection::vec(planned_stretches(), 0..6),
+        prop::collection::vec(stretches(), 0..6),
+        layers,
+    )
+        .prop_map(|(epoch, assignments, uncovered, layers)| PlanAnnouncement {
+            epoch,
+            assignments,
+            uncovered,
+            layers,
+        })
 }
 
 pub fn alarm_sets() -> impl Strategy<Value = Alarms> {
@@ -528,6 +567,10 @@ pub fn latenesses() -> impl Strategy<Value = Lateness> {
 }
 
 pub fn worlds() -> impl Strategy<Value = World> {
-    (intruder_samples(), prop::collection::vec(poses(), 0..10))
-        .prop_map(|(sample, poses)| World { sample, poses })
+    (
+        intruder_samples(),
+        prop::collection::vec(poses(), 0..10),
+        prop::collection::vec(intruder_samples(), 0..3),
+    )
+        .prop_map(|(sample, poses, others)| World { sample, poses, others })
 }

@@ -14,8 +14,14 @@ fn square_plan() -> Msg {
     let uncovered = (1..4)
         .map(|k| StretchMsg { side: k as u32, from: corners[k], to: corners[(k + 1) % 4], since: None })
         .collect();
-    let assignments = vec![PlannedStretch { defender: id("d1"), side: 0, from: corners[0], to: corners[1] }];
-    Msg::Plan(PlanAnnouncement { epoch: Epoch { term: 1, seq: 1 }, assignments, uncovered })
+    let assignments =
+        vec![PlannedStretch { defender: id("d1"), side: 0, from: corners[0], to: corners[1], layer: 0 }];
+    Msg::Plan(PlanAnnouncement {
+        epoch: Epoch { term: 1, seq: 1 },
+        assignments,
+        uncovered,
+        layers: Vec::new(),
+    })
 }
 
 fn world(x: f64) -> Msg {
@@ -31,6 +37,7 @@ fn world(x: f64) -> Msg {
     Msg::World(World {
         sample,
         poses: vec![Pose { defender: id("d1"), tick: 0, time: 0.0, position: [x, 0.0] }],
+        others: Vec::new(),
     })
 }
 
@@ -84,6 +91,7 @@ fn each_change_of_the_alarms_is_one_log() {
         since: Some(1.25),
         reason: AlarmReason::Unguarded,
         defender: None,
+        intruder: None,
     };
     let alarms = |list: Vec<Alarm>| Msg::Alarms(Alarms { epoch: Epoch::default(), alarms: list });
     let mut scene = Scene::default();

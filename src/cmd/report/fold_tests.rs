@@ -42,9 +42,16 @@ fn recorded_paper_run() -> (Simulation, Tape) {
     let mut sim = Simulation::new(&scenario.polygon, &plan, intruder, DT).expect("a valid run");
     let mut tape = Tape::default();
     let epoch = Epoch { term: 1, seq: 1 };
-    tape.put("plan", &coordinator::announcement(epoch, &plan));
+    tape.put(
+        "plan",
+        &coordinator::announcement(epoch, &plan, &coordinator::layers::Layers::new(1, Vec::new())),
+    );
     for a in &plan.assignments {
-        let lease = Lease { defender: id(&a.defender), epoch, grant: Some(coordinator::grant_of(a)) };
+        let lease = Lease {
+            defender: id(&a.defender),
+            epoch,
+            grant: Some(coordinator::grant_of(a, IntruderId::first())),
+        };
         tape.put("lease", &lease);
         tape.put("ack", &LeaseAck { defender: id(&a.defender), epoch, accepted: true, reason: None });
     }
@@ -66,7 +73,7 @@ fn recorded_paper_run() -> (Simulation, Tape) {
             .iter()
             .map(|d| Pose { defender: id(&d.id), tick, time, position: d.position.into() })
             .collect();
-        tape.put("sim/world", &World { sample, poses });
+        tape.put("sim/world", &World { sample, poses, others: Vec::new() });
         for (d, &u) in sim.defenders().iter().zip(&u) {
             tape.put("command", &command(&d.id, tick, u));
         }

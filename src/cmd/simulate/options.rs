@@ -3,9 +3,11 @@
 
 use anyhow::{anyhow, bail, Context};
 use barrier::robust::Budget;
+use planner::scenario::FIRST_INTRUDER;
 use planner::{MotionSpec, Scenario};
 use sim::control::{default_budget, ControlError, ControlSettings, LawSpec, Links};
 use sim::impair::Impairment;
+use sim::motion::IntruderMotion;
 use sim::run::RunSettings;
 use sim::world::SimError;
 
@@ -102,6 +104,18 @@ pub fn motion(scenario: &Scenario, choice: MotionChoice, seed: u64) -> anyhow::R
             MotionSpec::adversary_from(motion.initial_position(), scenario.limits.v_a(), seed)
         }
     })
+}
+
+/// Every intruder of the run with its id, the first first: `first` (the first intruder's
+/// motion, as [`motion`] chose it), then the scenario's `[[intruder.extra]]` in file order.
+pub fn intruders(scenario: &Scenario, first: &MotionSpec) -> anyhow::Result<Vec<(String, IntruderMotion)>> {
+    let first = IntruderMotion::new(first).context("intruder.motion")?;
+    let mut intruders = vec![(FIRST_INTRUDER.to_string(), first)];
+    for extra in &scenario.extra {
+        let motion = IntruderMotion::new(&extra.motion).with_context(|| format!("intruder {}", extra.id))?;
+        intruders.push((extra.id.clone(), motion));
+    }
+    Ok(intruders)
 }
 
 /// The law of a controlled run.

@@ -33,7 +33,7 @@ fn pose(name: &str, position: [f64; 2]) -> Pose {
 
 fn world(time: f64, intruder: [f64; 2], poses: &[(&str, [f64; 2])]) -> ViewEvent {
     let poses = poses.iter().map(|&(name, p)| pose(name, p)).collect();
-    ViewEvent::World(World { sample: sample(time, intruder), poses })
+    ViewEvent::World(World { sample: sample(time, intruder), poses, others: Vec::new() })
 }
 
 fn grant(side: u32, from: [f64; 2], to: [f64; 2]) -> Grant {
@@ -50,6 +50,8 @@ fn grant(side: u32, from: [f64; 2], to: [f64; 2]) -> Grant {
         period: None,
         latency_budget: None,
         tolerance: Tolerance { age: 0.0, hold: 0.005 },
+        layer: 0,
+        intruder: IntruderId::first(),
     }
 }
 
@@ -75,7 +77,7 @@ fn command(name: &str, sample_time: f64, h: [f64; 2], degraded: bool) -> ViewEve
 }
 
 fn alarm(side: u32, reason: AlarmReason) -> Alarm {
-    Alarm { side, from: [0.0, 0.0], to: [1.0, 0.0], since: Some(1.0), reason, defender: None }
+    Alarm { side, from: [0.0, 0.0], to: [1.0, 0.0], since: Some(1.0), reason, defender: None, intruder: None }
 }
 
 fn defender_status(name: &str, alive: bool, lease: Option<LeaseSummary>) -> DefenderStatus {
@@ -240,7 +242,8 @@ fn the_alarms_of_the_newest_plan_are_in_force() {
 }
 
 fn plan(e: Epoch) -> ViewEvent {
-    let stretch = |name: &str, side, from, to| PlannedStretch { defender: id(name), side, from, to };
+    let stretch =
+        |name: &str, side, from, to| PlannedStretch { defender: id(name), side, from, to, layer: 0 };
     ViewEvent::Plan(PlanAnnouncement {
         epoch: e,
         assignments: vec![
@@ -249,6 +252,7 @@ fn plan(e: Epoch) -> ViewEvent {
             stretch("d3", 1, [4.0, 0.0], [4.0, 3.0]),
         ],
         uncovered: vec![StretchMsg { side: 2, from: [4.0, 3.0], to: [0.0, 0.0], since: None }],
+        layers: Vec::new(),
     })
 }
 
@@ -271,6 +275,7 @@ fn the_plan_names_the_roster_and_without_a_polygon_draws_the_sides() {
         epoch: epoch(1, 2),
         assignments: vec![],
         uncovered: vec![],
+        layers: Vec::new(),
     }));
     assert_eq!(state.snapshot(0).epoch, Some(epoch(1, 3)), "an older plan is ignored");
 }

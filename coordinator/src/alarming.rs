@@ -1,0 +1,105 @@
+//! The alarms in force, recomputed from the state: the stretches that no live defender holds
+//! against each intruder a layer follows (`unguarded`), the held ones whose driver reports
+//! them `late`, and, over the whole perimeter, every track a layer is still switching to
+//! (`switching`) or that no layer follows at all (`outnumbered`).
+//!
+//! In a plan of one layer the `unguarded` and `late` alarms name no intruder: they hold
+//! against every one, as they always did. In a plan of several layers each names the
+//! intruder of the layer it is about, and a crossing by another intruder is not covered by it.
+
+use barrier::{Segment, Vec2};
+use protocol::messages::{Alarm, AlarmReason, Alarms};
+use protocol::IntruderId;
+
+use crate::coverage::{self, Interval, Subject};
+use crate::{Coordinator, CoordinatorAction, ALARMS_AGAIN_AFTER};
+
+impl Coordinator {
+    /// Recomputes the alarms; publishes them when they changed, and every
+    /// [`ALARMS_AGAIN_AFTER`] of the coordinator's clock in any case (a watcher that missed
+    /// one, or joined late, has them again).
+    pub(crate) fn update_alarms(&mut self, now: f64) -> Vec<CoordinatorAction> {
+        self.alarms.update(self.alarm_subjects(), self.now);
+        let alarms = self.alarm_messages();
+        let changed = alarms != self.published_alarms;
+        if !changed && now - self.alarms_sent_at < ALARMS_AGAIN_AFTER {
+            return Vec::new();
+        }
+        if changed {
+            for a in &alarms {
+                tracing::warn!(
+                    side = a.side,
+                    from = ?a.from,
+                    to = ?a.to,
+                    since = ?a.since,
+                    reason = %a.reason,
+                    intruder = ?a.intruder.as_ref().map(IntruderId::as_str),
+                    "alarm"
+                );
+            }
+            if alarms.is_empty() {
+                tracing::info!(now = self.now, "every stretch is covered");
+            }
+        }
+        self.alarms_sent_at = now;
+        self.published_alarms = alarms.clone();
+        vec![CoordinatorAction::Alarms(Alarms { epoch: self.epoch(), alarms })]
+    }
+
+    /// The stretches without the guarantee, subject by subject.
+    fn alarm_subjects(&self) -> Vec<(Subject, Vec<Interval>)> {
+        let polygon = &self.scenario.polygon;
+        let mut subjects = Vec::new();
+        if self.layers.count() == 1 {
+            subjects.push((
+                (None, AlarmReason::Unguarded),
+                coverage::uncovered(polygon, &self.held_against(None)),
+            ));
+        } else {
+            for intruder in self.layers.followed() {
+                let gaps = coverage::uncovered(polygon, &self.held_against(Some(&intruder)));
+                subjects.push(((Some(intruder), AlarmReason::Unguarded), gaps));
+            }
+        }
+        for (_, intruder) in self.layers.pending_switches() {
+            subjects.push(((Some(intruder), AlarmReason::Switching), coverage::whole(polygon)));
+        }
+        for intruder in self.layers.outnumbered() {
+            subjects.push(((Some(intruder), AlarmReason::Outnumbered), coverage::whole(polygon)));
+        }
+        subjects
+    }
+
+    /// The stretches live defenders hold (have accepted a lease for) against `intruder`
+    /// (`None`: whichever intruder their lease names).
+    fn held_against(&self, intruder: Option<&IntruderId>) -> Vec<(usize, Segment)> {
+        self.members
+            .values()
+            .filter(|m| m.token_present())
+            .filter_map(|m| m.held.as_ref()?.grant.as_ref())
+            .filter(|g| intruder.is_none_or(|x| g.intruder == *x))
+            .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
+            .collect()
+    }
+
+    /// The alarms in force: the sets of [`Coordinator::alarm_subjects`], then every held
+    /// stretch whose driver reports its defender late.
+    pub(crate) fn alarm_messages(&self) -> Vec<Alarm> {
+        let layered = self.layers.count() > 1;
+        let mut alarms = self.alarms.messages(&self.scenario.polygon);
+        alarms.extend(self.members.iter().filter(|(_, m)| m.token_present()).filter_map(|(id, m)| {
+            let (report, _) = m.lateness.as_ref().filter(|(l, _)| l.late)?;
+            let grant = m.held.as_ref()?.grant.as_ref()?;
+            Some(Alarm {
+                side: grant.side,
+                from: grant.from,
+                to: grant.to,
+                since: Some(report.since),
+                reason: AlarmReason::Late,
+                defender: Some(id.clone()),
+                intruder: layered.then(|| grant.intruder.clone()),
+            })
+        }));
+        alarms
+    }
+}

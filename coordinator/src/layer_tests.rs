@@ -1,0 +1,161 @@
+//! The coordinator with a plan of two layers: which intruder each layer follows, the switch of
+//! a layer to a new track only once it is safe, and the alarms of tracks without a layer.
+
+use super::tests::{ack, alarms, announce, id, leases, plans};
+use super::*;
+use protocol::messages::AlarmReason;
+
+/// A 6 x 6 square guarded twice: layer 0 (a0..a3) and layer 1 (b0..b3), one defender as fast
+/// as the intruders on each side of each layer. i1 starts far above, i2 far below.
+fn two_layer_scenario() -> Scenario {
+    let sides = [
+        [[0.0, 0.0], [6.0, 0.0]],
+        [[6.0, 0.0], [6.0, 6.0]],
+        [[6.0, 6.0], [0.0, 6.0]],
+        [[0.0, 6.0], [0.0, 0.0]],
+    ];
+    let mut text = String::from(
+        "[intruder]\nmax_speed = 10.0\nepsilon = 0.001\nsimultaneous = 2\n\n\
+         [intruder.motion]\nkind = \"still\"\nposition = [3.0, 30.0]\n\n\
+         [[intruder.extra]]\nid = \"i2\"\n\n[intruder.extra.motion]\nkind = \"still\"\nposition = [3.0, -24.0]\n\n\
+         [perimeter]\nvertices = [[0.0, 0.0], [6.0, 0.0], [6.0, 6.0], [0.0, 6.0]]\n",
+    );
+    for layer in 0..2 {
+        for (k, [from, to]) in sides.iter().enumerate() {
+            let name = format!("{}{k}", ["a", "b"][layer]);
+            text += &format!(
+                "\n[[defender]]\nid = \"{name}\"\nmax_speed = 10.0\nguard = 0.5\n\
+                 segment = [{from:?}, {to:?}]\nlayer = {layer}\n"
+            );
+        }
+    }
+    Scenario::parse(&text, "two layers").expect("a valid scenario")
+}
+
+fn names() -> Vec<String> {
+    ["a", "b"].iter().flat_map(|l| (0..4).map(move |k| format!("{l}{k}"))).collect()
+}
+
+fn intruder(name: &str, position: [f64; 2]) -> CoordinatorEvent {
+    CoordinatorEvent::Intruder { intruder: IntruderId::new(name).expect("a valid id"), position }
+}
+
+fn reasons_for<'a>(actions: &'a [CoordinatorAction], intruder: &str) -> Vec<(u32, AlarmReason)> {
+    let all = alarms(actions).map(|a| a.alarms.clone()).unwrap_or_default();
+    all.iter()
+        .filter(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == intruder))
+        .map(|a| (a.side, a.reason))
+        .collect()
+}
+
+/// The fleet of [`two_layer_scenario`] in charge, every lease accepted, every defender deployed
+/// at its planned position, both tracks seen at their starts; and the leases.
+fn guarded_twice() -> (Coordinator, Vec<Lease>) {
+    let mut c = Coordinator::new(two_layer_scenario());
+    for name in names() {
+        c.handle(CoordinatorEvent::AgentAlive(id(&name)), 0.0);
+        c.handle(announce(&name, 10.0), 0.0);
+    }
+    let issued = leases(&c.handle(CoordinatorEvent::TakeCharge, 0.0));
+    assert_eq!(issued.len(), 8, "one lease each");
+    for lease in &issued {
+        c.handle(ack(lease), 0.0);
+        let at = lease.grant.as_ref().and_then(|g| g.position).expect("a planned position");
+        c.handle(CoordinatorEvent::Pose { defender: lease.defender.clone(), position: at }, 0.0);
+    }
+    c.handle(intruder("i1", [3.0, 30.0]), 0.0);
+    c.handle(intruder("i2", [3.0, -24.0]), 0.0);
+    (c, issued)
+}
+
+#[test]
+fn each_layer_follows_the_scenarios_intruder_of_its_rank_and_says_so() {
+    let mut c = Coordinator::new(two_layer_scenario());
+    for name in names() {
+        c.handle(CoordinatorEvent::AgentAlive(id(&name)), 0.0);
+        c.handle(announce(&name, 10.0), 0.0);
+    }
+    let actions = c.handle(CoordinatorEvent::TakeCharge, 0.0);
+    for lease in leases(&actions) {
+        let grant = lease.grant.expect("a stretch");
+        let layer = usize::from(lease.defender.as_str().starts_with('b'));
+        assert_eq!(
+            (grant.layer, grant.intruder.as_str()),
+            (layer as u32, ["i1", "i2"][layer]),
+            "{}",
+            lease.defender
+        );
+    }
+    let plan = plans(&actions)[0];
+    let following: Vec<(u32, &str)> = plan.layers.iter().map(|l| (l.layer, l.intruder.as_str())).collect();
+    assert_eq!(following, [(0, "i1"), (1, "i2")]);
+    assert!(plan.assignments.iter().all(|a| a.layer == u32::from(a.defender.as_str().starts_with('b'))));
+}
+
+#[test]
+fn with_every_lease_held_nothing_is_alarmed_and_a_third_track_is_outnumbered_everywhere() {
+    let (mut c, _) = guarded_twice();
+    assert!(c.status().alarms.is_empty(), "{:?}", c.status().alarms);
+    let actions = c.handle(intruder("i3", [3.0, 40.0]), 0.1);
+    assert_eq!(
+        reasons_for(&actions, "i3"),
+        (0..4).map(|side| (side, AlarmReason::Outnumbered)).collect::<Vec<_>>()
+    );
+    assert!(reasons_for(&actions, "i1").is_empty() && reasons_for(&actions, "i2").is_empty());
+    // i3 falls silent while the others go on: its alarm clears.
+    c.handle(intruder("i1", [3.0, 30.0]), 0.9);
+    c.handle(intruder("i2", [3.0, -24.0]), 0.9);
+    let actions = c.handle(CoordinatorEvent::Tick { run_time: 1.2 }, 0.1 + layers::TRACK_EXPIRES);
+    assert_eq!(alarms(&actions).map(|a| a.alarms.len()), Some(0), "i3's track vanished");
+}
+
+#[test]
+fn a_lost_defender_alarms_its_stretch_against_its_layers_intruder_only() {
+    let (mut c, _) = guarded_twice();
+    let actions = c.handle(CoordinatorEvent::AgentVanished(id("b2")), 0.1);
+    assert_eq!(reasons_for(&actions, "i2"), [(2, AlarmReason::Unguarded)]);
+    assert!(reasons_for(&actions, "i1").is_empty(), "layer 0 still guards side 2 against i1");
+}
+
+#[test]
+fn a_layer_switches_to_a_new_track_only_once_every_defender_of_it_is_safe() {
+    let (mut c, held) = guarded_twice();
+    // i2 falls silent; a new track t7 appears right at b0's side: b0 is outside its safe set.
+    c.handle(intruder("i1", [3.0, 30.0]), 0.9);
+    let actions = c.handle(intruder("t7", [5.9, 0.1]), 0.1 + layers::TRACK_EXPIRES);
+    assert!(leases(&actions).is_empty(), "not safe yet: no lease names t7");
+    assert_eq!(
+        reasons_for(&actions, "t7"),
+        (0..4).map(|side| (side, AlarmReason::Switching)).collect::<Vec<_>>()
+    );
+    assert!(c.status().alarms.iter().all(|a| a.reason != AlarmReason::Outnumbered), "t7 has a layer to come");
+    // t7 moves off: every defender of layer 1 is safe against it, and the layer switches.
+    let epoch = c.epoch();
+    let actions = c.handle(intruder("t7", [3.0, -30.0]), 1.2);
+    let switched = leases(&actions);
+    let mut who: Vec<&str> = switched.iter().map(|l| l.defender.as_str()).collect();
+    who.sort_unstable();
+    assert_eq!(who, ["b0", "b1", "b2", "b3"], "the whole layer, and only it");
+    assert!(switched
+        .iter()
+        .all(|l| l.epoch > epoch && l.grant.as_ref().is_some_and(|g| g.intruder.as_str() == "t7")));
+    let plan = plans(&actions)[0];
+    assert_eq!(plan.layers[1].intruder.as_str(), "t7");
+    assert_eq!(plan.epoch, switched[0].epoch, "announced with the leases' epoch");
+    // Until they accept, the layer still holds i2's leases: t7 is unguarded everywhere.
+    assert!(c.status().alarms.iter().any(
+        |a| a.intruder.as_ref().is_some_and(|i| i.as_str() == "t7") && a.reason == AlarmReason::Unguarded
+    ));
+    let mut last = Vec::new();
+    for lease in &switched {
+        last = c.handle(ack(lease), 1.3);
+    }
+    assert_eq!(alarms(&last).map(|a| a.alarms.len()), Some(0), "t7 is guarded by layer 1");
+    // Layer 0 kept its leases.
+    assert!(held.iter().filter(|l| l.defender.as_str().starts_with('a')).all(|l| {
+        c.status()
+            .defenders
+            .iter()
+            .any(|d| d.defender == l.defender && d.lease.as_ref().map(|s| s.epoch) == Some(l.epoch))
+    }));
+}
