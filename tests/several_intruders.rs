@@ -1,0 +1,178 @@
+//! Several intruders through the distributed runtime (docs/multi-intruder.md), as separate OS
+//! processes: a router, the coordinator, one agent per defender and the sim bridge.
+//!
+//! - Two layers against two intruders: the lockstep run gives exactly the offline report, with
+//!   nothing missed.
+//! - One layer against two intruders: the second is outnumbered, and every miss it makes is
+//!   one the coordinator announced for it beforehand.
+//! - Tracks that appear and vanish at runtime: a track with no layer is alarmed as
+//!   outnumbered; when the first track vanishes its layer switches to the new one, and the
+//!   agents answer the new track's samples.
+
+mod kit;
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use kit::lockstep::{self, assert_same_report};
+use kit::*;
+use protocol::messages::{Command, IntruderSample, Pose};
+use protocol::{decode, encode, keys, DefenderId, IntruderId, Site};
+use serde_json::Value;
+
+const FLAGS: [&str; 4] = ["--dt", "0.001", "--duration", "10"];
+
+/// The per-intruder lines of a report: `(id, crossings, missed)`.
+fn per_intruder(report: &Value) -> Vec<(String, u64, u64)> {
+    let lines = report["intruders"].as_array().cloned().unwrap_or_default();
+    lines
+        .iter()
+        .map(|i| {
+            let n = |f: &str| i[f].as_u64().unwrap_or(u64::MAX);
+            (i["id"].as_str().unwrap_or_default().to_string(), n("crossings"), n("missed"))
+        })
+        .collect()
+}
+
+#[test]
+fn two_layers_guard_two_intruders_through_the_runtime_exactly_as_offline() {
+    let doubled = scenario("paper-two-intruders.toml");
+    let offline = offline_report(&doubled, &FLAGS);
+    let lines = per_intruder(&offline);
+    assert_eq!(lines.len(), 2, "{offline}");
+    assert!(lines.iter().all(|(_, crossings, missed)| *crossings > 0 && *missed == 0), "{lines:?}");
+    let mut flags = FLAGS.to_vec();
+    flags.push("--lockstep");
+    let distributed = lockstep::distributed_report(RouterKind::Zenohd, &doubled, &flags);
+    assert_same_report(&distributed, &offline);
+    assert_eq!(distributed["intruders"], offline["intruders"]);
+    assert_eq!(distributed["missed"], 0);
+}
+
+#[test]
+fn one_layer_against_two_intruders_announces_every_miss_of_the_outnumbered_one() {
+    let dir = TempDir::new("outnumbered");
+    let extra = "\n[[intruder.extra]]\nid = \"i2\"\n\n[intruder.extra.motion]\nkind = \"lissajous\"\n\
+                 amplitude = [5.0, 5.0]\nfrequency = [5.0, 6.0]\ncenter = [0.0, 2.7713]\ntheta0 = 3.9\nspeed = 10.0\n";
+    let text = scenario_edited("paper.toml", &[("\n[perimeter]", &format!("{extra}\n[perimeter]"))]);
+    let once = dir.write("paper-and-i2.toml", &text);
+    let offline = offline_report(&once, &FLAGS);
+    let lines = per_intruder(&offline);
+    assert!(lines[0].2 == 0 && lines[1].2 > 0, "offline, i1 is guarded and i2 gets through: {lines:?}");
+    let mut flags = FLAGS.to_vec();
+    flags.push("--lockstep");
+    let distributed = lockstep::distributed_report(RouterKind::Perimeter, &once, &flags);
+    println!(
+        "distributed: {:?}, {} of {} missed unexpected",
+        per_intruder(&distributed),
+        distributed["missed_unexpected"],
+        distributed["missed"]
+    );
+    lockstep::assert_same_outcome("one layer, two intruders", &distributed, &offline);
+    assert_eq!(distributed["intruders"], offline["intruders"]);
+    assert_eq!(distributed["missed_unexpected"], 0, "every miss of i2 was under its outnumbered alarm");
+    let misses = distributed["crossing_events"].as_array().cloned().unwrap_or_default();
+    assert!(misses.iter().filter(|c| c["defender"].is_null()).all(|c| c["intruder"] == "i2"));
+}
+
+/// Which tracks the test's tracker publishes, and where.
+type Tracks = Arc<Mutex<Vec<(IntruderId, [f64; 2])>>>;
+
+/// Publishes every track of `tracks` on the intruder key every 20 ms, with times from `t0` on,
+/// until the session closes.
+async fn tracker(session: zenoh::Session, site: Site, tracks: Tracks) {
+    for k in 0u64.. {
+        let now: Vec<(IntruderId, [f64; 2])> = tracks.lock().map(|t| t.clone()).unwrap_or_default();
+        for (intruder, position) in now {
+            let sample = IntruderSample {
+                tick: 0,
+                time: k as f64 * 0.02,
+                position,
+                velocity: None,
+                stamp_ns: 0,
+                lockstep: false,
+                intruder,
+            };
+            if session.put(keys::intruder(&site), encode(&sample)).await.is_err() {
+                return;
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+fn alarm_reasons(status: &Value, intruder: &str) -> Vec<String> {
+    alarms(status)
+        .iter()
+        .filter(|a| a["intruder"] == intruder)
+        .map(|a| a["reason"].as_str().unwrap_or_default().to_string())
+        .collect()
+}
+
+#[test]
+fn a_track_without_a_layer_is_outnumbered_until_a_vanished_track_frees_one() {
+    let fleet = Fleet::start(RouterKind::Perimeter, &scenario("paper.toml"), &[]);
+    let before = wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
+    let site = Site::new("default").unwrap();
+    let (i1, t7) = (IntruderId::first(), IntruderId::new("t7").unwrap());
+    let tracks: Tracks = Arc::new(Mutex::new(vec![(i1, [0.0, 20.0]), (t7.clone(), [0.0, 25.0])]));
+    let session = runtime
+        .block_on(async { zenoh::open(client_config(fleet.endpoint())).await })
+        .expect("the test client connects");
+    runtime.spawn(tracker(session.clone(), site.clone(), tracks.clone()));
+
+    let outnumbered = wait_status(
+        "t7 alarmed as outnumbered on all five sides",
+        secs(20),
+        ms(100),
+        || status(fleet.endpoint()),
+        |s| alarm_reasons(s, "t7") == vec!["outnumbered"; 5],
+    );
+    assert!(unguarded_alarms(&outnumbered).is_empty(), "the fleet still guards i1: {outnumbered}");
+
+    // i1's track stops: its layer is free, every defender is safe against t7 far away, and the
+    // layer switches to it under a new epoch.
+    tracks.lock().unwrap().retain(|(id, _)| *id == t7);
+    let switched = wait_status(
+        "the layer switched to t7, every lease accepted",
+        secs(20),
+        ms(100),
+        || status(fleet.endpoint()),
+        |s| {
+            alarms(s).is_empty()
+                && s["seq"].as_u64() > before["seq"].as_u64()
+                && s["pending"].as_array().is_some_and(Vec::is_empty)
+        },
+    );
+    let seq = switched["seq"].as_u64().expect("a seq");
+    let leases = epochs(&switched);
+    assert!(
+        leases.len() == 9 && leases.iter().all(|(_, _, s)| *s == seq),
+        "every lease of the switch: {leases:?}"
+    );
+
+    // d1, told where it is, now answers t7's samples under the switched lease.
+    let d1 = DefenderId::new("d1").unwrap();
+    let lease = &defender(&switched, "d1").expect("d1 in the status")["lease"];
+    let (from, to) = (&lease["from"], &lease["to"]);
+    let mid = |k: usize| (from[k].as_f64().unwrap_or(0.0) + to[k].as_f64().unwrap_or(0.0)) / 2.0;
+    let answered = runtime.block_on(async {
+        let commands = session.declare_subscriber(keys::agent_command(&site, &d1)).await.unwrap();
+        let pose = Pose { defender: d1.clone(), tick: 0, time: 0.0, position: [mid(0), mid(1)] };
+        session.put(keys::pose(&site, &d1), encode(&pose)).await.unwrap();
+        tokio::time::timeout(secs(10), async {
+            loop {
+                let Ok(got) = commands.recv_async().await else { return None };
+                let command: Command = decode(&got.payload().to_bytes()).ok()?;
+                if command.epoch.is_some() && !command.degraded {
+                    return Some(command);
+                }
+            }
+        })
+        .await
+    });
+    let command = answered.ok().flatten().expect("d1 commands under its new lease");
+    assert_eq!(command.epoch.map(|e| e.seq), Some(seq), "under the switched lease: {command:?}");
+    runtime.block_on(async { session.close().await }).unwrap();
+}
