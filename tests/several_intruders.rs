@@ -5,6 +5,8 @@
 //!   nothing missed.
 //! - One layer against two intruders: the second is outnumbered, and every miss it makes is
 //!   one the coordinator announced for it beforehand.
+//! - A coordinated attack on both ends of one stretch gets through one layer, announced, and
+//!   not through two.
 //! - Tracks that appear and vanish at runtime: a track with no layer is alarmed as
 //!   outnumbered; when the first track vanishes its layer switches to the new one, and the
 //!   agents answer the new track's samples.
@@ -73,6 +75,25 @@ fn one_layer_against_two_intruders_announces_every_miss_of_the_outnumbered_one()
     assert_eq!(distributed["missed_unexpected"], 0, "every miss of i2 was under its outnumbered alarm");
     let misses = distributed["crossing_events"].as_array().cloned().unwrap_or_default();
     assert!(misses.iter().filter(|c| c["defender"].is_null()).all(|c| c["intruder"] == "i2"));
+}
+
+/// The coordinated attack of `scenarios/pincer-*.toml` (both ends of robot 1's stretch at
+/// once, 0.6 s in), through the runtime: the lockstep runs give the offline reports; one layer
+/// lets the second intruder through, under the outnumbered alarm the coordinator raised for it;
+/// two layers intercept both.
+#[test]
+fn a_pincer_through_the_runtime_gets_through_one_layer_under_its_alarm_and_not_two() {
+    let flags = ["--dt", "0.001", "--duration", "1", "--lockstep"];
+    for (file, i2_missed) in [("pincer-one-layer.toml", 1), ("pincer-two-layers.toml", 0)] {
+        let path = scenario(file);
+        let offline = offline_report(&path, &flags[..4]);
+        let distributed = lockstep::distributed_report(RouterKind::Zenohd, &path, &flags);
+        lockstep::assert_same_outcome(file, &distributed, &offline);
+        assert_eq!(distributed["intruders"], offline["intruders"], "{file}");
+        let lines = per_intruder(&distributed);
+        assert_eq!(lines, [("i1".to_string(), 1, 0), ("i2".to_string(), 1, i2_missed)], "{file}");
+        assert_eq!(distributed["missed_unexpected"], 0, "{file}: the miss was announced");
+    }
 }
 
 /// Which tracks the test's tracker publishes, and where.

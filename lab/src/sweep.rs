@@ -105,6 +105,7 @@ pub fn motion_kind(motion: &MotionSpec) -> &'static str {
         MotionSpec::Still { .. } => "still",
         MotionSpec::Adversarial { .. } => "adversarial",
         MotionSpec::Replay { .. } => "replay",
+        MotionSpec::Pincer { .. } => "pincer",
     }
 }
 

@@ -16,4 +16,6 @@ pub mod plan;
 pub mod scenario;
 
 pub use plan::{Assignment, Plan, PlanError, Stretch};
-pub use scenario::{DefenderSpec, MotionSpec, Placement, Scenario, ScenarioError, SimSettings, TrackPoint};
+pub use scenario::{
+    DefenderSpec, MotionSpec, PincerEnd, Placement, Scenario, ScenarioError, SimSettings, TrackPoint,
+};

@@ -78,7 +78,7 @@ impl MotionSpec {
                 *points.first().expect("a waypoints motion has at least one point (validated)")
             }
             MotionSpec::Still { position } => *position,
-            MotionSpec::Adversarial { start, .. } => *start,
+            MotionSpec::Adversarial { start, .. } | MotionSpec::Pincer { start, .. } => *start,
             MotionSpec::Replay { track, .. } => {
                 track.first().expect("a replay track has at least one sample (validated)").position
             }
@@ -171,12 +171,28 @@ pub enum MotionSpec {
     /// generator seeded with `seed`, so runs are reproducible (the simulator's
     /// `sim::adversary`).
     Adversarial { start: Vec2, speed: f64, seed: u64, reaim_every: u32, depth: f64 },
+    /// One intruder of a coordinated pair (docs/multi-intruder.md): from `start`, with its
+    /// partner starting at `partner`, it goes for the `end` of the stretch the defenders cover
+    /// least (largest `ℓ - 2s`), timed to arrive with its partner at the other end, runs `depth`
+    /// on past the perimeter and stops (the simulator's `sim::pincer`). Every pincer has one
+    /// partner in the file: the pincer that starts at its `partner`, has it as its `partner`
+    /// and takes the other end (validated).
+    Pincer { start: Vec2, partner: Vec2, end: PincerEnd, speed: f64, depth: f64 },
     /// Timestamped positions, as a tracker logs them, linearly interpolated; `t = 0` of the
     /// run is the first sample's time, and the intruder stays at the last sample after it.
     /// `track` is never empty, its times increase strictly and no two consecutive samples
     /// are further apart than `v_A` allows (validated). `file` is the track's path, as
     /// resolved against the scenario file's directory.
     Replay { file: PathBuf, track: Vec<TrackPoint> },
+}
+
+/// Which end of the attacked stretch a pincer goes for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PincerEnd {
+    /// The stretch's `x_L`.
+    Left,
+    /// The stretch's `x_R`.
+    Right,
 }
 
 /// One sample of a replayed track: where the intruder was `time` seconds after the track's

@@ -30,6 +30,7 @@ pub mod impair;
 pub mod lateness;
 pub mod motion;
 pub mod oracle;
+pub mod pincer;
 pub mod rejudge;
 pub mod replay;
 pub mod report;

@@ -1,9 +1,10 @@
 //! The intruder's motion models of the scenario file (`[intruder.motion]`), as deterministic
 //! state machines: `position()`, `velocity()`, `advance(dt)`.
 //!
-//! The contract's kinds (lissajous, waypoints, still) move on their own. The two added kinds
-//! are in their own modules: [`crate::adversary`] reacts to the defenders, so it is stepped
-//! with [`IntruderMotion::advance_watching`], which shows it the field (the
+//! The contract's kinds (lissajous, waypoints, still) move on their own. The added kinds are
+//! in their own modules: [`crate::adversary`] reacts to the defenders and [`crate::pincer`]
+//! plans its attack on the field, so they are stepped with
+//! [`IntruderMotion::advance_watching`], which shows them the field (the
 //! [`crate::world::Simulation`] does that for every motion; the others ignore the view), and
 //! [`crate::replay`] follows a logged track.
 //!
@@ -18,6 +19,7 @@ use barrier::Vec2;
 use planner::MotionSpec;
 
 use crate::adversary::{Adversary, AdversaryError, View};
+use crate::pincer::{Pincer, PincerError};
 use crate::replay::{Replay, ReplayError};
 
 mod lissajous;
@@ -39,6 +41,8 @@ pub enum MotionError {
     Adversary(#[from] AdversaryError),
     #[error(transparent)]
     Replay(#[from] ReplayError),
+    #[error(transparent)]
+    Pincer(#[from] PincerError),
 }
 
 /// The intruder, moving along one of the contract's motion kinds.
@@ -55,6 +59,7 @@ enum Model {
     /// Boxed: its random generator makes it six times the size of the others.
     Adversarial(Box<Adversary>),
     Replay(Replay),
+    Pincer(Pincer),
 }
 
 impl IntruderMotion {
@@ -75,6 +80,9 @@ impl IntruderMotion {
                 Model::Adversarial(Box::new(Adversary::new(*start, *speed, *seed, *reaim_every, *depth)?))
             }
             MotionSpec::Replay { track, .. } => Model::Replay(Replay::new(track)?),
+            MotionSpec::Pincer { start, partner, end, speed, depth } => {
+                Model::Pincer(Pincer::new(*start, *partner, *end, *speed, *depth)?)
+            }
         };
         Ok(Self { model })
     }
@@ -88,6 +96,7 @@ impl IntruderMotion {
             Model::Still(p) => *p,
             Model::Adversarial(a) => a.position(),
             Model::Replay(r) => r.position(),
+            Model::Pincer(p) => p.position(),
         }
     }
 
@@ -99,6 +108,7 @@ impl IntruderMotion {
             Model::Still(_) => Vec2::zeros(),
             Model::Adversarial(a) => a.velocity(),
             Model::Replay(r) => r.velocity(),
+            Model::Pincer(p) => p.velocity(),
         }
     }
 
@@ -121,6 +131,7 @@ impl IntruderMotion {
             Model::Still(_) => {}
             Model::Adversarial(a) => a.advance(dt, view),
             Model::Replay(r) => r.advance(dt),
+            Model::Pincer(p) => p.advance(dt, view),
         }
     }
 }

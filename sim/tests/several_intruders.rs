@@ -1,6 +1,7 @@
 //! Several intruders at once (docs/multi-intruder.md), offline: a layer per intruder
 //! intercepts every crossing of both; one layer against two does not, and says so (the second
-//! intruder is outnumbered, so its misses are expected, never unexpected).
+//! intruder is outnumbered, so its misses are expected, never unexpected); and a coordinated
+//! attack on both ends of one stretch beats one layer and not two.
 
 use planner::scenario::FIRST_INTRUDER;
 use planner::{MotionSpec, Plan, Scenario};
@@ -205,4 +206,36 @@ fn a_sweep_over_the_number_of_intruders_and_the_fleet_size() {
             }
         }
     }
+}
+
+/// The coordinated attack of `scenarios/pincer-*.toml`: two intruders reach the two points
+/// 0.5 m in from the ends of robot 1's stretch together, 0.6 s in. One defender cannot be over
+/// both: against one layer the second gets through (it is outnumbered, so the miss is
+/// expected); against two layers each has a layer of its own and both are intercepted.
+#[test]
+fn a_pincer_gets_through_one_layer_and_not_two() {
+    let one = include_str!("../../scenarios/pincer-one-layer.toml");
+    let (once, plan) = scenario(one, "pincer-one-layer.toml");
+    let report = run(&once, &plan, intruders(&once, None), 2.0);
+    eprintln!("pincer, one layer: {:?}", report.crossing_events);
+    assert!(report.initially_safe && plan.feasible);
+    assert_eq!((counts(&report, "i1"), counts(&report, "i2")), ((1, 1, 0), (1, 0, 1)), "{report}");
+    let times: Vec<f64> = report.crossing_events.iter().map(|c| c.time).collect();
+    assert!(times.iter().all(|t| (t - 0.6).abs() < 1e-3), "together: {times:?}");
+    let sides: Vec<usize> = report.crossing_events.iter().map(|c| c.side).collect();
+    assert_eq!(sides, [0, 0], "both on robot 1's side");
+    assert_eq!(
+        (report.missed_expected, report.missed_unexpected),
+        (1, 0),
+        "the miss is the outnumbered one's"
+    );
+
+    let two = include_str!("../../scenarios/pincer-two-layers.toml");
+    let (twice, plan) = scenario(two, "pincer-two-layers.toml");
+    let report = run(&twice, &plan, intruders(&twice, None), 2.0);
+    eprintln!("pincer, two layers: {:?}", report.crossing_events);
+    assert!(report.initially_safe && plan.feasible);
+    assert_eq!((counts(&report, "i1"), counts(&report, "i2")), ((1, 1, 0), (1, 1, 0)), "{report}");
+    let by: Vec<Option<&str>> = report.crossing_events.iter().map(|c| c.defender.as_deref()).collect();
+    assert!(by.contains(&Some("d1")) && by.contains(&Some("d10")), "robot 1 of each layer: {by:?}");
 }

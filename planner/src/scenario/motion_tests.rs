@@ -1,4 +1,4 @@
-//! The motion kinds beyond the contract's three: `adversarial` and `replay`.
+//! The motion kinds beyond the contract's three: `adversarial`, `replay` and `pincer`.
 
 use super::*;
 
@@ -107,4 +107,50 @@ fn replay_refuses_a_track_faster_than_the_limit_naming_file_and_line() {
         "{message}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A pincer pair on the square: `i1` from `first` (its table's lines), `i2` from `second`.
+fn pincer_pair(first: &str, second: &str) -> String {
+    with_motion(&format!("kind = \"pincer\"\n{first}"))
+        + &format!(
+            "\n[[intruder.extra]]\nid = \"i2\"\n\n[intruder.extra.motion]\nkind = \"pincer\"\n{second}"
+        )
+}
+
+const LEFT: &str = "start = [1.0, -3.0]\npartner = [3.0, -3.0]\nend = \"left\"\n";
+const RIGHT: &str = "start = [3.0, -3.0]\npartner = [1.0, -3.0]\nend = \"right\"\n";
+
+#[test]
+fn a_pincer_pair_takes_defaults_for_speed_and_depth() {
+    let s = Scenario::parse(&pincer_pair(LEFT, RIGHT), "t.toml").unwrap();
+    let expected = MotionSpec::Pincer {
+        start: Vec2::new(1.0, -3.0),
+        partner: Vec2::new(3.0, -3.0),
+        end: PincerEnd::Left,
+        speed: 10.0,
+        depth: MotionSpec::DEFAULT_ADVERSARY_DEPTH,
+    };
+    assert_eq!(s.motion, Some(expected));
+    assert_eq!(s.intruder_starts(), [Vec2::new(1.0, -3.0), Vec2::new(3.0, -3.0)]);
+    assert!(matches!(s.extra[0].motion, MotionSpec::Pincer { end: PincerEnd::Right, .. }));
+}
+
+#[test]
+fn a_pincer_without_exactly_one_partner_is_refused_in_one_line() {
+    let alone = error_at(&with_motion(&format!("kind = \"pincer\"\n{LEFT}")), "t.toml");
+    assert!(
+        alone.contains("intruder i1: a pincer needs exactly one partner") && alone.contains("found 0"),
+        "{alone}"
+    );
+    let same_end = error_at(&pincer_pair(LEFT, &RIGHT.replace("right", "left")), "t.toml");
+    assert!(same_end.contains("found 0"), "both take the left end: {same_end}");
+    let elsewhere = error_at(&pincer_pair(LEFT, &RIGHT.replace("[3.0, -3.0]", "[5.0, -3.0]")), "t.toml");
+    assert!(elsewhere.contains("partner [3.0, -3.0]"), "i2 does not start at i1's partner: {elsewhere}");
+    let bad_end = error_at(
+        &with_motion("kind = \"pincer\"\nstart = [1.0, -3.0]\npartner = [3.0, -3.0]\nend = \"middle\"\n"),
+        "t.toml",
+    );
+    assert!(bad_end.contains("middle"), "{bad_end}");
+    let too_fast = error_at(&pincer_pair(&format!("{LEFT}speed = 12.0\n"), RIGHT), "t.toml");
+    assert!(too_fast.contains("speed = 12 exceeds intruder.max_speed"), "{too_fast}");
 }

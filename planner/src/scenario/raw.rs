@@ -102,6 +102,20 @@ pub(super) enum RawMotion {
     Replay {
         file: String,
     },
+    Pincer {
+        start: RawPoint,
+        partner: RawPoint,
+        end: RawPincerEnd,
+        speed: Option<f64>,
+        depth: Option<f64>,
+    },
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum RawPincerEnd {
+    Left,
+    Right,
 }
 
 #[derive(Debug, Deserialize)]

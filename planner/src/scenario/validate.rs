@@ -9,11 +9,12 @@ use barrier::robust::Budget;
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
 
 use super::raw::{
-    RawControl, RawDefender, RawExtraIntruder, RawMotion, RawPoint, RawScenario, RawSegment, RawSim,
+    RawControl, RawDefender, RawExtraIntruder, RawMotion, RawPincerEnd, RawPoint, RawScenario, RawSegment,
+    RawSim,
 };
 use super::{
-    DefenderSpec, ExtraIntruder, MotionSpec, Placement, Scenario, SimSettings, COORDINATE_TOLERANCE,
-    FIRST_INTRUDER,
+    DefenderSpec, ExtraIntruder, MotionSpec, PincerEnd, Placement, Scenario, SimSettings,
+    COORDINATE_TOLERANCE, FIRST_INTRUDER,
 };
 
 /// The paper's run (Sec. V): 10 s at a 0.1 ms step.
@@ -25,6 +26,7 @@ pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String
     let motion = raw.intruder.motion.map(|m| motion(m, &limits, base, "intruder.motion")).transpose()?;
     let simultaneous = simultaneous(raw.intruder.simultaneous)?;
     let extra = extra_intruders(raw.intruder.extra, motion.is_some(), &limits, base)?;
+    check_pincer_pairs(motion.as_ref(), &extra)?;
     let vertices = raw
         .perimeter
         .vertices
@@ -80,6 +82,37 @@ fn extra_intruders(
         extra.push(ExtraIntruder { id, motion });
     }
     Ok(extra)
+}
+
+/// Every pincer has exactly one partner: the pincer that starts at its `partner`, has its
+/// start as `partner` and takes the other end.
+fn check_pincer_pairs(first: Option<&MotionSpec>, extra: &[ExtraIntruder]) -> Result<(), String> {
+    let intruders: Vec<(&str, &MotionSpec)> = first
+        .map(|m| (FIRST_INTRUDER, m))
+        .into_iter()
+        .chain(extra.iter().map(|e| (e.id.as_str(), &e.motion)))
+        .collect();
+    let pincer = |m: &MotionSpec| match m {
+        MotionSpec::Pincer { start, partner, end, .. } => Some((*start, *partner, *end)),
+        _ => None,
+    };
+    for (id, motion) in &intruders {
+        let Some((start, partner, end)) = pincer(motion) else { continue };
+        let partners = intruders
+            .iter()
+            .filter(|(other, m)| {
+                other != id && pincer(m).is_some_and(|(s, p, e)| s == partner && p == start && e != end)
+            })
+            .count();
+        if partners != 1 {
+            return Err(format!(
+                "intruder {id}: a pincer needs exactly one partner (a pincer that starts at its partner {:?},                  names its start {:?} as partner and takes the other end), found {partners}",
+                [partner.x, partner.y],
+                [start.x, start.y]
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn finite(field: &str, value: f64) -> Result<f64, String> {
@@ -173,6 +206,16 @@ fn motion(raw: RawMotion, limits: &IntruderLimits, base: &Path, at: &str) -> Res
                 )?,
             })
         }
+        RawMotion::Pincer { start, partner, end, speed: v, depth } => Ok(MotionSpec::Pincer {
+            start: point(&format!("{at}.start"), start)?,
+            partner: point(&format!("{at}.partner"), partner)?,
+            end: match end {
+                RawPincerEnd::Left => PincerEnd::Left,
+                RawPincerEnd::Right => PincerEnd::Right,
+            },
+            speed: speed(v.unwrap_or(limits.v_a()))?,
+            depth: positive(&format!("{at}.depth"), depth.unwrap_or(MotionSpec::DEFAULT_ADVERSARY_DEPTH))?,
+        }),
         RawMotion::Replay { file } => {
             let path = base.join(&file);
             let text = std::fs::read_to_string(&path)
