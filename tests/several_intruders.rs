@@ -96,6 +96,22 @@ fn a_pincer_through_the_runtime_gets_through_one_layer_under_its_alarm_and_not_t
     }
 }
 
+/// `perimeter demo` starts every process of a two-layer scenario itself and reports what
+/// `simulate` does.
+#[test]
+fn the_demo_runs_two_layers_against_the_pincer() {
+    let out = TempDir::new("demo-pincer");
+    let path = scenario("pincer-two-layers.toml");
+    let flags = ["--dt", "0.001", "--duration", "1"];
+    let mut a = args(&["demo", &path.to_string_lossy(), "--out", &out.path().to_string_lossy(), "--json"]);
+    a.extend(args(&flags));
+    let demo = run(&a, Duration::from_secs(120)).json("the demo");
+    let offline = offline_report(&path, &flags);
+    lockstep::assert_same_outcome("demo vs offline", &demo, &offline);
+    assert_eq!(per_intruder(&demo), [("i1".to_string(), 1, 0), ("i2".to_string(), 1, 0)]);
+    assert!(out.join("perimeter.svg").exists(), "the demo draws the run");
+}
+
 /// Which tracks the test's tracker publishes, and where.
 type Tracks = Arc<Mutex<Vec<(IntruderId, [f64; 2])>>>;
 

@@ -59,7 +59,6 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let scenario_path = scenario_file(&args)?;
     let scenario = Scenario::load(&scenario_path)?;
-    super::one_intruder_only(&scenario, "the demo")?;
     let mut children = Supervisor::default();
     let result = tokio::select! {
         result = run_children(&args, &scenario_path, &scenario, &logs, &mut children) => result,
