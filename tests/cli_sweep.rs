@@ -189,3 +189,43 @@ fn bad_simulate_control_flags_are_one_line_errors() {
         assert_one_line_error(&simulate(&extra), needle);
     }
 }
+
+/// `perimeter sweep --intruders`: copies of the paper's nine against one to three adversaries
+/// at once. `k` layers exist exactly when there are `k` copies, and then nothing gets through;
+/// with fewer, the fleet guarantees as many intruders as it has copies, and every miss is an
+/// outnumbered intruder's, expected.
+#[test]
+fn the_sweep_over_intruders_and_fleet_size_guarantees_one_intruder_per_copy() {
+    let file = scenario("sweep-intruders.toml").display().to_string();
+    let args = ["sweep", &file, "--intruders", "1,2,3", "--copies", "1,2,3", "--motion", "adversarial"];
+    let report = cli(&[&args[..], &["--duration", "3", "--json"]].concat()).json("sweep --intruders");
+    let rows = report["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 9);
+    for r in rows {
+        let n = |f: &str| r[f].as_u64().unwrap_or_else(|| panic!("{f} in {r}"));
+        let (copies, k) = (n("copies"), n("intruders"));
+        assert_eq!(n("guaranteed"), copies.min(k), "{r}");
+        assert_eq!(r["feasible"], copies >= k, "{r}");
+        assert!(n("crossings") > 0, "{r}");
+        assert_eq!(n("missed_unexpected"), 0, "{r}");
+        assert_eq!(n("missed") == 0, copies >= k, "{r}");
+    }
+    let table = stdout_of(&cli(&[&args[..], &["--duration", "0.5"]].concat()));
+    assert!(
+        table.contains("over intruders at once and fleet size") && table.contains("guaranteed"),
+        "{table}"
+    );
+}
+
+#[test]
+fn a_sweep_over_intruders_refuses_what_it_cannot_run_in_one_line() {
+    let file = scenario("sweep-intruders.toml").display().to_string();
+    let too_many = cli(&["sweep", &file, "--intruders", "4", "--duration", "0.1"]);
+    assert_one_line_error(&too_many, "--intruders 4: the scenario has 3 intruder(s)");
+    let zero = cli(&["sweep", &file, "--intruders", "1", "--copies", "0", "--duration", "0.1"]);
+    assert_one_line_error(&zero, "count from 1");
+    let mixed = cli(&["sweep", &file, "--intruders", "1", "--latencies", "1ms"]);
+    assert!(!mixed.success() && mixed.stderr.contains("cannot be used with"), "{}", mixed.stderr);
+    let latency_sweep = cli(&["sweep", &file, "--duration", "0.1"]);
+    assert_one_line_error(&latency_sweep, "the latency sweep runs one intruder only");
+}

@@ -4,8 +4,11 @@
 //! # Layout
 //! - [`sweep`]: the offline run over a range of latencies and control periods, with the
 //!   paper's law and the robust law on the same links (`perimeter sweep`, docs/sweep.md).
+//! - [`layer_sweep`]: the offline run over the number of intruders at once and the fleet's
+//!   size (`perimeter sweep --intruders`, docs/multi-intruder.md).
 //! - [`plots`]: SVG figures: the paper's Figs. 2-4 from a run's trace (`--plots`), and a
 //!   sweep's missed crossings and true `min h` against latency.
 
+pub mod layer_sweep;
 pub mod plots;
 pub mod sweep;

@@ -5,11 +5,17 @@
 //! Every point is two offline runs through `sim::control`: the same links (latency, the
 //! `--jitter` and `--loss` given, perfect commands), the nominal law, and the robust law with
 //! the budget those links need, refused ("over budget") where the fleet cannot tolerate it.
+//!
+//! With `--intruders` it sweeps something else: the number of intruders at once and the
+//! fleet's size (`--copies`), one offline run of every intruder per point (`lab::layer_sweep`,
+//! docs/multi-intruder.md).
+//!
 //! Exit status 0 once the table is printed; 1 for any invalid input.
 
 use std::path::PathBuf;
 
 use anyhow::{anyhow, bail, Context};
+use lab::layer_sweep::{sweep_layers, LayerSweepSettings};
 use lab::sweep::{sweep, SweepError, SweepSettings};
 use planner::Scenario;
 use sim::control::ControlError;
@@ -65,6 +71,14 @@ pub struct Args {
     /// Write the plot (SVG) of missed crossings and true min h against latency to FILE.
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
+    /// Sweep the number of intruders at once instead of latencies: the first N of the
+    /// scenario's intruders, for each N of the comma-separated list (1,2,3).
+    #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with_all = ["latencies", "from", "to", "step", "periods", "jitter", "loss", "plot"])]
+    pub intruders: Option<Vec<usize>>,
+    /// With --intruders: the fleet sizes, as copies of the scenario's defenders, each placed by
+    /// the planner (comma-separated; default 1).
+    #[arg(long, value_name = "LIST", value_delimiter = ',', requires = "intruders", default_value = "1")]
+    pub copies: Vec<usize>,
     /// Print the sweep as JSON.
     #[arg(long)]
     pub json: bool,
@@ -97,7 +111,10 @@ impl Args {
 
 pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
-    super::one_intruder_only(&scenario, "the sweep")?;
+    if let Some(intruders) = args.intruders.clone() {
+        return run_layers(&args, &scenario, intruders);
+    }
+    super::one_intruder_only(&scenario, "the latency sweep")?;
     let run = options::run_settings(&scenario, args.duration, args.dt)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
     let settings = SweepSettings {
@@ -126,6 +143,30 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     if let Some(path) = &args.plot {
         lab::plots::write_sweep(path, &report)?;
     }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).context("serializing the sweep")?);
+    } else {
+        print!("{report}");
+    }
+    Ok(Exit::Success)
+}
+
+/// The sweep over intruders at once (`intruders`) and fleet sizes (`--copies`).
+fn run_layers(args: &Args, scenario: &Scenario, intruders: Vec<usize>) -> anyhow::Result<Exit> {
+    let run = options::run_settings(scenario, args.duration, args.dt)?;
+    let settings = LayerSweepSettings {
+        copies: args.copies.clone(),
+        intruders,
+        adversarial: args.motion == MotionChoice::Adversarial,
+        seed: args.seed,
+        run,
+    };
+    let mut progress = Progress::on_terminal("sweeping");
+    let report =
+        sweep_layers(scenario, &settings, &mut |done, total| progress.show(done as u64, total as u64))
+            .map_err(|err| anyhow!("{err}"))?;
+    progress.finish();
+    tracing::info!(runs = report.rows.len(), "sweep done");
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report).context("serializing the sweep")?);
     } else {
