@@ -33,7 +33,8 @@ pub struct Scene {
     perimeter: Vec<[f64; 2]>,
     uncovered: Vec<([f64; 2], [f64; 2])>,
     defenders: BTreeMap<String, Drawn>,
-    intruder: Option<[f64; 2]>,
+    /// Where each track was last seen, by intruder id.
+    intruders: BTreeMap<String, [f64; 2]>,
     alarms: Vec<Alarm>,
     changed: bool,
     last_update: Option<u64>,
@@ -54,13 +55,17 @@ impl Scene {
             }
             Msg::Announce(a) => self.defender(a.defender.as_str()).guard = Some(a.guard),
             Msg::World(world) => {
-                self.intruder = Some(world.sample.position);
+                for sample in std::iter::once(&world.sample).chain(&world.others) {
+                    self.intruders.insert(sample.intruder.to_string(), sample.position);
+                }
                 for pose in &world.poses {
                     self.defender(pose.defender.as_str()).position = Some(pose.position);
                 }
             }
             Msg::Pose(pose) => self.defender(pose.defender.as_str()).position = Some(pose.position),
-            Msg::IntruderSample(sample) => self.intruder = Some(sample.position),
+            Msg::IntruderSample(sample) => {
+                self.intruders.insert(sample.intruder.to_string(), sample.position);
+            }
             Msg::Alarms(alarms) if alarms.alarms != self.alarms => {
                 self.alarms.clone_from(&alarms.alarms);
                 self.changed = true;
@@ -140,7 +145,7 @@ impl Scene {
                 lines.push(line(0, &bar, 0.1, color));
             }
         }
-        if let Some(p) = self.intruder {
+        for &p in self.intruders.values() {
             spheres.push(sphere(p, 0.35, RED));
         }
         json!({ "deletions": [], "entities": [ {

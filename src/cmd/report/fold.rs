@@ -29,6 +29,8 @@ pub enum FoldError {
     NoStep,
     #[error("the lease of {defender} cannot be judged: {reason}")]
     Lease { defender: String, reason: String },
+    #[error("the recording holds a run of {0} intruders; the report is recomputed for runs of one intruder only (the run's own report, on sim/report, judges them all)")]
+    SeveralIntruders(usize),
 }
 
 /// A recording judged, with what the recording says of itself.
@@ -115,6 +117,9 @@ pub fn fold(entries: &[Entry]) -> Result<Folded, FoldError> {
     let worlds: Vec<&World> =
         frames.iter().filter_map(|(_, m)| if let Msg::World(w) = m { Some(w) } else { None }).collect();
     let first = *worlds.first().ok_or(FoldError::NoWorld)?;
+    if let Some(most) = worlds.iter().map(|w| w.others.len()).max().filter(|&n| n > 0) {
+        return Err(FoldError::SeveralIntruders(most + 1));
+    }
     let dt = step_of(&worlds).ok_or(FoldError::NoStep)?;
     let start = frames.iter().position(|(_, m)| matches!(m, Msg::World(_))).unwrap_or(0);
     let plan = plan_before(&frames, start).ok_or(FoldError::NoPlan)?;

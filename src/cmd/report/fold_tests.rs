@@ -126,6 +126,19 @@ fn a_recorded_lockstep_run_is_judged_as_the_simulator_judged_it() {
 }
 
 #[test]
+fn a_recording_of_several_intruders_is_refused_rather_than_judged_for_the_first() {
+    let (_, mut tape) = recorded_paper_run();
+    let at = tape.entries.iter().position(|e| e.topic == "sim/world").expect("a world");
+    let Ok(Msg::World(mut world)) = decode_any(&tape.entries[at].data) else { panic!("a world frame") };
+    world.others.push(IntruderSample {
+        intruder: IntruderId::new("i2").expect("a valid id"),
+        ..world.sample.clone()
+    });
+    tape.entries[at].data = encode(&world);
+    assert_eq!(fold(&tape.entries).map(|_| ()), Err(FoldError::SeveralIntruders(2)));
+}
+
+#[test]
 fn a_recording_without_a_world_or_a_plan_is_refused() {
     let (_, tape) = recorded_paper_run();
     let no_world: Vec<Entry> = tape.entries.iter().filter(|e| e.topic != "sim/world").cloned().collect();

@@ -13,7 +13,7 @@ use protocol::messages::{
     Alarm, Alarms, Command, Epoch, IntruderSample, Lateness, Lease, PlanAnnouncement, Pose, SimClock,
     StatusReport, World,
 };
-use protocol::DefenderId;
+use protocol::{DefenderId, IntruderId};
 
 use super::snapshot::{
     sides_from_points, sides_of_polygon, DefenderSnapshot, IntruderSnapshot, LeaseView, Snapshot,
@@ -27,7 +27,8 @@ const TRACE_SPAN: f64 = 5.0;
 const TRAIL_STEP: f64 = 0.02;
 /// How much run time the intruder's trail covers, s.
 const TRAIL_SPAN: f64 = 0.5;
-/// The id the view gives the intruder (the protocol has one, unnamed).
+/// The id the view gives the first intruder (`i1`), as it did when the protocol had one,
+/// unnamed; every other track is shown under its own id.
 pub const INTRUDER_ID: &str = "intruder";
 
 /// What the view hears, decoded.
@@ -130,7 +131,8 @@ pub struct ViewState {
     polygon: Option<Vec<[f64; 2]>>,
     plan: Option<PlanAnnouncement>,
     defenders: BTreeMap<DefenderId, Defender>,
-    intruder: Intruder,
+    /// Every track seen, by its id.
+    intruders: BTreeMap<IntruderId, Intruder>,
     alarms: Option<(Epoch, Vec<Alarm>)>,
     run_time: Option<f64>,
     changed: bool,
@@ -148,6 +150,7 @@ impl ViewState {
         match event {
             ViewEvent::World(world) => {
                 self.intruder_at(&world.sample);
+                world.others.iter().for_each(|sample| self.intruder_at(sample));
                 world.poses.iter().for_each(|pose| self.pose(pose));
             }
             ViewEvent::Intruder(sample) => self.intruder_at(&sample),
@@ -174,8 +177,9 @@ impl ViewState {
 
     fn intruder_at(&mut self, sample: &IntruderSample) {
         self.run_time = Some(sample.time);
-        self.intruder.latest = Some((sample.time, sample.position));
-        self.intruder.trail.push(sample.time, sample.position, TRAIL_STEP, TRAIL_SPAN);
+        let track = self.intruders.entry(sample.intruder.clone()).or_default();
+        track.latest = Some((sample.time, sample.position));
+        track.trail.push(sample.time, sample.position, TRAIL_STEP, TRAIL_SPAN);
     }
 
     fn pose(&mut self, pose: &Pose) {
@@ -249,20 +253,17 @@ impl ViewState {
                 None => sides_from_points(self.points_on_sides()),
             },
             defenders: self.defenders.iter().map(|(id, d)| d.snapshot(id)).collect(),
-            intruders: self.intruder_snapshot().into_iter().collect(),
+            intruders: self.intruder_snapshots(),
             alarms: self.alarms.as_ref().map(|(_, a)| a.clone()).unwrap_or_default(),
             dropped,
         }
     }
 
-    fn intruder_snapshot(&self) -> Option<IntruderSnapshot> {
-        let (time, position) = self.intruder.latest?;
-        Some(IntruderSnapshot {
-            id: INTRUDER_ID.to_string(),
-            position,
-            time,
-            trail: self.intruder.trail.points.iter().map(|&(_, p)| p).collect(),
-        })
+    /// Every track, the first intruder first, then by id.
+    fn intruder_snapshots(&self) -> Vec<IntruderSnapshot> {
+        let first = self.intruders.iter().filter(|(id, _)| id.is_first());
+        let others = self.intruders.iter().filter(|(id, _)| !id.is_first());
+        first.chain(others).filter_map(|(id, track)| intruder_snapshot(id, track)).collect()
     }
 
     /// Every point the plan, the leases and the alarms place on a side.
@@ -279,6 +280,17 @@ impl ViewState {
         }
         points
     }
+}
+
+/// What the view shows of one track: the first intruder as [`INTRUDER_ID`], the others by id.
+fn intruder_snapshot(id: &IntruderId, track: &Intruder) -> Option<IntruderSnapshot> {
+    let (time, position) = track.latest?;
+    Some(IntruderSnapshot {
+        id: if id.is_first() { INTRUDER_ID.to_string() } else { id.to_string() },
+        position,
+        time,
+        trail: track.trail.points.iter().map(|&(_, p)| p).collect(),
+    })
 }
 
 #[cfg(test)]

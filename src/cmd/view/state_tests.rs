@@ -134,6 +134,26 @@ fn the_world_places_the_intruder_and_every_defender() {
 }
 
 #[test]
+fn every_intruder_of_a_world_and_every_track_is_drawn_the_first_first() {
+    let mut state = ViewState::new(None);
+    let of = |name: &str, time, position| IntruderSample {
+        intruder: IntruderId::new(name).expect("a valid id"),
+        ..sample(time, position)
+    };
+    let two = World {
+        sample: sample(1.0, [2.0, 3.0]),
+        poses: Vec::new(),
+        others: vec![of("i2", 1.0, [5.0, -1.0])],
+    };
+    state.apply(ViewEvent::World(two));
+    state.apply(ViewEvent::Intruder(of("a7", 1.1, [0.0, 9.0])));
+    let shown: Vec<(String, [f64; 2])> =
+        state.snapshot(0).intruders.iter().map(|i| (i.id.clone(), i.position)).collect();
+    let expected = [(INTRUDER_ID, [2.0, 3.0]), ("a7", [0.0, 9.0]), ("i2", [5.0, -1.0])];
+    assert_eq!(shown, expected.map(|(id, p)| (id.to_string(), p)));
+}
+
+#[test]
 fn the_trail_keeps_a_point_a_step_over_a_short_span_and_restarts_with_a_new_run() {
     let mut state = ViewState::new(None);
     for k in 0..=100 {
