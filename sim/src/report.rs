@@ -98,6 +98,10 @@ pub struct CrossingRecord {
     /// expected.
     #[serde(default)]
     pub outnumbered: bool,
+    /// The layer in charge of that intruder (layer `j` follows intruder `j`), `null` when it
+    /// is outnumbered. `#[serde(default)]` lets a reader take reports without it.
+    #[serde(default)]
+    pub layer: Option<usize>,
 }
 
 fn first_intruder() -> String {
@@ -189,6 +193,7 @@ impl CrossingRecord {
             late: crossing.late,
             intruder,
             outnumbered: crossing.outnumbered,
+            layer: (!crossing.outnumbered).then_some(crossing.intruder),
         }
     }
 }

@@ -150,6 +150,13 @@ fn a_pincer_gets_through_one_layer_and_not_two() {
         (1, 0),
         "the miss is the outnumbered one's"
     );
+    let in_charge = |r: &Report| {
+        let mut by: Vec<(String, Option<usize>)> =
+            r.crossing_events.iter().map(|c| (c.intruder.clone(), c.layer)).collect();
+        by.sort();
+        by
+    };
+    assert_eq!(in_charge(&report), [("i1".to_string(), Some(0)), ("i2".to_string(), None)]);
 
     let two = include_str!("../../scenarios/pincer-two-layers.toml");
     let (twice, plan) = scenario(two, "pincer-two-layers.toml");
@@ -159,4 +166,5 @@ fn a_pincer_gets_through_one_layer_and_not_two() {
     assert_eq!((counts(&report, "i1"), counts(&report, "i2")), ((1, 1, 0), (1, 1, 0)), "{report}");
     let by: Vec<Option<&str>> = report.crossing_events.iter().map(|c| c.defender.as_deref()).collect();
     assert!(by.contains(&Some("d1")) && by.contains(&Some("d10")), "robot 1 of each layer: {by:?}");
+    assert_eq!(in_charge(&report), [("i1".to_string(), Some(0)), ("i2".to_string(), Some(1))]);
 }
