@@ -289,22 +289,22 @@ fn one_fleet_asked_for_two_intruders_exits_3_and_says_it_guarantees_one() {
     assert!(verdict.contains("this fleet guarantees 1 at once"), "{verdict}");
 }
 
+/// The coordinator, the sim bridge and the demo run layers (tests/several_intruders.rs); the
+/// latency sweep and a simulation with the control flags run one intruder, and say so.
 #[test]
 fn commands_that_run_one_intruder_refuse_several_in_one_line() {
     let path = scenario("paper-two-intruders.toml");
     let path = path.to_string_lossy();
-    let out = TempDir::new("refused-demo");
-    let out = out.path().to_string_lossy().to_string();
     for (command, extra, expected) in [
         (
-            "coordinator",
-            &[][..],
-            "intruder.simultaneous = 2: the coordinator guards against one intruder only",
+            "sweep",
+            &["--duration", "0.1"][..],
+            "intruder.simultaneous = 2: the latency sweep guards against one intruder only",
         ),
         (
-            "demo",
-            &["--out", out.as_str()][..],
-            "intruder.simultaneous = 2: the demo guards against one intruder only",
+            "simulate",
+            &["--duration", "0.1", "--latency", "1ms"][..],
+            "intruder.simultaneous = 2: a run with the control flags guards against one intruder only",
         ),
     ] {
         let output = kit::cli(&[&[command, path.as_ref()][..], extra].concat());

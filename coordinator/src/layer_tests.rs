@@ -122,7 +122,11 @@ fn a_layer_switches_to_a_new_track_only_once_every_defender_of_it_is_safe() {
     let (mut c, held) = guarded_twice();
     // i2 falls silent; a new track t7 appears right at b0's side: b0 is outside its safe set.
     c.handle(intruder("i1", [3.0, 30.0]), 0.9);
-    let actions = c.handle(intruder("t7", [5.9, 0.1]), 0.1 + layers::TRACK_EXPIRES);
+    let appeared = 0.1 + layers::TRACK_EXPIRES;
+    let actions = c.handle(intruder("t7", [5.9, 0.1]), appeared);
+    let everywhere = |reason| (0..4).map(|side| (side, reason)).collect::<Vec<_>>();
+    assert_eq!(reasons_for(&actions, "t7"), everywhere(AlarmReason::Outnumbered), "until it settles");
+    let actions = c.handle(intruder("t7", [5.9, 0.1]), appeared + layers::TRACK_SETTLES);
     assert!(leases(&actions).is_empty(), "not safe yet: no lease names t7");
     assert_eq!(
         reasons_for(&actions, "t7"),

@@ -29,9 +29,17 @@ use protocol::IntruderId;
 /// Seconds of the coordinator's clock after which a track without a new sample has vanished.
 pub const TRACK_EXPIRES: f64 = 1.0;
 
-/// A track: when its intruder was last seen (the coordinator's clock).
+/// Seconds a track must have been live before it may take a free layer. Tracks come back
+/// together after a pause (a lockstep world that waited, a tracker that stalled), one sample
+/// at a time: without this, a track with no layer that comes back a moment before a layer's
+/// own intruder would take that layer from it.
+pub const TRACK_SETTLES: f64 = 0.05;
+
+/// A track: since when it has been live, and when its intruder was last seen (the
+/// coordinator's clock).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Track {
+    since: f64,
     seen_at: f64,
 }
 
@@ -128,7 +136,8 @@ impl Layers {
     /// A sample of `intruder` at `position`, at `now` on the coordinator's clock.
     pub fn observe(&mut self, intruder: IntruderId, position: Vec2, now: f64) {
         self.last_seen.insert(intruder.clone(), position);
-        self.new_track |= self.tracks.insert(intruder, Track { seen_at: now }).is_none();
+        let since = self.tracks.get(&intruder).map_or(now, |t| t.since);
+        self.new_track |= self.tracks.insert(intruder, Track { since, seen_at: now }).is_none();
     }
 
     /// Forgets the tracks silent for [`TRACK_EXPIRES`] and settles which layer goes to which
@@ -138,7 +147,7 @@ impl Layers {
         let before = (self.tracks.len(), self.switching.clone());
         self.tracks.retain(|_, t| now - t.seen_at < TRACK_EXPIRES);
         self.drop_dead_switches();
-        self.offer_free_layers();
+        self.offer_free_layers(now);
         let changed =
             std::mem::take(&mut self.new_track) || before != (self.tracks.len(), self.switching.clone());
         changed
@@ -179,12 +188,17 @@ impl Layers {
         }
     }
 
-    /// Gives each track without a layer a free one, in the scenario's order of intruders, then
-    /// by id.
-    fn offer_free_layers(&mut self) {
+    /// Gives each settled track without a layer a free one, in the scenario's order of
+    /// intruders, then by id.
+    fn offer_free_layers(&mut self, now: f64) {
         let order = |id: &IntruderId| self.scenario.iter().position(|(s, _)| s == id).unwrap_or(usize::MAX);
-        let mut homeless: Vec<IntruderId> =
-            self.tracks.keys().filter(|id| !self.has_layer(id)).cloned().collect();
+        let settled = |t: &Track| now - t.since >= TRACK_SETTLES;
+        let mut homeless: Vec<IntruderId> = self
+            .tracks
+            .iter()
+            .filter(|(id, t)| settled(t) && !self.has_layer(id))
+            .map(|(id, _)| id.clone())
+            .collect();
         homeless.sort_by_key(|id| (order(id), id.clone()));
         for track in homeless {
             let free: Vec<usize> = (0..self.count())
@@ -229,6 +243,9 @@ mod tests {
         layers.observe(id("i1"), Vec2::new(0.0, 8.0), 0.0);
         layers.observe(id("t7"), Vec2::new(2.0, 8.0), 0.0);
         assert!(layers.update(0.0));
+        assert!(layers.pending_switches().is_empty(), "a track settles before it takes a layer");
+        assert_eq!(layers.outnumbered(), vec![id("t7")], "and is alarmed meanwhile");
+        layers.update(TRACK_SETTLES);
         assert_eq!(layers.pending_switches(), vec![(1, id("t7"))], "i2 sends nothing: its layer is free");
         assert!(layers.outnumbered().is_empty(), "a track switched to has a layer");
         assert_eq!(layers.following(1), id("i2"), "until the switch completes");
@@ -271,12 +288,34 @@ mod tests {
     fn a_switch_is_dropped_when_the_layers_own_intruder_comes_back() {
         let mut layers = Layers::new(1, vec![(id("i1"), Vec2::new(0.0, 9.0))]);
         layers.observe(id("i2"), Vec2::new(1.0, 8.0), 0.0);
-        layers.update(0.0);
+        layers.update(TRACK_SETTLES);
         assert_eq!(layers.pending_switches(), vec![(0, id("i2"))]);
         layers.observe(id("i1"), Vec2::new(0.0, 8.0), 0.1);
         layers.update(0.1);
         assert!(layers.pending_switches().is_empty(), "the layer keeps the intruder it follows");
         assert_eq!(layers.outnumbered(), vec![id("i2")]);
+    }
+
+    /// After a pause both tracks come back one sample at a time, the one without a layer
+    /// first: it must not take the layer of the one that follows a moment later.
+    #[test]
+    fn tracks_back_from_a_pause_keep_their_layers() {
+        let mut layers = Layers::new(1, vec![(id("i1"), Vec2::new(0.0, 9.0))]);
+        layers.observe(id("i1"), Vec2::new(0.0, 8.0), 0.0);
+        layers.observe(id("a"), Vec2::new(1.0, 8.0), 0.0);
+        layers.update(TRACK_SETTLES);
+        assert_eq!(layers.outnumbered(), vec![id("a")]);
+        let back = 3.0 * TRACK_EXPIRES;
+        layers.update(back - 0.01);
+        assert!(layers.outnumbered().is_empty(), "during the pause both tracks vanished");
+        layers.observe(id("a"), Vec2::new(1.0, 8.0), back);
+        layers.update(back);
+        assert!(layers.pending_switches().is_empty(), "a is back but not settled: i1's layer is not offered");
+        layers.observe(id("i1"), Vec2::new(0.0, 8.0), back + 0.01);
+        layers.update(back + 0.01);
+        layers.update(back + TRACK_SETTLES);
+        assert!(layers.pending_switches().is_empty(), "i1 keeps its layer");
+        assert_eq!(layers.outnumbered(), vec![id("a")]);
     }
 
     #[test]

@@ -17,9 +17,10 @@
 //!   free layer only when every defender of the layer is inside its `C_i` for it; meanwhile
 //!   it is alarmed as `switching`, and a track with no layer at all as `outnumbered`.
 //! - **Alarms** ([`coverage`]): what no live defender holds an accepted lease for, with the
-//!   run time it became so (in a plan of several layers, against each layer's intruder). A defender whose token has vanished counts as not holding its
-//!   stretch at once ([`CoordinatorEvent::AgentVanished`]), before the network layer decides
-//!   that it is gone and the machine re-plans: the alarm says at once what may be unguarded.
+//!   run time it became so (in a plan of several layers, against each layer's intruder). A
+//!   defender whose token has vanished counts as not holding its stretch at once
+//!   ([`CoordinatorEvent::AgentVanished`]), before the network layer decides that it is gone
+//!   and the machine re-plans: the alarm says at once what may be unguarded.
 //! - **Charge.** The machine acts only once in charge ([`CoordinatorEvent::TakeCharge`]),
 //!   after learning from the agents the leases in force; it then takes a term above every term
 //!   it saw, so its leases supersede the old coordinator's and an unchanged plan issues none.

@@ -16,13 +16,14 @@ pub mod sweep;
 pub mod view;
 
 /// Refuses a scenario with several intruders (`[[intruder.extra]]`) or layers
-/// (`intruder.simultaneous > 1`) in a command that handles one intruder only: `what` is the
-/// command, named in the one-line error. (`perimeter plan` plans layers; the distributed
-/// runtime and the bridge do not yet, docs/multi-intruder.md.)
+/// (`intruder.simultaneous > 1`) in a command that handles one intruder only (the latency
+/// sweep, a simulation with the control flags): `what` is the command, named in the one-line
+/// error. (The planner, the simulators, the runtime and the demo take several,
+/// docs/multi-intruder.md.)
 pub fn one_intruder_only(scenario: &planner::Scenario, what: &str) -> anyhow::Result<()> {
     if scenario.simultaneous > 1 {
         anyhow::bail!(
-            "intruder.simultaneous = {}: {what} guards against one intruder only (`perimeter plan` plans the layers; docs/multi-intruder.md)",
+            "intruder.simultaneous = {}: {what} guards against one intruder only (`simulate`, `sim`, the runtime and `sweep --intruders` take several; docs/multi-intruder.md)",
             scenario.simultaneous
         );
     }
