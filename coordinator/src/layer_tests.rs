@@ -40,7 +40,7 @@ fn intruder(name: &str, position: [f64; 2]) -> CoordinatorEvent {
     CoordinatorEvent::Intruder { intruder: IntruderId::new(name).expect("a valid id"), position }
 }
 
-fn reasons_for<'a>(actions: &'a [CoordinatorAction], intruder: &str) -> Vec<(u32, AlarmReason)> {
+fn reasons_for(actions: &[CoordinatorAction], intruder: &str) -> Vec<(u32, AlarmReason)> {
     let all = alarms(actions).map(|a| a.alarms.clone()).unwrap_or_default();
     all.iter()
         .filter(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == intruder))

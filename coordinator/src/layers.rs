@@ -148,9 +148,7 @@ impl Layers {
         self.tracks.retain(|_, t| now - t.seen_at < TRACK_EXPIRES);
         self.drop_dead_switches();
         self.offer_free_layers(now);
-        let changed =
-            std::mem::take(&mut self.new_track) || before != (self.tracks.len(), self.switching.clone());
-        changed
+        std::mem::take(&mut self.new_track) || before != (self.tracks.len(), self.switching.clone())
     }
 
     /// Completes layer `layer`'s pending switch (the coordinator found every defender of the

@@ -129,17 +129,22 @@ fn two_adversaries_get_through_one_layer_but_not_two() {
     assert_eq!(single.missed_unexpected, 0, "{single}");
 }
 
+/// Two seconds of a pincer scenario, its plan feasible and every defender initially safe.
+fn pincer(text: &str, origin: &str) -> Report {
+    let (scenario, plan) = scenario(text, origin);
+    let report = run(&scenario, &plan, intruders(&scenario, None), 2.0);
+    eprintln!("{origin}: {:?}", report.crossing_events);
+    assert!(report.initially_safe && plan.feasible, "{origin}");
+    report
+}
+
 /// The coordinated attack of `scenarios/pincer-*.toml`: two intruders reach the two points
 /// 0.5 m in from the ends of robot 1's stretch together, 0.6 s in. One defender cannot be over
 /// both: against one layer the second gets through (it is outnumbered, so the miss is
 /// expected); against two layers each has a layer of its own and both are intercepted.
 #[test]
 fn a_pincer_gets_through_one_layer_and_not_two() {
-    let one = include_str!("../../scenarios/pincer-one-layer.toml");
-    let (once, plan) = scenario(one, "pincer-one-layer.toml");
-    let report = run(&once, &plan, intruders(&once, None), 2.0);
-    eprintln!("pincer, one layer: {:?}", report.crossing_events);
-    assert!(report.initially_safe && plan.feasible);
+    let report = pincer(include_str!("../../scenarios/pincer-one-layer.toml"), "pincer-one-layer.toml");
     assert_eq!((counts(&report, "i1"), counts(&report, "i2")), ((1, 1, 0), (1, 0, 1)), "{report}");
     let times: Vec<f64> = report.crossing_events.iter().map(|c| c.time).collect();
     assert!(times.iter().all(|t| (t - 0.6).abs() < 1e-3), "together: {times:?}");
@@ -158,11 +163,7 @@ fn a_pincer_gets_through_one_layer_and_not_two() {
     };
     assert_eq!(in_charge(&report), [("i1".to_string(), Some(0)), ("i2".to_string(), None)]);
 
-    let two = include_str!("../../scenarios/pincer-two-layers.toml");
-    let (twice, plan) = scenario(two, "pincer-two-layers.toml");
-    let report = run(&twice, &plan, intruders(&twice, None), 2.0);
-    eprintln!("pincer, two layers: {:?}", report.crossing_events);
-    assert!(report.initially_safe && plan.feasible);
+    let report = pincer(include_str!("../../scenarios/pincer-two-layers.toml"), "pincer-two-layers.toml");
     assert_eq!((counts(&report, "i1"), counts(&report, "i2")), ((1, 1, 0), (1, 1, 0)), "{report}");
     let by: Vec<Option<&str>> = report.crossing_events.iter().map(|c| c.defender.as_deref()).collect();
     assert!(by.contains(&Some("d1")) && by.contains(&Some("d10")), "robot 1 of each layer: {by:?}");
