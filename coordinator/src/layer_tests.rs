@@ -1,7 +1,7 @@
 //! The coordinator with a plan of two layers: which intruder each layer follows, the switch of
 //! a layer to a new track only once it is safe, and the alarms of tracks without a layer.
 
-use super::tests::{ack, alarms, announce, id, leases, plans};
+use super::tests::{ack, alarms, announce, holding_at, id, leases, plans};
 use super::*;
 use protocol::messages::AlarmReason;
 
@@ -162,4 +162,31 @@ fn a_layer_switches_to_a_new_track_only_once_every_defender_of_it_is_safe() {
             .iter()
             .any(|d| d.defender == l.defender && d.lease.as_ref().map(|s| s.epoch) == Some(l.epoch))
     }));
+}
+
+#[test]
+fn a_new_coordinator_keeps_a_layer_switched_under_its_predecessor() {
+    let (mut c, issued) = guarded_twice();
+    c.handle(intruder("i1", [3.0, 30.0]), 0.9);
+    c.handle(intruder("t7", [3.0, -30.0]), 1.1);
+    let switched = leases(&c.handle(intruder("t7", [3.0, -30.0]), 1.2));
+    assert_eq!(switched.len(), 4, "layer 1 switched to t7");
+    for lease in &switched {
+        c.handle(ack(lease), 1.3);
+    }
+    let in_force: Vec<&Lease> =
+        issued.iter().filter(|l| l.defender.as_str().starts_with('a')).chain(&switched).collect();
+    let mut next = Coordinator::new(two_layer_scenario());
+    for lease in in_force {
+        next.handle(CoordinatorEvent::AgentAlive(lease.defender.clone()), 2.0);
+        let state = holding_at(lease.defender.as_str(), 10.0, lease);
+        next.handle(CoordinatorEvent::AgentState(Box::new(state)), 2.0);
+    }
+    next.handle(intruder("i1", [3.0, 30.0]), 2.0);
+    next.handle(intruder("t7", [3.0, -30.0]), 2.0);
+    let actions = next.handle(CoordinatorEvent::TakeCharge, 2.0);
+    assert!(leases(&actions).is_empty(), "nothing is switched back: {:?}", leases(&actions));
+    let plan = plans(&actions)[0];
+    assert_eq!(plan.layers[1].intruder.as_str(), "t7", "learnt from the leases in force");
+    assert!(next.status().alarms.is_empty(), "{:?}", next.status().alarms);
 }

@@ -290,9 +290,14 @@ fn a_leaving_announcement_is_a_departure() {
 
 /// What agent `name` (v_D 5.5, s 0.5) answers when asked, holding `lease`.
 fn holding(name: &str, lease: &Lease) -> AgentState {
+    holding_at(name, 5.5, lease)
+}
+
+/// What agent `name` of top speed `v_d` says when it holds `lease`.
+pub(super) fn holding_at(name: &str, v_d: f64, lease: &Lease) -> AgentState {
     AgentState {
         defender: id(name),
-        max_speed: 5.5,
+        max_speed: v_d,
         guard: 0.5,
         lease: Some(lease.clone()),
         degraded: false,
