@@ -289,27 +289,14 @@ fn one_fleet_asked_for_two_intruders_exits_3_and_says_it_guarantees_one() {
     assert!(verdict.contains("this fleet guarantees 1 at once"), "{verdict}");
 }
 
-/// The coordinator, the sim bridge and the demo run layers (tests/several_intruders.rs); the
-/// latency sweep and a simulation with the control flags run one intruder, and say so.
+/// The coordinator, the sim bridge, the demo and the simulators run layers
+/// (tests/several_intruders.rs); the latency sweep runs one intruder, and says so.
 #[test]
-fn commands_that_run_one_intruder_refuse_several_in_one_line() {
+fn the_latency_sweep_refuses_several_intruders_in_one_line() {
     let path = scenario("paper-two-intruders.toml");
-    let path = path.to_string_lossy();
-    for (command, extra, expected) in [
-        (
-            "sweep",
-            &["--duration", "0.1"][..],
-            "intruder.simultaneous = 2: the latency sweep guards against one intruder only",
-        ),
-        (
-            "simulate",
-            &["--duration", "0.1", "--latency", "1ms"][..],
-            "intruder.simultaneous = 2: a run with the control flags guards against one intruder only",
-        ),
-    ] {
-        let output = kit::cli(&[&[command, path.as_ref()][..], extra].concat());
-        assert_eq!(output.code, Some(1), "{command}: {}", output.stderr);
-        assert_eq!(output.stderr.trim_end().lines().count(), 1, "{command}: {}", output.stderr);
-        assert!(output.stderr.contains(expected), "{command}: {}", output.stderr);
-    }
+    let output = kit::cli(&["sweep", path.to_string_lossy().as_ref(), "--duration", "0.1"]);
+    assert_eq!(output.code, Some(1), "{}", output.stderr);
+    assert_eq!(output.stderr.trim_end().lines().count(), 1, "{}", output.stderr);
+    let expected = "intruder.simultaneous = 2: the latency sweep guards against one intruder only";
+    assert!(output.stderr.contains(expected), "{}", output.stderr);
 }

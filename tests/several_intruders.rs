@@ -3,6 +3,7 @@
 //!
 //! - Two layers against two intruders: the lockstep run gives exactly the offline report, with
 //!   nothing missed.
+//! - Two layers over the bridge's delaying links: `simulate` with the same flags.
 //! - One layer against two intruders: the second is outnumbered, and every miss it makes is
 //!   one the coordinator announced for it beforehand.
 //! - A coordinated attack on both ends of one stretch gets through one layer, announced, and
@@ -94,6 +95,28 @@ fn a_pincer_through_the_runtime_gets_through_one_layer_under_its_alarm_and_not_t
         assert_eq!(lines, [("i1".to_string(), 1, 0), ("i2".to_string(), 1, i2_missed)], "{file}");
         assert_eq!(distributed["missed_unexpected"], 0, "{file}: the miss was announced");
     }
+}
+
+/// Two layers against two intruders over the bridge's emulated links: 20 ms of sample latency
+/// at a 50 ms control period, the paper's law. The lockstep run is `simulate` with the same
+/// flags; both intruders get through, and every miss was on a stretch the bridge measured
+/// late, so none is unannounced.
+#[test]
+fn two_layers_over_delaying_links_are_simulate_with_the_same_flags() {
+    let doubled = scenario("paper-two-intruders.toml");
+    let flags = [&FLAGS[..], &["--control-period", "50ms", "--latency", "20ms"]].concat();
+    let offline = offline_report(&doubled, &flags);
+    let distributed = lockstep::distributed_report(
+        RouterKind::Perimeter,
+        &doubled,
+        &[&flags[..], &["--lockstep"]].concat(),
+    );
+    assert_same_report(&distributed, &offline);
+    assert_eq!(distributed["intruders"], offline["intruders"]);
+    let lines = per_intruder(&distributed);
+    println!("20 ms late at 50 ms, two layers: {lines:?}");
+    assert!(lines.iter().all(|(_, _, missed)| *missed > 0), "{lines:?}");
+    assert_eq!(distributed["missed_unexpected"], 0, "every miss was under a late alarm");
 }
 
 /// `perimeter demo` starts every process of a two-layer scenario itself and reports what

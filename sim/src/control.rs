@@ -213,14 +213,28 @@ pub fn run_controlled(
     control: &ControlSettings,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, ControlError> {
-    let mut sim = Simulation::new(polygon, plan, intruder, settings.dt())?;
+    let first = vec![(planner::scenario::FIRST_INTRUDER.to_string(), intruder)];
+    run_controlled_against(polygon, plan, first, settings, control, progress)
+}
+
+/// [`run_controlled`] against several intruders, each with its id, the first first: each agent
+/// senses the intruder its layer follows (layer `j`, intruder `j`), through its own links.
+pub fn run_controlled_against(
+    polygon: &Polygon,
+    plan: &Plan,
+    intruders: Vec<(String, IntruderMotion)>,
+    settings: RunSettings,
+    control: &ControlSettings,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Outcome, ControlError> {
+    let mut sim = Simulation::with_intruders(polygon, plan, intruders, settings.dt())?;
     let mut agents = Agents::new(&sim, plan, control)?;
     let steps = settings.steps();
     let mut trace = Trace::new(&sim, steps);
     let every = (steps / 100).max(1);
     for tick in 0..steps {
         let now = sim.time();
-        agents.sense(now, sim.intruder().position());
+        agents.sense(now, |i| sim.followed_position(i));
         if tick % control.steps_per_command == 0 {
             agents.command(now, sim.defenders());
         }

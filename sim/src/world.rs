@@ -220,8 +220,8 @@ impl Simulation {
         self.intruders.iter().map(|t| t.id.as_str()).collect()
     }
 
-    /// Where the intruder that defender `index`'s law reacts to is now.
-    fn followed_position(&self, index: usize) -> Vec2 {
+    /// Where the intruder that defender `index`'s law reacts to (its layer's) is now.
+    pub fn followed_position(&self, index: usize) -> Vec2 {
         let followed = self.follows.get(index).copied().unwrap_or(0);
         self.intruders_at[followed]
     }

@@ -169,3 +169,47 @@ fn a_pincer_gets_through_one_layer_and_not_two() {
     assert!(by.contains(&Some("d1")) && by.contains(&Some("d10")), "robot 1 of each layer: {by:?}");
     assert_eq!(in_charge(&report), [("i1".to_string(), Some(0)), ("i2".to_string(), Some(1))]);
 }
+
+/// The control loop of deployed agents with several intruders: each agent senses its own
+/// layer's intruder. With perfect links and a command every step it is the plain offline run,
+/// bit for bit; at a 50 ms period with 20 ms of sample latency the paper's law lets intruders
+/// through (as errata 7 has it for one), and each miss names its intruder and the layer in
+/// charge of it.
+#[test]
+fn the_control_loop_follows_each_layers_intruder() {
+    use sim::control::{run_controlled_against, ControlSettings, LawSpec, Links};
+    use sim::impair::Impairment;
+    let (scenario, plan) = scenario(TWO_INTRUDERS, "paper-two-intruders.toml");
+    let dt = 1e-3;
+    let controlled = |duration: f64, period: f64, links: Links| {
+        let settings = RunSettings::new(duration, dt).expect("valid settings");
+        let control = ControlSettings::new(dt, period, LawSpec::Nominal, links).expect("valid settings");
+        run_controlled_against(
+            &scenario.polygon,
+            &plan,
+            intruders(&scenario, None),
+            settings,
+            &control,
+            &mut |_, _| {},
+        )
+        .expect("the run")
+        .report
+    };
+    let settings = RunSettings::new(3.0, dt).expect("valid settings");
+    let plain =
+        run_offline_against(&scenario.polygon, &plan, intruders(&scenario, None), settings, &mut |_, _| {})
+            .expect("the run")
+            .report;
+    let perfect = controlled(3.0, dt, Links::PERFECT);
+    assert_eq!(perfect.crossing_events, plain.crossing_events);
+    assert_eq!(perfect.intruders, plain.intruders);
+    for (p, q) in perfect.defenders.iter().zip(&plain.defenders) {
+        assert_eq!((p.min_h, p.max_u_ratio), (q.min_h, q.max_u_ratio), "{}", p.defender);
+    }
+    let late = Impairment { latency: 0.02, ..Impairment::NONE };
+    let delayed = controlled(10.0, 0.05, Links { samples: late, ..Links::PERFECT });
+    eprintln!("50 ms period, 20 ms late, two layers: {:?}", delayed.intruders);
+    assert!(delayed.intruders.iter().all(|i| i.missed > 0), "{delayed}");
+    let mut missed = delayed.crossing_events.iter().filter(|c| c.defender.is_none());
+    assert!(missed.all(|c| c.layer == Some(usize::from(c.intruder == "i2"))), "{delayed}");
+}

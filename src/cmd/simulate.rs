@@ -10,7 +10,7 @@
 //!
 //! Every intruder of the scenario runs (`[[intruder.extra]]`, docs/multi-intruder.md), each
 //! layer of the plan following its own; `--motion adversarial` replaces the first one only.
-//! The control flags run one intruder only.
+//! With the control flags each agent senses its layer's intruder over its own links.
 
 pub mod options;
 
@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use planner::Scenario;
-use sim::control::run_controlled;
+use sim::control::run_controlled_against;
 use sim::run::{run_offline_against, Outcome};
 
 use self::options::{ControlArgs, MotionChoice};
@@ -59,10 +59,7 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     let settings = options::run_settings(&scenario, args.duration, args.dt)?;
     let motion = options::motion(&scenario, args.motion, args.seed)?;
     let control = args.control.any().then(|| args.control.settings(settings.dt(), args.seed)).transpose()?;
-    if control.is_some() {
-        super::one_intruder_only(&scenario, "a run with the control flags")?;
-    }
-    let mut intruders = options::intruders(&scenario, &motion)?;
+    let intruders = options::intruders(&scenario, &motion)?;
     let plan = planner::plan::plan(&scenario)?;
     if !plan.feasible {
         eprintln!(
@@ -77,8 +74,7 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     let outcome: Outcome = match &control {
         None => run_offline_against(&scenario.polygon, &plan, intruders, settings, &mut show)?,
         Some(control) => {
-            let (_, intruder) = intruders.swap_remove(0);
-            run_controlled(&scenario.polygon, &plan, intruder, settings, control, &mut show)
+            run_controlled_against(&scenario.polygon, &plan, intruders, settings, control, &mut show)
                 .map_err(options::period_error)?
         }
     };

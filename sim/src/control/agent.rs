@@ -75,9 +75,11 @@ impl Agents {
     }
 
     /// The tracker's sample of this tick goes into every sample link.
-    pub(super) fn sense(&mut self, now: f64, intruder: Vec2) {
-        for agent in &mut self.agents {
-            agent.samples.send(now, Sample { time: now, position: intruder });
+    /// Each agent's tracker sample at `now`: where `intruder_of(i)` says the intruder agent `i`
+    /// follows (its layer's) is.
+    pub(super) fn sense(&mut self, now: f64, intruder_of: impl Fn(usize) -> Vec2) {
+        for (i, agent) in self.agents.iter_mut().enumerate() {
+            agent.samples.send(now, Sample { time: now, position: intruder_of(i) });
         }
     }
 
