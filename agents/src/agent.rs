@@ -189,8 +189,7 @@ impl Agent {
             AgentEvent::Intruder { sample, age, now } => self.on_intruder(sample, age, now),
             AgentEvent::World { pose, samples, age, now } => {
                 let mut actions = pose.map(|p| self.on_pose(p)).unwrap_or_default();
-                let follows = self.follows().clone();
-                if let Some(sample) = samples.into_iter().find(|s| s.intruder == follows) {
+                if let Some(sample) = samples.into_iter().find(|s| s.intruder == *self.follows()) {
                     actions.extend(self.on_intruder(sample, age, now));
                 }
                 actions

@@ -76,7 +76,7 @@ fn bridge(plan: Plan, intruder: IntruderMotion, settings: Settings) -> Bridge {
 
 /// `intruder` as the run's only intruder, `i1`.
 fn first_only(intruder: IntruderMotion) -> Vec<(String, IntruderMotion)> {
-    vec![(IntruderId::first().to_string(), intruder)]
+    vec![named(IntruderId::first().as_str(), intruder)]
 }
 
 /// `defender`'s command `u` answering the sample of `tick` (taken at `tick * DT`).

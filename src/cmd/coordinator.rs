@@ -209,9 +209,7 @@ async fn subscribe(
     let world = inbox
         .subscribe(session, keys::sim_world(site), move |w: World, _| {
             if let Ok(mut l) = store.lock() {
-                for sample in std::iter::once(w.sample).chain(w.others) {
-                    l.intruders.insert(sample.intruder, sample.position);
-                }
+                l.intruders.extend(w.samples().map(|s| (s.intruder.clone(), s.position)));
                 l.poses.extend(w.poses.into_iter().map(|p| (p.defender, p.position)));
             }
             None

@@ -17,8 +17,8 @@ pub mod view;
 
 /// Refuses a scenario with several intruders (`[[intruder.extra]]`) or layers
 /// (`intruder.simultaneous > 1`) in a command that handles one intruder only (the latency
-/// sweep): `what` is the command, named in the one-line error. (The planner, the simulators, the runtime and the demo take several,
-/// docs/multi-intruder.md.)
+/// sweep): `what` is the command, named in the one-line error. (The planner, the simulators,
+/// the runtime and the demo take several, docs/multi-intruder.md.)
 pub fn one_intruder_only(scenario: &planner::Scenario, what: &str) -> anyhow::Result<()> {
     if scenario.simultaneous > 1 {
         anyhow::bail!(

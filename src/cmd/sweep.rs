@@ -143,12 +143,7 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     if let Some(path) = &args.plot {
         lab::plots::write_sweep(path, &report)?;
     }
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).context("serializing the sweep")?);
-    } else {
-        print!("{report}");
-    }
-    Ok(Exit::Success)
+    print_report(&report, args.json)
 }
 
 /// The sweep over intruders at once (`intruders`) and fleet sizes (`--copies`).
@@ -167,8 +162,13 @@ fn run_layers(args: &Args, scenario: &Scenario, intruders: Vec<usize>) -> anyhow
             .map_err(|err| anyhow!("{err}"))?;
     progress.finish();
     tracing::info!(runs = report.rows.len(), "sweep done");
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).context("serializing the sweep")?);
+    print_report(&report, args.json)
+}
+
+/// Prints a sweep's report as JSON (`--json`) or as its table.
+fn print_report(report: &(impl serde::Serialize + std::fmt::Display), json: bool) -> anyhow::Result<Exit> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(report).context("serializing the sweep")?);
     } else {
         print!("{report}");
     }

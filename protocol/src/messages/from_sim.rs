@@ -22,11 +22,15 @@ pub struct World {
 }
 
 impl World {
+    /// Every intruder's sample, the first intruder's first.
+    pub fn samples(&self) -> impl Iterator<Item = &IntruderSample> {
+        std::iter::once(&self.sample).chain(&self.others)
+    }
+
     /// Validates every sample and every pose.
     pub fn validate(&self) -> Result<(), InvalidMessage> {
-        self.sample.validate()?;
-        self.poses.iter().try_for_each(Pose::validate)?;
-        self.others.iter().try_for_each(IntruderSample::validate)
+        self.samples().try_for_each(IntruderSample::validate)?;
+        self.poses.iter().try_for_each(Pose::validate)
     }
 }
 

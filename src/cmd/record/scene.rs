@@ -55,7 +55,7 @@ impl Scene {
             }
             Msg::Announce(a) => self.defender(a.defender.as_str()).guard = Some(a.guard),
             Msg::World(world) => {
-                for sample in std::iter::once(&world.sample).chain(&world.others) {
+                for sample in world.samples() {
                     self.intruders.insert(sample.intruder.to_string(), sample.position);
                 }
                 for pose in &world.poses {

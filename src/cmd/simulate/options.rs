@@ -3,7 +3,6 @@
 
 use anyhow::{anyhow, bail, Context};
 use barrier::robust::Budget;
-use planner::scenario::FIRST_INTRUDER;
 use planner::{MotionSpec, Scenario};
 use sim::control::{default_budget, ControlError, ControlSettings, LawSpec, Links};
 use sim::impair::Impairment;
@@ -106,14 +105,14 @@ pub fn motion(scenario: &Scenario, choice: MotionChoice, seed: u64) -> anyhow::R
     })
 }
 
-/// Every intruder of the run with its id, the first first: `first` (the first intruder's
-/// motion, as [`motion`] chose it), then the scenario's `[[intruder.extra]]` in file order.
+/// Every intruder of the run with its id, the first first ([`Scenario::intruders`]), the
+/// first one's motion being `first` (as [`motion`] chose it).
 pub fn intruders(scenario: &Scenario, first: &MotionSpec) -> anyhow::Result<Vec<(String, IntruderMotion)>> {
-    let first = IntruderMotion::new(first).context("intruder.motion")?;
-    let mut intruders = vec![(FIRST_INTRUDER.to_string(), first)];
-    for extra in &scenario.extra {
-        let motion = IntruderMotion::new(&extra.motion).with_context(|| format!("intruder {}", extra.id))?;
-        intruders.push((extra.id.clone(), motion));
+    let mut intruders = Vec::new();
+    for (k, (id, motion)) in scenario.intruders().into_iter().enumerate() {
+        let (spec, what) =
+            if k == 0 { (first, "intruder.motion".to_string()) } else { (motion, format!("intruder {id}")) };
+        intruders.push((id.to_string(), IntruderMotion::new(spec).context(what)?));
     }
     Ok(intruders)
 }

@@ -149,8 +149,7 @@ impl ViewState {
         self.changed = true;
         match event {
             ViewEvent::World(world) => {
-                self.intruder_at(&world.sample);
-                world.others.iter().for_each(|sample| self.intruder_at(sample));
+                world.samples().for_each(|sample| self.intruder_at(sample));
                 world.poses.iter().for_each(|pose| self.pose(pose));
             }
             ViewEvent::Intruder(sample) => self.intruder_at(&sample),
