@@ -14,6 +14,7 @@ use barrier::{Segment, Vec2};
 use protocol::messages::{Alarm, AlarmReason, Alarms, Lease, LeaseAck};
 use protocol::DefenderId;
 use serde::Serialize;
+use sim::oracle::ON_STRETCH;
 use sim::report::Report;
 use sim::stats::DefenderStats;
 use sim::world::Simulation;
@@ -22,9 +23,6 @@ use sim::world::Simulation;
 /// as lost, s. A token also disappears when this bridge's own link to the router flaps; a
 /// defender whose commands keep coming is not lost.
 pub const SILENCE_GRACE: f64 = 0.05;
-
-/// Distance (m) within which a crossing point lies on an alarmed stretch.
-const ON_STRETCH: f64 = 1e-6;
 
 /// What changed in the fleet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

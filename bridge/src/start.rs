@@ -90,7 +90,11 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
         })
         .collect::<Vec<_>>();
     let feasible = uncovered.is_empty();
-    let layers = assignments.iter().map(|a| a.layer + 1).max().unwrap_or(1).max(scenario.simultaneous);
+    // The covers: a partial layer (the last, `simultaneous`) is not one of them.
+    let layers = match scenario.partial_layer {
+        true => scenario.simultaneous,
+        false => assignments.iter().map(|a| a.layer + 1).max().unwrap_or(1).max(scenario.simultaneous),
+    };
     Ok(Plan {
         feasible,
         limits: scenario.limits,
@@ -100,6 +104,7 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
         intruders: scenario.intruder_starts(),
         layers,
         guaranteed: if feasible { layers } else { 0 },
+        partial: scenario.partial_layer,
         search: None,
         control: scenario.control,
     })

@@ -190,3 +190,125 @@ fn a_new_coordinator_keeps_a_layer_switched_under_its_predecessor() {
     assert_eq!(plan.layers[1].intruder.as_str(), "t7", "learnt from the leases in force");
     assert!(next.status().alarms.is_empty(), "{:?}", next.status().alarms);
 }
+
+/// The square guarded once by a0..a3 (layer 0) and, with `partial_layer = true`, on side 0
+/// only by b0 (the partial layer 1), with `spare` more defenders the planner places; `extra`
+/// second intruders (i2, far below).
+fn partial_scenario(spares: usize, extra: bool) -> Scenario {
+    let mut text = String::from(
+        "[intruder]\nmax_speed = 10.0\nepsilon = 0.001\npartial_layer = true\n\n\
+         [intruder.motion]\nkind = \"still\"\nposition = [3.0, 30.0]\n\n",
+    );
+    if extra {
+        text += "[[intruder.extra]]\nid = \"i2\"\n\n[intruder.extra.motion]\nkind = \"still\"\nposition = [3.0, -24.0]\n\n";
+    }
+    text += "[perimeter]\nvertices = [[0.0, 0.0], [6.0, 0.0], [6.0, 6.0], [0.0, 6.0]]\n";
+    let sides = [
+        [[0.0, 0.0], [6.0, 0.0]],
+        [[6.0, 0.0], [6.0, 6.0]],
+        [[6.0, 6.0], [0.0, 6.0]],
+        [[0.0, 6.0], [0.0, 0.0]],
+    ];
+    let placed = sides.iter().enumerate().map(|(k, s)| (format!("a{k}"), s, 0)).chain([(
+        "b0".to_string(),
+        &sides[0],
+        1,
+    )]);
+    for (name, [from, to], layer) in placed {
+        text += &format!(
+            "\n[[defender]]\nid = \"{name}\"\nmax_speed = 10.0\nguard = 0.5\nsegment = [{from:?}, {to:?}]\nlayer = {layer}\n"
+        );
+    }
+    for k in 0..spares {
+        text += &format!("\n[[defender]]\nid = \"c{k}\"\nmax_speed = 10.0\nguard = 0.5\n");
+    }
+    Scenario::parse(&text, "a partial layer").expect("a valid scenario")
+}
+
+/// Every defender of `scenario` alive, announced, in charge, leased and deployed at its planned
+/// position; the leases.
+fn deployed(c: &mut Coordinator, names: &[&str]) -> Vec<Lease> {
+    for name in names {
+        c.handle(CoordinatorEvent::AgentAlive(id(name)), 0.0);
+        c.handle(announce(name, 10.0), 0.0);
+    }
+    let issued = leases(&c.handle(CoordinatorEvent::TakeCharge, 0.0));
+    for lease in &issued {
+        c.handle(ack(lease), 0.0);
+        let at = lease.grant.as_ref().and_then(|g| g.position).expect("a planned position");
+        c.handle(CoordinatorEvent::Pose { defender: lease.defender.clone(), position: at }, 0.0);
+    }
+    issued
+}
+
+#[test]
+fn a_partial_layer_guards_the_second_intruder_where_it_holds_and_alarms_the_rest() {
+    let mut c = Coordinator::new(partial_scenario(1, true));
+    let issued = deployed(&mut c, &["a0", "a1", "a2", "a3", "b0", "c0"]);
+    let layer_of = |name: &str| {
+        let lease = issued.iter().find(|l| l.defender.as_str() == name).expect("a lease");
+        let grant = lease.grant.as_ref().expect("a stretch");
+        (grant.layer, grant.side, grant.intruder.as_str().to_string())
+    };
+    assert_eq!(layer_of("a2"), (0, 2, "i1".to_string()));
+    assert_eq!(layer_of("b0"), (1, 0, "i2".to_string()), "the partial layer follows the second intruder");
+    assert_eq!(
+        layer_of("c0"),
+        (1, 1, "i2".to_string()),
+        "the spare takes the first side the partial layer lacks"
+    );
+    c.handle(intruder("i1", [3.0, 30.0]), 0.0);
+    c.handle(intruder("i2", [3.0, -24.0]), 0.0);
+    let alarmed: Vec<(u32, AlarmReason)> = c
+        .status()
+        .alarms
+        .iter()
+        .filter(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == "i2"))
+        .map(|a| (a.side, a.reason))
+        .collect();
+    assert_eq!(
+        alarmed,
+        [(2, AlarmReason::Unguarded), (3, AlarmReason::Unguarded)],
+        "i2 is guarded on sides 0 and 1"
+    );
+    assert!(
+        c.status().alarms.iter().all(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == "i2")),
+        "i1 is guarded everywhere"
+    );
+    let actions = c.handle(intruder("i3", [3.0, 40.0]), 0.1);
+    assert_eq!(
+        reasons_for(&actions, "i3"),
+        (0..4).map(|side| (side, AlarmReason::Outnumbered)).collect::<Vec<_>>()
+    );
+}
+
+/// A scenario of one intruder: both layers follow it, and the partial layer is free for the
+/// first new track.
+#[test]
+fn a_partial_layer_that_doubles_the_cover_takes_a_new_track() {
+    let mut c = Coordinator::new(partial_scenario(0, false));
+    let issued = deployed(&mut c, &["a0", "a1", "a2", "a3", "b0"]);
+    assert!(issued.iter().all(|l| l.grant.as_ref().is_some_and(|g| g.intruder.as_str() == "i1")));
+    c.handle(intruder("i1", [3.0, 30.0]), 0.0);
+    assert!(c.status().alarms.is_empty(), "{:?}", c.status().alarms);
+    c.handle(intruder("t7", [3.0, -30.0]), 0.1);
+    let actions = c.handle(intruder("t7", [3.0, -30.0]), 0.1 + layers::TRACK_SETTLES);
+    let switched = leases(&actions);
+    assert_eq!(
+        switched.iter().map(|l| l.defender.as_str()).collect::<Vec<_>>(),
+        ["b0"],
+        "only the partial layer"
+    );
+    assert!(switched[0].grant.as_ref().is_some_and(|g| g.intruder.as_str() == "t7"));
+    for lease in &switched {
+        c.handle(ack(lease), 0.2);
+    }
+    let t7: Vec<(u32, AlarmReason)> = c
+        .status()
+        .alarms
+        .iter()
+        .filter(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == "t7"))
+        .map(|a| (a.side, a.reason))
+        .collect();
+    assert_eq!(t7, (1..4).map(|side| (side, AlarmReason::Unguarded)).collect::<Vec<_>>());
+}

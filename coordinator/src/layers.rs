@@ -10,7 +10,8 @@
 //!   in file order, as the offline simulator pairs them), so a run whose tracks are the
 //!   scenario's needs no switch at all.
 //! - **Switching.** A track that no layer follows is given a *free* layer: one whose intruder
-//!   is not a live track, the one the scenario pairs with it if that is free. The layer does
+//!   is not a live track, or is followed by an earlier layer too (a scenario of fewer intruders
+//!   than layers doubles them), the one the scenario pairs with it if that is free. The layer does
 //!   not follow it at once: the switch is *pending* until every defender of the layer is inside
 //!   its safe set `C_i` for the new intruder (the rule of lease changes), and alarmed as
 //!   `switching` meanwhile. A pending switch is dropped if its track vanishes, or if the
@@ -174,12 +175,17 @@ impl Layers {
         self.following.contains(id) || self.switching.iter().flatten().any(|s| s == id)
     }
 
+    /// Whether layer `j` may take a new track: its intruder is not live, or an earlier layer
+    /// follows it as well.
+    fn is_free(&self, j: usize) -> bool {
+        let intruder = &self.following[j];
+        !self.is_live(intruder) || self.following[..j].contains(intruder)
+    }
+
     /// A switch whose track vanished, or whose layer's own intruder is back, is dropped.
     fn drop_dead_switches(&mut self) {
         for j in 0..self.switching.len() {
-            let dead = self.switching[j]
-                .as_ref()
-                .is_some_and(|to| !self.is_live(to) || self.is_live(&self.following[j]));
+            let dead = self.switching[j].as_ref().is_some_and(|to| !self.is_live(to) || !self.is_free(j));
             if dead {
                 self.switching[j] = None;
             }
@@ -199,9 +205,8 @@ impl Layers {
             .collect();
         homeless.sort_by_key(|id| (order(id), id.clone()));
         for track in homeless {
-            let free: Vec<usize> = (0..self.count())
-                .filter(|&j| self.switching[j].is_none() && !self.is_live(&self.following[j]))
-                .collect();
+            let free: Vec<usize> =
+                (0..self.count()).filter(|&j| self.switching[j].is_none() && self.is_free(j)).collect();
             let preferred = free.iter().copied().find(|&j| order(&track) % self.count() == j);
             let Some(j) = preferred.or(free.first().copied()) else { break };
             tracing::info!(layer = j, intruder = %track, "layer to switch to a new track");

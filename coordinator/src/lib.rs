@@ -48,7 +48,7 @@ pub use member::GONE_GRACE;
 use member::{Deployment, Member, Offer, Params, Target, Token};
 use planner::plan::{plan_layers, Plan, Request};
 use planner::{DefenderSpec, Scenario};
-use replan::{Holder, Released};
+use replan::{Holder, Layering, Released};
 pub use report::{announcement, grant_of};
 
 /// Run seconds after which an unanswered lease is sent again.
@@ -140,7 +140,7 @@ impl Coordinator {
             .into_iter()
             .filter_map(|(id, motion)| Some((IntruderId::new(id).ok()?, motion.initial_position())))
             .collect();
-        let layers = Layers::new(scenario.simultaneous, intruders);
+        let layers = Layers::new(scenario.simultaneous + usize::from(scenario.partial_layer), intruders);
         Self {
             scenario,
             term: 0,
@@ -443,7 +443,12 @@ impl Coordinator {
         let polygon = &self.scenario.polygon;
         let roster = self.roster();
         let intruders = self.layers.positions();
-        let (control, layers) = (self.scenario.control, self.layers.count());
+        let control = self.scenario.control;
+        let layering = Layering {
+            covers: self.scenario.simultaneous,
+            partial: self.scenario.partial_layer,
+            cover_margin: self.scenario.cover_margin,
+        };
         if !roster.iter().any(|(_, m, _)| m.deployed()) {
             let fleet = self.scenario_fleet(&roster);
             return plan_layers(&Request {
@@ -452,7 +457,9 @@ impl Coordinator {
                 fleet: &fleet,
                 intruders: &intruders,
                 control,
-                layers,
+                layers: layering.covers,
+                partial: layering.partial,
+                cover_margin: layering.cover_margin,
             });
         }
         let holders: Vec<Holder> = roster
@@ -474,7 +481,7 @@ impl Coordinator {
                     .and_then(|d| d.placement),
             })
             .collect();
-        replan::replan(polygon, limits, &holders, &self.released, &intruders, control, layers)
+        replan::replan(polygon, limits, &holders, &self.released, &intruders, control, layering)
     }
 
     /// The plannable members with their validated parameters, in id order.

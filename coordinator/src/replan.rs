@@ -37,6 +37,28 @@ pub struct Holder {
     pub placement: Option<Placement>,
 }
 
+/// The layers of a plan: `covers` complete covers and, with `partial`, the partial layer after
+/// them (layer `covers`, docs/multi-intruder.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Layering {
+    pub covers: usize,
+    pub partial: bool,
+    /// What the covers keep for the partial layer (`intruder.cover_margin`).
+    pub cover_margin: Option<f64>,
+}
+
+impl Layering {
+    /// `covers` complete covers and no partial layer.
+    pub fn covers(covers: usize) -> Self {
+        Self { covers, partial: false, cover_margin: None }
+    }
+
+    /// How many layers, the partial one included.
+    pub fn count(self) -> usize {
+        self.covers + usize::from(self.partial)
+    }
+}
+
 /// A lost defender's stretch, which its neighbours in its layer may take over.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Released {
@@ -57,7 +79,7 @@ struct Span {
     max_length: f64,
 }
 
-/// Re-plans `holders` on `polygon` in `layers` layers: every holder keeps its layer and its
+/// Re-plans `holders` on `polygon` in the layers of `layering`: every holder keeps its layer and its
 /// side; next to a `released` stretch (a lost defender's) its neighbours in that layer stretch
 /// over as much of it as they can; spares are placed by the planner on the rest. `intruders`
 /// are the positions the detection condition is checked against.
@@ -68,10 +90,10 @@ pub fn replan(
     released: &[Released],
     intruders: &[Vec2],
     control: Option<Budget>,
-    layers: usize,
+    layering: Layering,
 ) -> Result<Plan, PlanError> {
     let mut fleet: Vec<DefenderSpec> = Vec::with_capacity(holders.len());
-    for layer in 0..layers {
+    for layer in 0..layering.count() {
         let in_layer: Vec<Holder> = holders.iter().filter(|h| h.layer == layer).cloned().collect();
         let freed: Vec<(usize, Segment)> =
             released.iter().filter(|r| r.layer == layer).map(|r| (r.side, r.segment)).collect();
@@ -91,7 +113,9 @@ pub fn replan(
         fleet.push(DefenderSpec { id: spare.id.clone(), params: spare.params, placement: spare.placement });
     }
     let plan = |fleet: &[DefenderSpec]| {
-        plan_layers(&Request { polygon, limits, fleet, intruders, control, layers: layers.max(1) })
+        let Layering { covers, partial, cover_margin } = layering;
+        let layers = covers.max(1);
+        plan_layers(&Request { polygon, limits, fleet, intruders, control, layers, partial, cover_margin })
     };
     plan(&fleet).or_else(|err| {
         // A scenario placement that the deployed defenders' stretches now overlap: place the
@@ -241,7 +265,7 @@ mod tests {
             holder("b", Some((0, 2.0, 4.0))),
             holder("c", Some((0, 4.0, 6.0))),
         ];
-        let plan = replan(&square(), &limits(), &holders, &[], &[], None, 1).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap();
         for (h, (a, b)) in holders.iter().zip([(0.0, 2.0), (2.0, 4.0), (4.0, 6.0)]) {
             let (side, from, to) = stretch_of(&plan, &h.id);
             assert_eq!((side, from, to), (0, a, b));
@@ -257,7 +281,9 @@ mod tests {
         // can hold up to 0.99 l* = 2.1976 m: together they close it, meeting where their
         // lengths (equal capacities) are equal, at 2.0.
         let holders = [holder("a", Some((0, 0.0, 1.6))), holder("c", Some((0, 2.2, 4.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[bottom(1.6, 2.2)], &[], None, 1).unwrap();
+        let plan =
+            replan(&square(), &limits(), &holders, &[bottom(1.6, 2.2)], &[], None, Layering::covers(1))
+                .unwrap();
         let (_, _, a_to) = stretch_of(&plan, "a");
         let (_, c_from, _) = stretch_of(&plan, "c");
         assert!((a_to - c_from).abs() < 1e-12, "the gap is closed: {a_to} vs {c_from}");
@@ -270,7 +296,9 @@ mod tests {
     #[test]
     fn what_the_neighbours_cannot_reach_stays_uncovered() {
         let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], &[], None, 1).unwrap();
+        let plan =
+            replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], &[], None, Layering::covers(1))
+                .unwrap();
         let reach = 2.219_8 * STRETCH_LIMIT;
         let (_, _, a_to) = stretch_of(&plan, "a");
         let (_, c_from, _) = stretch_of(&plan, "c");
@@ -282,7 +310,7 @@ mod tests {
     #[test]
     fn a_gap_nobody_released_is_left_to_spares() {
         let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[], &[], None, 1).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap();
         assert_eq!(stretch_of(&plan, "a"), (0, 0.0, 2.0));
         assert_eq!(stretch_of(&plan, "c"), (0, 4.0, 6.0));
     }
@@ -309,7 +337,7 @@ mod tests {
         let mut holders =
             vec![holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0))), holder("spare", None)];
         holders.extend(the_other_sides());
-        let plan = replan(&square(), &limits(), &holders, &[], &[], None, 1).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap();
         let (side, from, to) = stretch_of(&plan, "spare");
         assert_eq!(side, 0);
         assert!((from, to) == (2.0, 4.0), "the spare takes the gap of side 0: {from}..{to}");
@@ -332,7 +360,7 @@ mod tests {
             }));
         }
         let freed = Released { layer: 1, ..bottom(1.6, 2.2) };
-        let plan = replan(&square(), &limits(), &holders, &[freed], &[], None, 2).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[freed], &[], None, Layering::covers(2)).unwrap();
         for (id, x, y) in thirds {
             assert_eq!(stretch_of(&plan, id), (0, x, y), "layer 0 as it was");
         }
@@ -350,7 +378,9 @@ mod tests {
     #[test]
     fn an_end_of_a_side_is_reached_from_the_nearest_defender() {
         let holders = [holder("b", Some((0, 2.0, 4.0))), holder("c", Some((0, 4.0, 6.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[bottom(0.0, 2.0)], &[], None, 1).unwrap();
+        let plan =
+            replan(&square(), &limits(), &holders, &[bottom(0.0, 2.0)], &[], None, Layering::covers(1))
+                .unwrap();
         let (_, from, _) = stretch_of(&plan, "b");
         assert!((from - (4.0 - 2.2198 * STRETCH_LIMIT)).abs() < 1e-3, "{from}");
     }

@@ -168,6 +168,8 @@ fn point(
         intruders: &starts,
         control: scenario.control,
         layers,
+        partial: false,
+        cover_margin: None,
     };
     let plan_error = |source| LayerSweepError::Plan { copies, k, source };
     let asked = plan_layers(&request(k)).map_err(plan_error)?;

@@ -45,6 +45,7 @@ mod heuristic;
 pub mod json;
 mod layers;
 mod model;
+mod partial;
 pub mod synthetic;
 pub mod table;
 
@@ -85,6 +86,8 @@ pub struct Plan {
     /// the plan is feasible, else the most layers a plan of the same fleet makes feasible
     /// (0 when not even one).
     pub guaranteed: usize,
+    /// Whether the plan has a partial layer, layer `layers` ([`Plan::beyond`]).
+    pub partial: bool,
     /// How the defenders without a placement were allocated; `None` when the explicit
     /// placements left nothing to cover.
     pub search: Option<Search>,
@@ -146,6 +149,23 @@ impl Assignment {
 }
 
 impl Plan {
+    /// The stretches covered more than `layers` times, where one intruder more is still
+    /// guaranteed: the partial layer's subsegments, adjacent ones joined, in side order then
+    /// along the side. Empty without a partial layer (every layer tiles the perimeter once).
+    pub fn beyond(&self) -> Vec<(usize, Segment)> {
+        let mut stretches: Vec<(usize, Segment)> = Vec::new();
+        for a in self.assignments.iter().filter(|a| a.layer == self.layers) {
+            let segment = *a.law.segment();
+            match stretches.last_mut() {
+                Some((side, last)) if *side == a.side && last.right == segment.left => {
+                    last.right = segment.right
+                }
+                _ => stretches.push((a.side, segment)),
+            }
+        }
+        stretches
+    }
+
     /// The largest intruder-sample age every assignment tolerates (the minimum of
     /// [`Assignment::max_latency`]), with the assignment that sets it; `None` without any.
     pub fn max_latency(&self) -> Option<(f64, &Assignment)> {
@@ -198,8 +218,9 @@ pub enum PlanError {
     Invalid(String),
 }
 
-/// Plans `scenario` in `intruder.simultaneous` layers, with every intruder where its motion
-/// starts, for the timing budget of its `[control]` (if it has one).
+/// Plans `scenario` in `intruder.simultaneous` layers (and the partial one after them with
+/// `intruder.partial_layer`), with every intruder where its motion starts, for the timing
+/// budget of its `[control]` (if it has one).
 pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
     let request = Request {
         polygon: &scenario.polygon,
@@ -208,13 +229,17 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
         intruders: &scenario.intruder_starts(),
         control: scenario.control,
         layers: scenario.simultaneous,
+        partial: scenario.partial_layer,
+        cover_margin: scenario.cover_margin,
     };
     plan_layers(&request)
 }
 
 /// What the planner is asked: a fleet on a polygon against intruders of these limits,
 /// starting at `intruders` (empty when unknown), for agents with the timing budget `control`
-/// (`None`: the paper's continuous-time law), in `layers` complete covers.
+/// (`None`: the paper's continuous-time law), in `layers` complete covers, and with `partial`
+/// one further, partial layer of the defenders the covers do not need to keep `cover_margin`
+/// (`None`: the best smallest margin their search reaches; [`partial`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Request<'a> {
     pub polygon: &'a Polygon,
@@ -223,6 +248,8 @@ pub struct Request<'a> {
     pub intruders: &'a [Vec2],
     pub control: Option<Budget>,
     pub layers: usize,
+    pub partial: bool,
+    pub cover_margin: Option<f64>,
 }
 
 /// Plans `request`; when its layers cannot all be made, also finds how many can
@@ -259,12 +286,21 @@ pub fn plan_fleet_with_control(
     control: Option<Budget>,
 ) -> Result<Plan, PlanError> {
     let intruders: Vec<Vec2> = intruder_at.into_iter().collect();
-    plan_layers(&Request { polygon, limits, fleet, intruders: &intruders, control, layers: 1 })
+    plan_layers(&Request {
+        polygon,
+        limits,
+        fleet,
+        intruders: &intruders,
+        control,
+        layers: 1,
+        partial: false,
+        cover_margin: None,
+    })
 }
 
 /// One plan of `request`, with [`Plan::guaranteed`] as `layers` or 0 by its verdict.
 fn plan_once(request: &Request) -> Result<Plan, PlanError> {
-    let Request { polygon, limits, fleet, intruders, control, layers } = *request;
+    let Request { polygon, limits, fleet, intruders, control, layers, partial, cover_margin } = *request;
     if layers == 0 {
         return Err(PlanError::Invalid("a plan needs at least one layer".to_string()));
     }
@@ -273,7 +309,8 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
         return Err(PlanError::Invalid(format!("defender id {} appears twice in the fleet", twice.id)));
     }
     let budget = control.as_ref();
-    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet, budget, layers)?;
+    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet, budget, layers + usize::from(partial))?;
+    let (gaps, partial_gaps): (Vec<_>, Vec<_>) = gaps.into_iter().partition(|g| g.layer < layers);
     let mut assignments = Vec::with_capacity(fleet.len());
     for f in &fixed {
         let given = fleet[f.index].placement.and_then(|p| p.position);
@@ -286,7 +323,7 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
     }
     let absolute_guard = 1e-12 * polygon_scale(polygon);
     let lengths: Vec<f64> = gaps.iter().map(|g| g.length()).collect();
-    let longest = lengths.iter().copied().fold(0.0, f64::max);
+    let longest = gaps.iter().chain(&partial_gaps).map(|g| g.length()).fold(0.0, f64::max);
     let candidate = |i: usize| {
         let capacity = control::capacity(&fleet[i].params, limits, budget);
         Candidate::new(capacity, fleet[i].params.s(), absolute_guard)
@@ -298,7 +335,18 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
         .unzip();
     let problem = Problem { lengths: &lengths, candidates: &candidates };
     let gap_layers: Vec<usize> = gaps.iter().map(|g| g.layer).collect();
-    let (allocation, search) = layers::better(&problem, allocate(&problem), &gap_layers, layers);
+    let spares = if partial { Spares::Partial } else { Spares::Margins };
+    let (mut allocation, search) =
+        layers::better(&problem, allocate(&problem, spares), &gap_layers, layers, spares);
+    let floor = partial::floor(cover_margin.unwrap_or_else(|| allocation.min_margin(&problem)));
+    let search = match partial {
+        true => {
+            partial::trim(&problem, &mut allocation, floor);
+            let margin = Some(allocation.min_margin(&problem)).filter(|&m| m > 0.0);
+            search.map(|s| Search { margin, ..s })
+        }
+        false => search,
+    };
     let mut uncovered = Vec::new();
     for (gap, load) in gaps.iter().zip(&allocation.loads) {
         let (pieces, rest) = build::lay_out(polygon, gap, load, &candidates);
@@ -314,6 +362,24 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
             assignments.push(assignment(spec, place, law, intruders, control));
         }
         uncovered.extend(rest);
+    }
+    let mut pool = allocation.pool;
+    for placed in partial::lay_out(polygon, &partial_gaps, &candidates, &mut pool, floor) {
+        let spec = &fleet[usable[placed.piece.candidate]];
+        let law = control::bind(placed.piece.segment, spec.params, *limits, budget).map_err(|e| {
+            PlanError::Invalid(format!(
+                "defender {}: internal planner error, invalid subsegment: {e}",
+                spec.id
+            ))
+        })?;
+        let place =
+            Place { layer: layers, side: partial_gaps[placed.gap].side, given: None, explicit: false };
+        let a = assignment(spec, place, law, intruders, control);
+        // A stretch is guaranteed only from a safe start: a defender that would not start
+        // inside its safe set stays unused rather than hold a stretch the plan cannot promise.
+        if a.initially_safe {
+            assignments.push(a);
+        }
     }
     assignments.sort_by(|a, b| {
         let along = |x: &Assignment| polygon.side(x.side).along(&x.law.segment().left);
@@ -337,9 +403,19 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
         intruders,
         layers,
         guaranteed,
+        partial,
         search,
         control,
     })
+}
+
+/// What the defenders beyond the covers' needs are for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Spares {
+    /// Each joins the weakest gap whose margin it raises ([`fill`]).
+    Margins,
+    /// They are left in the pool, for the partial layer ([`partial`]).
+    Partial,
 }
 
 /// The size of the polygon's coordinates, for the rounding guard.
@@ -347,8 +423,9 @@ fn polygon_scale(polygon: &Polygon) -> f64 {
     polygon.vertices().iter().map(|v| v.abs().max()).fold(1.0, f64::max)
 }
 
-/// Runs the search suited to the problem's size and offers the leftovers around.
-fn allocate(problem: &Problem) -> (Allocation, Option<Search>) {
+/// Runs the search suited to the problem's size and, for [`Spares::Margins`], offers the
+/// leftovers around.
+fn allocate(problem: &Problem, spares: Spares) -> (Allocation, Option<Search>) {
     if problem.lengths.is_empty() {
         let pool = (0..problem.candidates.len()).collect();
         return (Allocation { loads: Vec::new(), pool }, None);
@@ -370,7 +447,9 @@ fn allocate(problem: &Problem) -> (Allocation, Option<Search>) {
         };
     }
     // Filling never lowers a margin, and cannot beat the optimum.
-    fill(problem, &mut allocation);
+    if spares == Spares::Margins {
+        fill(problem, &mut allocation);
+    }
     let reached = allocation.min_margin(problem);
     let bound = if exhaustive { reached.max(0.0) } else { bound };
     let search = Search {

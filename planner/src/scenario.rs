@@ -100,6 +100,15 @@ pub struct Scenario {
     /// `intruder.simultaneous`: how many intruders the plan must guarantee at once, the number
     /// of layers (`docs/multi-intruder.md`); at least 1.
     pub simultaneous: usize,
+    /// `intruder.partial_layer`: the defenders the `simultaneous` covers do not need form one
+    /// further, partial layer (layer `simultaneous`), on whose stretches one intruder more is
+    /// still guaranteed, instead of raising the covers' margins (`docs/multi-intruder.md`).
+    pub partial_layer: bool,
+    /// `intruder.cover_margin`, only with `partial_layer`: a defender leaves a cover for the
+    /// partial layer only while its stretch keeps this smallest margin `1 - ℓ/ℓ*`, and the
+    /// partial layer is planned at it. `None`: the best smallest margin the covers' search
+    /// reaches, so that the covers give up nothing of it.
+    pub cover_margin: Option<f64>,
     pub polygon: Polygon,
     pub defenders: Vec<DefenderSpec>,
     pub sim: SimSettings,

@@ -22,6 +22,7 @@
 //! [`Watch`] keeps one defender's state and the episodes it was late; the offline control
 //! loop and the sim bridge feed it the same numbers, so their reports agree.
 
+use crate::oracle::ON_STRETCH;
 use barrier::{Segment, Tolerance, Vec2};
 use serde::{Deserialize, Serialize};
 
@@ -93,9 +94,6 @@ impl LateEpisode {
             && Segment::new(Vec2::from(from), Vec2::from(to)).distance_to(&point) <= ON_STRETCH
     }
 }
-
-/// Distance (m) within which a point lies on a stretch.
-const ON_STRETCH: f64 = 1e-6;
 
 /// The stretch a defender holds: its side and the segment.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -18,13 +18,9 @@
 use barrier::{Barriers, GuardLaw, Polygon, Segment, Vec2};
 use planner::scenario::FIRST_INTRUDER;
 
-use crate::oracle::{Guard, Oracle};
+use crate::oracle::{Guard, Oracle, ON_STRETCH};
 use crate::report::{CrossingRecord, Names, Report};
 use crate::stats::{DefenderStats, Statistics};
-
-/// Distance (m) within which a crossing lies on an alarmed stretch, and two stretch ends are
-/// one vertex.
-const ON_STRETCH: f64 = 1e-6;
 
 /// One defender at an observed step.
 #[derive(Debug, Clone, PartialEq)]

@@ -55,6 +55,7 @@ pub fn plan(assignments: Vec<Assignment>) -> Plan {
         intruders: vec![],
         layers: 1,
         guaranteed: 1,
+        partial: false,
         search: None,
         control: None,
     }

@@ -14,13 +14,13 @@
 //! where the defenders were at the start of the step: an adversarial intruder reacts to
 //! them, as the defenders react to it), and let the oracle judge the step.
 
-use barrier::{Barriers, GuardLaw, Polygon, Vec2};
+use barrier::{Barriers, GuardLaw, Polygon, Segment, Vec2};
 use planner::scenario::FIRST_INTRUDER;
 use planner::Plan;
 
 use crate::adversary::{Field, FieldGuard, View};
 use crate::motion::IntruderMotion;
-use crate::oracle::{Crossing, Guard, Oracle};
+use crate::oracle::{Crossing, Guard, Oracle, ON_STRETCH};
 use crate::stats::Statistics;
 
 /// Why the simulation cannot be built or stepped.
@@ -107,8 +107,11 @@ pub struct Simulation {
     /// so kept at hand).
     intruders_at: Vec<Vec2>,
     /// How many intruders have a layer of their own (the first ones); the others are
-    /// outnumbered.
+    /// outnumbered, but for the next one on the stretches of a partial layer.
     guarded: usize,
+    /// The stretches of the plan's partial layer ([`Plan::beyond`]), which intruder `guarded`
+    /// follows: its crossings there are guaranteed.
+    partial: Vec<Segment>,
     /// The perimeter and the subsegments, as an adversarial intruder sees them.
     field: Field,
     dt: f64,
@@ -177,6 +180,7 @@ impl Simulation {
             follows,
             intruders_at,
             guarded: plan.layers.min(count),
+            partial: plan.beyond().into_iter().map(|(_, segment)| segment).collect(),
             field,
             dt,
             tick: 0,
@@ -308,8 +312,15 @@ impl Simulation {
                 (&self.before, &self.after),
                 late,
             );
-            let outnumbered = j >= self.guarded;
-            step.extend(crossings.into_iter().map(|c| Crossing { intruder: j, outnumbered, ..c }));
+            let guarded = |c: &Crossing| {
+                j < self.guarded
+                    || j == self.guarded && self.partial.iter().any(|s| s.distance_to(&c.point) <= ON_STRETCH)
+            };
+            step.extend(crossings.into_iter().map(|c| Crossing {
+                intruder: j,
+                outnumbered: !guarded(&c),
+                ..c
+            }));
         }
         if self.intruders.len() > 1 {
             step.sort_by(|a, b| a.time.total_cmp(&b.time));

@@ -37,6 +37,24 @@ pub struct PlanReport {
     /// most layers a plan of this fleet makes feasible (0: not even one).
     #[serde(default)]
     pub guaranteed: usize,
+    /// Added: whether the plan has a partial layer (`intruder.partial_layer`): layer `layers`,
+    /// made of the defenders the covers do not need.
+    #[serde(default)]
+    pub partial_layer: bool,
+    /// Added: the stretches covered more than `layers` times (the partial layer's, adjacent
+    /// subsegments joined), where one intruder more is still guaranteed. Empty without a
+    /// partial layer: every layer then tiles the perimeter once.
+    #[serde(default)]
+    pub beyond: Vec<CoveredReport>,
+}
+
+/// A stretch of one side.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CoveredReport {
+    pub side: usize,
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+    pub length: f64,
 }
 
 fn one() -> usize {
@@ -68,7 +86,8 @@ pub struct IntruderReport {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AssignmentReport {
     pub defender: String,
-    /// Added: the layer (`0..layers`) whose cover this subsegment is part of.
+    /// Added: the layer (`0..layers`) whose cover this subsegment is part of; `layers` for the
+    /// partial layer.
     #[serde(default)]
     pub layer: usize,
     pub side: usize,
@@ -166,6 +185,17 @@ impl From<&Plan> for PlanReport {
             max_latency,
             layers: plan.layers,
             guaranteed: plan.guaranteed,
+            partial_layer: plan.partial,
+            beyond: plan
+                .beyond()
+                .iter()
+                .map(|(side, s)| CoveredReport {
+                    side: *side,
+                    from: xy(&s.left),
+                    to: xy(&s.right),
+                    length: s.length(),
+                })
+                .collect(),
         }
     }
 }

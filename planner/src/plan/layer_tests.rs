@@ -43,6 +43,8 @@ fn request<'a>(
         intruders: starts,
         control: scenario.control,
         layers,
+        partial: false,
+        cover_margin: None,
     }
 }
 
@@ -98,6 +100,8 @@ fn a_fleet_that_covers_nothing_guarantees_no_intruder() {
         intruders: &[],
         control: None,
         layers: 3,
+        partial: false,
+        cover_margin: None,
     })
     .unwrap();
     assert!(!plan.feasible);

@@ -1,12 +1,13 @@
 //! The plan as a readable table (the default output of `perimeter plan`): the paper's
 //! Table I with the subsegment, margin, gain, detection distance, initial position,
-//! detection check and tolerable latency of each defender, then what is uncovered, what is
-//! unused, how the placement was searched, and a one-line verdict that ends with the plan's
-//! largest tolerable latency.
+//! detection check and tolerable latency of each defender, then what is uncovered, where one
+//! intruder more is still guaranteed (a partial layer's stretches), what is unused, how the
+//! placement was searched, and a one-line verdict that ends with the plan's largest tolerable
+//! latency.
 
 use std::fmt::Write;
 
-use super::json::{AssignmentReport, PlanReport, PlannedBudget, SearchReport, StretchReport};
+use super::json::{AssignmentReport, CoveredReport, PlanReport, PlannedBudget, SearchReport, StretchReport};
 use super::{fmt_ms as ms, fmt_num, Plan};
 
 /// Renders `plan`; `name` is the scenario's name, if it has one.
@@ -26,12 +27,21 @@ pub fn render(plan: &Plan, name: Option<&str>) -> String {
     );
     let _ = writeln!(out, "control: {}", control_line(report.control.as_ref()));
     out.push('\n');
-    if report.layers > 1 {
-        let _ = writeln!(out, "layers: {} (one complete cover per intruder at once)", report.layers);
+    let layered = report.layers > 1 || report.partial_layer;
+    if layered {
+        let partial = if report.partial_layer {
+            format!(", and the partial layer {} of the defenders they do not need", report.layers)
+        } else {
+            String::new()
+        };
+        let _ = writeln!(out, "layers: {} (one complete cover per intruder at once){partial}", report.layers);
     }
-    out.push_str(&assignments_table(&report.assignments, report.control.is_some(), report.layers > 1));
+    out.push_str(&assignments_table(&report.assignments, report.control.is_some(), layered));
     out.push('\n');
     out.push_str(&uncovered_lines(&report.uncovered, report.layers > 1));
+    if report.partial_layer {
+        out.push_str(&beyond_lines(&report.beyond, report.layers));
+    }
     let unused = if report.unused.is_empty() { "none".to_string() } else { report.unused.join(", ") };
     let _ = writeln!(out, "unused: {unused}");
     if let Some(search) = &report.search {
@@ -146,6 +156,27 @@ fn uncovered_lines(stretches: &[StretchReport], layered: bool) -> String {
     out
 }
 
+/// Where the partial layer guarantees intruder `layers + 1`.
+fn beyond_lines(stretches: &[CoveredReport], layers: usize) -> String {
+    let total: f64 = stretches.iter().map(|s| s.length).sum();
+    let mut out = format!(
+        "beyond {layers} intruder(s): one more is guaranteed on {} stretch(es), {} in all (the partial layer's)\n",
+        stretches.len(),
+        fmt_num(total)
+    );
+    for s in stretches {
+        let _ = writeln!(
+            out,
+            "  side {} from {} to {}, length {}",
+            s.side,
+            point(s.from),
+            point(s.to),
+            fmt_num(s.length)
+        );
+    }
+    out
+}
+
 fn search_line(s: &SearchReport) -> String {
     let what = format!("{} defender(s) for {} gap(s)", s.candidates, s.gaps);
     let margin =
@@ -192,8 +223,13 @@ fn verdict(report: &PlanReport) -> String {
             1 => "the whole perimeter".to_string(),
             k => format!("the whole perimeter {k} times over, in {k} layers ({k} intruders at once)"),
         };
+        let beyond = match report.beyond.iter().map(|s| s.length).sum::<f64>() {
+            _ if !report.partial_layer => String::new(),
+            0.0 => ", and nothing more (the partial layer is empty)".to_string(),
+            length => format!(", and one intruder more on {} of it", fmt_num(length)),
+        };
         return format!(
-            "feasible: {} defender(s) guard {whole}{margin}, every one initially safe{latency}",
+            "feasible: {} defender(s) guard {whole}{beyond}{margin}, every one initially safe{latency}",
             report.assignments.len()
         );
     }

@@ -59,6 +59,8 @@ pub(super) struct RawIntruder {
     pub motion: Option<RawMotion>,
     /// Signed, so that 0 or a negative count is refused naming the key.
     pub simultaneous: Option<i64>,
+    pub partial_layer: Option<bool>,
+    pub cover_margin: Option<f64>,
     #[serde(default)]
     pub extra: Vec<RawExtraIntruder>,
 }

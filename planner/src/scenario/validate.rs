@@ -25,6 +25,9 @@ pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String
     let limits = intruder_limits(raw.intruder.max_speed, raw.intruder.epsilon)?;
     let motion = raw.intruder.motion.map(|m| motion(m, &limits, base, "intruder.motion")).transpose()?;
     let simultaneous = simultaneous(raw.intruder.simultaneous)?;
+    let partial_layer = raw.intruder.partial_layer.unwrap_or(false);
+    let layers = Layers { simultaneous, partial_layer };
+    let cover_margin = cover_margin(raw.intruder.cover_margin, partial_layer)?;
     let extra = extra_intruders(raw.intruder.extra, motion.is_some(), &limits, base)?;
     check_pincer_pairs(motion.as_ref(), &extra)?;
     let vertices = raw
@@ -39,11 +42,60 @@ pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String
     let defenders = raw
         .defenders
         .iter()
-        .map(|d| defender(d, &polygon, &limits, simultaneous))
+        .map(|d| defender(d, &polygon, &limits, layers))
         .collect::<Result<Vec<_>, _>>()?;
     let sim = raw.sim.map_or(Ok(DEFAULT_SIM), sim)?;
     let control = raw.control.map(control).transpose()?;
-    Ok(Scenario { name: raw.name, limits, motion, extra, simultaneous, polygon, defenders, sim, control })
+    Ok(Scenario {
+        name: raw.name,
+        limits,
+        motion,
+        extra,
+        simultaneous,
+        partial_layer,
+        cover_margin,
+        polygon,
+        defenders,
+        sim,
+        control,
+    })
+}
+
+/// The layers a placement may name: the `simultaneous` covers, and the partial one after them.
+#[derive(Debug, Clone, Copy)]
+struct Layers {
+    simultaneous: usize,
+    partial_layer: bool,
+}
+
+impl Layers {
+    fn count(self) -> usize {
+        self.simultaneous + usize::from(self.partial_layer)
+    }
+}
+
+impl std::fmt::Display for Layers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "intruder.simultaneous = {}", self.simultaneous)?;
+        if self.partial_layer {
+            write!(f, ", and the partial layer {}", self.simultaneous)?;
+        }
+        Ok(())
+    }
+}
+
+/// `intruder.cover_margin`: a fraction strictly between 0 and 1, with `partial_layer` only.
+fn cover_margin(raw: Option<f64>, partial_layer: bool) -> Result<Option<f64>, String> {
+    match raw {
+        Some(_) if !partial_layer => Err(
+            "intruder.cover_margin needs intruder.partial_layer = true (it is what the covers keep for it)"
+                .to_string(),
+        ),
+        Some(m) if !(m > 0.0 && m < 1.0) => {
+            Err(format!("intruder.cover_margin must be a fraction strictly between 0 and 1, got {m}"))
+        }
+        other => Ok(other),
+    }
 }
 
 /// `intruder.simultaneous`: a whole number, at least 1 (1 when absent).
@@ -249,7 +301,7 @@ fn defender(
     raw: &RawDefender,
     polygon: &Polygon,
     limits: &IntruderLimits,
-    layers: usize,
+    layers: Layers,
 ) -> Result<DefenderSpec, String> {
     let id = &raw.id;
     let in_defender = |e: String| format!("defender {id}: {e}");
@@ -275,11 +327,8 @@ fn defender(
             ))
         }
         (Some(p), Some(layer)) => {
-            let layer = usize::try_from(layer).ok().filter(|&j| j < layers).ok_or_else(|| {
-                in_defender(format!(
-                    "layer must be from 0 to {} (intruder.simultaneous = {layers}), got {layer}",
-                    layers - 1
-                ))
+            let layer = usize::try_from(layer).ok().filter(|&j| j < layers.count()).ok_or_else(|| {
+                in_defender(format!("layer must be from 0 to {} ({layers}), got {layer}", layers.count() - 1))
             })?;
             Some(Placement { layer, ..p })
         }
