@@ -289,6 +289,35 @@ fn one_fleet_asked_for_two_intruders_exits_3_and_says_it_guarantees_one() {
     assert!(verdict.contains("this fleet guarantees 1 at once"), "{verdict}");
 }
 
+#[test]
+fn a_partial_layer_is_reported_as_the_stretches_covered_more_than_k_times() {
+    let path = scenario("paper-partial-layer.toml");
+    let output = plan(&path, true);
+    assert_eq!(output.code, Some(0), "{}", output.stderr);
+    let report = output.stdout_json();
+    assert_eq!((report["layers"].as_u64(), report["partial_layer"].as_bool()), (Some(1), Some(true)));
+    check_cover(&layer_of(&report, 0), &PENTAGON);
+    let partial = layer_of(&report, 1);
+    let held: f64 =
+        partial["assignments"].as_array().unwrap().iter().map(|a| a["length"].as_f64().unwrap()).sum();
+    let beyond = report["beyond"].as_array().unwrap();
+    let reported: f64 = beyond.iter().map(|s| s["length"].as_f64().unwrap()).sum();
+    assert!(held > 0.0 && (held - reported).abs() < 1e-9, "{held} held, {reported} reported beyond k");
+    for a in report["assignments"].as_array().unwrap() {
+        assert!(a["margin"].as_f64() >= Some(0.2 - 1e-9), "cover_margin = 0.2: {a}");
+    }
+    let table = plan(&path, false);
+    assert!(table.stdout.contains("beyond 1 intruder(s): one more is guaranteed on "), "{}", table.stdout);
+    let verdict = table.stdout.lines().last().unwrap();
+    assert!(verdict.contains("guard the whole perimeter, and one intruder more on "), "{verdict}");
+    // Without a partial layer nothing is covered twice, and the field says so.
+    let plain = plan(&scenario("paper-auto.toml"), true).stdout_json();
+    assert_eq!(
+        (plain["partial_layer"].as_bool(), plain["beyond"].as_array().map(Vec::len)),
+        (Some(false), Some(0))
+    );
+}
+
 /// The coordinator, the sim bridge, the demo and the simulators run layers
 /// (tests/several_intruders.rs); the latency sweep runs one intruder, and says so.
 #[test]

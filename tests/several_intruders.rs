@@ -6,6 +6,8 @@
 //! - Two layers over the bridge's delaying links: `simulate` with the same flags.
 //! - One layer against two intruders: the second is outnumbered, and every miss it makes is
 //!   one the coordinator announced for it beforehand.
+//! - A partial layer: the second intruder is intercepted on its stretches, and every miss
+//!   elsewhere was announced (`unguarded` for that intruder).
 //! - A coordinated attack on both ends of one stretch gets through one layer, announced, and
 //!   not through two.
 //! - Tracks that appear and vanish at runtime: a track with no layer is alarmed as
@@ -82,6 +84,36 @@ fn one_layer_against_two_intruders_announces_every_miss_of_the_outnumbered_one()
 /// once, 0.6 s in), through the runtime: the lockstep runs give the offline reports; one layer
 /// lets the second intruder through, under the outnumbered alarm the coordinator raised for it;
 /// two layers intercept both.
+/// `(layer, intercepted)` of each crossing of `intruder`.
+fn crossings_of(report: &Value, intruder: &str) -> Vec<(Value, bool)> {
+    let events = report["crossing_events"].as_array().cloned().unwrap_or_default();
+    events
+        .iter()
+        .filter(|c| c["intruder"] == intruder)
+        .map(|c| (c["layer"].clone(), !c["defender"].is_null()))
+        .collect()
+}
+
+#[test]
+fn a_partial_layer_intercepts_the_second_intruder_on_its_stretches_and_announces_the_rest() {
+    let partial = scenario("paper-partial-layer.toml");
+    let offline = offline_report(&partial, &FLAGS);
+    let second = crossings_of(&offline, "i2");
+    let on_partial = second.iter().filter(|(layer, _)| *layer == 1).count();
+    assert!(on_partial > 0, "some of i2's crossings are on the partial layer's stretches: {second:?}");
+    assert!(second.iter().filter(|(layer, _)| *layer == 1).all(|(_, hit)| *hit), "each of them intercepted");
+    assert!(second.iter().any(|(_, hit)| !hit), "and i2 gets through elsewhere: {second:?}");
+    assert_eq!(offline["missed_unexpected"], 0);
+    let mut flags = FLAGS.to_vec();
+    flags.push("--lockstep");
+    let distributed = lockstep::distributed_report(RouterKind::Zenohd, &partial, &flags);
+    println!("distributed: {:?}, i2 on the partial layer {on_partial} times", per_intruder(&distributed));
+    lockstep::assert_same_outcome("a partial layer", &distributed, &offline);
+    assert_eq!(distributed["intruders"], offline["intruders"]);
+    assert_eq!(crossings_of(&distributed, "i2"), second, "the same crossings, judged alike");
+    assert_eq!(distributed["missed_unexpected"], 0, "every miss of i2 was under its unguarded alarm");
+}
+
 #[test]
 fn a_pincer_through_the_runtime_gets_through_one_layer_under_its_alarm_and_not_two() {
     let flags = ["--dt", "0.001", "--duration", "1", "--lockstep"];

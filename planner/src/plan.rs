@@ -550,3 +550,6 @@ mod robust_tests;
 
 #[cfg(test)]
 mod layer_tests;
+
+#[cfg(test)]
+mod partial_tests;

@@ -106,3 +106,29 @@ fn a_layer_is_one_of_the_simultaneous_and_needs_a_segment() {
         with("simultaneous = 2", "").replace("segment = [[0.0, 0.0], [3.0, 0.0]]\n", "") + "layer = 1\n";
     assert_error(&unplaced, "defender a: layer needs a segment");
 }
+
+#[test]
+fn a_partial_layer_is_one_layer_more_with_a_cover_margin_between_0_and_1() {
+    let s = Scenario::parse(&with("partial_layer = true\ncover_margin = 0.25", ""), "t.toml").unwrap();
+    assert!(s.partial_layer);
+    assert_eq!(s.cover_margin, Some(0.25));
+    let plain = Scenario::parse(&with("", ""), "t.toml").unwrap();
+    assert!(!plain.partial_layer && plain.cover_margin.is_none(), "off unless asked");
+    let placed = Scenario::parse(&(with("partial_layer = true", "") + "layer = 1\n"), "t.toml").unwrap();
+    assert_eq!(placed.defenders[0].placement.map(|p| p.layer), Some(1), "layer 1 is the partial one");
+    assert_error(
+        &(with("partial_layer = true", "") + "layer = 2\n"),
+        "defender a: layer must be from 0 to 1 (intruder.simultaneous = 1, and the partial layer 1), got 2",
+    );
+    assert_error(
+        &with("cover_margin = 0.25", ""),
+        "intruder.cover_margin needs intruder.partial_layer = true",
+    );
+    for bad in ["0.0", "1.0", "-0.5", "nan"] {
+        assert_error(
+            &with(&format!("partial_layer = true\ncover_margin = {bad}"), ""),
+            "intruder.cover_margin must be a fraction strictly between 0 and 1",
+        );
+    }
+    assert_error(&with("partial_layer = 1", ""), "invalid type: integer `1`, expected a boolean");
+}
