@@ -41,8 +41,13 @@ fn intruder(name: &str, position: [f64; 2]) -> CoordinatorEvent {
 }
 
 fn reasons_for(actions: &[CoordinatorAction], intruder: &str) -> Vec<(u32, AlarmReason)> {
-    let all = alarms(actions).map(|a| a.alarms.clone()).unwrap_or_default();
-    all.iter()
+    reasons_in(&alarms(actions).map(|a| a.alarms.clone()).unwrap_or_default(), intruder)
+}
+
+/// `(side, reason)` of each of `alarms` about `intruder`.
+fn reasons_in(alarms: &[protocol::messages::Alarm], intruder: &str) -> Vec<(u32, AlarmReason)> {
+    alarms
+        .iter()
         .filter(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == intruder))
         .map(|a| (a.side, a.reason))
         .collect()
@@ -259,15 +264,8 @@ fn a_partial_layer_guards_the_second_intruder_where_it_holds_and_alarms_the_rest
     );
     c.handle(intruder("i1", [3.0, 30.0]), 0.0);
     c.handle(intruder("i2", [3.0, -24.0]), 0.0);
-    let alarmed: Vec<(u32, AlarmReason)> = c
-        .status()
-        .alarms
-        .iter()
-        .filter(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == "i2"))
-        .map(|a| (a.side, a.reason))
-        .collect();
     assert_eq!(
-        alarmed,
+        reasons_in(&c.status().alarms, "i2"),
         [(2, AlarmReason::Unguarded), (3, AlarmReason::Unguarded)],
         "i2 is guarded on sides 0 and 1"
     );
@@ -303,12 +301,8 @@ fn a_partial_layer_that_doubles_the_cover_takes_a_new_track() {
     for lease in &switched {
         c.handle(ack(lease), 0.2);
     }
-    let t7: Vec<(u32, AlarmReason)> = c
-        .status()
-        .alarms
-        .iter()
-        .filter(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == "t7"))
-        .map(|a| (a.side, a.reason))
-        .collect();
-    assert_eq!(t7, (1..4).map(|side| (side, AlarmReason::Unguarded)).collect::<Vec<_>>());
+    assert_eq!(
+        reasons_in(&c.status().alarms, "t7"),
+        (1..4).map(|side| (side, AlarmReason::Unguarded)).collect::<Vec<_>>()
+    );
 }

@@ -27,7 +27,9 @@
 //! solved by the same search, and, when that search is not exhaustive, also layer by layer
 //! with the fleet dealt out ([`layers`]), the better kept; the detection condition is checked
 //! against every intruder's start. When `k` layers cannot be made, [`Plan::guaranteed`] says
-//! how many can.
+//! how many can. With `intruder.partial_layer` the defenders the covers do not need form one
+//! layer more, partial ([`partial`]): its stretches, [`Plan::beyond`], are where one intruder
+//! more is still guaranteed.
 //!
 //! 5. **A timing budget** (the scenario's `[control]`, [`control`]): with one, every capacity
 //!    above is the robust capacity `ℓ*(v_D, s, τ + Δt)` of `docs/robust-control.md` (R11), the
@@ -339,42 +341,29 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
     let (mut allocation, search) =
         layers::better(&problem, allocate(&problem, spares), &gap_layers, layers, spares);
     let floor = partial::floor(cover_margin.unwrap_or_else(|| allocation.min_margin(&problem)));
-    let search = match partial {
-        true => {
-            partial::trim(&problem, &mut allocation, floor);
-            let margin = Some(allocation.min_margin(&problem)).filter(|&m| m > 0.0);
-            search.map(|s| Search { margin, ..s })
-        }
-        false => search,
+    let search = if partial {
+        partial::trim(&problem, &mut allocation, floor);
+        let margin = Some(allocation.min_margin(&problem)).filter(|&m| m > 0.0);
+        search.map(|s| Search { margin, ..s })
+    } else {
+        search
     };
     let mut uncovered = Vec::new();
     for (gap, load) in gaps.iter().zip(&allocation.loads) {
         let (pieces, rest) = build::lay_out(polygon, gap, load, &candidates);
         for piece in pieces {
             let spec = &fleet[usable[piece.candidate]];
-            let law = control::bind(piece.segment, spec.params, *limits, budget).map_err(|e| {
-                PlanError::Invalid(format!(
-                    "defender {}: internal planner error, invalid subsegment: {e}",
-                    spec.id
-                ))
-            })?;
             let place = Place { layer: gap.layer, side: gap.side, given: None, explicit: false };
-            assignments.push(assignment(spec, place, law, intruders, control));
+            assignments.push(planned(spec, piece.segment, place, request)?);
         }
         uncovered.extend(rest);
     }
     let mut pool = allocation.pool;
     for placed in partial::lay_out(polygon, &partial_gaps, &candidates, &mut pool, floor) {
         let spec = &fleet[usable[placed.piece.candidate]];
-        let law = control::bind(placed.piece.segment, spec.params, *limits, budget).map_err(|e| {
-            PlanError::Invalid(format!(
-                "defender {}: internal planner error, invalid subsegment: {e}",
-                spec.id
-            ))
-        })?;
         let place =
             Place { layer: layers, side: partial_gaps[placed.gap].side, given: None, explicit: false };
-        let a = assignment(spec, place, law, intruders, control);
+        let a = planned(spec, placed.piece.segment, place, request)?;
         // A stretch is guaranteed only from a safe start: a defender that would not start
         // inside its safe set stays unused rather than hold a stretch the plan cannot promise.
         if a.initially_safe {
@@ -497,6 +486,20 @@ struct Place {
     side: usize,
     given: Option<Vec2>,
     explicit: bool,
+}
+
+/// The assignment of `spec` to the planner's subsegment `segment` at `place`.
+fn planned(
+    spec: &DefenderSpec,
+    segment: Segment,
+    place: Place,
+    request: &Request,
+) -> Result<Assignment, PlanError> {
+    let Request { limits, intruders, control, .. } = *request;
+    let law = control::bind(segment, spec.params, *limits, control.as_ref()).map_err(|e| {
+        PlanError::Invalid(format!("defender {}: internal planner error, invalid subsegment: {e}", spec.id))
+    })?;
+    Ok(assignment(spec, place, law, intruders, control))
 }
 
 fn assignment(

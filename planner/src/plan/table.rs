@@ -223,10 +223,11 @@ fn verdict(report: &PlanReport) -> String {
             1 => "the whole perimeter".to_string(),
             k => format!("the whole perimeter {k} times over, in {k} layers ({k} intruders at once)"),
         };
-        let beyond = match report.beyond.iter().map(|s| s.length).sum::<f64>() {
-            _ if !report.partial_layer => String::new(),
-            0.0 => ", and nothing more (the partial layer is empty)".to_string(),
-            length => format!(", and one intruder more on {} of it", fmt_num(length)),
+        let beyond: f64 = report.beyond.iter().map(|s| s.length).sum();
+        let beyond = match (report.partial_layer, beyond > 0.0) {
+            (false, _) => String::new(),
+            (true, false) => ", and nothing more (the partial layer is empty)".to_string(),
+            (true, true) => format!(", and one intruder more on {} of it", fmt_num(beyond)),
         };
         return format!(
             "feasible: {} defender(s) guard {whole}{beyond}{margin}, every one initially safe{latency}",
