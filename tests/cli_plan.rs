@@ -317,15 +317,3 @@ fn a_partial_layer_is_reported_as_the_stretches_covered_more_than_k_times() {
         (Some(false), Some(0))
     );
 }
-
-/// The coordinator, the sim bridge, the demo and the simulators run layers
-/// (tests/several_intruders.rs); the latency sweep runs one intruder, and says so.
-#[test]
-fn the_latency_sweep_refuses_several_intruders_in_one_line() {
-    let path = scenario("paper-two-intruders.toml");
-    let output = kit::cli(&["sweep", path.to_string_lossy().as_ref(), "--duration", "0.1"]);
-    assert_eq!(output.code, Some(1), "{}", output.stderr);
-    assert_eq!(output.stderr.trim_end().lines().count(), 1, "{}", output.stderr);
-    let expected = "intruder.simultaneous = 2: the latency sweep guards against one intruder only";
-    assert!(output.stderr.contains(expected), "{}", output.stderr);
-}

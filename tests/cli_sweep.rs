@@ -226,6 +226,29 @@ fn a_sweep_over_intruders_refuses_what_it_cannot_run_in_one_line() {
     assert_one_line_error(&zero, "count from 1");
     let mixed = cli(&["sweep", &file, "--intruders", "1", "--latencies", "1ms"]);
     assert!(!mixed.success() && mixed.stderr.contains("cannot be used with"), "{}", mixed.stderr);
-    let latency_sweep = cli(&["sweep", &file, "--duration", "0.1"]);
-    assert_one_line_error(&latency_sweep, "the latency sweep runs one intruder only");
+}
+
+/// Two layers against two intruders: each point of the latency sweep is `simulate` with the
+/// same links, intruder by intruder (each layer's agents sense their own intruder late).
+#[test]
+fn the_latency_sweep_runs_every_intruder_as_simulate_does() {
+    let two = scenario("paper-two-intruders.toml").display().to_string();
+    let run = ["--control-period", "50ms", "--duration", "10", "--dt", "0.001"];
+    let mut args = vec!["sweep", two.as_str(), "--latencies", "0,20ms", "--periods", "50ms", "--json"];
+    args.extend_from_slice(&run[2..]);
+    let report = cli(&args).json("sweep");
+    assert_eq!(report["intruders"], serde_json::json!(["i1", "i2"]));
+    let nominal: Vec<&serde_json::Value> =
+        report["rows"].as_array().expect("rows").iter().filter(|r| r["law"] == "nominal").collect();
+    assert_eq!(nominal.len(), 2);
+    for (row, latency) in nominal.iter().zip(["0ms", "20ms"]) {
+        let mut flags = vec!["simulate", two.as_str(), "--json", "--latency", latency];
+        flags.extend_from_slice(&run);
+        let alone = cli(&flags).json("simulate");
+        assert_eq!(row["intruders"], alone["intruders"], "latency {latency}");
+        assert_eq!(row["missed_unexpected"], alone["missed_unexpected"], "latency {latency}");
+        println!("latency {latency}: {}", row["intruders"]);
+    }
+    let late = &nominal[1]["intruders"];
+    assert!(late.as_array().is_some_and(|l| l.iter().all(|i| i["missed"].as_u64() > Some(0))), "{late}");
 }

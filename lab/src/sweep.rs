@@ -3,12 +3,16 @@
 //!
 //! For each period `Δt` the fleet tolerates intruder samples up to `τ_max = min δ_max(ℓ) - Δt`
 //! old (R15); the sweep shows what that bound means in practice. Each point is two
-//! [`run_controlled`] runs with the same links (the latency and jitter on the intruder
+//! [`sim::control::run_controlled`] runs with the same links (the latency and jitter on the intruder
 //! samples, perfect commands): the nominal law, and the robust law with the budget those
 //! links need ([`default_budget`]). The robust law is refused, not run, where the budget
 //! exceeds some subsegment's tolerance: beyond `τ_max` it does not exist (the planner would
 //! need more defenders). Each run reports the missed crossings and the true `min h` (the
 //! barriers (59)/(60) of the true positions, as the oracle sees them, not the agent's).
+//!
+//! With several intruders ([`sweep_against`], docs/multi-intruder.md) every run has them all,
+//! each layer's agents sensing their own intruder over the same links, and each row says how
+//! each intruder fared.
 
 use std::fmt;
 
@@ -17,11 +21,12 @@ use planner::{MotionSpec, Plan};
 use serde::{Deserialize, Serialize};
 
 use sim::control::{
-    default_budget, fleet_max_latency, run_controlled, ControlError, ControlSettings, LawKind, LawSpec, Links,
+    default_budget, fleet_max_latency, run_controlled_against, ControlError, ControlSettings, LawKind,
+    LawSpec, Links,
 };
 use sim::impair::{ImpairError, Impairment};
 use sim::motion::{IntruderMotion, MotionError};
-use sim::report::Report;
+use sim::report::{IntruderReport, Report};
 use sim::run::RunSettings;
 
 /// Why a sweep cannot be run.
@@ -33,6 +38,8 @@ pub enum SweepError {
     Impair(f64, ImpairError),
     #[error("intruder.motion: {0}")]
     Motion(#[from] MotionError),
+    #[error("intruder {id}: {source}")]
+    ExtraMotion { id: String, source: MotionError },
     #[error("period {period} s, latency {latency} s: {source}")]
     Run { period: f64, latency: f64, source: ControlError },
 }
@@ -79,14 +86,20 @@ pub struct SweepRow {
     pub max_sample_age: f64,
     /// For the robust law: whether the run kept to its budget (loss can break it).
     pub budget_held: Option<bool>,
+    /// Each intruder's counts, the first first (empty when refused).
+    #[serde(default)]
+    pub intruders: Vec<IntruderReport>,
 }
 
 /// Everything a sweep produced.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepReport {
     pub scenario: Option<String>,
-    /// `adversarial`, `lissajous`, ...
+    /// `adversarial`, `lissajous`, ...: the first intruder's.
     pub motion: String,
+    /// Every intruder's id, the first first.
+    #[serde(default)]
+    pub intruders: Vec<String>,
     pub duration: f64,
     pub dt: f64,
     pub jitter: f64,
@@ -109,7 +122,7 @@ pub fn motion_kind(motion: &MotionSpec) -> &'static str {
     }
 }
 
-/// Runs the sweep; `progress(done, total)` after each run.
+/// Runs the sweep against one intruder; `progress(done, total)` after each run.
 pub fn sweep(
     polygon: &Polygon,
     plan: &Plan,
@@ -117,10 +130,24 @@ pub fn sweep(
     settings: &SweepSettings,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<SweepReport, SweepError> {
+    let first = [(planner::scenario::FIRST_INTRUDER.to_string(), motion.clone())];
+    sweep_against(polygon, plan, &first, settings, progress)
+}
+
+/// [`sweep`] against several intruders at once, each with its id, the first first (layer `j`
+/// of the plan following intruder `j`, as in every simulator).
+pub fn sweep_against(
+    polygon: &Polygon,
+    plan: &Plan,
+    intruders: &[(String, MotionSpec)],
+    settings: &SweepSettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<SweepReport, SweepError> {
+    let Some((_, motion)) = intruders.first() else { return Err(SweepError::Empty) };
     if settings.latencies.is_empty() || settings.periods.is_empty() {
         return Err(SweepError::Empty);
     }
-    IntruderMotion::new(motion)?;
+    motions(intruders)?;
     let total = 2 * settings.latencies.len() * settings.periods.len();
     let mut rows = Vec::with_capacity(total);
     for &period in &settings.periods {
@@ -129,7 +156,7 @@ pub fn sweep(
                 Impairment::named(latency, settings.jitter, settings.loss, ["latency", "jitter", "loss"])
                     .map_err(|e| SweepError::Impair(latency, e))?;
             let links = Links { samples, commands: Impairment::NONE, seed: settings.seed };
-            let point = Point { polygon, plan, motion, settings, period, latency, links };
+            let point = Point { polygon, plan, intruders, settings, period, latency, links };
             rows.push(point.row(LawKind::Nominal)?);
             progress(rows.len(), total);
             rows.push(point.row(LawKind::Robust)?);
@@ -151,6 +178,7 @@ pub fn sweep(
     Ok(SweepReport {
         scenario: None,
         motion: motion_kind(motion).to_string(),
+        intruders: intruders.iter().map(|(id, _)| id.clone()).collect(),
         duration: settings.run.duration(),
         dt: settings.run.dt(),
         jitter: settings.jitter,
@@ -161,11 +189,24 @@ pub fn sweep(
     })
 }
 
+/// The intruders' motions, ready to run.
+fn motions(intruders: &[(String, MotionSpec)]) -> Result<Vec<(String, IntruderMotion)>, SweepError> {
+    let mut motions = Vec::with_capacity(intruders.len());
+    for (k, (id, spec)) in intruders.iter().enumerate() {
+        let motion = IntruderMotion::new(spec).map_err(|source| match k {
+            0 => SweepError::Motion(source),
+            _ => SweepError::ExtraMotion { id: id.clone(), source },
+        })?;
+        motions.push((id.clone(), motion));
+    }
+    Ok(motions)
+}
+
 /// One (period, latency) of the sweep.
 struct Point<'a> {
     polygon: &'a Polygon,
     plan: &'a Plan,
-    motion: &'a MotionSpec,
+    intruders: &'a [(String, MotionSpec)],
     settings: &'a SweepSettings,
     period: f64,
     latency: f64,
@@ -182,8 +223,9 @@ impl Point<'_> {
             LawKind::Robust => LawSpec::Robust(default_budget(dt, period, &self.links).map_err(in_point)?),
         };
         let control = ControlSettings::new(dt, period, controller, self.links).map_err(in_point)?;
-        let intruder = IntruderMotion::new(self.motion)?;
-        match run_controlled(self.polygon, self.plan, intruder, self.settings.run, &control, &mut |_, _| {}) {
+        let intruders = motions(self.intruders)?;
+        let run = self.settings.run;
+        match run_controlled_against(self.polygon, self.plan, intruders, run, &control, &mut |_, _| {}) {
             Ok(outcome) => Ok(SweepRow::ran(period, latency, law, &outcome.report)),
             Err(refusal @ ControlError::Robust { .. }) => {
                 Ok(SweepRow::refused(period, latency, law, &refusal))
@@ -208,6 +250,7 @@ impl SweepRow {
             min_h_defender: least.map(|d| d.defender.clone()),
             max_sample_age: report.control.as_ref().map_or(0.0, |c| c.observed.max_sample_age),
             budget_held: report.control.as_ref().and_then(|c| c.budget.as_ref()).map(|b| b.held),
+            intruders: report.intruders.clone(),
         }
     }
 
@@ -224,6 +267,7 @@ impl SweepRow {
             min_h_defender: None,
             max_sample_age: 0.0,
             budget_held: None,
+            intruders: Vec::new(),
         }
     }
 }
@@ -250,8 +294,12 @@ impl fmt::Display for SweepReport {
         let name = self.scenario.as_deref().map_or(String::new(), |n| format!(" of {n}"));
         writeln!(
             f,
-            "sweep{name}: {} intruder, {} s at dt = {} ms, sample jitter {} ms, loss {}, seed {}",
+            "sweep{name}: {} intruder{}, {} s at dt = {} ms, sample jitter {} ms, loss {}, seed {}",
             self.motion,
+            match self.intruders.len() {
+                0 | 1 => String::new(),
+                n => format!(" with {} ({n} intruders at once)", self.intruders[1..].join(", ")),
+            },
             self.duration,
             ms(self.dt),
             ms(self.jitter),

@@ -16,8 +16,8 @@ use std::path::PathBuf;
 
 use anyhow::{anyhow, bail, Context};
 use lab::layer_sweep::{sweep_layers, LayerSweepSettings};
-use lab::sweep::{sweep, SweepError, SweepSettings};
-use planner::Scenario;
+use lab::sweep::{sweep_against, SweepError, SweepSettings};
+use planner::{MotionSpec, Scenario};
 use sim::control::ControlError;
 
 use super::simulate::options::{self, seconds, times, MotionChoice, Times};
@@ -114,9 +114,14 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     if let Some(intruders) = args.intruders.clone() {
         return run_layers(&args, &scenario, intruders);
     }
-    super::one_intruder_only(&scenario, "the latency sweep")?;
     let run = options::run_settings(&scenario, args.duration, args.dt)?;
-    let motion = options::motion(&scenario, args.motion, args.seed)?;
+    let first = options::motion(&scenario, args.motion, args.seed)?;
+    let intruders: Vec<(String, MotionSpec)> = scenario
+        .intruders()
+        .into_iter()
+        .enumerate()
+        .map(|(k, (id, motion))| (id.to_string(), if k == 0 { first.clone() } else { motion.clone() }))
+        .collect();
     let settings = SweepSettings {
         latencies: args.latencies()?,
         periods: args.periods.clone().map_or_else(|| vec![run.dt()], |Times(list)| list),
@@ -133,7 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
         );
     }
     let mut progress = Progress::on_terminal("sweeping");
-    let mut report = sweep(&scenario.polygon, &plan, &motion, &settings, &mut |done, total| {
+    let mut report = sweep_against(&scenario.polygon, &plan, &intruders, &settings, &mut |done, total| {
         progress.show(done as u64, total as u64)
     })
     .map_err(flag_error)?;
