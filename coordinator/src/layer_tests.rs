@@ -193,7 +193,11 @@ fn a_new_coordinator_keeps_a_layer_switched_under_its_predecessor() {
     assert!(leases(&actions).is_empty(), "nothing is switched back: {:?}", leases(&actions));
     let plan = plans(&actions)[0];
     assert_eq!(plan.layers[1].intruder.as_str(), "t7", "learnt from the leases in force");
-    assert!(next.status().alarms.is_empty(), "{:?}", next.status().alarms);
+    // Both layers guard their tracks. The scenario's i2, which this coordinator has never seen
+    // leave, has no layer now: were it to come back, it would cross unguarded, so it is alarmed.
+    let everywhere: Vec<(u32, AlarmReason)> = (0..4).map(|side| (side, AlarmReason::Outnumbered)).collect();
+    assert_eq!(reasons_in(&next.status().alarms, "i2"), everywhere);
+    assert_eq!(next.status().alarms.len(), 4, "{:?}", next.status().alarms);
 }
 
 /// The square guarded once by a0..a3 (layer 0) and, with `partial_layer = true`, on side 0
@@ -305,4 +309,26 @@ fn a_partial_layer_that_doubles_the_cover_takes_a_new_track() {
         reasons_in(&c.status().alarms, "t7"),
         (1..4).map(|side| (side, AlarmReason::Unguarded)).collect::<Vec<_>>()
     );
+}
+
+/// One layer, and the scenario declares a second intruder: it is alarmed as outnumbered from
+/// the moment the coordinator takes charge, before any sample of it, so that it cannot cross
+/// unannounced in the time its first sample takes to arrive.
+#[test]
+fn a_declared_second_intruder_is_outnumbered_before_its_first_sample() {
+    let one_layer = Scenario::parse(
+        "[intruder]\nmax_speed = 10.0\nepsilon = 0.001\n\n\
+         [intruder.motion]\nkind = \"still\"\nposition = [3.0, 30.0]\n\n\
+         [[intruder.extra]]\nid = \"i2\"\n\n[intruder.extra.motion]\nkind = \"still\"\nposition = [3.0, -24.0]\n\n\
+         [perimeter]\nvertices = [[0.0, 0.0], [6.0, 0.0], [6.0, 6.0], [0.0, 6.0]]\n\n\
+         [[defender]]\nid = \"a\"\nmax_speed = 10.0\nguard = 0.5\n",
+        "one layer, two intruders",
+    )
+    .expect("a valid scenario");
+    let mut c = Coordinator::new(one_layer);
+    deployed(&mut c, &["a"]);
+    let everywhere: Vec<(u32, AlarmReason)> = (0..4).map(|side| (side, AlarmReason::Outnumbered)).collect();
+    assert_eq!(reasons_in(&c.status().alarms, "i2"), everywhere, "no sample of i2 has come yet");
+    let named = c.status().alarms.iter().filter(|a| a.intruder.is_some()).count();
+    assert_eq!(named, 4, "one layer: the other alarms (one defender's unguarded sides) name no intruder");
 }

@@ -17,7 +17,10 @@
 //!   `switching` meanwhile. A pending switch is dropped if its track vanishes, or if the
 //!   layer's own intruder comes back.
 //! - **Outnumbered.** A track with no layer at all (more tracks than layers) is alarmed as
-//!   `outnumbered` over the whole perimeter.
+//!   `outnumbered` over the whole perimeter. So is an intruder the scenario declares beyond
+//!   the layers before its first sample arrives: it may cross before it is seen, and a miss
+//!   must never come unannounced. (An intruder the scenario does not declare cannot be alarmed
+//!   before its first sample: nothing is known of it.)
 //!
 //! The coordinator checks the safe sets (it knows the defenders); this module only keeps the
 //! bookkeeping, so it is tested on its own.
@@ -161,10 +164,15 @@ impl Layers {
         Some(to)
     }
 
-    /// The live tracks that no layer follows or is switching to: there are more tracks than
-    /// layers.
+    /// The intruders that no layer follows or is switching to: the live tracks (there are
+    /// more tracks than layers), and the scenario's intruders not seen yet, in id order.
     pub fn outnumbered(&self) -> Vec<IntruderId> {
-        self.tracks.keys().filter(|id| !self.has_layer(id)).cloned().collect()
+        let unseen = self.scenario.iter().map(|(id, _)| id).filter(|id| !self.last_seen.contains_key(*id));
+        let mut outnumbered: Vec<IntruderId> =
+            self.tracks.keys().chain(unseen).filter(|id| !self.has_layer(id)).cloned().collect();
+        outnumbered.sort();
+        outnumbered.dedup();
+        outnumbered
     }
 
     fn is_live(&self, id: &IntruderId) -> bool {
@@ -266,6 +274,19 @@ mod tests {
         layers.update(0.0);
         assert!(layers.pending_switches().is_empty());
         assert_eq!(layers.outnumbered(), vec![id("i2"), id("i3")]);
+    }
+
+    #[test]
+    fn a_declared_intruder_without_a_layer_is_outnumbered_before_it_is_seen() {
+        let mut layers =
+            Layers::new(1, vec![(id("i1"), Vec2::new(0.0, 9.0)), (id("i2"), Vec2::new(5.0, 9.0))]);
+        assert_eq!(layers.outnumbered(), vec![id("i2")], "alarmed from the start");
+        layers.observe(id("i2"), Vec2::new(5.0, 8.0), 0.0);
+        layers.update(0.0);
+        assert_eq!(layers.outnumbered(), vec![id("i2")], "and while its track is live");
+        assert!(layers.update(TRACK_EXPIRES + 0.1), "its track vanished");
+        assert!(layers.outnumbered().is_empty(), "gone once seen and vanished");
+        assert!(two_layers().outnumbered().is_empty(), "a layer each: nothing to alarm");
     }
 
     #[test]
