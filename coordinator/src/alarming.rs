@@ -61,7 +61,7 @@ impl Coordinator {
                 subjects.push(((Some(intruder), AlarmReason::Unguarded), gaps));
             }
         }
-        for (_, intruder) in self.layers.pending_switches() {
+        for intruder in self.layers.pending_arrivals() {
             subjects.push(((Some(intruder), AlarmReason::Switching), coverage::whole(polygon)));
         }
         for intruder in self.layers.outnumbered() {

@@ -332,3 +332,38 @@ fn a_declared_second_intruder_is_outnumbered_before_its_first_sample() {
     let named = c.status().alarms.iter().filter(|a| a.intruder.is_some()).count();
     assert_eq!(named, 4, "one layer: the other alarms (one defender's unguarded sides) name no intruder");
 }
+
+/// The partial layer follows i2; when i1 vanishes its complete layer switches to i2, which is
+/// then guaranteed everywhere, and the partial layer is free for the next track.
+#[test]
+fn a_track_on_the_partial_layer_moves_up_to_a_freed_complete_layer() {
+    let mut c = Coordinator::new(partial_scenario(1, true));
+    deployed(&mut c, &["a0", "a1", "a2", "a3", "b0", "c0"]);
+    c.handle(intruder("i1", [3.0, 30.0]), 0.0);
+    c.handle(intruder("i2", [3.0, -24.0]), 0.0);
+    c.handle(intruder("i2", [3.0, -24.0]), 0.9);
+    let actions = c.handle(intruder("i2", [3.0, -24.0]), 0.1 + layers::TRACK_EXPIRES);
+    let switched = leases(&actions);
+    assert_eq!(
+        names_of(&switched),
+        ["a0", "a1", "a2", "a3"],
+        "layer 0, safe against i2 far below, switches at once"
+    );
+    assert!(switched.iter().all(|l| l.grant.as_ref().is_some_and(|g| g.intruder.as_str() == "i2")));
+    let during = reasons_in(&c.status().alarms, "i2");
+    assert!(during.iter().all(|(_, r)| *r == AlarmReason::Unguarded), "no switching alarm: {during:?}");
+    for lease in &switched {
+        c.handle(ack(lease), 1.2);
+    }
+    assert!(reasons_in(&c.status().alarms, "i2").is_empty(), "{:?}", c.status().alarms);
+    c.handle(intruder("t7", [3.0, 40.0]), 1.3);
+    let actions = c.handle(intruder("t7", [3.0, 40.0]), 1.3 + layers::TRACK_SETTLES);
+    assert_eq!(names_of(&leases(&actions)), ["b0", "c0"], "the partial layer takes the new track");
+}
+
+/// The defenders the leases go to, sorted.
+fn names_of(leases: &[Lease]) -> Vec<String> {
+    let mut names: Vec<String> = leases.iter().map(|l| l.defender.to_string()).collect();
+    names.sort_unstable();
+    names
+}

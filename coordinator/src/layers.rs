@@ -16,6 +16,10 @@
 //!   its safe set `C_i` for the new intruder (the rule of lease changes), and alarmed as
 //!   `switching` meanwhile. A pending switch is dropped if its track vanishes, or if the
 //!   layer's own intruder comes back.
+//! - **A partial layer** (`intruder.partial_layer`) is the last layer. A track that only the
+//!   partial layer follows is guaranteed on its stretches alone, so when a complete layer is
+//!   free it is switched to that track too, by the same safe rule, and the partial layer is then
+//!   free for the next track.
 //! - **Outnumbered.** A track with no layer at all (more tracks than layers) is alarmed as
 //!   `outnumbered` over the whole perimeter. So is an intruder the scenario declares beyond
 //!   the layers before its first sample arrives: it may cross before it is seen, and a miss
@@ -61,6 +65,9 @@ pub struct Layers {
     /// The scenario's intruders in file order, with where each starts: layer `j` prefers
     /// intruder `j`, and an intruder with no track yet is planned against from its start.
     scenario: Vec<(IntruderId, Vec2)>,
+    /// How many of the layers are complete covers (the first ones); the others, one at most,
+    /// are partial.
+    covers: usize,
     /// A track appeared since the last [`Layers::update`].
     new_track: bool,
 }
@@ -83,8 +90,15 @@ impl Layers {
             tracks: BTreeMap::new(),
             last_seen: BTreeMap::new(),
             scenario,
+            covers: count,
             new_track: false,
         }
+    }
+
+    /// [`Layers::new`] with `covers` complete layers (at least one) and a partial one after them.
+    pub fn with_partial_layer(covers: usize, scenario: Vec<(IntruderId, Vec2)>) -> Self {
+        let covers = covers.max(1);
+        Self { covers, ..Self::new(covers + 1, scenario) }
     }
 
     /// How many layers.
@@ -115,6 +129,17 @@ impl Layers {
         if let Some(following) = self.following.get_mut(layer) {
             *following = intruder;
         }
+    }
+
+    /// The intruders a layer is switching to that no layer follows yet: each is guaranteed
+    /// nowhere until its switch completes (a track a partial layer follows while a complete
+    /// one switches to it keeps the partial layer's stretches meanwhile).
+    pub fn pending_arrivals(&self) -> Vec<IntruderId> {
+        let mut arriving: Vec<IntruderId> =
+            self.switching.iter().flatten().filter(|id| !self.following.contains(id)).cloned().collect();
+        arriving.sort();
+        arriving.dedup();
+        arriving
     }
 
     /// The pending switches: `(layer, intruder)`.
@@ -220,6 +245,28 @@ impl Layers {
             tracing::info!(layer = j, intruder = %track, "layer to switch to a new track");
             self.switching[j] = Some(track);
         }
+        self.offer_complete_layers();
+    }
+
+    /// Gives each live track that only the partial layer follows a free complete layer.
+    fn offer_complete_layers(&mut self) {
+        let covers = self.covers.min(self.count());
+        let on_partial_only: Vec<IntruderId> = self
+            .tracks
+            .keys()
+            .filter(|id| {
+                let complete = self.following[..covers].contains(id)
+                    || self.switching[..covers].iter().flatten().any(|s| s == *id);
+                !complete && self.following[covers..].contains(id)
+            })
+            .cloned()
+            .collect();
+        for track in on_partial_only {
+            let free = (0..covers).find(|&j| self.switching[j].is_none() && self.is_free(j));
+            let Some(j) = free else { break };
+            tracing::info!(layer = j, intruder = %track, "complete layer to switch to a track the partial layer follows");
+            self.switching[j] = Some(track);
+        }
     }
 }
 
@@ -287,6 +334,27 @@ mod tests {
         assert!(layers.update(TRACK_EXPIRES + 0.1), "its track vanished");
         assert!(layers.outnumbered().is_empty(), "gone once seen and vanished");
         assert!(two_layers().outnumbered().is_empty(), "a layer each: nothing to alarm");
+    }
+
+    #[test]
+    fn a_track_on_the_partial_layer_gets_a_complete_layer_once_one_is_free() {
+        let scenario = vec![(id("i1"), Vec2::new(0.0, 9.0)), (id("i2"), Vec2::new(5.0, 9.0))];
+        let mut layers = Layers::with_partial_layer(1, scenario);
+        assert_eq!((layers.following(0), layers.following(1)), (id("i1"), id("i2")));
+        layers.observe(id("i1"), Vec2::new(0.0, 8.0), 0.0);
+        layers.observe(id("i2"), Vec2::new(5.0, 8.0), 0.0);
+        layers.update(TRACK_SETTLES);
+        assert!(layers.pending_switches().is_empty(), "the complete layer's own intruder is live");
+        layers.observe(id("i2"), Vec2::new(5.0, 7.0), 0.9);
+        layers.update(TRACK_EXPIRES + 0.1);
+        assert_eq!(layers.pending_switches(), vec![(0, id("i2"))], "i1 vanished: layer 0 is free");
+        assert!(layers.pending_arrivals().is_empty(), "i2 keeps the partial layer meanwhile");
+        assert!(layers.outnumbered().is_empty());
+        assert_eq!(layers.complete_switch(0), Some(id("i2")));
+        layers.observe(id("t7"), Vec2::new(2.0, 8.0), 1.2);
+        layers.update(1.2 + TRACK_SETTLES);
+        assert_eq!(layers.pending_switches(), vec![(1, id("t7"))], "the partial layer doubles layer 0: free");
+        assert_eq!(layers.pending_arrivals(), vec![id("t7")]);
     }
 
     #[test]

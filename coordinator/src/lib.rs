@@ -140,7 +140,10 @@ impl Coordinator {
             .into_iter()
             .filter_map(|(id, motion)| Some((IntruderId::new(id).ok()?, motion.initial_position())))
             .collect();
-        let layers = Layers::new(scenario.simultaneous + usize::from(scenario.partial_layer), intruders);
+        let layers = match scenario.partial_layer {
+            true => Layers::with_partial_layer(scenario.simultaneous, intruders),
+            false => Layers::new(scenario.simultaneous, intruders),
+        };
         Self {
             scenario,
             term: 0,
