@@ -71,7 +71,8 @@ fn draw(path: &Path, figure: impl FnOnce(&Path) -> DrawResult) -> Result<(), Plo
     figure(path).map_err(|e| PlotError::Draw { path: path.to_path_buf(), message: e.to_string() })
 }
 
-/// One colour per defender (the "tab10" palette), cycling beyond ten.
+/// One colour per defender: the "tab10" palette, then hues a golden angle apart (so that no
+/// two defenders of a large fleet share one).
 fn colour(index: usize) -> RGBColor {
     const TAB10: [RGBColor; 10] = [
         RGBColor(31, 119, 180),
@@ -85,7 +86,12 @@ fn colour(index: usize) -> RGBColor {
         RGBColor(188, 189, 34),
         RGBColor(23, 190, 207),
     ];
-    TAB10[index % TAB10.len()]
+    if let Some(&c) = TAB10.get(index) {
+        return c;
+    }
+    let turn = ((index - TAB10.len()) as f64 * 0.381_966_011_250_105).fract();
+    let (r, g, b) = HSLColor(turn, 0.65, 0.42).rgb();
+    RGBColor(r, g, b)
 }
 
 /// `lo..hi` widened by `fraction` of its span on each side (and made non-empty).

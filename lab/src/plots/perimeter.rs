@@ -5,6 +5,7 @@ use std::path::Path;
 
 use barrier::{Polygon, Vec2};
 use planner::{Assignment, Plan};
+use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -18,6 +19,10 @@ const MARGIN: u32 = 15;
 const TITLE_HEIGHT: u32 = 35;
 const X_LABELS: u32 = 45;
 const Y_LABELS: u32 = 55;
+/// The legend's column, right of the plotting area, so that it hides none of the perimeter.
+const LEGEND_WIDTH: u32 = 270;
+/// The height of one legend line, in pixels.
+const LEGEND_LINE: u32 = 21;
 /// Half the drawn thickness of a defender's bar, m.
 const BAR_HALF_WIDTH: f64 = 0.09;
 /// Points per detection circle.
@@ -58,7 +63,11 @@ pub(super) fn draw(path: &Path, polygon: &Polygon, plan: &Plan, trace: &Trace) -
     let (x_range, y_range) = bounds(polygon, plan, trace);
     let aspect = (y_range.end - y_range.start) / (x_range.end - x_range.start);
     let plot_height = (f64::from(PLOT_WIDTH) * aspect).round() as u32;
-    let size = (PLOT_WIDTH + Y_LABELS + 2 * MARGIN, plot_height + X_LABELS + TITLE_HEIGHT + 2 * MARGIN);
+    let entries = legend(plan, trace);
+    // Tall enough for the legend of a large fleet too.
+    let lines = u32::try_from(entries.len() + 1).unwrap_or(u32::MAX / LEGEND_LINE / 2);
+    let height = (plot_height + X_LABELS).max(LEGEND_LINE * lines) + TITLE_HEIGHT + 2 * MARGIN;
+    let size = (PLOT_WIDTH + Y_LABELS + LEGEND_WIDTH + 2 * MARGIN, height);
     let root = SVGBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE)?;
     root.draw_text(
@@ -69,6 +78,7 @@ pub(super) fn draw(path: &Path, polygon: &Polygon, plan: &Plan, trace: &Trace) -
     let mut chart = ChartBuilder::on(&root)
         .margin(MARGIN)
         .margin_top(MARGIN + TITLE_HEIGHT)
+        .margin_right(MARGIN + LEGEND_WIDTH)
         .x_label_area_size(X_LABELS)
         .y_label_area_size(Y_LABELS)
         .build_cartesian_2d(x_range, y_range)?;
@@ -90,14 +100,64 @@ pub(super) fn draw(path: &Path, polygon: &Polygon, plan: &Plan, trace: &Trace) -
     for (i, a) in plan.assignments.iter().enumerate() {
         draw_assignment(&mut chart, polygon, a, colour(i))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 17))
-        .draw()?;
+    let left = i32::try_from(MARGIN + Y_LABELS + PLOT_WIDTH + MARGIN).unwrap_or(0);
+    let top = i32::try_from(MARGIN + TITLE_HEIGHT).unwrap_or(0);
+    draw_legend(&root, &entries, (left, top))?;
     root.present()
+}
+
+/// One line of the legend: a marker in the series' colour (a dot for an intruder, a bar for a
+/// defender) and its text.
+struct LegendEntry {
+    label: String,
+    colour: RGBColor,
+    dot: bool,
+}
+
+/// The intruders, then the defenders in the plan's order (with their layer when there are
+/// several).
+fn legend(plan: &Plan, trace: &Trace) -> Vec<LegendEntry> {
+    let intruders = 1 + trace.others.len();
+    let mut entries: Vec<LegendEntry> = (0..intruders)
+        .map(|k| LegendEntry {
+            label: match intruders {
+                1 => "intruder (start and path)".to_string(),
+                _ => format!("intruder {} (start and path)", k + 1),
+            },
+            colour: INTRUDER_COLOURS[k % INTRUDER_COLOURS.len()],
+            dot: true,
+        })
+        .collect();
+    let layered = plan.layers > 1 || plan.partial;
+    entries.extend(plan.assignments.iter().enumerate().map(|(i, a)| {
+        let layer = if layered { format!(", layer {}", a.layer) } else { String::new() };
+        let label =
+            format!("{} (v_D {}, s {}{layer})", a.defender, a.law.defender().v_d(), a.law.defender().s());
+        LegendEntry { label, colour: colour(i), dot: false }
+    }));
+    entries
+}
+
+/// The legend in the column right of the plot, from `(left, top)` in pixels, so that it hides
+/// nothing of the perimeter.
+fn draw_legend(
+    root: &DrawingArea<SVGBackend, Shift>,
+    entries: &[LegendEntry],
+    (left, top): (i32, i32),
+) -> DrawResult {
+    let font = ("sans-serif", 17).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    for (k, entry) in entries.iter().enumerate() {
+        let line = i32::try_from(LEGEND_LINE).unwrap_or(21);
+        let y = top + line / 2 + line * i32::try_from(k).unwrap_or(i32::MAX / 64 / line);
+        let fill = entry.colour.filled();
+        if entry.dot {
+            root.draw(&Circle::new((left + 10, y), 5, fill))?;
+        } else {
+            root.draw(&Rectangle::new([(left, y - 4), (left + 20, y + 4)], fill))?;
+        }
+        root.draw(&Text::new(entry.label.clone(), (left + 30, y), font.clone()))?;
+    }
+    Ok(())
 }
 
 type Chart<'a, 'b> = ChartContext<
@@ -120,14 +180,7 @@ fn draw_intruder(chart: &mut Chart, trace: &Trace) -> DrawResult {
         chart
             .draw_series(DottedLineSeries::new(points, 0, 5, move |c| Circle::new(c, 1, colour.filled())))?;
         if let Some(start) = path.first() {
-            let label = match k {
-                0 if trace.others.is_empty() => "intruder (start and path)".to_string(),
-                k => format!("intruder {} (start and path)", k + 1),
-            };
-            chart
-                .draw_series(std::iter::once(Circle::new(xy(start), 7, colour.filled())))?
-                .label(label)
-                .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+            chart.draw_series(std::iter::once(Circle::new(xy(start), 7, colour.filled())))?;
         }
     }
     Ok(())
@@ -168,14 +221,10 @@ fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour:
     let across = Vec2::new(-l_hat.y, l_hat.x) * BAR_HALF_WIDTH;
     let (lo, hi) = (a.position - l_hat * s, a.position + l_hat * s);
     let corners = [lo - across, hi - across, hi + across, lo + across];
-    let label = format!("{} (v_D {}, s {})", a.defender, a.law.defender().v_d(), s);
-    chart
-        .draw_series(std::iter::once(plotters::element::Polygon::new(
-            corners.map(|p| xy(&p)),
-            colour.filled(),
-        )))?
-        .label(label)
-        .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 20, y + 4)], colour.filled()));
+    chart.draw_series(std::iter::once(plotters::element::Polygon::new(
+        corners.map(|p| xy(&p)),
+        colour.filled(),
+    )))?;
     let outline: Vec<(f64, f64)> = corners.iter().chain(&corners[..1]).map(xy).collect();
     chart.draw_series(LineSeries::new(outline, BLACK.stroke_width(1)))?;
     let outward = outward_normal(polygon, &a.position, &l_hat);
@@ -192,5 +241,56 @@ fn outward_normal(polygon: &Polygon, p: &Vec2, l_hat: &Vec2) -> Vec2 {
         -normal
     } else {
         normal
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use planner::MotionSpec;
+    use sim::motion::IntruderMotion;
+    use sim::run::{run_offline, RunSettings};
+    use sim::testing::{assignment, plan, square, v};
+
+    /// The `x` of the `<text>` element whose content is the line starting with `label`.
+    fn text_x(svg: &str, label: &str) -> Option<i64> {
+        let lines: Vec<&str> = svg.lines().collect();
+        let at = lines.iter().position(|l| l.starts_with(label))?;
+        let tag = lines[..at].iter().rev().find(|l| l.starts_with("<text"))?;
+        tag.split("x=\"").nth(1)?.split('"').next()?.parse().ok()
+    }
+
+    /// Forty defenders on the bottom side: the legend names each, right of the plotting area,
+    /// the figure grows to hold it, and no two share a colour.
+    #[test]
+    fn the_legend_is_beside_the_plot_and_holds_a_large_fleet() {
+        let fleet: Vec<Assignment> = (0..40)
+            .map(|k| {
+                let (from, to) = (0.1 * k as f64, 0.1 * (k + 1) as f64);
+                assignment(&format!("d{k}"), 0, v(from, 0.0), v(to, 0.0), (8.5, 0.02), v(from + 0.05, 0.0))
+            })
+            .collect();
+        let plan = plan(fleet);
+        let motion =
+            MotionSpec::Waypoints { points: vec![v(1.0, -3.0), v(3.0, 3.0)], speed: 10.0, repeat: false };
+        let intruder = IntruderMotion::new(&motion).unwrap();
+        let settings = RunSettings::new(0.1, 1e-3).unwrap();
+        let outcome = run_offline(&square(), &plan, intruder, settings, &mut |_, _| {}).unwrap();
+        let path = std::env::temp_dir().join(format!("perimeter-legend-{}.svg", std::process::id()));
+        draw(&path, &square(), &plan, &outcome.trace).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let beside = i64::from(MARGIN + Y_LABELS + PLOT_WIDTH);
+        for k in 0..40 {
+            let x = text_x(&svg, &format!("d{k} (v_D 8.5, s 0.02)"))
+                .unwrap_or_else(|| panic!("d{k} in the legend"));
+            assert!(x > beside, "d{k}'s legend line at x = {x}, inside the plot (< {beside})");
+        }
+        let height: u32 =
+            svg.split("height=\"").nth(1).and_then(|h| h.split('"').next()).unwrap().parse().unwrap();
+        assert!(height >= LEGEND_LINE * 41, "{height} px hold 41 legend lines");
+        let colours: std::collections::HashSet<(u8, u8, u8)> =
+            (0..81).map(super::colour).map(|c| (c.0, c.1, c.2)).collect();
+        assert_eq!(colours.len(), 81, "81 defenders, 81 colours");
     }
 }
