@@ -22,9 +22,10 @@
 //! [`Watch`] keeps one defender's state and the episodes it was late; the offline control
 //! loop and the sim bridge feed it the same numbers, so their reports agree.
 
-use crate::oracle::ON_STRETCH;
 use barrier::{Segment, Tolerance, Vec2};
 use serde::{Deserialize, Serialize};
+
+use crate::oracle::ON_STRETCH;
 
 /// One episode of lateness of one defender, on the run's clock.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

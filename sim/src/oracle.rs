@@ -56,12 +56,12 @@ pub enum Direction {
     Out,
 }
 
-/// One perimeter crossing.
 /// Distance (m) within which a point lies on a stretch (an alarmed one, a layer's), and two
 /// stretch ends are one vertex: far above the rounding of the geometry, far below any length
 /// a plan deals in.
 pub const ON_STRETCH: f64 = 1e-6;
 
+/// One perimeter crossing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Crossing {
     /// The crossing instant, interpolated within the step.

@@ -142,6 +142,7 @@ fn a_pincer_without_exactly_one_partner_is_refused_in_one_line() {
         alone.contains("intruder i1: a pincer needs exactly one partner") && alone.contains("found 0"),
         "{alone}"
     );
+    assert!(!alone.contains("  "), "no run of spaces in the message: {alone}");
     let same_end = error_at(&pincer_pair(LEFT, &RIGHT.replace("right", "left")), "t.toml");
     assert!(same_end.contains("found 0"), "both take the left end: {same_end}");
     let elsewhere = error_at(&pincer_pair(LEFT, &RIGHT.replace("[3.0, -3.0]", "[5.0, -3.0]")), "t.toml");

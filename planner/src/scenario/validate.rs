@@ -158,7 +158,7 @@ fn check_pincer_pairs(first: Option<&MotionSpec>, extra: &[ExtraIntruder]) -> Re
             .count();
         if partners != 1 {
             return Err(format!(
-                "intruder {id}: a pincer needs exactly one partner (a pincer that starts at its partner {:?},                  names its start {:?} as partner and takes the other end), found {partners}",
+                "intruder {id}: a pincer needs exactly one partner (a pincer that starts at its partner {:?}, names its start {:?} as partner and takes the other end), found {partners}",
                 [partner.x, partner.y],
                 [start.x, start.y]
             ));
