@@ -125,12 +125,21 @@ pub struct ExtraIntruder {
     pub motion: MotionSpec,
 }
 
+/// The first intruder ([`FIRST_INTRUDER`], when there is a motion), then the further ones, each
+/// with its id: [`Scenario::intruders`], and the validation's view before the scenario is built.
+fn intruders_of<'a>(
+    first: Option<&'a MotionSpec>,
+    extra: &'a [ExtraIntruder],
+) -> Vec<(&'a str, &'a MotionSpec)> {
+    let first = first.map(|m| (FIRST_INTRUDER, m));
+    first.into_iter().chain(extra.iter().map(|e| (e.id.as_str(), &e.motion))).collect()
+}
+
 impl Scenario {
     /// Every intruder of the file with its id, the first ([`FIRST_INTRUDER`]) first; empty
     /// when the file has no motion.
     pub fn intruders(&self) -> Vec<(&str, &MotionSpec)> {
-        let first = self.motion.iter().map(|m| (FIRST_INTRUDER, m));
-        first.chain(self.extra.iter().map(|e| (e.id.as_str(), &e.motion))).collect()
+        intruders_of(self.motion.as_ref(), &self.extra)
     }
 
     /// Where every intruder starts, in the order of [`Scenario::intruders`]: what the

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail, Context};
 use lab::layer_sweep::{sweep_layers, LayerSweepSettings};
 use lab::sweep::{sweep_against, SweepError, SweepSettings};
-use planner::{MotionSpec, Scenario};
+use planner::Scenario;
 use sim::control::ControlError;
 
 use super::simulate::options::{self, seconds, times, MotionChoice, Times};
@@ -116,12 +116,7 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     }
     let run = options::run_settings(&scenario, args.duration, args.dt)?;
     let first = options::motion(&scenario, args.motion, args.seed)?;
-    let intruders: Vec<(String, MotionSpec)> = scenario
-        .intruders()
-        .into_iter()
-        .enumerate()
-        .map(|(k, (id, motion))| (id.to_string(), if k == 0 { first.clone() } else { motion.clone() }))
-        .collect();
+    let intruders = options::intruder_specs(&scenario, &first);
     let settings = SweepSettings {
         latencies: args.latencies()?,
         periods: args.periods.clone().map_or_else(|| vec![run.dt()], |Times(list)| list),

@@ -139,11 +139,7 @@ fn extra_intruders(
 /// Every pincer has exactly one partner: the pincer that starts at its `partner`, has its
 /// start as `partner` and takes the other end.
 fn check_pincer_pairs(first: Option<&MotionSpec>, extra: &[ExtraIntruder]) -> Result<(), String> {
-    let intruders: Vec<(&str, &MotionSpec)> = first
-        .map(|m| (FIRST_INTRUDER, m))
-        .into_iter()
-        .chain(extra.iter().map(|e| (e.id.as_str(), &e.motion)))
-        .collect();
+    let intruders = super::intruders_of(first, extra);
     let pincer = |m: &MotionSpec| match m {
         MotionSpec::Pincer { start, partner, end, .. } => Some((*start, *partner, *end)),
         _ => None,

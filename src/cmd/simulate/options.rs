@@ -105,14 +105,19 @@ pub fn motion(scenario: &Scenario, choice: MotionChoice, seed: u64) -> anyhow::R
     })
 }
 
-/// Every intruder of the run with its id, the first first ([`Scenario::intruders`]), the
-/// first one's motion being `first` (as [`motion`] chose it).
+/// Every intruder of the run with its id and motion, the first first ([`Scenario::intruders`]),
+/// the first one's motion being `first` (as [`motion`] chose it).
+pub fn intruder_specs(scenario: &Scenario, first: &MotionSpec) -> Vec<(String, MotionSpec)> {
+    let specs = scenario.intruders().into_iter().enumerate();
+    specs.map(|(k, (id, motion))| (id.to_string(), if k == 0 { first } else { motion }.clone())).collect()
+}
+
+/// [`intruder_specs`], ready to run.
 pub fn intruders(scenario: &Scenario, first: &MotionSpec) -> anyhow::Result<Vec<(String, IntruderMotion)>> {
     let mut intruders = Vec::new();
-    for (k, (id, motion)) in scenario.intruders().into_iter().enumerate() {
-        let (spec, what) =
-            if k == 0 { (first, "intruder.motion".to_string()) } else { (motion, format!("intruder {id}")) };
-        intruders.push((id.to_string(), IntruderMotion::new(spec).context(what)?));
+    for (k, (id, spec)) in intruder_specs(scenario, first).into_iter().enumerate() {
+        let what = if k == 0 { "intruder.motion".to_string() } else { format!("intruder {id}") };
+        intruders.push((id, IntruderMotion::new(&spec).context(what)?));
     }
     Ok(intruders)
 }
