@@ -48,7 +48,7 @@ pub use member::GONE_GRACE;
 use member::{Deployment, Member, Offer, Params, Target, Token};
 use planner::plan::{plan_layers, Plan, Request};
 use planner::{DefenderSpec, Scenario};
-use replan::{Holder, Layering, Released};
+use replan::{Holder, Released};
 pub use report::{announcement, grant_of};
 
 /// Run seconds after which an unanswered lease is sent again.
@@ -446,12 +446,7 @@ impl Coordinator {
         let polygon = &self.scenario.polygon;
         let roster = self.roster();
         let intruders = self.layers.positions();
-        let control = self.scenario.control;
-        let layering = Layering {
-            covers: self.scenario.simultaneous,
-            partial: self.scenario.partial_layer,
-            cover_margin: self.scenario.cover_margin,
-        };
+        let (control, layering) = (self.scenario.control, self.scenario.layering());
         if !roster.iter().any(|(_, m, _)| m.deployed()) {
             let fleet = self.scenario_fleet(&roster);
             return plan_layers(&Request {
@@ -460,9 +455,7 @@ impl Coordinator {
                 fleet: &fleet,
                 intruders: &intruders,
                 control,
-                layers: layering.covers,
-                partial: layering.partial,
-                cover_margin: layering.cover_margin,
+                layering,
             });
         }
         let holders: Vec<Holder> = roster

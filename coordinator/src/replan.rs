@@ -18,7 +18,7 @@ use barrier::robust::Budget;
 
 use crate::coverage::spans_on;
 use planner::plan::{plan_layers, Plan, PlanError, Request};
-use planner::{DefenderSpec, Placement};
+use planner::{DefenderSpec, Layering, Placement};
 
 /// The largest share of its capacity `ℓ*` a neighbour stretches to over a lost defender's
 /// stretch: the same 1% margin the planner keeps when a side cannot be covered.
@@ -35,28 +35,6 @@ pub struct Holder {
     pub layer: usize,
     /// For a spare: where the scenario would place it, if it names it.
     pub placement: Option<Placement>,
-}
-
-/// The layers of a plan: `covers` complete covers and, with `partial`, the partial layer after
-/// them (layer `covers`, docs/multi-intruder.md).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Layering {
-    pub covers: usize,
-    pub partial: bool,
-    /// What the covers keep for the partial layer (`intruder.cover_margin`).
-    pub cover_margin: Option<f64>,
-}
-
-impl Layering {
-    /// `covers` complete covers and no partial layer.
-    pub fn covers(covers: usize) -> Self {
-        Self { covers, partial: false, cover_margin: None }
-    }
-
-    /// How many layers, the partial one included.
-    pub fn count(self) -> usize {
-        self.covers + usize::from(self.partial)
-    }
 }
 
 /// A lost defender's stretch, which its neighbours in its layer may take over.
@@ -113,9 +91,8 @@ pub fn replan(
         fleet.push(DefenderSpec { id: spare.id.clone(), params: spare.params, placement: spare.placement });
     }
     let plan = |fleet: &[DefenderSpec]| {
-        let Layering { covers, partial, cover_margin } = layering;
-        let layers = covers.max(1);
-        plan_layers(&Request { polygon, limits, fleet, intruders, control, layers, partial, cover_margin })
+        let layering = Layering { covers: layering.covers.max(1), ..layering };
+        plan_layers(&Request { polygon, limits, fleet, intruders, control, layering })
     };
     plan(&fleet).or_else(|err| {
         // A scenario placement that the deployed defenders' stretches now overlap: place the

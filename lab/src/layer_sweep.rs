@@ -13,7 +13,7 @@
 use std::fmt;
 
 use planner::plan::{plan_layers, PlanError, Request};
-use planner::{DefenderSpec, MotionSpec, Scenario};
+use planner::{DefenderSpec, Layering, MotionSpec, Scenario};
 use serde::{Deserialize, Serialize};
 use sim::motion::{IntruderMotion, MotionError};
 use sim::run::{run_offline_against, RunSettings};
@@ -161,15 +161,13 @@ fn point(
     let fleet = copied_fleet(scenario, copies);
     let intruders = intruders_of(scenario, settings, k)?;
     let starts: Vec<_> = intruders.iter().map(|(_, m)| m.position()).collect();
-    let request = |layers| Request {
+    let request = |covers| Request {
         polygon: &scenario.polygon,
         limits: &scenario.limits,
         fleet: &fleet,
         intruders: &starts,
         control: scenario.control,
-        layers,
-        partial: false,
-        cover_margin: None,
+        layering: Layering::covers(covers),
     };
     let plan_error = |source| LayerSweepError::Plan { copies, k, source };
     let asked = plan_layers(&request(k)).map_err(plan_error)?;

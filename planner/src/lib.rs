@@ -17,5 +17,6 @@ pub mod scenario;
 
 pub use plan::{Assignment, Plan, PlanError, Stretch};
 pub use scenario::{
-    DefenderSpec, MotionSpec, PincerEnd, Placement, Scenario, ScenarioError, SimSettings, TrackPoint,
+    DefenderSpec, Layering, MotionSpec, PincerEnd, Placement, Scenario, ScenarioError, SimSettings,
+    TrackPoint,
 };

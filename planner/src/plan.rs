@@ -54,7 +54,7 @@ pub mod table;
 use barrier::robust::Budget;
 use barrier::{GuardLaw, IntruderLimits, Polygon, Segment, Vec2};
 
-use crate::{DefenderSpec, Scenario};
+use crate::{DefenderSpec, Layering, Scenario};
 use model::{Allocation, Candidate, Problem};
 
 /// Fleets of at most this many defenders to place are planned by the exact search. Its
@@ -230,17 +230,15 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
         fleet: &scenario.defenders,
         intruders: &scenario.intruder_starts(),
         control: scenario.control,
-        layers: scenario.simultaneous,
-        partial: scenario.partial_layer,
-        cover_margin: scenario.cover_margin,
+        layering: scenario.layering(),
     };
     plan_layers(&request)
 }
 
 /// What the planner is asked: a fleet on a polygon against intruders of these limits,
 /// starting at `intruders` (empty when unknown), for agents with the timing budget `control`
-/// (`None`: the paper's continuous-time law), in `layers` complete covers, and with `partial`
-/// one further, partial layer of the defenders the covers do not need to keep `cover_margin`
+/// (`None`: the paper's continuous-time law), in the layers of `layering`: its complete covers,
+/// and with a partial layer the defenders the covers do not need to keep its `cover_margin`
 /// (`None`: the best smallest margin their search reaches; [`partial`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Request<'a> {
@@ -249,9 +247,7 @@ pub struct Request<'a> {
     pub fleet: &'a [DefenderSpec],
     pub intruders: &'a [Vec2],
     pub control: Option<Budget>,
-    pub layers: usize,
-    pub partial: bool,
-    pub cover_margin: Option<f64>,
+    pub layering: Layering,
 }
 
 /// Plans `request`; when its layers cannot all be made, also finds how many can
@@ -259,9 +255,10 @@ pub struct Request<'a> {
 pub fn plan_layers(request: &Request) -> Result<Plan, PlanError> {
     let mut plan = plan_once(request)?;
     if !plan.feasible {
-        plan.guaranteed = (1..request.layers)
+        let with = |covers| Request { layering: Layering { covers, ..request.layering }, ..*request };
+        plan.guaranteed = (1..request.layering.covers)
             .rev()
-            .find(|&fewer| plan_once(&Request { layers: fewer, ..*request }).is_ok_and(|p| p.feasible))
+            .find(|&fewer| plan_once(&with(fewer)).is_ok_and(|p| p.feasible))
             .unwrap_or(0);
     }
     Ok(plan)
@@ -294,15 +291,14 @@ pub fn plan_fleet_with_control(
         fleet,
         intruders: &intruders,
         control,
-        layers: 1,
-        partial: false,
-        cover_margin: None,
+        layering: Layering::covers(1),
     })
 }
 
 /// One plan of `request`, with [`Plan::guaranteed`] as `layers` or 0 by its verdict.
 fn plan_once(request: &Request) -> Result<Plan, PlanError> {
-    let Request { polygon, limits, fleet, intruders, control, layers, partial, cover_margin } = *request;
+    let Request { polygon, limits, fleet, intruders, control, layering } = *request;
+    let Layering { covers: layers, partial, cover_margin } = layering;
     if layers == 0 {
         return Err(PlanError::Invalid("a plan needs at least one layer".to_string()));
     }
@@ -311,7 +307,7 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
         return Err(PlanError::Invalid(format!("defender id {} appears twice in the fleet", twice.id)));
     }
     let budget = control.as_ref();
-    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet, budget, layers + usize::from(partial))?;
+    let (fixed, gaps) = explicit::fixed(polygon, limits, fleet, budget, layering.count())?;
     let (gaps, partial_gaps): (Vec<_>, Vec<_>) = gaps.into_iter().partition(|g| g.layer < layers);
     let mut assignments = Vec::with_capacity(fleet.len());
     for f in &fixed {

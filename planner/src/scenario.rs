@@ -125,6 +125,28 @@ pub struct ExtraIntruder {
     pub motion: MotionSpec,
 }
 
+/// The layers a plan is asked for: `covers` complete covers (`intruder.simultaneous`) and,
+/// with `partial` (`intruder.partial_layer`), the partial layer after them, layer `covers`,
+/// for which the covers keep `cover_margin` (`intruder.cover_margin`; docs/multi-intruder.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Layering {
+    pub covers: usize,
+    pub partial: bool,
+    pub cover_margin: Option<f64>,
+}
+
+impl Layering {
+    /// `covers` complete covers and no partial layer.
+    pub fn covers(covers: usize) -> Self {
+        Self { covers, partial: false, cover_margin: None }
+    }
+
+    /// How many layers, the partial one included.
+    pub fn count(self) -> usize {
+        self.covers + usize::from(self.partial)
+    }
+}
+
 /// The first intruder ([`FIRST_INTRUDER`], when there is a motion), then the further ones, each
 /// with its id: [`Scenario::intruders`], and the validation's view before the scenario is built.
 fn intruders_of<'a>(
@@ -140,6 +162,11 @@ impl Scenario {
     /// when the file has no motion.
     pub fn intruders(&self) -> Vec<(&str, &MotionSpec)> {
         intruders_of(self.motion.as_ref(), &self.extra)
+    }
+
+    /// The layers the file asks for.
+    pub fn layering(&self) -> Layering {
+        Layering { covers: self.simultaneous, partial: self.partial_layer, cover_margin: self.cover_margin }
     }
 
     /// Where every intruder starts, in the order of [`Scenario::intruders`]: what the

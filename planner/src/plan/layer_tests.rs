@@ -42,9 +42,7 @@ fn request<'a>(
         fleet,
         intruders: starts,
         control: scenario.control,
-        layers,
-        partial: false,
-        cover_margin: None,
+        layering: Layering::covers(layers),
     }
 }
 
@@ -99,9 +97,7 @@ fn a_fleet_that_covers_nothing_guarantees_no_intruder() {
         fleet: &fleet,
         intruders: &[],
         control: None,
-        layers: 3,
-        partial: false,
-        cover_margin: None,
+        layering: Layering::covers(3),
     })
     .unwrap();
     assert!(!plan.feasible);

@@ -13,7 +13,7 @@ use super::raw::{
     RawSim,
 };
 use super::{
-    DefenderSpec, ExtraIntruder, MotionSpec, PincerEnd, Placement, Scenario, SimSettings,
+    DefenderSpec, ExtraIntruder, Layering, MotionSpec, PincerEnd, Placement, Scenario, SimSettings,
     COORDINATE_TOLERANCE, FIRST_INTRUDER,
 };
 
@@ -26,8 +26,8 @@ pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String
     let motion = raw.intruder.motion.map(|m| motion(m, &limits, base, "intruder.motion")).transpose()?;
     let simultaneous = simultaneous(raw.intruder.simultaneous)?;
     let partial_layer = raw.intruder.partial_layer.unwrap_or(false);
-    let layers = Layers { simultaneous, partial_layer };
     let cover_margin = cover_margin(raw.intruder.cover_margin, partial_layer)?;
+    let layers = Layering { covers: simultaneous, partial: partial_layer, cover_margin };
     let extra = extra_intruders(raw.intruder.extra, motion.is_some(), &limits, base)?;
     check_pincer_pairs(motion.as_ref(), &extra)?;
     let vertices = raw
@@ -61,27 +61,11 @@ pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String
     })
 }
 
-/// The layers a placement may name: the `simultaneous` covers, and the partial one after them.
-#[derive(Debug, Clone, Copy)]
-struct Layers {
-    simultaneous: usize,
-    partial_layer: bool,
-}
-
-impl Layers {
-    fn count(self) -> usize {
-        self.simultaneous + usize::from(self.partial_layer)
-    }
-}
-
-impl std::fmt::Display for Layers {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "intruder.simultaneous = {}", self.simultaneous)?;
-        if self.partial_layer {
-            write!(f, ", and the partial layer {}", self.simultaneous)?;
-        }
-        Ok(())
-    }
+/// The keys that make the layers a placement may name, for an error message.
+fn named(layers: Layering) -> String {
+    let partial =
+        if layers.partial { format!(", and the partial layer {}", layers.covers) } else { String::new() };
+    format!("intruder.simultaneous = {}{partial}", layers.covers)
 }
 
 /// `intruder.cover_margin`: a fraction strictly between 0 and 1, with `partial_layer` only.
@@ -297,7 +281,7 @@ fn defender(
     raw: &RawDefender,
     polygon: &Polygon,
     limits: &IntruderLimits,
-    layers: Layers,
+    layers: Layering,
 ) -> Result<DefenderSpec, String> {
     let id = &raw.id;
     let in_defender = |e: String| format!("defender {id}: {e}");
@@ -324,7 +308,11 @@ fn defender(
         }
         (Some(p), Some(layer)) => {
             let layer = usize::try_from(layer).ok().filter(|&j| j < layers.count()).ok_or_else(|| {
-                in_defender(format!("layer must be from 0 to {} ({layers}), got {layer}", layers.count() - 1))
+                in_defender(format!(
+                    "layer must be from 0 to {} ({}), got {layer}",
+                    layers.count() - 1,
+                    named(layers)
+                ))
             })?;
             Some(Placement { layer, ..p })
         }
