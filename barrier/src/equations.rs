@@ -10,23 +10,27 @@ use crate::{DefenderParams, IntruderLimits, Vec2};
 /// Smooth arrival time of the intruder at `x_p`, eq. (4):
 /// `T_A,P = (sqrt(|x_A - x_P|^2 + ε^2) - ε) / v_A`, a lower bound of the true time (3)
 /// (Proposition 1).
+#[inline]
 pub fn smooth_arrival_time(x_a: &Vec2, x_p: &Vec2, v_a: f64, epsilon: f64) -> f64 {
     (((x_a - x_p).norm_squared() + epsilon * epsilon).sqrt() - epsilon) / v_a
 }
 
 /// Time for the left edge of the guard to reach `x_L`, eq. (11):
 /// `T_D,L = ((x_D - s l̂) - x_L)·l̂ / v_D`.
+#[inline]
 pub fn defender_time_left(x_d: &Vec2, x_l: &Vec2, l_hat: &Vec2, s: f64, v_d: f64) -> f64 {
     ((x_d - l_hat * s) - x_l).dot(l_hat) / v_d
 }
 
 /// Time for the right edge of the guard to reach `x_R`, eq. (12):
 /// `T_D,R = (x_R - (x_D + s l̂))·l̂ / v_D`.
+#[inline]
 pub fn defender_time_right(x_d: &Vec2, x_r: &Vec2, l_hat: &Vec2, s: f64, v_d: f64) -> f64 {
     (x_r - (x_d + l_hat * s)).dot(l_hat) / v_d
 }
 
 /// The left barrier, eqs. (21) and (59): `h_L = T_A,L - T_D,L`, with (4) and (11).
+#[inline]
 pub fn h_left(
     x_a: &Vec2,
     x_d: &Vec2,
@@ -35,12 +39,31 @@ pub fn h_left(
     defender: &DefenderParams,
     limits: &IntruderLimits,
 ) -> f64 {
-    smooth_arrival_time(x_a, x_l, limits.v_a(), limits.epsilon())
-        - defender_time_left(x_d, x_l, l_hat, defender.s(), defender.v_d())
+    h_left_from_arrival(
+        smooth_arrival_time(x_a, x_l, limits.v_a(), limits.epsilon()),
+        x_d,
+        x_l,
+        l_hat,
+        defender,
+    )
+}
+
+/// [`h_left`] given the intruder's arrival time `T_A,L` (4) at `x_L`, for a caller that shares
+/// one arrival time between the subsegments that end at `x_L`.
+#[inline]
+pub fn h_left_from_arrival(
+    t_a_l: f64,
+    x_d: &Vec2,
+    x_l: &Vec2,
+    l_hat: &Vec2,
+    defender: &DefenderParams,
+) -> f64 {
+    t_a_l - defender_time_left(x_d, x_l, l_hat, defender.s(), defender.v_d())
 }
 
 /// The right barrier, eqs. (22) and (60) (with the fraction bar of (60) as in paper-notes 8):
 /// `h_R = T_A,R - T_D,R`, with (4) and (12).
+#[inline]
 pub fn h_right(
     x_a: &Vec2,
     x_d: &Vec2,
@@ -49,8 +72,25 @@ pub fn h_right(
     defender: &DefenderParams,
     limits: &IntruderLimits,
 ) -> f64 {
-    smooth_arrival_time(x_a, x_r, limits.v_a(), limits.epsilon())
-        - defender_time_right(x_d, x_r, l_hat, defender.s(), defender.v_d())
+    h_right_from_arrival(
+        smooth_arrival_time(x_a, x_r, limits.v_a(), limits.epsilon()),
+        x_d,
+        x_r,
+        l_hat,
+        defender,
+    )
+}
+
+/// [`h_right`] given the intruder's arrival time `T_A,R` (4) at `x_R`.
+#[inline]
+pub fn h_right_from_arrival(
+    t_a_r: f64,
+    x_d: &Vec2,
+    x_r: &Vec2,
+    l_hat: &Vec2,
+    defender: &DefenderParams,
+) -> f64 {
+    t_a_r - defender_time_right(x_d, x_r, l_hat, defender.s(), defender.v_d())
 }
 
 /// The minimum over intruder positions of `h_L + h_R` on a subsegment of length `ℓ`,
@@ -91,6 +131,7 @@ pub fn gain_lower_bound(length: f64, s: f64, v_d: f64, v_a: f64, epsilon: f64) -
 
 /// The interval of controls that keeps both barriers zeroing, eqs. (40) and (62):
 /// `v_D (1 - γ h_R) <= u <= -v_D (1 - γ h_L)`. Returns `(lower, upper)`.
+#[inline]
 pub fn admissible_controls(h_l: f64, h_r: f64, v_d: f64, gamma: f64) -> (f64, f64) {
     (v_d * (1.0 - gamma * h_r), -v_d * (1.0 - gamma * h_l))
 }
@@ -99,6 +140,7 @@ pub fn admissible_controls(h_l: f64, h_r: f64, v_d: f64, gamma: f64) -> (f64, f6
 /// `u = max{v_D (1 - γ h_R), 0} + min{0, -v_D (1 - γ h_L)}`.
 /// Inside `C` it lies in `[-v_D, v_D]` (Propositions 5 and 6); outside it is unbounded, see
 /// [`clamp_control`].
+#[inline]
 pub fn control_law(h_l: f64, h_r: f64, v_d: f64, gamma: f64) -> f64 {
     let (lower, upper) = admissible_controls(h_l, h_r, v_d, gamma);
     lower.max(0.0) + upper.min(0.0)
@@ -106,6 +148,7 @@ pub fn control_law(h_l: f64, h_r: f64, v_d: f64, gamma: f64) -> f64 {
 
 /// Actuator saturation of the law (paper-notes 6): outside `C` (discrete time, delay, a late
 /// placement) (48) can exceed `v_D`; a real robot saturates at `[-v_D, v_D]`.
+#[inline]
 pub fn clamp_control(u: f64, v_d: f64) -> f64 {
     u.clamp(-v_d, v_d)
 }

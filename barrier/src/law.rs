@@ -21,6 +21,7 @@ impl Barriers {
     }
 
     /// `min(h_L, h_R)`.
+    #[inline]
     pub fn min(&self) -> f64 {
         self.h_l.min(self.h_r)
     }
@@ -63,19 +64,23 @@ impl GuardLaw {
         Ok(Self { segment, l_hat: segment.unit(), defender, limits, gamma })
     }
 
+    #[inline]
     pub fn segment(&self) -> &Segment {
         &self.segment
     }
 
+    #[inline]
     pub fn defender(&self) -> &DefenderParams {
         &self.defender
     }
 
+    #[inline]
     pub fn limits(&self) -> &IntruderLimits {
         &self.limits
     }
 
     /// The gain `γ` in use.
+    #[inline]
     pub fn gamma(&self) -> f64 {
         self.gamma
     }
@@ -86,6 +91,7 @@ impl GuardLaw {
     }
 
     /// `h_L` (59) and `h_R` (60) for the defender at `x_d` and the intruder at `x_a`.
+    #[inline]
     pub fn barriers(&self, x_d: &Vec2, x_a: &Vec2) -> Barriers {
         let seg = &self.segment;
         Barriers {
@@ -94,12 +100,32 @@ impl GuardLaw {
         }
     }
 
+    /// [`GuardLaw::barriers`] given the intruder's smooth arrival times (4) at `x_L` and `x_R`,
+    /// `(T_A,L, T_A,R)`, for a caller that computes each arrival time once for every subsegment
+    /// that ends there. Equal to the last bit to `barriers` with the same times.
+    #[inline]
+    pub fn barriers_from_arrivals(&self, x_d: &Vec2, (t_l, t_r): (f64, f64)) -> Barriers {
+        let seg = &self.segment;
+        Barriers {
+            h_l: equations::h_left_from_arrival(t_l, x_d, &seg.left, &self.l_hat, &self.defender),
+            h_r: equations::h_right_from_arrival(t_r, x_d, &seg.right, &self.l_hat, &self.defender),
+        }
+    }
+
+    /// The intruder's smooth arrival time (4) at `x_p`, under this law's limits.
+    #[inline]
+    pub fn arrival_time(&self, x_a: &Vec2, x_p: &Vec2) -> f64 {
+        equations::smooth_arrival_time(x_a, x_p, self.limits.v_a(), self.limits.epsilon())
+    }
+
     /// The law (67) without saturation: inside `C` it already lies in `[-v_D, v_D]`.
+    #[inline]
     pub fn control_unclamped(&self, barriers: &Barriers) -> f64 {
         equations::control_law(barriers.h_l, barriers.h_r, self.defender.v_d(), self.gamma)
     }
 
     /// The law (67), saturated at `[-v_D, v_D]` (paper-notes 6): what a robot executes.
+    #[inline]
     pub fn control(&self, barriers: &Barriers) -> f64 {
         equations::clamp_control(self.control_unclamped(barriers), self.defender.v_d())
     }
@@ -159,6 +185,19 @@ mod tests {
         let defender = DefenderParams::new(8.5, 0.5, &limits).unwrap();
         let seg = Segment::new(Vec2::new(0.0, 0.0), Vec2::new(length, 0.0));
         GuardLaw::new(seg, defender, limits, None).unwrap()
+    }
+
+    #[test]
+    fn barriers_from_shared_arrival_times_are_the_barriers_to_the_last_bit() {
+        let law = law(6.0);
+        for (x_d, x_a) in [(2.0, [1.0, 7.0]), (0.7, [-3.0, 0.2]), (5.9, [6.0, 1e-3]), (3.0, [3.0, 40.0])] {
+            let (x_d, x_a) = (Vec2::new(x_d, 0.0), Vec2::new(x_a[0], x_a[1]));
+            let seg = law.segment();
+            let times = (law.arrival_time(&x_a, &seg.left), law.arrival_time(&x_a, &seg.right));
+            let (direct, shared) = (law.barriers(&x_d, &x_a), law.barriers_from_arrivals(&x_d, times));
+            assert_eq!(direct.h_l.to_bits(), shared.h_l.to_bits(), "{direct:?} {shared:?}");
+            assert_eq!(direct.h_r.to_bits(), shared.h_r.to_bits(), "{direct:?} {shared:?}");
+        }
     }
 
     #[test]

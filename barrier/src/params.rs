@@ -62,11 +62,13 @@ impl IntruderLimits {
     }
 
     /// The intruder's top speed `v_A`.
+    #[inline]
     pub fn v_a(&self) -> f64 {
         self.v_a
     }
 
     /// The smoothing constant `ε` of (4).
+    #[inline]
     pub fn epsilon(&self) -> f64 {
         self.epsilon
     }
@@ -95,11 +97,13 @@ impl DefenderParams {
     }
 
     /// The defender's top speed `v_D`.
+    #[inline]
     pub fn v_d(&self) -> f64 {
         self.v_d
     }
 
     /// The guard half-length `s`.
+    #[inline]
     pub fn s(&self) -> f64 {
         self.s
     }
