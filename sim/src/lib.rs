@@ -25,6 +25,7 @@
 //! - `testing` (with the `fixtures` feature): hand-built polygons and plans for unit tests.
 
 pub mod adversary;
+mod ahead;
 pub mod control;
 pub mod impair;
 pub mod lateness;

@@ -112,6 +112,12 @@ impl IntruderMotion {
         }
     }
 
+    /// Whether the motion reacts to the defenders (an adversary, a pincer): one that does not
+    /// can be stepped ahead of them, on its own.
+    pub fn watches_defenders(&self) -> bool {
+        matches!(self.model, Model::Adversarial(_) | Model::Pincer(_))
+    }
+
     /// Moves the intruder forward by `dt` seconds. An adversary stepped this way sees no
     /// defenders: it keeps going for its last target, or stands still before it has one.
     pub fn advance(&mut self, dt: f64) {

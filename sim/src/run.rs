@@ -1,11 +1,14 @@
 //! The offline simulator: the world stepped under the law computed in the same process,
 //! `loop { observe; u = law(observation); advance(u) }`, deterministic and as fast as the
-//! machine allows.
+//! machine allows: intruders that do not react to the defenders are stepped ahead of them on a
+//! second thread ([`crate::ahead`]), with the same result to the last bit.
 
 use barrier::Polygon;
 use planner::Plan;
 
+use crate::ahead::Ahead;
 use crate::motion::IntruderMotion;
+use crate::oracle::Crossing;
 use crate::report::Report;
 use crate::trace::Trace;
 use crate::world::{SimError, Simulation};
@@ -93,6 +96,33 @@ fn run(
 ) -> Result<Outcome, SimError> {
     let steps = settings.steps();
     let mut trace = Trace::new(&sim, steps);
+    if sim.intruders_watch_defenders() {
+        step_all(&mut sim, &mut trace, steps, progress, |sim, controls| sim.advance(controls))?;
+    } else {
+        std::thread::scope(|scope| {
+            let (mut ahead, stepper) = Ahead::start(scope, &sim, steps);
+            step_all(&mut sim, &mut trace, steps, progress, |sim, controls| match ahead.next_tick() {
+                Some(at) => sim.advance_to(controls, at),
+                None => Err(SimError::IntruderThreadStopped),
+            })?;
+            drop(ahead);
+            let motions = stepper.join().map_err(|_| SimError::IntruderThreadStopped)?;
+            sim.set_motions(motions);
+            Ok(())
+        })?;
+    }
+    Ok(Outcome { report: Report::from_simulation(&sim, settings.duration), trace })
+}
+
+/// `loop { observe; u = law(observation); advance(u) }` for `steps` ticks, `advance` moving
+/// the world by one.
+fn step_all(
+    sim: &mut Simulation,
+    trace: &mut Trace,
+    steps: u64,
+    progress: &mut dyn FnMut(u64, u64),
+    mut advance: impl FnMut(&mut Simulation, &[f64]) -> Result<Vec<Crossing>, SimError>,
+) -> Result<(), SimError> {
     let every = (steps / 100).max(1);
     let mut controls = Vec::new();
     for tick in 0..steps {
@@ -100,7 +130,7 @@ fn run(
         if trace.samples(tick) {
             trace.record(&sim.observe(), &controls);
         }
-        for crossing in sim.advance(&controls)? {
+        for crossing in advance(sim, &controls)? {
             tracing::debug!(
                 time = crossing.time,
                 side = crossing.side,
@@ -113,7 +143,7 @@ fn run(
             progress(tick + 1, steps);
         }
     }
-    Ok(Outcome { report: Report::from_simulation(&sim, settings.duration), trace })
+    Ok(())
 }
 
 #[cfg(test)]

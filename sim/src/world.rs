@@ -22,6 +22,7 @@ use crate::adversary::{Field, FieldGuard, View};
 use crate::motion::IntruderMotion;
 use crate::oracle::{Crossing, Guard, Oracle, ON_STRETCH};
 use crate::stats::Statistics;
+use arrivals::Arrivals;
 
 /// Why the simulation cannot be built or stepped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -38,6 +39,8 @@ pub enum SimError {
     NonFiniteControl { defender: String, value: f64 },
     #[error("a simulation needs at least one intruder")]
     NoIntruder,
+    #[error("the thread stepping the intruders stopped before the end of the run")]
+    IntruderThreadStopped,
 }
 
 /// One assigned defender: its identity, its law (subsegment, parameters, gain) and where it
@@ -124,6 +127,8 @@ pub struct Simulation {
     /// from step to step).
     before: Vec<Vec2>,
     after: Vec<Vec2>,
+    /// The ends of the subsegments, for the barriers of each step; kept in step with the laws.
+    arrivals: Arrivals,
 }
 
 impl Simulation {
@@ -173,6 +178,7 @@ impl Simulation {
         let stats = Statistics::with_intruders(&barriers, count);
         let drives = defenders.iter().map(|d| Drive::of(&d.law)).collect();
         let positions: Vec<Vec2> = defenders.iter().map(|d| d.position).collect();
+        let arrivals = Arrivals::new(&defenders, &follows);
         Ok(Self {
             defenders,
             barriers,
@@ -189,6 +195,7 @@ impl Simulation {
             drives,
             before: positions.clone(),
             after: positions,
+            arrivals,
         })
     }
 
@@ -254,8 +261,8 @@ impl Simulation {
         Observation {
             tick: self.tick,
             time: self.time(),
-            intruder: self.intruder().position(),
-            others: self.intruders[1..].iter().map(|t| t.motion.position()).collect(),
+            intruder: self.intruders_at[0],
+            others: self.intruders_at[1..].to_vec(),
             defenders: self
                 .defenders
                 .iter()
@@ -288,21 +295,67 @@ impl Simulation {
     /// [`Simulation::advance`], where `late[i]` says defender `i` is late over the step
     /// ([`crate::lateness`]): a miss on its stretch is then expected.
     pub fn advance_with_late(&mut self, controls: &[f64], late: &[bool]) -> Result<Vec<Crossing>, SimError> {
+        self.step(controls, late, None)
+    }
+
+    /// [`Simulation::advance`] to the intruders' positions at the end of the step, given in the
+    /// run's order, for a run that steps their motions ahead on a thread of their own
+    /// ([`crate::ahead`]). The motions held here stay where they were until
+    /// [`Simulation::set_motions`] puts the stepped ones back.
+    pub(crate) fn advance_to(
+        &mut self,
+        controls: &[f64],
+        intruders_at: &[Vec2],
+    ) -> Result<Vec<Crossing>, SimError> {
+        self.step(controls, &[], Some(intruders_at))
+    }
+
+    /// Whether some intruder's motion reacts to the defenders, so that it must be stepped with
+    /// them.
+    pub fn intruders_watch_defenders(&self) -> bool {
+        self.intruders.iter().any(|t| t.motion.watches_defenders())
+    }
+
+    /// The intruders' motions as they are now, the first first.
+    pub(crate) fn motions(&self) -> Vec<IntruderMotion> {
+        self.intruders.iter().map(|t| t.motion.clone()).collect()
+    }
+
+    /// Puts back the intruders' motions, stepped elsewhere to the current tick.
+    pub(crate) fn set_motions(&mut self, motions: Vec<IntruderMotion>) {
+        for (track, motion) in self.intruders.iter_mut().zip(motions) {
+            track.motion = motion;
+        }
+    }
+
+    /// One step; the intruders move to `given` when it is there, else by their motions.
+    fn step(
+        &mut self,
+        controls: &[f64],
+        late: &[bool],
+        given: Option<&[Vec2]>,
+    ) -> Result<Vec<Crossing>, SimError> {
         self.check_controls(controls)?;
         let speeds = self.drives.iter().map(|drive| drive.v_d);
         self.stats.record_tick(&self.barriers, controls.iter().copied().zip(speeds));
-        for (i, d) in self.defenders.iter_mut().enumerate() {
-            self.before[i] = d.position;
-            d.position += self.drives[i].unit * (controls[i] * self.dt);
-            self.after[i] = d.position;
+        let moves = self.defenders.iter_mut().zip(&self.drives).zip(controls);
+        for (((d, drive), u), (before, after)) in moves.zip(self.before.iter_mut().zip(&mut self.after)) {
+            *before = d.position;
+            d.position += drive.unit * (u * self.dt);
+            *after = d.position;
         }
         let t0 = self.time();
         let view = View { field: &self.field, defenders: &self.before };
         let mut step = Vec::new();
         for (j, track) in self.intruders.iter_mut().enumerate() {
-            let x_a0 = track.motion.position();
-            track.motion.advance_watching(self.dt, &view);
-            let x_a1 = track.motion.position();
+            let x_a0 = self.intruders_at[j];
+            let x_a1 = match given.and_then(|at| at.get(j)) {
+                Some(at) => *at,
+                None => {
+                    track.motion.advance_watching(self.dt, &view);
+                    track.motion.position()
+                }
+            };
             self.intruders_at[j] = x_a1;
             self.stats.record_intruder_step(&(x_a1 - x_a0), self.dt);
             let crossings = track.oracle.observe_with_late(
@@ -328,10 +381,7 @@ impl Simulation {
         self.stats.record_crossings(&step);
         self.crossings.extend_from_slice(&step);
         self.tick += 1;
-        for i in 0..self.defenders.len() {
-            let (d, x_a) = (&self.defenders[i], self.followed_position(i));
-            self.barriers[i] = d.law.barriers(&d.position, &x_a);
-        }
+        self.arrivals.barriers_into(&self.defenders, &self.intruders_at, &mut self.barriers);
         Ok(step)
     }
 
@@ -351,6 +401,7 @@ impl Simulation {
             track.oracle.set_guards(guards.clone());
         }
         self.drives = self.defenders.iter().map(|d| Drive::of(&d.law)).collect();
+        self.arrivals = Arrivals::new(&self.defenders, &self.follows);
         self.before = self.defenders.iter().map(|d| d.position).collect();
         self.after.clone_from(&self.before);
     }
@@ -366,6 +417,7 @@ impl Simulation {
     }
 }
 
+mod arrivals;
 mod membership;
 
 /// The adversary's view of the oracle's guards, with each defender's top speed.

@@ -23,7 +23,7 @@ impl Simulation {
     /// A new defender at `position`, under `law`, on `side`; returns its index.
     pub fn add_defender(&mut self, id: String, side: usize, law: GuardLaw, position: Vec2) -> usize {
         // A defender added at run time follows the first intruder (the runtime plans one layer).
-        let barriers = law.barriers(&position, &self.intruder().position());
+        let barriers = law.barriers(&position, &self.intruders_at[0]);
         self.defenders.push(super::Defender { id, law, position });
         self.follows.push(0);
         self.barriers.push(barriers);

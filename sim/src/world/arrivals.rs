@@ -1,0 +1,133 @@
+//! The barriers of every defender, with each intruder arrival time computed once.
+//!
+//! A defender's barriers `h_L` (59) and `h_R` (60) each need the intruder's smooth arrival
+//! time (4) at one end of its subsegment, a square root and a division. The subsegments of a
+//! cover meet end to end, so most ends belong to two of them: a cover of `n` subsegments has
+//! about `n` ends, not `2n`. [`Arrivals`] keeps each end once per intruder followed there, computes
+//! its arrival time once a step, and hands both of a defender's times to
+//! [`GuardLaw::barriers_from_arrivals`]. Ends are shared only where their points, the followed
+//! intruder and the intruder limits are equal to the last bit, so every barrier is the one that
+//! [`GuardLaw::barriers`] computes, to the last bit.
+
+use barrier::{Barriers, GuardLaw, Vec2};
+
+use super::Defender;
+
+/// One end of a subsegment, as the intruder that the defenders there follow reaches it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct End {
+    point: Vec2,
+    intruder: usize,
+    /// A law whose limits give this end's arrival time (every law sharing the end has the same).
+    law: GuardLaw,
+}
+
+impl End {
+    fn same(&self, other: &End) -> bool {
+        let bits = |e: &End| (e.point.x.to_bits(), e.point.y.to_bits());
+        let limits = |e: &End| (e.law.limits().v_a().to_bits(), e.law.limits().epsilon().to_bits());
+        self.intruder == other.intruder && bits(self) == bits(other) && limits(self) == limits(other)
+    }
+}
+
+/// The distinct ends of the defenders' subsegments and, per defender, which are its own.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Arrivals {
+    ends: Vec<End>,
+    /// Per defender, the indices in `ends` of its left and its right end.
+    of: Vec<[usize; 2]>,
+    /// The arrival time at each end in the current step (reused from step to step).
+    times: Vec<f64>,
+}
+
+impl Arrivals {
+    /// The ends of `defenders`' subsegments, defender `i` following intruder `follows[i]`.
+    pub(super) fn new(defenders: &[Defender], follows: &[usize]) -> Self {
+        let mut ends: Vec<End> = Vec::new();
+        let mut index_of = |end: End| match ends.iter().position(|e| e.same(&end)) {
+            Some(k) => k,
+            None => {
+                ends.push(end);
+                ends.len() - 1
+            }
+        };
+        let of = defenders
+            .iter()
+            .zip(follows)
+            .map(|(d, &intruder)| {
+                let segment = d.law.segment();
+                let end = |point: Vec2| End { point, intruder, law: d.law };
+                [index_of(end(segment.left)), index_of(end(segment.right))]
+            })
+            .collect();
+        let times = vec![0.0; ends.len()];
+        Self { ends, of, times }
+    }
+
+    /// How many distinct ends there are.
+    #[cfg(test)]
+    pub(super) fn len(&self) -> usize {
+        self.ends.len()
+    }
+
+    /// Every defender's barriers against the intruders at `intruders_at`, into `barriers` (one
+    /// per defender, in order).
+    pub(super) fn barriers_into(
+        &mut self,
+        defenders: &[Defender],
+        intruders_at: &[Vec2],
+        barriers: &mut [Barriers],
+    ) {
+        for (time, end) in self.times.iter_mut().zip(&self.ends) {
+            *time = end.law.arrival_time(&intruders_at[end.intruder], &end.point);
+        }
+        for ((b, d), &[left, right]) in barriers.iter_mut().zip(defenders).zip(&self.of) {
+            *b = d.law.barriers_from_arrivals(&d.position, (self.times[left], self.times[right]));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::paper_plan;
+
+    /// The paper's cover: its nine subsegments meet end to end, so they have about nine ends,
+    /// not eighteen, and the shared times give the barriers computed one by one.
+    #[test]
+    fn the_papers_cover_shares_its_ends_and_keeps_every_barrier_to_the_last_bit() {
+        let plan = paper_plan();
+        let defenders: Vec<Defender> = plan
+            .assignments
+            .iter()
+            .map(|a| Defender { id: a.defender.clone(), law: a.law, position: a.position })
+            .collect();
+        let mut ends = Arrivals::new(&defenders, &vec![0; defenders.len()]);
+        // Ten: the nine subsegments close the pentagon end to end, and at one corner the two
+        // sides' ends differ in their last bits, so they are not shared.
+        assert!(ends.len() <= defenders.len() + 1, "{} ends", ends.len());
+        let mut barriers = vec![Barriers { h_l: 0.0, h_r: 0.0 }; defenders.len()];
+        for x_a in [Vec2::new(0.3, 4.1), Vec2::new(-4.9, 0.01), Vec2::new(12.0, -7.5)] {
+            ends.barriers_into(&defenders, &[x_a], &mut barriers);
+            for (d, b) in defenders.iter().zip(&barriers) {
+                let direct = d.law.barriers(&d.position, &x_a);
+                assert_eq!((b.h_l.to_bits(), b.h_r.to_bits()), (direct.h_l.to_bits(), direct.h_r.to_bits()));
+            }
+        }
+    }
+
+    #[test]
+    fn ends_of_different_intruders_are_not_shared() {
+        let plan = paper_plan();
+        let defenders: Vec<Defender> = plan
+            .assignments
+            .iter()
+            .take(2)
+            .map(|a| Defender { id: a.defender.clone(), law: a.law, position: a.position })
+            .collect();
+        let together = Arrivals::new(&defenders, &[0, 0]).len();
+        let apart = Arrivals::new(&defenders, &[0, 1]).len();
+        assert_eq!(apart, 4);
+        assert!(together <= apart);
+    }
+}
