@@ -92,16 +92,19 @@ mod tests {
     use super::*;
     use crate::testing::paper_plan;
 
+    fn paper_defenders() -> Vec<Defender> {
+        let plan = paper_plan();
+        plan.assignments
+            .iter()
+            .map(|a| Defender { id: a.defender.clone(), law: a.law, position: a.position })
+            .collect()
+    }
+
     /// The paper's cover: its nine subsegments meet end to end, so they have about nine ends,
     /// not eighteen, and the shared times give the barriers computed one by one.
     #[test]
     fn the_papers_cover_shares_its_ends_and_keeps_every_barrier_to_the_last_bit() {
-        let plan = paper_plan();
-        let defenders: Vec<Defender> = plan
-            .assignments
-            .iter()
-            .map(|a| Defender { id: a.defender.clone(), law: a.law, position: a.position })
-            .collect();
+        let defenders = paper_defenders();
         let mut ends = Arrivals::new(&defenders, &vec![0; defenders.len()]);
         // Ten: the nine subsegments close the pentagon end to end, and at one corner the two
         // sides' ends differ in their last bits, so they are not shared.
@@ -116,18 +119,19 @@ mod tests {
         }
     }
 
+    /// An end is shared only by defenders that follow the same intruder: with each defender
+    /// following one of its own, every end is its own.
     #[test]
     fn ends_of_different_intruders_are_not_shared() {
-        let plan = paper_plan();
-        let defenders: Vec<Defender> = plan
-            .assignments
-            .iter()
-            .take(2)
-            .map(|a| Defender { id: a.defender.clone(), law: a.law, position: a.position })
-            .collect();
-        let together = Arrivals::new(&defenders, &[0, 0]).len();
-        let apart = Arrivals::new(&defenders, &[0, 1]).len();
-        assert_eq!(apart, 4);
-        assert!(together <= apart);
+        let defenders = paper_defenders();
+        let own: Vec<usize> = (0..defenders.len()).collect();
+        assert_eq!(Arrivals::new(&defenders, &own).len(), 2 * defenders.len());
+        let mut ends = Arrivals::new(&defenders, &own);
+        let intruders: Vec<Vec2> = (0..defenders.len()).map(|k| Vec2::new(k as f64 - 4.0, 3.0)).collect();
+        let mut barriers = vec![Barriers { h_l: 0.0, h_r: 0.0 }; defenders.len()];
+        ends.barriers_into(&defenders, &intruders, &mut barriers);
+        for ((d, b), x_a) in defenders.iter().zip(&barriers).zip(&intruders) {
+            assert_eq!(*b, d.law.barriers(&d.position, x_a));
+        }
     }
 }
