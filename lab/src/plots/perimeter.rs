@@ -27,6 +27,11 @@ const LEGEND_LINE: u32 = 21;
 const BAR_HALF_WIDTH: f64 = 0.09;
 /// Points per detection circle.
 const CIRCLE_POINTS: usize = 180;
+/// How far inside the perimeter each further layer's stretches are drawn, m: every layer
+/// tiles the whole perimeter, so drawn on the side itself they would hide each other.
+const LAYER_GAP: f64 = 0.3;
+/// How much further out each further layer's labels are, m.
+const LABEL_GAP: f64 = 0.4;
 
 /// A detection circle: centre (a subsegment's endpoint) and radius (53)/(54).
 struct DetectionCircle {
@@ -191,10 +196,14 @@ const INTRUDER_COLOURS: [RGBColor; 4] =
     [RED, RGBColor(230, 120, 0), RGBColor(150, 0, 150), RGBColor(120, 60, 0)];
 
 /// A defender's subsegment, its guard bar at the initial position, its detection circles and
-/// its label.
+/// its label. Layer `j`'s subsegment and bar are drawn `j` [`LAYER_GAP`]s inside the side,
+/// and its label `j` [`LABEL_GAP`]s further out; the detection circles stay where they are.
 fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour: RGBColor) -> DrawResult {
     let segment = a.law.segment();
     let l_hat = segment.unit();
+    let outward = outward_normal(polygon, &a.position, &l_hat);
+    let layer = a.layer as f64;
+    let inside = -outward * (LAYER_GAP * layer);
     for circle in detection_circles(a) {
         let ring = (0..=CIRCLE_POINTS).map(|k| {
             let angle = std::f64::consts::TAU * k as f64 / CIRCLE_POINTS as f64;
@@ -207,10 +216,11 @@ fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour:
             colour.mix(0.6).stroke_width(1),
         )))?;
     }
-    chart.draw_series(LineSeries::new([xy(&segment.left), xy(&segment.right)], colour.stroke_width(3)))?;
+    let (left, right) = (segment.left + inside, segment.right + inside);
+    chart.draw_series(LineSeries::new([xy(&left), xy(&right)], colour.stroke_width(3)))?;
     // Ticks across the side at the subsegment's ends show where the side is split.
     let normal = Vec2::new(-l_hat.y, l_hat.x) * 0.15;
-    for end in [segment.left, segment.right] {
+    for end in [left, right] {
         chart.draw_series(LineSeries::new(
             [xy(&(end - normal)), xy(&(end + normal))],
             BLACK.stroke_width(2),
@@ -219,7 +229,8 @@ fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour:
     // The guard, 2s long, as a filled bar across the side at the initial position.
     let s = a.law.defender().s();
     let across = Vec2::new(-l_hat.y, l_hat.x) * BAR_HALF_WIDTH;
-    let (lo, hi) = (a.position - l_hat * s, a.position + l_hat * s);
+    let at = a.position + inside;
+    let (lo, hi) = (at - l_hat * s, at + l_hat * s);
     let corners = [lo - across, hi - across, hi + across, lo + across];
     chart.draw_series(std::iter::once(plotters::element::Polygon::new(
         corners.map(|p| xy(&p)),
@@ -227,8 +238,7 @@ fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour:
     )))?;
     let outline: Vec<(f64, f64)> = corners.iter().chain(&corners[..1]).map(xy).collect();
     chart.draw_series(LineSeries::new(outline, BLACK.stroke_width(1)))?;
-    let outward = outward_normal(polygon, &a.position, &l_hat);
-    let at = a.position + outward * 0.55;
+    let at = a.position + outward * (0.55 + LABEL_GAP * layer);
     let style = ("sans-serif", 20).into_font().color(&colour).pos(Pos::new(HPos::Center, VPos::Center));
     chart.draw_series(std::iter::once(Text::new(a.defender.clone(), xy(&at), style)))?;
     Ok(())
@@ -258,6 +268,30 @@ mod tests {
         let at = lines.iter().position(|l| l.starts_with(label))?;
         let tag = lines[..at].iter().rev().find(|l| l.starts_with("<text"))?;
         tag.split("x=\"").nth(1)?.split('"').next()?.parse().ok()
+    }
+
+    /// The doubled paper fleet: two layers, each tiling the whole perimeter with the same
+    /// stretches. Each of the eighteen stretches is drawn where no other is.
+    #[test]
+    fn the_layers_of_a_layered_plan_are_drawn_apart() {
+        let text = include_str!("../../../scenarios/paper-two-intruders.toml");
+        let scenario = planner::Scenario::parse(text, "paper-two-intruders.toml").unwrap();
+        let plan = planner::plan::plan(&scenario).unwrap();
+        assert_eq!((plan.layers, plan.assignments.len()), (2, 18));
+        let intruder = IntruderMotion::new(scenario.motion.as_ref().unwrap()).unwrap();
+        let settings = RunSettings::new(0.1, 1e-3).unwrap();
+        let outcome = run_offline(&scenario.polygon, &plan, intruder, settings, &mut |_, _| {}).unwrap();
+        let path = std::env::temp_dir().join(format!("perimeter-layers-{}.svg", std::process::id()));
+        draw(&path, &scenario.polygon, &plan, &outcome.trace).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let stretches: Vec<&str> = svg
+            .lines()
+            .filter(|l| l.starts_with("<polyline") && l.contains("stroke-width=\"3\""))
+            .filter_map(|l| l.split("points=\"").nth(1))
+            .collect();
+        let apart: std::collections::HashSet<&str> = stretches.iter().copied().collect();
+        assert_eq!((stretches.len(), apart.len()), (18, 18), "{stretches:?}");
     }
 
     /// Forty defenders on the bottom side: the legend names each, right of the plotting area,
