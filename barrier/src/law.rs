@@ -112,12 +112,6 @@ impl GuardLaw {
         }
     }
 
-    /// The intruder's smooth arrival time (4) at `x_p`, under this law's limits.
-    #[inline]
-    pub fn arrival_time(&self, x_a: &Vec2, x_p: &Vec2) -> f64 {
-        equations::smooth_arrival_time(x_a, x_p, self.limits.v_a(), self.limits.epsilon())
-    }
-
     /// The law (67) without saturation: inside `C` it already lies in `[-v_D, v_D]`.
     #[inline]
     pub fn control_unclamped(&self, barriers: &Barriers) -> f64 {
@@ -192,8 +186,9 @@ mod tests {
         let law = law(6.0);
         for (x_d, x_a) in [(2.0, [1.0, 7.0]), (0.7, [-3.0, 0.2]), (5.9, [6.0, 1e-3]), (3.0, [3.0, 40.0])] {
             let (x_d, x_a) = (Vec2::new(x_d, 0.0), Vec2::new(x_a[0], x_a[1]));
-            let seg = law.segment();
-            let times = (law.arrival_time(&x_a, &seg.left), law.arrival_time(&x_a, &seg.right));
+            let (seg, limits) = (law.segment(), law.limits());
+            let arrival = |x_p| equations::smooth_arrival_time(&x_a, x_p, limits.v_a(), limits.epsilon());
+            let times = (arrival(&seg.left), arrival(&seg.right));
             let (direct, shared) = (law.barriers(&x_d, &x_a), law.barriers_from_arrivals(&x_d, times));
             assert_eq!(direct.h_l.to_bits(), shared.h_l.to_bits(), "{direct:?} {shared:?}");
             assert_eq!(direct.h_r.to_bits(), shared.h_r.to_bits(), "{direct:?} {shared:?}");

@@ -307,6 +307,7 @@ impl Simulation {
         controls: &[f64],
         intruders_at: &[Vec2],
     ) -> Result<Vec<Crossing>, SimError> {
+        debug_assert_eq!(intruders_at.len(), self.intruders.len(), "one position per intruder");
         self.step(controls, &[], Some(intruders_at))
     }
 
@@ -349,8 +350,8 @@ impl Simulation {
         let mut step = Vec::new();
         for (j, track) in self.intruders.iter_mut().enumerate() {
             let x_a0 = self.intruders_at[j];
-            let x_a1 = match given.and_then(|at| at.get(j)) {
-                Some(at) => *at,
+            let x_a1 = match given {
+                Some(at) => at[j],
                 None => {
                     track.motion.advance_watching(self.dt, &view);
                     track.motion.position()

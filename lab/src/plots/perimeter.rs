@@ -229,8 +229,8 @@ fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour:
     // The guard, 2s long, as a filled bar across the side at the initial position.
     let s = a.law.defender().s();
     let across = Vec2::new(-l_hat.y, l_hat.x) * BAR_HALF_WIDTH;
-    let at = a.position + inside;
-    let (lo, hi) = (at - l_hat * s, at + l_hat * s);
+    let bar = a.position + inside;
+    let (lo, hi) = (bar - l_hat * s, bar + l_hat * s);
     let corners = [lo - across, hi - across, hi + across, lo + across];
     chart.draw_series(std::iter::once(plotters::element::Polygon::new(
         corners.map(|p| xy(&p)),

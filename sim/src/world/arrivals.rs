@@ -3,13 +3,14 @@
 //! A defender's barriers `h_L` (59) and `h_R` (60) each need the intruder's smooth arrival
 //! time (4) at one end of its subsegment, a square root and a division. The subsegments of a
 //! cover meet end to end, so most ends belong to two of them: a cover of `n` subsegments has
-//! about `n` ends, not `2n`. [`Arrivals`] keeps each end once per intruder followed there, computes
-//! its arrival time once a step, and hands both of a defender's times to
-//! [`GuardLaw::barriers_from_arrivals`]. Ends are shared only where their points, the followed
-//! intruder and the intruder limits are equal to the last bit, so every barrier is the one that
-//! [`GuardLaw::barriers`] computes, to the last bit.
+//! about `n` ends, not `2n`. [`Arrivals`] keeps each end once per intruder followed there,
+//! computes its arrival time once a step, and hands both of a defender's times to
+//! [`barrier::GuardLaw::barriers_from_arrivals`]. Ends are shared only where their points, the
+//! followed intruder and the intruder limits are equal to the last bit, so every barrier is the
+//! one that [`barrier::GuardLaw::barriers`] computes, to the last bit.
 
-use barrier::{Barriers, GuardLaw, Vec2};
+use barrier::equations::smooth_arrival_time;
+use barrier::{Barriers, IntruderLimits, Vec2};
 
 use super::Defender;
 
@@ -18,14 +19,14 @@ use super::Defender;
 struct End {
     point: Vec2,
     intruder: usize,
-    /// A law whose limits give this end's arrival time (every law sharing the end has the same).
-    law: GuardLaw,
+    /// The limits of the laws that end here (`v_A` and `ε` of (4)).
+    limits: IntruderLimits,
 }
 
 impl End {
     fn same(&self, other: &End) -> bool {
         let bits = |e: &End| (e.point.x.to_bits(), e.point.y.to_bits());
-        let limits = |e: &End| (e.law.limits().v_a().to_bits(), e.law.limits().epsilon().to_bits());
+        let limits = |e: &End| (e.limits.v_a().to_bits(), e.limits.epsilon().to_bits());
         self.intruder == other.intruder && bits(self) == bits(other) && limits(self) == limits(other)
     }
 }
@@ -56,7 +57,7 @@ impl Arrivals {
             .zip(follows)
             .map(|(d, &intruder)| {
                 let segment = d.law.segment();
-                let end = |point: Vec2| End { point, intruder, law: d.law };
+                let end = |point: Vec2| End { point, intruder, limits: *d.law.limits() };
                 [index_of(end(segment.left)), index_of(end(segment.right))]
             })
             .collect();
@@ -79,7 +80,8 @@ impl Arrivals {
         barriers: &mut [Barriers],
     ) {
         for (time, end) in self.times.iter_mut().zip(&self.ends) {
-            *time = end.law.arrival_time(&intruders_at[end.intruder], &end.point);
+            let (v_a, epsilon) = (end.limits.v_a(), end.limits.epsilon());
+            *time = smooth_arrival_time(&intruders_at[end.intruder], &end.point, v_a, epsilon);
         }
         for ((b, d), &[left, right]) in barriers.iter_mut().zip(defenders).zip(&self.of) {
             *b = d.law.barriers_from_arrivals(&d.position, (self.times[left], self.times[right]));
@@ -105,13 +107,13 @@ mod tests {
     #[test]
     fn the_papers_cover_shares_its_ends_and_keeps_every_barrier_to_the_last_bit() {
         let defenders = paper_defenders();
-        let mut ends = Arrivals::new(&defenders, &vec![0; defenders.len()]);
+        let mut arrivals = Arrivals::new(&defenders, &vec![0; defenders.len()]);
         // Ten: the nine subsegments close the pentagon end to end, and at one corner the two
         // sides' ends differ in their last bits, so they are not shared.
-        assert!(ends.len() <= defenders.len() + 1, "{} ends", ends.len());
+        assert!(arrivals.len() <= defenders.len() + 1, "{} ends", arrivals.len());
         let mut barriers = vec![Barriers { h_l: 0.0, h_r: 0.0 }; defenders.len()];
         for x_a in [Vec2::new(0.3, 4.1), Vec2::new(-4.9, 0.01), Vec2::new(12.0, -7.5)] {
-            ends.barriers_into(&defenders, &[x_a], &mut barriers);
+            arrivals.barriers_into(&defenders, &[x_a], &mut barriers);
             for (d, b) in defenders.iter().zip(&barriers) {
                 let direct = d.law.barriers(&d.position, &x_a);
                 assert_eq!((b.h_l.to_bits(), b.h_r.to_bits()), (direct.h_l.to_bits(), direct.h_r.to_bits()));
@@ -126,10 +128,10 @@ mod tests {
         let defenders = paper_defenders();
         let own: Vec<usize> = (0..defenders.len()).collect();
         assert_eq!(Arrivals::new(&defenders, &own).len(), 2 * defenders.len());
-        let mut ends = Arrivals::new(&defenders, &own);
+        let mut arrivals = Arrivals::new(&defenders, &own);
         let intruders: Vec<Vec2> = (0..defenders.len()).map(|k| Vec2::new(k as f64 - 4.0, 3.0)).collect();
         let mut barriers = vec![Barriers { h_l: 0.0, h_r: 0.0 }; defenders.len()];
-        ends.barriers_into(&defenders, &intruders, &mut barriers);
+        arrivals.barriers_into(&defenders, &intruders, &mut barriers);
         for ((d, b), x_a) in defenders.iter().zip(&barriers).zip(&intruders) {
             assert_eq!(*b, d.law.barriers(&d.position, x_a));
         }
