@@ -95,9 +95,33 @@ fn json_list(items: &[String]) -> String {
     format!("[{}]", quoted.join(","))
 }
 
-/// Zenoh's errors can span lines; the command line reports one.
+/// Zenoh's errors can span lines; the command line reports one. Zenoh also ends each error it
+/// wraps with the place in its own source that raised it (` at /…/unicast.rs:343.`), which
+/// says nothing to the user: those are left out, and the brackets they closed kept.
 pub fn one_line(text: &str) -> String {
-    text.split_whitespace().collect::<Vec<_>>().join(" ")
+    let mut words: Vec<String> = Vec::new();
+    let mut tokens = text.split_whitespace().peekable();
+    while let Some(token) = tokens.next() {
+        let closes = if token == "at" { tokens.peek().and_then(|next| source_location(next)) } else { None };
+        match closes {
+            Some(brackets) => {
+                tokens.next();
+                if let Some(last) = words.last_mut() {
+                    last.push_str(&"]".repeat(brackets));
+                }
+            }
+            None => words.push(token.to_string()),
+        }
+    }
+    words.join(" ")
+}
+
+/// For a word `FILE.rs:LINE` followed by nothing but `.` and `]`, how many `]` it closes.
+fn source_location(word: &str) -> Option<usize> {
+    let end = word.trim_end_matches(['.', ']']);
+    let (file, line) = end.rsplit_once(':')?;
+    let is_location = file.ends_with(".rs") && !line.is_empty() && line.bytes().all(|b| b.is_ascii_digit());
+    is_location.then(|| word[end.len()..].matches(']').count())
 }
 
 #[cfg(test)]
@@ -118,6 +142,19 @@ mod tests {
         assert_eq!(config.get_json("scouting/multicast/enabled").unwrap(), "false");
         assert_eq!(config.get_json("transport/link/tx/lease").unwrap(), "1000");
         assert!(config.get_json("connect/endpoints").unwrap().contains("127.0.0.1:7447"));
+    }
+
+    #[test]
+    fn zenoh_errors_lose_their_source_locations() {
+        let zenoh = "Can not create a new TCP listener bound to tcp/1.2.3.4:80: [1.2.3.4:80: Cannot \
+            assign requested address (os error 99) at /root/.cargo/registry/src/x/zenoh-link-commons-1.10.2/src/tcp.rs:61.] \
+            at /root/.cargo/registry/src/x/zenoh-link-tcp-1.10.2/src/unicast.rs:338.";
+        assert_eq!(
+            one_line(zenoh),
+            "Can not create a new TCP listener bound to tcp/1.2.3.4:80: [1.2.3.4:80: Cannot assign \
+             requested address (os error 99)]"
+        );
+        assert_eq!(one_line("meet at\n noon"), "meet at noon", "only a source location is dropped");
     }
 
     #[test]
