@@ -48,7 +48,9 @@ use std::time::Duration;
 
 pub use fixtures::{edited, has_python_zenoh, offline_report, ring_scenario, scenario_edited, watcher};
 pub use fleet::{agent_args, defenders_of, here, Crew, Fleet, Member};
-pub use net::{client_config, client_flags, free_port, free_udp_and_tcp_port, wait_port, wait_udp_port};
+pub use net::{
+    client_config, client_flags, free_port, free_udp_and_tcp_port, wait_port, wait_udp_port, wait_unix_socket,
+};
 pub use poll::{poll, try_poll, Text, Timeout};
 pub use proc::{assert_refused, cli, plan, run, run_program, tool_works, Output, Proc};
 pub use report::{assert_misses_announced_late, command_latency, latency_summary};

@@ -1,6 +1,9 @@
-//! Free ports, waiting for a listener, and the client settings every process of a test gets.
+//! Free ports, waiting for a listener (TCP, UDP or a Unix socket), and the client settings every
+//! process of a test gets.
 
 use std::net::{TcpListener, TcpStream, UdpSocket};
+use std::os::unix::net::UnixStream;
+use std::path::Path;
 use std::time::Duration;
 
 use super::poll::poll;
@@ -30,6 +33,14 @@ pub fn free_udp_and_tcp_port() -> u16 {
 pub fn wait_port(port: u16, timeout: Duration) {
     poll(&format!("a listener on TCP port {port}"), timeout, PORT_POLL, || {
         TcpStream::connect(("127.0.0.1", port)).map(drop)
+    });
+}
+
+/// Waits until something accepts connections on the Unix socket at `path` (a router listening on
+/// `unixsock-stream/PATH`).
+pub fn wait_unix_socket(path: &Path, timeout: Duration) {
+    poll(&format!("a listener on the Unix socket {}", path.display()), timeout, PORT_POLL, || {
+        UnixStream::connect(path).map(drop)
     });
 }
 
