@@ -6,15 +6,20 @@
 //!   project code: this bench binary started again with `PERIMETER_BENCH_ECHO`) each answer
 //!   with a command-sized message, one collector waits for the nine; the same payload sizes,
 //!   QoS and client configuration as the project's loop; then the same round peer to peer,
-//!   every echo connected straight to the collector, without the router;
+//!   every echo connected straight to the collector, without the router; then the routed
+//!   round again, paced at each real-time period (one round a period, on the bridge's kind of
+//!   timer), since processes that idle between rounds wake more slowly than busy ones;
 //! - **lockstep**: the real fleet (coordinator, nine `perimeter agent` processes) and
 //!   `perimeter sim --lockstep`, ticks per second from the bridge's own wall time;
 //! - **real time**: the same fleet and `perimeter sim` at a 4 ms and a 2 ms period, the
 //!   sample-to-all-commands latency the bridge reports, and at 4 ms again with one passive
-//!   watcher on `perimeter/default/**` (the stock Python client, when installed).
+//!   watcher on `perimeter/default/**` (the stock Python client, when installed);
+//! - **over a Unix socket**: the routed round, the lockstep and the real-time loop again with
+//!   every process connected to a router on `unixsock-stream/PATH` instead of loopback TCP.
 //!
-//! It prints medians and ratios to the baseline. Run with `cargo bench --bench distributed`
-//! (`BENCH_ROUNDS`, `BENCH_LOCKSTEP_S`, `BENCH_REALTIME_S` shorten or lengthen it).
+//! It prints medians and ratios to the baseline, the real-time loop's also to the paced
+//! baseline of its period. Run with `cargo bench --bench distributed` (`BENCH_ROUNDS`,
+//! `BENCH_PACED_ROUNDS`, `BENCH_LOCKSTEP_S`, `BENCH_REALTIME_S` shorten or lengthen it).
 
 #[path = "../tests/kit/mod.rs"]
 mod kit;
@@ -34,6 +39,8 @@ use zenoh::Session;
 
 const ECHO_ENV: &str = "PERIMETER_BENCH_ECHO";
 const AGENTS: usize = 9;
+/// The real-time periods measured, s, as `perimeter sim --period` takes them.
+const PERIODS: [&str; 2] = ["0.004", "0.002"];
 
 fn main() {
     // The processes log at the binary's own level, as a deployment does: the bench measures the
@@ -65,7 +72,7 @@ fn bench() {
     let endpoint = router.endpoint.clone();
     let runtime = runtime();
     let rounds = env_or("BENCH_ROUNDS", 3000.0) as usize;
-    let base = runtime.block_on(baseline(Topology::Router, &endpoint, rounds));
+    let base = runtime.block_on(baseline(Topology::Router, &endpoint, rounds, None));
     let (b50, b99) = percentiles(base.clone());
     println!(
         "baseline (raw zenoh, 1 out, 9 echo processes, 9 back): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s",
@@ -75,7 +82,7 @@ fn bench() {
     );
     // The same round without the router: the floor that peer links could bring the loop to.
     let peer_endpoint = format!("tcp/127.0.0.1:{}", kit::free_port());
-    let (p50, p99) = percentiles(runtime.block_on(baseline(Topology::Peer, &peer_endpoint, rounds)));
+    let (p50, p99) = percentiles(runtime.block_on(baseline(Topology::Peer, &peer_endpoint, rounds, None)));
     println!(
         "baseline peer to peer (no router): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s ({:.2}x the routed round's median)",
         p50 * 1e6,
@@ -83,6 +90,25 @@ fn bench() {
         1.0 / p50,
         p50 / b50
     );
+
+    // The same round on the real-time loop's schedule: one round a period, the processes idle
+    // between rounds (waking from idle costs more than a round back to back).
+    let paced_rounds = env_or("BENCH_PACED_ROUNDS", 1000.0) as usize;
+    let paced: Vec<(&str, (f64, f64))> = PERIODS
+        .iter()
+        .map(|&period| {
+            let every = Some(Duration::from_secs_f64(period.parse().expect("a period")));
+            let round =
+                percentiles(runtime.block_on(baseline(Topology::Router, &endpoint, paced_rounds, every)));
+            println!(
+                "baseline, one round every {:.0} ms: p50 {:.0} us, p99 {:.0} us",
+                period.parse::<f64>().expect("a period") * 1e3,
+                round.0 * 1e6,
+                round.1 * 1e6
+            );
+            (period, round)
+        })
+        .collect();
 
     let fleet = Crew::start(&scenario("paper.toml"), |_| client_flags(&endpoint), here, &[]);
     let lockstep_s = env_or("BENCH_LOCKSTEP_S", 1.0);
@@ -93,30 +119,82 @@ fn bench() {
         (1.0 / ticks) / b50
     );
     let realtime_s = env_or("BENCH_REALTIME_S", 5.0);
-    for period in ["0.004", "0.002"] {
+    for &(period, round) in &paced {
         let r = realtime(&endpoint, period, realtime_s);
-        print_realtime(&format!("real time at {:.0} ms", r.period * 1e3), &r, (b50, b99));
+        print_realtime(&format!("real time at {:.0} ms", r.period * 1e3), &r, (b50, b99), round);
     }
     match has_python_zenoh().then(|| watcher(&endpoint, "passive")) {
         Some(_watcher) => {
-            let r = realtime(&endpoint, "0.004", realtime_s);
-            print_realtime("real time at 4 ms, one passive watcher on **", &r, (b50, b99));
+            let r = realtime(&endpoint, PERIODS[0], realtime_s);
+            print_realtime("real time at 4 ms, one passive watcher on **", &r, (b50, b99), paced[0].1);
         }
         None => {
             println!("real time with a watcher: not measured (python3 with eclipse-zenoh is not installed)")
         }
     }
+    over_unix_socket(&runtime, rounds, &endpoint);
     drop(fleet);
 }
 
-/// One real-time line: the run's percentiles and their ratios to the baseline's `(p50, p99)`.
-fn print_realtime(label: &str, r: &RealTime, (b50, b99): (f64, f64)) {
+/// The routed round and the fleet's lockstep and real-time loop again, every process connected
+/// to a router on a Unix socket instead of loopback TCP. The lockstep runs alternate between
+/// the socket's fleet and the TCP one at `tcp_endpoint` (both up, one idle while the other
+/// runs), and so do the rounds, so that the machine's drift falls on both.
+fn over_unix_socket(runtime: &tokio::runtime::Runtime, rounds: usize, tcp_endpoint: &str) {
+    let dir = kit::TempDir::new("bench-unix");
+    let socket = dir.join("router.sock");
+    let endpoint = format!("unixsock-stream/{}", socket.display());
+    let _router =
+        RouterKind::Perimeter.spawn(&args(&["--listen", &endpoint, "--no-multicast-scouting"]), &[]);
+    kit::wait_unix_socket(&socket, Duration::from_secs(20));
+    let (mut unix, mut tcp) = (Vec::new(), Vec::new());
+    for _ in 0..2 {
+        unix.extend(runtime.block_on(baseline(Topology::Router, &endpoint, rounds / 2, None)));
+        tcp.extend(runtime.block_on(baseline(Topology::Router, tcp_endpoint, rounds / 2, None)));
+    }
+    let ((b50, b99), (tcp_round, _)) = (percentiles(unix), percentiles(tcp));
     println!(
-        "{label}: p50 {:.0} us, p99 {:.0} us ({:.2}x, {:.2}x the baseline's), {} of {} crossings missed",
+        "unix socket: baseline p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s against {:.0} over TCP, alternating ({:.2}x the TCP round's median)",
+        b50 * 1e6,
+        b99 * 1e6,
+        1.0 / b50,
+        1.0 / tcp_round,
+        b50 / tcp_round
+    );
+    let _fleet = Crew::start(&scenario("paper.toml"), |_| client_flags(&endpoint), here, &[]);
+    let seconds = env_or("BENCH_LOCKSTEP_S", 1.0);
+    let (unix, tcp): (Vec<f64>, Vec<f64>) =
+        (0..5).map(|_| (lockstep_rate(&endpoint, seconds), lockstep_rate(tcp_endpoint, seconds))).unzip();
+    let (ticks, tcp_ticks) = (median(unix), median(tcp));
+    println!(
+        "unix socket: lockstep {ticks:.0} ticks/s against {tcp_ticks:.0} over TCP, alternating ({:.2}x the TCP rate; {:.2}x the socket's round)",
+        ticks / tcp_ticks,
+        (1.0 / ticks) / b50
+    );
+    for period in PERIODS {
+        let r = realtime(&endpoint, period, env_or("BENCH_REALTIME_S", 5.0));
+        println!(
+            "unix socket: real time at {:.0} ms: p50 {:.0} us, p99 {:.0} us, {} of {} crossings missed",
+            r.period * 1e3,
+            r.p50 * 1e6,
+            r.p99 * 1e6,
+            r.missed,
+            r.crossings
+        );
+    }
+}
+
+/// One real-time line: the run's percentiles and their ratios to the back-to-back baseline's
+/// `(p50, p99)` and to those of the baseline paced at the run's period.
+fn print_realtime(label: &str, r: &RealTime, (b50, b99): (f64, f64), (q50, q99): (f64, f64)) {
+    println!(
+        "{label}: p50 {:.0} us, p99 {:.0} us ({:.2}x, {:.2}x the baseline's; {:.2}x, {:.2}x the paced baseline's), {} of {} crossings missed",
         r.p50 * 1e6,
         r.p99 * 1e6,
         r.p50 / b50,
         r.p99 / b99,
+        r.p50 / q50,
+        r.p99 / q99,
         r.missed,
         r.crossings
     );
@@ -238,8 +316,10 @@ fn echo(spec: &str) {
     });
 }
 
-/// The baseline's round times, s.
-async fn baseline(topology: Topology, endpoint: &str, rounds: usize) -> Vec<f64> {
+/// The baseline's round times, s: back to back, or one round every `period` (`Some`), each
+/// started by the timer the real-time bridge waits on (`tokio::time::sleep_until` on a fixed
+/// schedule), so that the processes idle between rounds as the real-time loop's do.
+async fn baseline(topology: Topology, endpoint: &str, rounds: usize, period: Option<Duration>) -> Vec<f64> {
     let me = std::env::current_exe().expect("the bench binary");
     let me = me.to_string_lossy();
     let collector = session(topology, endpoint, true).await;
@@ -259,7 +339,11 @@ async fn baseline(topology: Topology, endpoint: &str, rounds: usize) -> Vec<f64>
     }
     let (world_len, _) = sizes();
     let mut times = Vec::with_capacity(rounds);
+    let schedule = tokio::time::Instant::now();
     for round in 0..rounds + 200 {
+        if let Some(period) = period {
+            tokio::time::sleep_until(schedule + period * (round as u32 + 1)).await;
+        }
         let started = Instant::now();
         put(&collector, "bench/world".into(), vec![2u8; world_len]).await;
         for _ in 0..AGENTS {
