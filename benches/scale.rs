@@ -9,9 +9,14 @@
 //!   all, among the processes that map it) and the anonymous part of it (heap and stacks): what
 //!   one more agent costs.
 //!
-//! It prints a table and writes `scale.svg` (ticks per second and p99 latency against N) into
-//! `SCALE_SVG_DIR` (default `target/`). `SCALE_SIZES=9,27` chooses the sizes. Run with
-//! `cargo bench --bench scale`.
+//! What a larger site would do, one router per group of agents, is measured with
+//! `SCALE_ROUTERS=1,3`: each size again with three `perimeter router`s meshed (the second and
+//! third connect to the first), the agents spread over them in turn, the coordinator and the
+//! bridge on the first; the router CPU is then the sum of the three.
+//!
+//! It prints a table and writes `scale.svg` (ticks per second and p99 latency against N, one
+//! router) into `SCALE_SVG_DIR` (default `target/`). `SCALE_SIZES=9,27` chooses the sizes. Run
+//! with `cargo bench --bench scale`.
 
 #[path = "../tests/kit/mod.rs"]
 mod kit;
@@ -19,16 +24,22 @@ mod kit;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use kit::{args, client_flags, ring_scenario, run, wait_all_leased, Fleet, RouterKind, TempDir};
+use kit::{
+    args, client_flags, defenders_of, free_port, here, ring_scenario, run, wait_all_leased, wait_port,
+};
+use kit::{Crew, Member, Proc, Router, RouterKind, TempDir};
 use plotters::prelude::*;
 use serde_json::Value;
 
 struct Row {
     n: usize,
+    routers: usize,
     ticks_per_s: f64,
     p50_ms: f64,
     p99_ms: f64,
     missed: u64,
+    /// Misses no alarm announced beforehand (`missed_unexpected`): there must be none.
+    unannounced: u64,
     crossings: u64,
     router_cpu: f64,
     rss_median_mb: f64,
@@ -41,41 +52,75 @@ fn main() {
     if std::env::var_os("RUST_LOG").is_none() {
         std::env::set_var("RUST_LOG", "warn");
     }
-    let sizes: Vec<usize> = std::env::var("SCALE_SIZES")
-        .unwrap_or_else(|_| "9,27,81".into())
-        .split(',')
-        .map(|s| s.trim().parse().expect("SCALE_SIZES: a list of numbers"))
-        .collect();
-    println!("| N | lockstep ticks/s | real time 20 ms p50 / p99 (ms) | missed / crossings | router CPU | agent RSS median / max (MB) | agent PSS / anonymous, median (MB) |");
-    println!("|---|---|---|---|---|---|---|");
-    let rows: Vec<Row> = sizes.iter().map(|&n| measure(n)).collect();
+    let (sizes, routers) = (numbers("SCALE_SIZES", "9,27,81"), numbers("SCALE_ROUTERS", "1"));
+    println!("| N | routers | lockstep ticks/s | real time 20 ms p50 / p99 (ms) | missed / crossings | router CPU | agent RSS median / max (MB) | agent PSS / anonymous, median (MB) |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let rows: Vec<Row> = sizes.iter().flat_map(|&n| routers.iter().map(move |&r| measure(n, r))).collect();
     let dir = std::env::var_os("SCALE_SVG_DIR").map_or_else(|| PathBuf::from("target"), PathBuf::from);
     let svg = dir.join("scale.svg");
-    plot(&svg, &rows).expect("the plot is written");
+    let one_router: Vec<&Row> = rows.iter().filter(|r| r.routers == 1).collect();
+    plot(&svg, &one_router).expect("the plot is written");
     println!("plot: {}", svg.display());
 }
 
-fn measure(n: usize) -> Row {
+/// A comma-separated list of numbers from the environment variable `name`, else `default`.
+fn numbers(name: &str, default: &str) -> Vec<usize> {
+    std::env::var(name)
+        .unwrap_or_else(|_| default.into())
+        .split(',')
+        .map(|s| s.trim().parse().unwrap_or_else(|_| panic!("{name}: a list of numbers")))
+        .collect()
+}
+
+/// `count` routers meshed on this host: the first on a free port, each other one listening on its
+/// own and connected to the first. Their endpoints, the first first.
+fn mesh(count: usize) -> (Router, Vec<(Proc, String)>) {
+    let first = Router::start(RouterKind::Perimeter);
+    let others = (1..count)
+        .map(|_| {
+            let port = free_port();
+            let endpoint = format!("tcp/127.0.0.1:{port}");
+            let flags =
+                args(&["--listen", &endpoint, "--connect", &first.endpoint, "--no-multicast-scouting"]);
+            let router = RouterKind::Perimeter.spawn(&flags, &[]);
+            wait_port(port, Duration::from_secs(20));
+            (router, endpoint)
+        })
+        .collect();
+    (first, others)
+}
+
+fn measure(n: usize, routers: usize) -> Row {
     let dir = TempDir::new("scale-bench");
     let ring = dir.write(&format!("ring-{n}.toml"), &ring_scenario(n));
-    let fleet = Fleet::start(RouterKind::Perimeter, &ring, &[]);
-    wait_all_leased(fleet.endpoint(), n, Duration::from_secs(300));
+    let (first, others) = mesh(routers);
+    let endpoints: Vec<&str> =
+        std::iter::once(first.endpoint.as_str()).chain(others.iter().map(|(_, e)| e.as_str())).collect();
+    let ids: Vec<String> = defenders_of(&ring).into_iter().map(|(id, _, _)| id).collect();
+    let endpoint_of = |member: Member| match member {
+        Member::Agent(id) => endpoints[ids.iter().position(|i| i == id).unwrap_or(0) % endpoints.len()],
+        Member::Coordinator => endpoints[0],
+    };
+    let crew = Crew::start(&ring, |member| client_flags(endpoint_of(member)), here, &[]);
+    wait_all_leased(&first.endpoint, n, Duration::from_secs(300));
     let sim = |flags: &[&str]| -> Value {
         let mut a = args(&["sim", &ring.to_string_lossy(), "--json"]);
         a.extend(args(flags));
-        a.extend(client_flags(fleet.endpoint()));
+        a.extend(client_flags(&first.endpoint));
         run(&a, Duration::from_secs(600)).json("perimeter sim")
     };
     let lockstep = sim(&["--lockstep", "--dt", "0.001", "--duration", "2"]);
     let ticks_per_s = lockstep["steps"].as_f64().expect("steps")
         / lockstep["bridge"]["wall_time"].as_f64().expect("wall time");
-    let (cpu_before, wall_before) = (cpu_seconds(fleet.router.proc.pid()), Instant::now());
+    let pids: Vec<u32> =
+        std::iter::once(first.proc.pid()).chain(others.iter().map(|(p, _)| p.pid())).collect();
+    let routers_cpu = || pids.iter().map(|&pid| cpu_seconds(pid)).sum::<f64>();
+    let (cpu_before, wall_before) = (routers_cpu(), Instant::now());
     let realtime = sim(&["--period", "0.02", "--duration", "10"]);
-    let router_cpu =
-        (cpu_seconds(fleet.router.proc.pid()) - cpu_before) / wall_before.elapsed().as_secs_f64();
+    let router_cpu = (routers_cpu() - cpu_before) / wall_before.elapsed().as_secs_f64();
     let latency = &realtime["bridge"]["command_latency"];
     let agents_mb = |file: &str, field: &str| -> Vec<f64> {
-        let mut mb: Vec<f64> = fleet.agents.iter().map(|a| memory_mb(a.pid(), file, field)).collect();
+        let mut mb: Vec<f64> = crew.agents.iter().map(|a| memory_mb(a.pid(), file, field)).collect();
         mb.sort_by(f64::total_cmp);
         mb
     };
@@ -83,10 +128,12 @@ fn measure(n: usize) -> Row {
     let (pss, anon) = (agents_mb("smaps_rollup", "Pss:"), agents_mb("smaps_rollup", "Pss_Anon:"));
     let row = Row {
         n,
+        routers,
         ticks_per_s,
         p50_ms: latency["p50"].as_f64().unwrap_or(f64::NAN) * 1e3,
         p99_ms: latency["p99"].as_f64().unwrap_or(f64::NAN) * 1e3,
         missed: realtime["missed"].as_u64().unwrap_or(0),
+        unannounced: realtime["missed_unexpected"].as_u64().unwrap_or(0),
         crossings: realtime["crossings"].as_u64().unwrap_or(0),
         router_cpu,
         rss_median_mb: rss[rss.len() / 2],
@@ -95,12 +142,14 @@ fn measure(n: usize) -> Row {
         anon_median_mb: anon[anon.len() / 2],
     };
     println!(
-        "| {} | {:.0} | {:.1} / {:.1} | {} / {} | {:.0} % | {:.1} / {:.1} | {:.1} / {:.1} |",
+        "| {} | {} | {:.0} | {:.1} / {:.1} | {} ({} unannounced) / {} | {:.0} % | {:.1} / {:.1} | {:.1} / {:.1} |",
         row.n,
+        row.routers,
         row.ticks_per_s,
         row.p50_ms,
         row.p99_ms,
         row.missed,
+        row.unannounced,
         row.crossings,
         100.0 * row.router_cpu,
         row.rss_median_mb,
@@ -131,7 +180,7 @@ fn memory_mb(pid: u32, file: &str, field: &str) -> f64 {
     kb / 1024.0
 }
 
-fn plot(path: &std::path::Path, rows: &[Row]) -> Result<(), Box<dyn std::error::Error>> {
+fn plot(path: &std::path::Path, rows: &[&Row]) -> Result<(), Box<dyn std::error::Error>> {
     let root = SVGBackend::new(path, (900, 360)).into_drawing_area();
     root.fill(&WHITE)?;
     let (left, right) = root.split_horizontally(450);
