@@ -87,7 +87,19 @@ impl NetArgs {
 }
 
 fn insert(config: &mut Config, key: &str, value: &str) -> anyhow::Result<()> {
-    config.insert_json5(key, value).map_err(|err| anyhow!("{key} = {value}: {}", one_line(&err.to_string())))
+    config
+        .insert_json5(key, value)
+        .map_err(|err| anyhow!("{key} = {value}: {}", parser_message(&err.to_string())))
+}
+
+/// Zenoh reports a value its configuration refuses by the debug form of its parser's error,
+/// `Json5Err(Message { msg: "…", location: … })`: the message inside is what the user needs.
+fn parser_message(text: &str) -> String {
+    let message = text
+        .split_once("msg: \"")
+        .and_then(|(_, rest)| rest.rsplit_once("\", location:"))
+        .map(|(msg, _)| msg.replace("\\\"", "\"").replace("\\\\", "\\"));
+    one_line(message.as_deref().unwrap_or(text))
 }
 
 fn json_list(items: &[String]) -> String {
@@ -155,6 +167,25 @@ mod tests {
              requested address (os error 99)]"
         );
         assert_eq!(one_line("meet at\n noon"), "meet at noon", "only a source location is dropped");
+    }
+
+    #[test]
+    fn a_refused_value_says_why_without_the_parsers_debug_form() {
+        let endpoint = NetArgs { listen: vec!["foo".into()], ..NetArgs::default() };
+        let err = format!("{:#}", endpoint.zenoh_config(WhatAmI::Router).unwrap_err());
+        assert!(
+            err.ends_with("Endpoints must be of the form <protocol>/<address>[?<metadata>][#<config>]: foo"),
+            "{err}"
+        );
+        let mode = NetArgs { cfg: vec!["mode:\"bogus\"".into()], ..NetArgs::default() };
+        let err = format!("{:#}", mode.zenoh_config(WhatAmI::Peer).unwrap_err());
+        assert!(
+            err.ends_with(
+                "mode = \"bogus\": unknown variant `bogus`, expected one of `router`, `peer`, `client`"
+            ),
+            "{err}"
+        );
+        assert_eq!(parser_message("plain \n text"), "plain text", "any other text is kept");
     }
 
     #[test]

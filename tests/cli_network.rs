@@ -1,0 +1,40 @@
+//! Network flags that cannot be right are refused before anything opens: one line naming the
+//! flag and why, exit status 1, for every networked command.
+
+mod kit;
+
+use kit::{assert_refused, run, scenario, secs};
+
+#[test]
+fn malformed_endpoints_and_values_are_refused_in_one_line() {
+    let paper = scenario("paper.toml").to_string_lossy().into_owned();
+    let agent = "agent --id d1 --max-speed 8.5 --guard 0.5";
+    let cases = [
+        (
+            "an endpoint without an address",
+            "router --listen foo",
+            &["--listen", "<protocol>/<address>", "foo"][..],
+        ),
+        (
+            "a socket endpoint without a path",
+            &format!("{agent} --connect unixsock-stream/"),
+            &["--connect", "unixsock-stream/"],
+        ),
+        ("a mode Zenoh does not have", "status --cfg mode:\"bogus\"", &["--cfg", "unknown variant `bogus`"]),
+        (
+            "a --cfg without a colon",
+            &format!("coordinator {paper} --cfg nocolon"),
+            &["--cfg nocolon", "KEY:VALUE"],
+        ),
+    ];
+    for (case, command, parts) in cases {
+        let args: Vec<String> = command.split(' ').map(String::from).collect();
+        let output = run(&args, secs(60));
+        assert_refused(case, &output, parts);
+        assert!(
+            !output.stderr.contains("Json5Err") && !output.stderr.contains(".rs:"),
+            "{case}: {}",
+            output.stderr
+        );
+    }
+}
