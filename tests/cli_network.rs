@@ -3,11 +3,13 @@
 
 mod kit;
 
-use kit::{assert_refused, run, scenario, secs};
+use kit::{assert_refused, run, scenario, secs, TempDir};
 
 #[test]
 fn malformed_endpoints_and_values_are_refused_in_one_line() {
     let paper = scenario("paper.toml").to_string_lossy().into_owned();
+    let dir = TempDir::new("cli-network");
+    let broken = dir.write("zenoh.json5", "{ mode:\n").to_string_lossy().into_owned();
     let agent = "agent --id d1 --max-speed 8.5 --guard 0.5";
     let cases = [
         (
@@ -25,6 +27,11 @@ fn malformed_endpoints_and_values_are_refused_in_one_line() {
             "a --cfg without a colon",
             &format!("coordinator {paper} --cfg nocolon"),
             &["--cfg nocolon", "KEY:VALUE"],
+        ),
+        (
+            "a configuration file that does not parse",
+            &format!("router --config {broken}"),
+            &["--config", "zenoh.json5: line 2, column"],
         ),
     ];
     for (case, command, parts) in cases {

@@ -43,7 +43,7 @@ impl NetArgs {
     pub fn zenoh_config(&self, default_mode: WhatAmI) -> anyhow::Result<Config> {
         let mut config = match &self.config {
             Some(path) => Config::from_file(path)
-                .map_err(|err| anyhow!("--config {}: {}", path.display(), one_line(&err.to_string())))?,
+                .map_err(|err| anyhow!("--config {}: {}", path.display(), file_error(&err.to_string())))?,
             None => Config::default(),
         };
         let file_sets_mode = self.config.is_some() && config.get_json("mode").is_ok_and(|m| m != "null");
@@ -95,11 +95,41 @@ fn insert(config: &mut Config, key: &str, value: &str) -> anyhow::Result<()> {
 /// Zenoh reports a value its configuration refuses by the debug form of its parser's error,
 /// `Json5Err(Message { msg: "…", location: … })`: the message inside is what the user needs.
 fn parser_message(text: &str) -> String {
-    let message = text
-        .split_once("msg: \"")
-        .and_then(|(_, rest)| rest.rsplit_once("\", location:"))
-        .map(|(msg, _)| msg.replace("\\\"", "\"").replace("\\\\", "\\"));
-    one_line(message.as_deref().unwrap_or(text))
+    one_line(&parsed(text).map_or_else(|| text.to_string(), |(message, _)| message))
+}
+
+/// An error in a configuration file: the parser's message, after the line and column it names.
+fn file_error(text: &str) -> String {
+    match parsed(text) {
+        Some((message, Some((line, column)))) => {
+            format!("line {line}, column {column}: {}", one_line(&message))
+        }
+        Some((message, None)) => one_line(&message),
+        None => syntax_error(text).unwrap_or_else(|| one_line(text)),
+    }
+}
+
+/// A syntax error drawn the way the JSON5 parser draws it, `--> L:C`, the line, a caret, and
+/// `= what was expected`, as one line.
+fn syntax_error(text: &str) -> Option<String> {
+    let (_, rest) = text.split_once("--> ")?;
+    let (line, rest) = rest.split_once(':')?;
+    let column: String = rest.chars().take_while(char::is_ascii_digit).collect();
+    let (_, expected) = rest.rsplit_once("= ")?;
+    Some(format!("line {line}, column {column}: {}", one_line(expected)))
+}
+
+/// The message and the `(line, column)` of the debug form `Message { msg: "…", location:
+/// Some(Location { line: L, column: C }) }`, when `text` holds one.
+fn parsed(text: &str) -> Option<(String, Option<(u32, u32)>)> {
+    let (_, rest) = text.split_once("msg: \"")?;
+    let (message, location) = rest.rsplit_once("\", location:")?;
+    let number = |key: &str| -> Option<u32> {
+        let digits = location.split_once(key)?.1.trim_start();
+        digits[..digits.find(|c: char| !c.is_ascii_digit())?].parse().ok()
+    };
+    let at = number("line:").zip(number("column:"));
+    Some((message.replace("\\\"", "\"").replace("\\\\", "\\"), at))
 }
 
 fn json_list(items: &[String]) -> String {
@@ -186,6 +216,25 @@ mod tests {
             "{err}"
         );
         assert_eq!(parser_message("plain \n text"), "plain text", "any other text is kept");
+    }
+
+    #[test]
+    fn a_refused_file_says_where() {
+        let dir = std::env::temp_dir().join(format!("perimeter-session-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bad.json5");
+        std::fs::write(&path, "{\n  mode: \"bogus\" }\n").unwrap();
+        let args = NetArgs { config: Some(path.clone()), ..NetArgs::default() };
+        let err = format!("{:#}", args.zenoh_config(WhatAmI::Peer).unwrap_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+        let expected =
+            "line 2, column 9: unknown variant `bogus`, expected one of `router`, `peer`, `client`";
+        assert_eq!(err, format!("--config {}: {expected}", path.display()));
+        let drawn = " --> 2:1\n  |\n2 | \n  | ^---\n  |\n  = expected array, boolean, null, number, object, or string";
+        assert_eq!(
+            file_error(drawn),
+            "line 2, column 1: expected array, boolean, null, number, object, or string"
+        );
     }
 
     #[test]
