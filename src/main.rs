@@ -120,10 +120,14 @@ fn networked(command: impl std::future::Future<Output = anyhow::Result<Exit>>) -
 }
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default: `warn`), so stdout stays a clean
-/// report.
+/// report; Zenoh's warnings while a session opens are held back ([`net::open_warnings`]).
 fn init_tracing() {
-    use tracing_subscriber::EnvFilter;
+    use net::open_warnings::{Holder, NotHeld};
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    use tracing_subscriber::{fmt, EnvFilter, Layer};
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn"));
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_ansi(ansi).init();
+    let printer = fmt::layer().with_writer(std::io::stderr).with_ansi(ansi).with_filter(NotHeld);
+    tracing_subscriber::registry().with(filter).with(printer).with(Holder).init();
 }

@@ -1,9 +1,10 @@
 //! Network flags that cannot be right are refused before anything opens: one line naming the
-//! flag and why, exit status 1, for every networked command.
+//! flag and why, exit status 1, for every networked command. A session that cannot open says
+//! why in its one line too.
 
 mod kit;
 
-use kit::{assert_refused, run, scenario, secs, TempDir};
+use kit::{assert_refused, cli, free_port, run, scenario, secs, TempDir};
 
 #[test]
 fn malformed_endpoints_and_values_are_refused_in_one_line() {
@@ -42,6 +43,24 @@ fn malformed_endpoints_and_values_are_refused_in_one_line() {
             !output.stderr.contains("Json5Err") && !output.stderr.contains(".rs:"),
             "{case}: {}",
             output.stderr
+        );
+    }
+}
+
+/// Zenoh says why it could not connect only in a warning it logs; the one error line says it
+/// (and no warning is printed before it).
+#[test]
+fn a_router_that_is_not_there_is_one_line_that_says_why() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    for command in [
+        vec!["status", "--connect", &endpoint],
+        vec!["agent", "--id", "d1", "--max-speed", "8.5", "--guard", "0.5", "--connect", &endpoint],
+    ] {
+        let output = cli(&command);
+        assert_refused(
+            command[0],
+            &output,
+            &["cannot open a Zenoh session", &endpoint, "Connection refused"],
         );
     }
 }

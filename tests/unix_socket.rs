@@ -45,13 +45,7 @@ fn a_router_that_cannot_make_its_socket_says_why() {
     let dir = TempDir::new("unix-socket-bad");
     let socket = dir.join("no-such-dir/router.sock");
     let endpoint = format!("unixsock-stream/{}", socket.display());
-    let output = run(&args(&["router", "--listen", &endpoint, "--no-multicast-scouting"]), secs(20));
-    // Zenoh logs its own warnings before it gives up; the error is the last line.
-    let stderr = &output.stderr;
-    assert_eq!(output.code, Some(1), "exit status {:?}, stderr {stderr}", output.code);
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    let last = stderr.trim_end().lines().last().unwrap_or_default();
-    assert!(last.starts_with("error: cannot open a Zenoh session: "), "{stderr}");
-    assert!(last.contains("no-such-dir/router.sock") && last.contains("No such file"), "{last}");
-    assert!(!last.contains(".rs:"), "the error names no place in Zenoh's source: {last}");
+    let output = cli(&["router", "--listen", &endpoint, "--no-multicast-scouting"]);
+    assert_refused("a socket in a missing directory", &output, &["no-such-dir/router.sock", "No such file"]);
+    assert!(!output.stderr.contains(".rs:"), "the error names no place in Zenoh's source: {}", output.stderr);
 }

@@ -6,6 +6,7 @@
 //! moves bytes between Zenoh and those machines.
 
 pub mod inbox;
+pub mod open_warnings;
 pub mod query;
 pub mod session;
 pub mod shutdown;

@@ -77,12 +77,41 @@ impl NetArgs {
         Ok(config)
     }
 
-    /// Opens a session in the given role.
+    /// Opens a session in the given role. When it cannot, the error says why: what Zenoh
+    /// warned of while trying ([`super::open_warnings`]).
     pub async fn open(&self, default_mode: WhatAmI) -> anyhow::Result<zenoh::Session> {
         let config = self.zenoh_config(default_mode)?;
-        zenoh::open(config)
-            .await
-            .map_err(|err| anyhow!("cannot open a Zenoh session: {}", one_line(&err.to_string())))
+        let held = super::open_warnings::hold();
+        let opened = zenoh::open(config).await;
+        let warnings: Vec<String> = held.release().iter().map(|w| one_line(w)).collect();
+        match opened {
+            Ok(session) => {
+                for warning in &warnings {
+                    tracing::warn!("while opening the session: {warning}");
+                }
+                Ok(session)
+            }
+            Err(err) => Err(anyhow!(
+                "cannot open a Zenoh session: {}",
+                with_causes(&one_line(&err.to_string()), &warnings)
+            )),
+        }
+    }
+}
+
+/// `error`, followed by the warnings that say more than it does, in brackets.
+fn with_causes(error: &str, warnings: &[String]) -> String {
+    let trimmed = |text: &str| text.trim_end_matches(['!', '.', ' ']).to_string();
+    let error_text = trimmed(error);
+    let mut causes: Vec<String> = Vec::new();
+    for warning in warnings.iter().map(|w| trimmed(w)) {
+        if !error_text.contains(&warning) && !warning.contains(&error_text) && !causes.contains(&warning) {
+            causes.push(warning);
+        }
+    }
+    match causes.is_empty() {
+        true => error.to_string(),
+        false => format!("{error} ({})", causes.join("; ")),
     }
 }
 
@@ -235,6 +264,23 @@ mod tests {
             file_error(drawn),
             "line 2, column 1: expected array, boolean, null, number, object, or string"
         );
+    }
+
+    #[test]
+    fn a_failed_open_adds_the_warnings_that_say_more() {
+        let error = "Unable to connect to any of [Single(tcp/127.0.0.1:1)]!";
+        let warnings = [
+            "Unable to connect to tcp/127.0.0.1:1! [127.0.0.1:1: Connection refused (os error 111)]"
+                .to_string(),
+            "Unable to connect to any of [Single(tcp/127.0.0.1:1)]!".to_string(),
+            "Unable to connect to tcp/127.0.0.1:1! [127.0.0.1:1: Connection refused (os error 111)]"
+                .to_string(),
+        ];
+        assert_eq!(
+            with_causes(error, &warnings),
+            format!("{error} (Unable to connect to tcp/127.0.0.1:1! [127.0.0.1:1: Connection refused (os error 111)])")
+        );
+        assert_eq!(with_causes(error, &[]), error, "nothing to add");
     }
 
     #[test]

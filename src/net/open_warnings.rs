@@ -1,0 +1,103 @@
+//! Why a Zenoh session could not open is said only in the warnings Zenoh logs while it opens
+//! (`Unable to connect to tcp/…: Connection refused`); the error it returns says only that it
+//! failed. So while a session opens, Zenoh's warnings are held back instead of printed: when the
+//! open fails their causes join the command's one-line error, and when it succeeds they are
+//! logged after all.
+//!
+//! [`Holder`] is the [`Layer`] that keeps them, [`NotHeld`] the filter that keeps them from the
+//! log's printer meanwhile, and [`hold`] starts holding until its guard is released.
+
+use std::sync::Mutex;
+
+use tracing::field::{Field, Visit};
+use tracing::subscriber::Interest;
+use tracing::{Event, Level, Metadata, Subscriber};
+use tracing_subscriber::layer::{Context, Filter, Layer};
+
+/// The warnings held while a session opens; `None` when no session is opening.
+static HELD: Mutex<Option<Vec<String>>> = Mutex::new(None);
+
+/// Whether an event is one of Zenoh's warnings, which are held while a session opens.
+fn is_zenoh_warning(metadata: &Metadata<'_>) -> bool {
+    *metadata.level() == Level::WARN && metadata.target().starts_with("zenoh")
+}
+
+fn holding() -> bool {
+    HELD.lock().map(|held| held.is_some()).unwrap_or(false)
+}
+
+/// Starts holding Zenoh's warnings; [`Held::release`] stops and gives them back.
+pub fn hold() -> Held {
+    if let Ok(mut held) = HELD.lock() {
+        *held = Some(Vec::new());
+    }
+    Held { released: false }
+}
+
+/// Holding in progress. Dropped without [`Held::release`], it stops holding.
+pub struct Held {
+    released: bool,
+}
+
+impl Held {
+    /// Stops holding; the warnings held, oldest first.
+    pub fn release(mut self) -> Vec<String> {
+        self.released = true;
+        HELD.lock().ok().and_then(|mut held| held.take()).unwrap_or_default()
+    }
+}
+
+impl Drop for Held {
+    fn drop(&mut self) {
+        if !self.released {
+            if let Ok(mut held) = HELD.lock() {
+                held.take();
+            }
+        }
+    }
+}
+
+/// The layer that keeps Zenoh's warnings while holding.
+pub struct Holder;
+
+impl<S: Subscriber> Layer<S> for Holder {
+    fn on_event(&self, event: &Event<'_>, _: Context<'_, S>) {
+        if !is_zenoh_warning(event.metadata()) {
+            return;
+        }
+        let mut message = Message(String::new());
+        event.record(&mut message);
+        if let Ok(Some(held)) = HELD.lock().as_deref_mut() {
+            held.push(message.0);
+        }
+    }
+}
+
+/// The filter of the log's printer: everything but Zenoh's warnings while they are held.
+pub struct NotHeld;
+
+impl<S> Filter<S> for NotHeld {
+    fn enabled(&self, metadata: &Metadata<'_>, _: &Context<'_, S>) -> bool {
+        !(is_zenoh_warning(metadata) && holding())
+    }
+
+    fn callsite_enabled(&self, metadata: &'static Metadata<'static>) -> Interest {
+        // Zenoh's warnings are printed or not depending on the moment: ask each time.
+        if is_zenoh_warning(metadata) {
+            Interest::sometimes()
+        } else {
+            Interest::always()
+        }
+    }
+}
+
+/// The `message` field of an event.
+struct Message(String);
+
+impl Visit for Message {
+    fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
+        if field.name() == "message" {
+            self.0 = format!("{value:?}");
+        }
+    }
+}
