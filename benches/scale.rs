@@ -24,10 +24,8 @@ mod kit;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use kit::{
-    args, client_flags, defenders_of, free_port, here, ring_scenario, run, wait_all_leased, wait_port,
-};
-use kit::{Crew, Member, Proc, Router, RouterKind, TempDir};
+use kit::{args, client_flags, defenders_of, free_port, here, ring_scenario, run, wait_all_leased};
+use kit::{Crew, Member, Router, RouterKind, TempDir};
 use plotters::prelude::*;
 use serde_json::Value;
 
@@ -72,30 +70,22 @@ fn numbers(name: &str, default: &str) -> Vec<usize> {
         .collect()
 }
 
-/// `count` routers meshed on this host: the first on a free port, each other one listening on its
-/// own and connected to the first. Their endpoints, the first first.
-fn mesh(count: usize) -> (Router, Vec<(Proc, String)>) {
+/// `count` routers meshed on this host, each on a free port, every one after the first
+/// connected to the first; the first first.
+fn mesh(count: usize) -> Vec<Router> {
     let first = Router::start(RouterKind::Perimeter);
-    let others = (1..count)
-        .map(|_| {
-            let port = free_port();
-            let endpoint = format!("tcp/127.0.0.1:{port}");
-            let flags =
-                args(&["--listen", &endpoint, "--connect", &first.endpoint, "--no-multicast-scouting"]);
-            let router = RouterKind::Perimeter.spawn(&flags, &[]);
-            wait_port(port, Duration::from_secs(20));
-            (router, endpoint)
-        })
-        .collect();
-    (first, others)
+    let to_first = args(&["--connect", &first.endpoint]);
+    let others: Vec<Router> =
+        (1..count).map(|_| Router::start_with(RouterKind::Perimeter, free_port(), &to_first)).collect();
+    std::iter::once(first).chain(others).collect()
 }
 
 fn measure(n: usize, routers: usize) -> Row {
     let dir = TempDir::new("scale-bench");
     let ring = dir.write(&format!("ring-{n}.toml"), &ring_scenario(n));
-    let (first, others) = mesh(routers);
-    let endpoints: Vec<&str> =
-        std::iter::once(first.endpoint.as_str()).chain(others.iter().map(|(_, e)| e.as_str())).collect();
+    let mesh = mesh(routers);
+    let first = &mesh[0];
+    let endpoints: Vec<&str> = mesh.iter().map(|r| r.endpoint.as_str()).collect();
     let ids: Vec<String> = defenders_of(&ring).into_iter().map(|(id, _, _)| id).collect();
     let endpoint_of = |member: Member| match member {
         Member::Agent(id) => endpoints[ids.iter().position(|i| i == id).unwrap_or(0) % endpoints.len()],
@@ -112,9 +102,7 @@ fn measure(n: usize, routers: usize) -> Row {
     let lockstep = sim(&["--lockstep", "--dt", "0.001", "--duration", "2"]);
     let ticks_per_s = lockstep["steps"].as_f64().expect("steps")
         / lockstep["bridge"]["wall_time"].as_f64().expect("wall time");
-    let pids: Vec<u32> =
-        std::iter::once(first.proc.pid()).chain(others.iter().map(|(p, _)| p.pid())).collect();
-    let routers_cpu = || pids.iter().map(|&pid| cpu_seconds(pid)).sum::<f64>();
+    let routers_cpu = || mesh.iter().map(|r| cpu_seconds(r.proc.pid())).sum::<f64>();
     let (cpu_before, wall_before) = (routers_cpu(), Instant::now());
     let realtime = sim(&["--period", "0.02", "--duration", "10"]);
     let router_cpu = (routers_cpu() - cpu_before) / wall_before.elapsed().as_secs_f64();

@@ -44,8 +44,14 @@ impl Router {
 
     /// The same on `port` (a restarted router takes its predecessor's).
     pub fn start_on(kind: RouterKind, port: u16) -> Router {
+        Router::start_with(kind, port, &[])
+    }
+
+    /// The same on `port`, with `extra` flags (`--connect` to another router, for a mesh).
+    pub fn start_with(kind: RouterKind, port: u16, extra: &[String]) -> Router {
         let endpoint = format!("tcp/127.0.0.1:{port}");
-        let args = vec!["--listen".to_string(), endpoint.clone(), "--no-multicast-scouting".to_string()];
+        let mut args = vec!["--listen".to_string(), endpoint.clone(), "--no-multicast-scouting".to_string()];
+        args.extend_from_slice(extra);
         let proc = kind.spawn(&args, &[]);
         wait_port(port, Duration::from_secs(20));
         Router { proc, endpoint, port }
