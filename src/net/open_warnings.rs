@@ -31,29 +31,27 @@ pub fn hold() -> Held {
     if let Ok(mut held) = HELD.lock() {
         *held = Some(Vec::new());
     }
-    Held { released: false }
+    Held
 }
 
-/// Holding in progress. Dropped without [`Held::release`], it stops holding.
-pub struct Held {
-    released: bool,
+/// Stops holding; what was held, oldest first.
+fn stop_holding() -> Vec<String> {
+    HELD.lock().ok().and_then(|mut held| held.take()).unwrap_or_default()
 }
+
+/// Holding in progress; dropped, it stops holding.
+pub struct Held;
 
 impl Held {
     /// Stops holding; the warnings held, oldest first.
-    pub fn release(mut self) -> Vec<String> {
-        self.released = true;
-        HELD.lock().ok().and_then(|mut held| held.take()).unwrap_or_default()
+    pub fn release(self) -> Vec<String> {
+        stop_holding()
     }
 }
 
 impl Drop for Held {
     fn drop(&mut self) {
-        if !self.released {
-            if let Ok(mut held) = HELD.lock() {
-                held.take();
-            }
-        }
+        stop_holding();
     }
 }
 
