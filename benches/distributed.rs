@@ -97,12 +97,13 @@ fn bench() {
     let paced: Vec<(&str, (f64, f64))> = PERIODS
         .iter()
         .map(|&period| {
-            let every = Some(Duration::from_secs_f64(period.parse().expect("a period")));
+            let seconds: f64 = period.parse().expect("a period");
+            let every = Some(Duration::from_secs_f64(seconds));
             let round =
                 percentiles(runtime.block_on(baseline(Topology::Router, &endpoint, paced_rounds, every)));
             println!(
                 "baseline, one round every {:.0} ms: p50 {:.0} us, p99 {:.0} us",
-                period.parse::<f64>().expect("a period") * 1e3,
+                seconds * 1e3,
                 round.0 * 1e6,
                 round.1 * 1e6
             );
