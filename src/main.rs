@@ -120,14 +120,16 @@ fn networked(command: impl std::future::Future<Output = anyhow::Result<Exit>>) -
 }
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default: `warn`), so stdout stays a clean
-/// report; Zenoh's warnings while a session opens are held back ([`net::open_warnings`]).
+/// report; Zenoh's warnings while a session opens are held back, whatever `RUST_LOG` says
+/// ([`net::open_warnings`]).
 fn init_tracing() {
-    use net::open_warnings::{Holder, NotHeld};
+    use net::open_warnings::{holder, NotHeld};
+    use tracing_subscriber::filter::FilterExt;
     use tracing_subscriber::layer::SubscriberExt;
     use tracing_subscriber::util::SubscriberInitExt;
     use tracing_subscriber::{fmt, EnvFilter, Layer};
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn"));
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let printer = fmt::layer().with_writer(std::io::stderr).with_ansi(ansi).with_filter(NotHeld);
-    tracing_subscriber::registry().with(filter).with(printer).with(Holder).init();
+    let printer = fmt::layer().with_writer(std::io::stderr).with_ansi(ansi).with_filter(filter.and(NotHeld));
+    tracing_subscriber::registry().with(printer).with(holder()).init();
 }

@@ -4,7 +4,9 @@
 
 mod kit;
 
-use kit::{assert_refused, cli, free_port, run, scenario, secs, TempDir};
+use std::time::Duration;
+
+use kit::{assert_refused, bin, cli, free_port, run, run_program, scenario, secs, TempDir};
 
 #[test]
 fn malformed_endpoints_and_values_are_refused_in_one_line() {
@@ -63,4 +65,14 @@ fn a_router_that_is_not_there_is_one_line_that_says_why() {
             &["cannot open a Zenoh session", &endpoint, "Connection refused"],
         );
     }
+}
+
+/// With the log set to errors only, Zenoh's warnings are not printed, and the error line still
+/// says why.
+#[test]
+fn a_quiet_log_still_says_why_a_session_cannot_open() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let args: Vec<String> = ["status", "--connect", &endpoint].iter().map(|s| s.to_string()).collect();
+    let output = run_program(bin(), &args, &[("RUST_LOG", Some("error"))], Duration::from_secs(60));
+    assert_refused("status", &output, &["cannot open a Zenoh session", &endpoint, "Connection refused"]);
 }

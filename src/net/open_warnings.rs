@@ -4,15 +4,20 @@
 //! open fails their causes join the command's one-line error, and when it succeeds they are
 //! logged after all.
 //!
-//! [`Holder`] is the [`Layer`] that keeps them, [`NotHeld`] the filter that keeps them from the
-//! log's printer meanwhile, and [`hold`] starts holding until its guard is released.
+//! [`holder`] is the [`Layer`] that keeps them, [`NotHeld`] the filter that keeps them from the
+//! log's printer meanwhile, and [`hold`] starts holding until its guard is released. The holder
+//! has a filter of its own, so it keeps them whatever `RUST_LOG` lets the printer print: with
+//! `RUST_LOG=error` the error still says why.
 
 use std::sync::Mutex;
 
 use tracing::field::{Field, Visit};
+use tracing::level_filters::LevelFilter;
 use tracing::subscriber::Interest;
 use tracing::{Event, Level, Metadata, Subscriber};
+use tracing_subscriber::filter::filter_fn;
 use tracing_subscriber::layer::{Context, Filter, Layer};
+use tracing_subscriber::registry::LookupSpan;
 
 /// The warnings held while a session opens; `None` when no session is opening.
 static HELD: Mutex<Option<Vec<String>>> = Mutex::new(None);
@@ -55,8 +60,16 @@ impl Drop for Held {
     }
 }
 
-/// The layer that keeps Zenoh's warnings while holding.
-pub struct Holder;
+/// The layer that keeps Zenoh's warnings while holding, and sees no other event.
+pub fn holder<S>() -> impl Layer<S>
+where
+    S: Subscriber + for<'a> LookupSpan<'a>,
+{
+    Holder.with_filter(filter_fn(is_zenoh_warning).with_max_level_hint(LevelFilter::WARN))
+}
+
+/// What [`holder`] filters.
+struct Holder;
 
 impl<S: Subscriber> Layer<S> for Holder {
     fn on_event(&self, event: &Event<'_>, _: Context<'_, S>) {
