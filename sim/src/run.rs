@@ -102,7 +102,7 @@ fn run(
         std::thread::scope(|scope| {
             let (mut ahead, stepper) = Ahead::start(scope, &sim, steps);
             step_all(&mut sim, &mut trace, steps, progress, |sim, controls| match ahead.next_tick() {
-                Some(at) => sim.advance_to(controls, at),
+                Some(intruders) => sim.advance_to(controls, intruders),
                 None => Err(SimError::IntruderThreadStopped),
             })?;
             drop(ahead);

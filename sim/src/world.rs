@@ -23,6 +23,7 @@ use crate::motion::IntruderMotion;
 use crate::oracle::{Crossing, Guard, Oracle, ON_STRETCH};
 use crate::stats::Statistics;
 use arrivals::Arrivals;
+pub(crate) use arrivals::Ends;
 
 /// Why the simulation cannot be built or stepped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -41,6 +42,16 @@ pub enum SimError {
     NoIntruder,
     #[error("the thread stepping the intruders stopped before the end of the run")]
     IntruderThreadStopped,
+}
+
+/// The end of a step as a thread stepping the intruders ahead computed it
+/// ([`Simulation::advance_to`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct IntrudersAhead<'a> {
+    /// Where each intruder is, in the run's order.
+    pub(crate) intruders_at: &'a [Vec2],
+    /// The arrival time at each of the [`Simulation::arrival_ends`] from there.
+    pub(crate) arrival_times: &'a [f64],
 }
 
 /// One assigned defender: its identity, its law (subsegment, parameters, gain) and where it
@@ -299,16 +310,25 @@ impl Simulation {
     }
 
     /// [`Simulation::advance`] to the intruders' positions at the end of the step, given in the
-    /// run's order, for a run that steps their motions ahead on a thread of their own
-    /// ([`crate::ahead`]). The motions held here stay where they were until
-    /// [`Simulation::set_motions`] puts the stepped ones back.
+    /// run's order, with their arrival times at the [`Simulation::arrival_ends`] from there, for
+    /// a run that steps their motions ahead on a thread of their own ([`crate::ahead`]). The
+    /// motions held here stay where they were until [`Simulation::set_motions`] puts the stepped
+    /// ones back.
     pub(crate) fn advance_to(
         &mut self,
         controls: &[f64],
-        intruders_at: &[Vec2],
+        ahead: IntrudersAhead<'_>,
     ) -> Result<Vec<Crossing>, SimError> {
-        debug_assert_eq!(intruders_at.len(), self.intruders.len(), "one position per intruder");
-        self.step(controls, &[], Some(intruders_at))
+        debug_assert_eq!(ahead.intruders_at.len(), self.intruders.len(), "one position per intruder");
+        debug_assert_eq!(ahead.arrival_times.len(), self.arrivals.ends().len(), "one time per end");
+        self.step(controls, &[], Some(ahead))
+    }
+
+    /// The ends of the subsegments, where the barriers need the intruders' arrival times: what a
+    /// thread stepping the intruders ahead times them at (unchanged in a run without changes of
+    /// assignment).
+    pub(crate) fn arrival_ends(&self) -> &Ends {
+        self.arrivals.ends()
     }
 
     /// Whether some intruder's motion reacts to the defenders, so that it must be stepped with
@@ -334,7 +354,7 @@ impl Simulation {
         &mut self,
         controls: &[f64],
         late: &[bool],
-        given: Option<&[Vec2]>,
+        given: Option<IntrudersAhead<'_>>,
     ) -> Result<Vec<Crossing>, SimError> {
         self.check_controls(controls)?;
         let speeds = self.drives.iter().map(|drive| drive.v_d);
@@ -350,8 +370,8 @@ impl Simulation {
         let mut step = Vec::new();
         for (j, track) in self.intruders.iter_mut().enumerate() {
             let x_a0 = self.intruders_at[j];
-            let x_a1 = match given {
-                Some(at) => at[j],
+            let x_a1 = match &given {
+                Some(ahead) => ahead.intruders_at[j],
                 None => {
                     track.motion.advance_watching(self.dt, &view);
                     track.motion.position()
@@ -382,7 +402,12 @@ impl Simulation {
         self.stats.record_crossings(&step);
         self.crossings.extend_from_slice(&step);
         self.tick += 1;
-        self.arrivals.barriers_into(&self.defenders, &self.intruders_at, &mut self.barriers);
+        match given {
+            Some(ahead) => {
+                self.arrivals.barriers_from_times(&self.defenders, ahead.arrival_times, &mut self.barriers)
+            }
+            None => self.arrivals.barriers_into(&self.defenders, &self.intruders_at, &mut self.barriers),
+        }
         Ok(step)
     }
 

@@ -7,7 +7,10 @@
 //! computes its arrival time once a step, and hands both of a defender's times to
 //! [`barrier::GuardLaw::barriers_from_arrivals`]. Ends are shared only where their points, the
 //! followed intruder and the intruder limits are equal to the last bit, so every barrier is the
-//! one that [`barrier::GuardLaw::barriers`] computes, to the last bit.
+//! one that [`barrier::GuardLaw::barriers`] computes, to the last bit. The times depend on the
+//! intruders' positions alone: an offline run computes them on the thread that steps the
+//! intruders ahead ([`Ends`], [`crate::ahead`]) and hands them in with the positions
+//! ([`Arrivals::barriers_from_times`]).
 
 use barrier::equations::smooth_arrival_time;
 use barrier::{Barriers, IntruderLimits, Vec2};
@@ -34,7 +37,7 @@ impl End {
 /// The distinct ends of the defenders' subsegments and, per defender, which are its own.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Arrivals {
-    ends: Vec<End>,
+    ends: Ends,
     /// Per defender, the indices in `ends` of its left and its right end.
     of: Vec<[usize; 2]>,
     /// The arrival time at each end in the current step (reused from step to step).
@@ -62,7 +65,7 @@ impl Arrivals {
             })
             .collect();
         let times = vec![0.0; ends.len()];
-        Self { ends, of, times }
+        Self { ends: Ends(ends), of, times }
     }
 
     /// How many distinct ends there are.
@@ -79,13 +82,49 @@ impl Arrivals {
         intruders_at: &[Vec2],
         barriers: &mut [Barriers],
     ) {
-        for (time, end) in self.times.iter_mut().zip(&self.ends) {
-            let (v_a, epsilon) = (end.limits.v_a(), end.limits.epsilon());
-            *time = smooth_arrival_time(&intruders_at[end.intruder], &end.point, v_a, epsilon);
+        for (time, arrival) in self.times.iter_mut().zip(self.ends.times(intruders_at)) {
+            *time = arrival;
         }
+        self.barriers_from_times(defenders, &self.times, barriers);
+    }
+
+    /// [`Arrivals::barriers_into`] given the arrival time at each end, `times` (in the order of
+    /// [`Arrivals::ends`]), computed elsewhere.
+    pub(super) fn barriers_from_times(
+        &self,
+        defenders: &[Defender],
+        times: &[f64],
+        barriers: &mut [Barriers],
+    ) {
         for ((b, d), &[left, right]) in barriers.iter_mut().zip(defenders).zip(&self.of) {
-            *b = d.law.barriers_from_arrivals(&d.position, (self.times[left], self.times[right]));
+            *b = d.law.barriers_from_arrivals(&d.position, (times[left], times[right]));
         }
+    }
+
+    /// The ends, for a thread that times the intruders' arrivals there itself ([`crate::ahead`]).
+    pub(super) fn ends(&self) -> &Ends {
+        &self.ends
+    }
+}
+
+/// The distinct ends of the subsegments, in a fixed order: where the intruders' arrival times
+/// are computed. The times depend on the intruders' positions alone.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Ends(Vec<End>);
+
+impl Ends {
+    /// How many there are.
+    pub(crate) fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// The smooth arrival time (4) of its intruder at each end, in order, the intruders at
+    /// `intruders_at`.
+    pub(crate) fn times<'a>(&'a self, intruders_at: &'a [Vec2]) -> impl Iterator<Item = f64> + 'a {
+        self.0.iter().map(|end| {
+            let (v_a, epsilon) = (end.limits.v_a(), end.limits.epsilon());
+            smooth_arrival_time(&intruders_at[end.intruder], &end.point, v_a, epsilon)
+        })
     }
 }
 
