@@ -218,10 +218,23 @@ impl Lissajous {
                 self.theta_rate(&self.moved(at, at.theta + h * k))
             }
         };
-        let k2 = hs.map(|h| rate(h / 2.0, k1));
-        let k3 = std::array::from_fn::<f64, N, _>(|i| rate(hs[i] / 2.0, k2[i]));
-        let k4 = std::array::from_fn::<f64, N, _>(|i| rate(hs[i], k3[i]));
-        std::array::from_fn(|i| at.theta + hs[i] / 6.0 * (k1 + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+        // Loops over the steps rather than `array::map` and `array::from_fn`, whose closures are
+        // not always inlined: a call per stage, in the chain each stage waits on.
+        let (mut k2, mut k3, mut k4) = ([0.0; N], [0.0; N], [0.0; N]);
+        for i in 0..N {
+            k2[i] = rate(hs[i] / 2.0, k1);
+        }
+        for i in 0..N {
+            k3[i] = rate(hs[i] / 2.0, k2[i]);
+        }
+        for i in 0..N {
+            k4[i] = rate(hs[i], k3[i]);
+        }
+        let mut thetas = [0.0; N];
+        for i in 0..N {
+            thetas[i] = at.theta + hs[i] / 6.0 * (k1 + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        thetas
     }
 
     /// RK4 over `h` with step doubling: one full step against two half steps; when their
