@@ -73,9 +73,7 @@ struct Holder;
 
 impl<S: Subscriber> Layer<S> for Holder {
     fn on_event(&self, event: &Event<'_>, _: Context<'_, S>) {
-        if !is_zenoh_warning(event.metadata()) {
-            return;
-        }
+        // Only Zenoh's warnings reach it: `holder` filters the rest.
         let mut message = Message(String::new());
         event.record(&mut message);
         if let Ok(Some(held)) = HELD.lock().as_deref_mut() {
