@@ -1,5 +1,7 @@
 //! Simulator throughput on the paper's Fig. 2 scenario (`scenarios/paper.toml`, planned by
-//! the coordinator): steps per second of the world under the law, the cost of one oracle
+//! the coordinator): steps per second of the world under the law and of its intruder's motion
+//! alone (the chain of dependent RK4 stages that an offline run's second thread steps, and
+//! so the floor of that run's time), the cost of one oracle
 //! step (with and without a crossing), of the adversary's choice of target, and steps per
 //! second of the control loop (robust law, 4 ms links) against the adversary.
 
@@ -40,6 +42,21 @@ fn simulator_steps(c: &mut Criterion) {
                     sim.advance(&u).expect("the law's controls are valid");
                 }
                 sim
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    let alone = IntruderMotion::new(motion).expect("the paper's motion is valid");
+    let dt = scenario.sim.dt;
+    group.bench_function("paper_intruder_steps", |b| {
+        b.iter_batched(
+            || alone.clone(),
+            |mut motion| {
+                for _ in 0..STEPS {
+                    motion.advance(dt);
+                    black_box(motion.position());
+                }
+                motion
             },
             BatchSize::SmallInput,
         )
