@@ -50,7 +50,7 @@ fn main() {
     }
     // The same threads as a `perimeter` process (`ZENOH_RUNTIME='()'` measures Zenoh's default
     // layout, for the baseline and the fleet alike).
-    threads::lean_zenoh_runtime();
+    threads::zenoh_runtime_for(false);
     match std::env::var(ECHO_ENV) {
         Ok(spec) => echo(&spec),
         Err(_) => bench(),

@@ -67,16 +67,16 @@ fn main() -> ExitCode {
         Command::Plan(args) => cmd::plan::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
-        Command::Router(args) => networked(cmd::router::run(args)),
-        Command::Coordinator(args) => networked(cmd::coordinator::run(args)),
-        Command::Agent(args) => networked(cmd::agent::run(args)),
-        Command::Sim(args) => networked(cmd::bridge::run(args)),
-        Command::Status(args) => networked(cmd::status::run(args)),
-        Command::Demo(args) => networked(cmd::demo::run(args)),
-        Command::Record(args) => networked(cmd::record::run(args)),
+        Command::Router(args) => networked(args.net.turns_batching_off(), cmd::router::run(args)),
+        Command::Coordinator(args) => networked(args.net.turns_batching_off(), cmd::coordinator::run(args)),
+        Command::Agent(args) => networked(args.net.turns_batching_off(), cmd::agent::run(args)),
+        Command::Sim(args) => networked(args.net.turns_batching_off(), cmd::bridge::run(args)),
+        Command::Status(args) => networked(args.net.turns_batching_off(), cmd::status::run(args)),
+        Command::Demo(args) => networked(false, cmd::demo::run(args)),
+        Command::Record(args) => networked(args.net.turns_batching_off(), cmd::record::run(args)),
         Command::Report(args) => cmd::report::run(args),
-        Command::Replay(args) => networked(cmd::replay::run(args)),
-        Command::View(args) => networked(cmd::view::run(args)),
+        Command::Replay(args) => networked(args.net.turns_batching_off(), cmd::replay::run(args)),
+        Command::View(args) => networked(args.net.turns_batching_off(), cmd::view::run(args)),
     };
     match result {
         Ok(Exit::Success) => ExitCode::SUCCESS,
@@ -108,9 +108,13 @@ fn usage_error(err: clap::Error) -> ExitCode {
 }
 
 /// Runs a networked command on a multi-thread runtime (Zenoh refuses a current-thread one)
-/// with few threads ([`net::threads`]).
-fn networked(command: impl std::future::Future<Output = anyhow::Result<Exit>>) -> anyhow::Result<Exit> {
-    net::threads::lean_zenoh_runtime();
+/// with few threads ([`net::threads`]), unless its flags turn Zenoh's batching off (the demo's
+/// processes, on a router of their own, keep it on).
+fn networked(
+    batching_off: bool,
+    command: impl std::future::Future<Output = anyhow::Result<Exit>>,
+) -> anyhow::Result<Exit> {
+    net::threads::zenoh_runtime_for(batching_off);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(net::threads::TOKIO_WORKERS)
         .enable_all()

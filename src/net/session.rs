@@ -8,6 +8,9 @@ use anyhow::{anyhow, Context};
 use protocol::keys::Site;
 use zenoh::config::{Config, WhatAmI};
 
+/// The key of Zenoh's switch for batching small messages.
+const BATCHING: &str = "transport/link/tx/queue/batching/enabled";
+
 /// Network flags shared by every networked command.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct NetArgs {
@@ -75,6 +78,15 @@ impl NetArgs {
                 .with_context(|| format!("--cfg {item}"))?;
         }
         Ok(config)
+    }
+
+    /// Whether the configuration these flags describe turns Zenoh's batching off
+    /// (`transport/link/tx/queue/batching/enabled: false`), which one Zenoh worker a process
+    /// cannot run with ([`super::threads`]). A configuration that does not build is not
+    /// checked here: opening the session reports it.
+    pub fn turns_batching_off(&self) -> bool {
+        self.zenoh_config(WhatAmI::Client)
+            .is_ok_and(|config| config.get_json(BATCHING).is_ok_and(|value| value.trim() == "false"))
     }
 
     /// Opens a session in the given role. When it cannot, the error says why: what Zenoh
@@ -213,6 +225,19 @@ mod tests {
         assert_eq!(config.get_json("scouting/multicast/enabled").unwrap(), "false");
         assert_eq!(config.get_json("transport/link/tx/lease").unwrap(), "1000");
         assert!(config.get_json("connect/endpoints").unwrap().contains("127.0.0.1:7447"));
+    }
+
+    /// Batching is off only where a flag or the file says so; a configuration that does not
+    /// build is left to the session's opening to report.
+    #[test]
+    fn batching_is_off_only_where_the_configuration_says_so() {
+        let with =
+            |cfg: &[&str]| NetArgs { cfg: cfg.iter().map(|c| c.to_string()).collect(), ..NetArgs::default() };
+        assert!(with(&["transport/link/tx/queue/batching/enabled:false"]).turns_batching_off());
+        assert!(with(&["/transport/link/tx/queue/batching/enabled: false"]).turns_batching_off());
+        assert!(!with(&[]).turns_batching_off());
+        assert!(!with(&["transport/link/tx/queue/batching/enabled:true"]).turns_batching_off());
+        assert!(!with(&["transport/link/tx/queue/batching/enabled:maybe"]).turns_batching_off());
     }
 
     #[test]

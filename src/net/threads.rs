@@ -12,6 +12,17 @@
 //!
 //! A user who sets `ZENOH_RUNTIME` keeps their setting: `ZENOH_RUNTIME='()'` is Zenoh's
 //! default layout.
+//!
+//! # Not with Zenoh's batching off
+//! A message that finds no free batch in its priority's queue waits for one on the thread that
+//! sends it, and that wait blocks the thread (it is not an `await`). With batching on, a batch
+//! holds many messages and a queue of two is seldom full. With batching off
+//! (`transport/link/tx/queue/batching/enabled: false`) each message takes a batch of its own,
+//! so a burst of three fills the queue; and when the sender is Zenoh's one worker (a router
+//! forwarding, a queryable replying from its callback), the thread that waits is the one that
+//! would send the batches and free them. The wait then lasts until its deadline: 1 ms and the
+//! message is dropped, or 5 s and Zenoh closes the link. So a process whose configuration
+//! turns batching off runs Zenoh's default threads instead ([`zenoh_runtime_for`]).
 
 /// Zenoh's environment variable for the layout of its runtimes.
 pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
@@ -26,8 +37,25 @@ pub const TOKIO_WORKERS: usize = 1;
 /// Sets the lean layout unless the environment already chose one. Call it before the first
 /// thread starts: Zenoh reads the variable once, when it first needs a runtime, and child
 /// processes (`perimeter demo`'s) inherit it.
-pub fn lean_zenoh_runtime() {
+fn lean_zenoh_runtime() {
     if std::env::var_os(ZENOH_RUNTIME_ENV).is_none() {
         std::env::set_var(ZENOH_RUNTIME_ENV, LEAN_ZENOH_RUNTIME);
+    }
+}
+
+/// Sets the lean layout ([`LEAN_ZENOH_RUNTIME`]) unless the environment already chose one or
+/// the process's Zenoh configuration turns batching off: then Zenoh keeps its default threads
+/// (see the module's docs), and the log says so once. Call it before the first thread starts.
+pub fn zenoh_runtime_for(batching_off: bool) {
+    if !batching_off {
+        return lean_zenoh_runtime();
+    }
+    match std::env::var(ZENOH_RUNTIME_ENV) {
+        Ok(layout) if layout == LEAN_ZENOH_RUNTIME => tracing::warn!(
+            "Zenoh's batching is off while {ZENOH_RUNTIME_ENV} hands every runtime to one worker: \
+             a full queue can stall this process's links; set {ZENOH_RUNTIME_ENV}='()'"
+        ),
+        Ok(_) => {}
+        Err(_) => tracing::info!("Zenoh's batching is off: running Zenoh's default threads, not one worker"),
     }
 }
