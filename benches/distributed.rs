@@ -23,8 +23,10 @@
 
 #[path = "../tests/kit/mod.rs"]
 mod kit;
-/// The thread layout of the project's processes, which the baseline's processes share.
+/// The thread layout of the project's processes, which the baseline's processes share (the
+/// bench uses the clients' part of it).
 #[path = "../src/net/threads.rs"]
+#[allow(dead_code)]
 mod threads;
 
 use std::time::{Duration, Instant};
@@ -50,7 +52,7 @@ fn main() {
     }
     // The same threads as a `perimeter` process (`ZENOH_RUNTIME='()'` measures Zenoh's default
     // layout, for the baseline and the fleet alike).
-    threads::zenoh_runtime_for(false);
+    threads::zenoh_runtime(None);
     match std::env::var(ECHO_ENV) {
         Ok(spec) => echo(&spec),
         Err(_) => bench(),

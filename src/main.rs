@@ -67,16 +67,16 @@ fn main() -> ExitCode {
         Command::Plan(args) => cmd::plan::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
-        Command::Router(args) => networked(args.net.turns_batching_off(), cmd::router::run(args)),
-        Command::Coordinator(args) => networked(args.net.turns_batching_off(), cmd::coordinator::run(args)),
-        Command::Agent(args) => networked(args.net.turns_batching_off(), cmd::agent::run(args)),
-        Command::Sim(args) => networked(args.net.turns_batching_off(), cmd::bridge::run(args)),
-        Command::Status(args) => networked(args.net.turns_batching_off(), cmd::status::run(args)),
-        Command::Demo(args) => networked(false, cmd::demo::run(args)),
-        Command::Record(args) => networked(args.net.turns_batching_off(), cmd::record::run(args)),
+        Command::Router(args) => networked(Some(net::threads::A_ROUTER_FORWARDS), cmd::router::run(args)),
+        Command::Coordinator(args) => networked(zenoh_threads_for(&args.net), cmd::coordinator::run(args)),
+        Command::Agent(args) => networked(zenoh_threads_for(&args.net), cmd::agent::run(args)),
+        Command::Sim(args) => networked(zenoh_threads_for(&args.net), cmd::bridge::run(args)),
+        Command::Status(args) => networked(zenoh_threads_for(&args.net), cmd::status::run(args)),
+        Command::Demo(args) => networked(None, cmd::demo::run(args)),
+        Command::Record(args) => networked(zenoh_threads_for(&args.net), cmd::record::run(args)),
         Command::Report(args) => cmd::report::run(args),
-        Command::Replay(args) => networked(args.net.turns_batching_off(), cmd::replay::run(args)),
-        Command::View(args) => networked(args.net.turns_batching_off(), cmd::view::run(args)),
+        Command::Replay(args) => networked(zenoh_threads_for(&args.net), cmd::replay::run(args)),
+        Command::View(args) => networked(zenoh_threads_for(&args.net), cmd::view::run(args)),
     };
     match result {
         Ok(Exit::Success) => ExitCode::SUCCESS,
@@ -108,19 +108,24 @@ fn usage_error(err: clap::Error) -> ExitCode {
 }
 
 /// Runs a networked command on a multi-thread runtime (Zenoh refuses a current-thread one)
-/// with few threads ([`net::threads`]), unless its flags turn Zenoh's batching off (the demo's
-/// processes, on a router of their own, keep it on).
+/// with few threads ([`net::threads`]), unless `keep_zenohs_threads` says why not (a router;
+/// flags that turn Zenoh's batching off). The demo's children choose for themselves.
 fn networked(
-    batching_off: bool,
+    keep_zenohs_threads: Option<&str>,
     command: impl std::future::Future<Output = anyhow::Result<Exit>>,
 ) -> anyhow::Result<Exit> {
-    net::threads::zenoh_runtime_for(batching_off);
+    net::threads::zenoh_runtime(keep_zenohs_threads);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(net::threads::TOKIO_WORKERS)
         .enable_all()
         .build()
         .map_err(|err| anyhow::anyhow!("cannot start the async runtime: {err}"))?;
     runtime.block_on(command)
+}
+
+/// Why a client with the flags `net` should keep Zenoh's default threads, if it should.
+fn zenoh_threads_for(net: &net::NetArgs) -> Option<&'static str> {
+    net.turns_batching_off().then_some(net::threads::BATCHING_IS_OFF)
 }
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default: `warn`), so stdout stays a clean

@@ -41,6 +41,10 @@ impl Supervisor {
         let stdout = if capture { Stdio::piped() } else { Stdio::from(log.try_clone().context("log file")?) };
         let mut command = Command::new(program);
         command.args(args).stdin(Stdio::null()).stdout(stdout).stderr(log).kill_on_drop(true);
+        if crate::net::threads::chosen_here() {
+            // Each child chooses its own threads: a router keeps Zenoh's default ones.
+            command.env_remove(crate::net::threads::ZENOH_RUNTIME_ENV);
+        }
         // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no memory of the
         // parent; it only asks the kernel to SIGKILL the child when the parent dies.
         unsafe {

@@ -22,22 +22,27 @@ static ONE_FLEET: Mutex<()> = Mutex::new(());
 /// How much slower the loop may be with watchers than without (p99 of sample to all commands).
 const LATENCY_RATIO: f64 = 2.0;
 
-/// A 10 s real-time run of the paper scenario at the bridge's default period, its report.
-fn realtime_run(fleet: &Fleet) -> Value {
+/// The share of the samples a watched run may leave unanswered by some agent.
+const UNANSWERED_SHARE: f64 = 0.01;
+
+/// A real-time run of `seconds` of the paper scenario at the bridge's default period, its
+/// report.
+fn realtime_run(fleet: &Fleet, seconds: &str) -> Value {
     let paper = scenario("paper.toml");
-    let mut a = args(&["sim", &paper.to_string_lossy(), "--duration", "10", "--json"]);
+    let mut a = args(&["sim", &paper.to_string_lossy(), "--duration", seconds, "--json"]);
     a.extend(client_flags(fleet.endpoint()));
     run(&a, Duration::from_secs(120)).json("the sim bridge")
 }
 
-/// Runs without watchers, then with `attach`'s watchers, and checks that the second run missed
-/// nothing and kept its p99 latency within [`LATENCY_RATIO`] of the first.
-fn watched_run_keeps_the_loop(what: &str, attach: impl FnOnce(&str) -> Vec<Proc>) {
+/// Runs 10 s without watchers, then `seconds` with `attach`'s watchers, and checks that the
+/// second run missed nothing, answered all but [`UNANSWERED_SHARE`] of its samples and kept its
+/// p99 latency within [`LATENCY_RATIO`] of the first.
+fn watched_run_keeps_the_loop(what: &str, seconds: &str, attach: impl FnOnce(&str) -> Vec<Proc>) {
     let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
     let fleet = Fleet::start(RouterKind::Perimeter, &scenario("paper.toml"), &[]);
-    let alone = realtime_run(&fleet);
+    let alone = realtime_run(&fleet, "10");
     let watchers = attach(fleet.endpoint());
-    let watched = realtime_run(&fleet);
+    let watched = realtime_run(&fleet, seconds);
     eprintln!("{}", latency_summary("no watcher", &alone));
     eprintln!("{}", latency_summary(what, &watched));
     drop(watchers);
@@ -45,6 +50,12 @@ fn watched_run_keeps_the_loop(what: &str, attach: impl FnOnce(&str) -> Vec<Proc>
         assert!(report["crossings"].as_u64().unwrap_or(0) > 0, "the intruder crossed: {report}");
     }
     assert_eq!(watched["missed"], 0, "{what}: a crossing was missed: {watched}");
+    let samples = watched["bridge"]["network"]["samples"]["sent"].as_f64().unwrap_or(0.0);
+    let unanswered = watched["bridge"]["unanswered_samples"].as_f64().unwrap_or(f64::INFINITY);
+    assert!(
+        samples > 0.0 && unanswered <= UNANSWERED_SHARE * samples,
+        "{what}: {unanswered} of {samples} samples unanswered by some agent"
+    );
     let (p99_alone, p99_watched) = (command_latency(&alone).1, command_latency(&watched).1);
     assert!(
         p99_watched <= LATENCY_RATIO * p99_alone,
@@ -56,12 +67,15 @@ fn watched_run_keeps_the_loop(what: &str, attach: impl FnOnce(&str) -> Vec<Proc>
 
 #[test]
 fn a_passive_watcher_does_not_delay_the_loop() {
-    watched_run_keeps_the_loop("one passive watcher", |endpoint| vec![watcher(endpoint, "passive")]);
+    watched_run_keeps_the_loop("one passive watcher", "10", |endpoint| vec![watcher(endpoint, "passive")]);
 }
 
+/// Hung for a minute: a router on one Zenoh worker stalled every link for about 10 s from
+/// about 12 s into such a run (its agents' liveliness lapsed and 11 crossings were missed,
+/// each under an alarm), which a 10 s run never showed (`src/net/threads.rs`).
 #[test]
 fn a_hung_watcher_does_not_delay_the_loop() {
-    watched_run_keeps_the_loop("one hung watcher", |endpoint| {
+    watched_run_keeps_the_loop("one hung watcher", "60", |endpoint| {
         let hung = watcher(endpoint, "count");
         hung.signal("STOP");
         vec![hung]
@@ -70,7 +84,7 @@ fn a_hung_watcher_does_not_delay_the_loop() {
 
 #[test]
 fn five_watchers_do_not_delay_the_loop() {
-    watched_run_keeps_the_loop("five watchers", |endpoint| {
+    watched_run_keeps_the_loop("five watchers", "10", |endpoint| {
         let modes = ["count", "count", "slow", "passive", "passive"];
         modes.iter().map(|mode| watcher(endpoint, mode)).collect()
     });

@@ -22,7 +22,17 @@
 //! forwarding, a queryable replying from its callback), the thread that waits is the one that
 //! would send the batches and free them. The wait then lasts until its deadline: 1 ms and the
 //! message is dropped, or 5 s and Zenoh closes the link. So a process whose configuration
-//! turns batching off runs Zenoh's default threads instead ([`zenoh_runtime_for`]).
+//! turns batching off runs Zenoh's default threads instead ([`zenoh_runtime`]).
+//!
+//! # Not for a router
+//! A router forwards on the thread that reads a link, towards subscribers that may stop
+//! reading (a hung dashboard), and the same synchronous waits apply there, on the thread that
+//! serves every other link when there is one worker. With a watcher stopped by SIGSTOP, a
+//! router on one worker stalled the paper fleet's every link for about 10 s, from about 12 s
+//! into a minute's run; on Zenoh's default threads it did not (docs/performance.md, "A watcher
+//! hung for a minute"). So `perimeter router` keeps Zenoh's default threads.
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Zenoh's environment variable for the layout of its runtimes.
 pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
@@ -35,27 +45,42 @@ pub const LEAN_ZENOH_RUNTIME: &str =
 pub const TOKIO_WORKERS: usize = 1;
 
 /// Sets the lean layout unless the environment already chose one. Call it before the first
-/// thread starts: Zenoh reads the variable once, when it first needs a runtime, and child
-/// processes (`perimeter demo`'s) inherit it.
+/// thread starts: Zenoh reads the variable once, when it first needs a runtime.
 fn lean_zenoh_runtime() {
     if std::env::var_os(ZENOH_RUNTIME_ENV).is_none() {
         std::env::set_var(ZENOH_RUNTIME_ENV, LEAN_ZENOH_RUNTIME);
+        CHOSEN_HERE.store(true, Ordering::Relaxed);
     }
 }
 
+/// Whether this process set `ZENOH_RUNTIME` itself (the user did not): its children
+/// (`perimeter demo`'s) should then not inherit it, but choose their own layout, since a
+/// router keeps Zenoh's default threads.
+pub fn chosen_here() -> bool {
+    CHOSEN_HERE.load(Ordering::Relaxed)
+}
+
+static CHOSEN_HERE: AtomicBool = AtomicBool::new(false);
+
 /// Sets the lean layout ([`LEAN_ZENOH_RUNTIME`]) unless the environment already chose one or
-/// the process's Zenoh configuration turns batching off: then Zenoh keeps its default threads
-/// (see the module's docs), and the log says so once. Call it before the first thread starts.
-pub fn zenoh_runtime_for(batching_off: bool) {
-    if !batching_off {
+/// `keep_zenohs_threads` says why this process should run Zenoh's default threads (see the
+/// module's docs; the log says so once). Call it before the first thread starts.
+pub fn zenoh_runtime(keep_zenohs_threads: Option<&str>) {
+    let Some(why) = keep_zenohs_threads else {
         return lean_zenoh_runtime();
-    }
+    };
     match std::env::var(ZENOH_RUNTIME_ENV) {
         Ok(layout) if layout == LEAN_ZENOH_RUNTIME => tracing::warn!(
-            "Zenoh's batching is off while {ZENOH_RUNTIME_ENV} hands every runtime to one worker: \
-             a full queue can stall this process's links; set {ZENOH_RUNTIME_ENV}='()'"
+            "{why}, while {ZENOH_RUNTIME_ENV} hands every Zenoh runtime to one worker: a full queue \
+             can stall this process's links; set {ZENOH_RUNTIME_ENV}='()'"
         ),
         Ok(_) => {}
-        Err(_) => tracing::info!("Zenoh's batching is off: running Zenoh's default threads, not one worker"),
+        Err(_) => tracing::info!("{why}: running Zenoh's default threads, not one worker"),
     }
 }
+
+/// Why a router keeps Zenoh's default threads.
+pub const A_ROUTER_FORWARDS: &str = "a router forwards to subscribers that may stop reading";
+
+/// Why a process whose configuration turns batching off keeps them.
+pub const BATCHING_IS_OFF: &str = "Zenoh's batching is off";

@@ -45,7 +45,9 @@ impl Proc {
         Self::start(name, program, args, &[], wrap)
     }
 
-    fn start(
+    /// Starts `program args` behind `wrap` ([`Proc::spawn_wrapped`]) with the environment
+    /// changed by `env` ([`Proc::spawn_env`]).
+    pub fn start(
         name: &str,
         program: &str,
         args: &[String],

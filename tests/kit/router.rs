@@ -23,7 +23,9 @@ impl RouterKind {
             RouterKind::Zenohd => Proc::spawn_wrapped("zenohd", &zenohd_path(), args, wrap),
             RouterKind::Perimeter => {
                 let full: Vec<String> = std::iter::once("router".to_string()).chain(args.to_vec()).collect();
-                Proc::spawn_wrapped("router", bin(), &full, wrap)
+                // A router chooses its own threads (`src/net/threads.rs`), whatever layout the
+                // process starting it runs (the distributed bench's is one worker).
+                Proc::start("router", bin(), &full, &[("ZENOH_RUNTIME", None)], wrap)
             }
         }
     }
