@@ -75,7 +75,7 @@ pub fn zenoh_runtime(keep_zenohs_threads: Option<&str>) {
              can stall this process's links; set {ZENOH_RUNTIME_ENV}='()'"
         ),
         Ok(_) => {}
-        Err(_) => tracing::info!("{why}: running Zenoh's default threads, not one worker"),
+        Err(_) => tracing::debug!("{why}: running Zenoh's default threads, not one worker"),
     }
 }
 
