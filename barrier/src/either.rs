@@ -1,10 +1,13 @@
-//! The law a defender runs on its subsegment, whichever it is: the paper's (67) ([`GuardLaw`])
-//! or, with a timing budget, the robust law of docs/robust-control.md (R3)
-//! ([`RobustGuardLaw`]), which tightens the barriers by the budget. The agents act under it
-//! and the offline control loop runs it; both ask the same questions of it.
+//! The law a defender runs on its subsegment, whichever it is: the paper's (67) ([`GuardLaw`]),
+//! with a timing budget the robust law of docs/robust-control.md (R3) ([`RobustGuardLaw`]),
+//! which tightens the barriers by the budget, or for a robot that cannot change its speed at
+//! once the acceleration-limited law (D7) ([`AccelGuardLaw`]), whose barriers carry the robot's
+//! velocity. The agents act under it and the offline simulator runs it; both ask the same
+//! questions of it.
 
 use serde::{Deserialize, Serialize};
 
+use crate::dynamics::{AccelGuardLaw, VelocityBounds};
 use crate::law::{Barriers, GuardLaw};
 use crate::robust::{bounds, Budget, RobustGuardLaw};
 use crate::Vec2;
@@ -14,14 +17,21 @@ use crate::Vec2;
 pub enum Law {
     Nominal(GuardLaw),
     Robust(RobustGuardLaw),
+    Accel(AccelGuardLaw),
 }
 
+/// Slack (s) of the comparisons of barriers with the law's tightening: rounding, far below
+/// any real excursion.
+pub const BARRIER_SLACK: f64 = 1e-9;
+
 impl Law {
-    /// The subsegment, defender, limits and gain (for the robust law, its nominal part).
+    /// The subsegment, defender, limits and gain (for the robust law, its nominal part; for
+    /// the acceleration-limited law, the paper's law at its cruise speed).
     pub fn nominal(&self) -> &GuardLaw {
         match self {
             Law::Nominal(law) => law,
             Law::Robust(law) => law.nominal(),
+            Law::Accel(law) => law.cruise_law(),
         }
     }
 
@@ -30,7 +40,34 @@ impl Law {
         match self {
             Law::Nominal(_) => None,
             Law::Robust(law) => Some(law.budget()),
+            Law::Accel(law) => law.budget(),
         }
+    }
+
+    /// The robot's acceleration `a` the law was built for (`None`: instant, the paper's (2)).
+    pub fn max_accel(&self) -> Option<f64> {
+        match self {
+            Law::Accel(law) => Some(law.max_accel()),
+            Law::Nominal(_) | Law::Robust(_) => None,
+        }
+    }
+
+    /// How far below zero the barriers on the agent's data may go while the true state is
+    /// still safe: the tightening `ρ` (R1)/(D6), 0 for the paper's law.
+    pub fn tightening(&self) -> f64 {
+        match self {
+            Law::Nominal(_) => 0.0,
+            Law::Robust(law) => law.tightening(),
+            Law::Accel(law) => law.tightening(),
+        }
+    }
+
+    /// What the barriers `barriers` on the agent's data say of the TRUE state:
+    /// `(outside, certified)`. Outside: below `-ρ`, so the truth is below 0 (the premises
+    /// holding). Certified: at least `ρ`, so the truth is at least 0.
+    pub fn judge(&self, barriers: &Barriers) -> (bool, bool) {
+        let (least, rho) = (barriers.min(), self.tightening());
+        (least < -rho - BARRIER_SLACK, least >= rho - BARRIER_SLACK)
     }
 
     /// The largest sample age `τ` the law is guaranteed for (`None`: the paper's law, which
@@ -39,18 +76,31 @@ impl Law {
         self.budget().map(Budget::latency)
     }
 
-    /// What this law's guarantee tolerates of a sampled, delayed loop: see [`tolerance`].
+    /// What this law's guarantee tolerates of a sampled, delayed loop: see [`tolerance`] and
+    /// [`Law::loop_tolerance`].
     pub fn tolerance(&self) -> Tolerance {
-        tolerance(self.nominal(), self.budget())
+        self.loop_tolerance()
     }
 
-    /// The command to hold for the pose `x_d` and the intruder sample `x_a`, with the
-    /// barriers (59)/(60) on them (untightened, as an agent reports them).
-    pub fn command(&self, x_d: &Vec2, x_a: &Vec2) -> (f64, Barriers) {
-        let barriers = self.nominal().barriers(x_d, x_a);
+    /// The barriers the law keeps non-negative, on the pose `x_d`, the velocity `velocity`
+    /// and the intruder sample `x_a`, untightened: (59)/(60), or (D3) for the
+    /// acceleration-limited law (which alone reads the velocity).
+    pub fn barriers(&self, x_d: &Vec2, velocity: VelocityBounds, x_a: &Vec2) -> Barriers {
+        match self {
+            Law::Accel(law) => law.barriers(x_d, velocity, x_a),
+            Law::Nominal(_) | Law::Robust(_) => self.nominal().barriers(x_d, x_a),
+        }
+    }
+
+    /// The command to hold for the pose `x_d`, the velocity `velocity` and the intruder sample
+    /// `x_a`, with the barriers of [`Law::barriers`] (untightened, as an agent reports them).
+    pub fn command(&self, x_d: &Vec2, velocity: VelocityBounds, x_a: &Vec2) -> (f64, Barriers) {
+        let barriers = self.barriers(x_d, velocity, x_a);
+        let tightened = bounds::tightened_barriers(barriers, self.tightening());
         let u = match self {
             Law::Nominal(law) => law.control(&barriers),
-            Law::Robust(law) => law.command(x_d, x_a),
+            Law::Robust(law) => law.control(&tightened),
+            Law::Accel(law) => law.control(&tightened),
         };
         (u, barriers)
     }
@@ -91,6 +141,17 @@ pub fn tolerance(nominal: &GuardLaw, budget: Option<&Budget>) -> Tolerance {
     match budget {
         Some(budget) => Tolerance { age: budget.latency(), hold: budget.period() },
         None => Tolerance { age: 0.0, hold: bounds::max_period(nominal.gamma()) },
+    }
+}
+
+impl Law {
+    /// What this law's guarantee tolerates: [`tolerance`], but a hold of `1/(2γ)` for the
+    /// acceleration-limited law without a budget ((D8) of robust-control.md section 14).
+    pub fn loop_tolerance(&self) -> Tolerance {
+        match self {
+            Law::Accel(law) => Tolerance { age: law.budget().map_or(0.0, Budget::latency), hold: law.hold() },
+            Law::Nominal(_) | Law::Robust(_) => tolerance(self.nominal(), self.budget()),
+        }
     }
 }
 

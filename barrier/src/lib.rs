@@ -12,22 +12,29 @@
 //! - [`law`]: [`GuardLaw`], one defender bound to one subsegment with its gain: barrier
 //!   values, the clamped control law, detection distances, the best initial position.
 //! - [`robust`]: the latency-robust law ([`RobustGuardLaw`]) and its bounds.
-//! - [`either`]: [`Law`], whichever of the two a defender runs.
+//! - [`dynamics`]: the acceleration-limited law ([`AccelGuardLaw`]), its bounds, and what a
+//!   defender knows of its own velocity ([`VelocityEstimate`]).
+//! - [`either`]: [`Law`], whichever of the three a defender runs.
+//! - [`monitors`]: the premises of the guarantee, watched ([`Monitors`]).
 //! - [`geometry`]: points, segments, polygon validation and segment intersection.
 //!
 //! Reading notes: the extraction of the paper has typos; this crate follows
 //! `docs/paper-notes.md` (notably the corrected form of (60), and the clamp of the law
 //! to `[-v_D, v_D]` outside `C`).
 
+pub mod dynamics;
 pub mod either;
 pub mod equations;
 pub mod geometry;
 pub mod law;
+pub mod monitors;
 pub mod params;
 pub mod robust;
 
+pub use dynamics::{AccelError, AccelGuardLaw, VelocityBounds, VelocityEstimate};
 pub use either::{Law, Tolerance};
 pub use geometry::{Polygon, PolygonError, Segment, Vec2};
 pub use law::{Barriers, GuardLaw};
+pub use monitors::{Monitor, Monitors, Raised};
 pub use params::{DefenderParams, IntruderLimits, ParamError};
 pub use robust::{Budget, RobustError, RobustGuardLaw};

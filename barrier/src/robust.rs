@@ -64,12 +64,17 @@ fn non_negative(name: &'static str, value: f64) -> Result<f64, RobustError> {
 /// - `period` `Δt`: the largest time between two commands (zero-order hold in between);
 /// - `pose_error` `e`: the largest distance along the line between the defender's true
 ///   position when a command takes effect and the position the agent used (0 when it knows
-///   its position exactly; a pose `b` seconds old that is not dead-reckoned gives `e = v_D b`).
+///   its position exactly; a pose `b` seconds old that is not dead-reckoned gives `e = v_D b`);
+/// - `intruder_error` `e_A`: the tracker's accuracy, the largest distance between a sample's
+///   position and where the intruder was when it was taken (section 13: it costs `e_A / v_A`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Budget {
     latency: f64,
     period: f64,
     pose_error: f64,
+    intruder_error: f64,
+    /// `e_A / v_A`, s: the tracker's accuracy as time, what it adds to the tightening.
+    intruder_lag: f64,
 }
 
 impl Budget {
@@ -79,12 +84,27 @@ impl Budget {
             latency: non_negative("latency", latency)?,
             period: positive("control period", period)?,
             pose_error: 0.0,
+            intruder_error: 0.0,
+            intruder_lag: 0.0,
         })
     }
 
     /// The same budget with an own-position error bound `e >= 0` (a length).
     pub fn with_pose_error(self, pose_error: f64) -> Result<Self, RobustError> {
         Ok(Self { pose_error: non_negative("pose error", pose_error)?, ..self })
+    }
+
+    /// The same budget with the tracker's accuracy `e_A >= 0` (a length) against an intruder of
+    /// top speed `v_a`: samples up to `e_A` from the intruder's true position.
+    pub fn with_intruder_error(self, intruder_error: f64, v_a: f64) -> Result<Self, RobustError> {
+        let intruder_error = non_negative("intruder position error", intruder_error)?;
+        let v_a = positive("intruder max_speed", v_a)?;
+        Ok(Self { intruder_error, intruder_lag: intruder_error / v_a, ..self })
+    }
+
+    /// `e_A`, the tracker's accuracy, m.
+    pub fn intruder_error(&self) -> f64 {
+        self.intruder_error
     }
 
     /// `τ`, the intruder sample's largest age.
@@ -102,9 +122,10 @@ impl Budget {
         self.pose_error
     }
 
-    /// The tightening `ρ = τ + e / v_D` of the barriers (robust-control.md section 2).
+    /// The tightening `ρ = τ + e / v_D + e_A / v_A` of the barriers (robust-control.md
+    /// sections 2 and 13, (R1) and (D6)).
     pub fn tightening(&self, v_d: f64) -> f64 {
-        bounds::tightening(self.latency, self.pose_error, v_d)
+        bounds::tightening(self.latency, self.pose_error, v_d) + self.intruder_lag
     }
 
     /// The budget `δ = ρ + Δt` that must not exceed `δ_max` (robust-control.md section 4).
@@ -131,6 +152,16 @@ mod tests {
         let b = Budget::new(0.004, 0.001).unwrap().with_pose_error(0.01).unwrap();
         assert!((b.tightening(5.0) - 0.006).abs() < 1e-15);
         assert!((b.total(5.0) - 0.007).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_trackers_accuracy_tightens_by_its_time_at_the_intruders_speed() {
+        let b = Budget::new(0.004, 0.001).unwrap().with_intruder_error(0.05, 10.0).unwrap();
+        assert!((b.tightening(5.0) - 0.009).abs() < 1e-15, "4 ms + 5 cm at 10 m/s");
+        assert!(matches!(
+            Budget::new(0.0, 1e-3).unwrap().with_intruder_error(-0.1, 10.0),
+            Err(RobustError::Negative { .. })
+        ));
     }
 
     #[test]

@@ -1,0 +1,235 @@
+//! The premises of the guarantee, watched by the defender itself.
+//!
+//! The theorems of docs/robust-control.md (sections 5 and 14) promise interception while their
+//! premises hold; nothing in a real fleet makes them hold. These are the four a defender can
+//! check from what it has (its samples, its poses, its own commands), whatever drives the
+//! robot; each one raised is an alarm on its stretch, at once:
+//!
+//! | monitor | raised when | premise |
+//! |---|---|---|
+//! | [`Monitor::Outside`] | the barriers on its data are below `-ρ`: the true state has left the safe set | the conclusion itself, `H >= 0` |
+//! | [`Monitor::StaleSample`] | the sample it acts on is older than its lease's tolerance, on its own clock | (A3): samples at most `τ` old |
+//! | [`Monitor::StalePose`] | its newest pose is older than the tolerance allows, or poses stopped | (A4): its position known |
+//! | [`Monitor::NotFollowing`] | the velocity its poses show is not one its commands and declared dynamics allow | (A2)/(A9): the actuator follows |
+//!
+//! A monitor clears once its cause is gone **and** the agent's data certify the state inside
+//! the tightened safe set: the guarantee is forward invariance, so it resumes only from inside.
+
+use serde::{Deserialize, Serialize};
+
+/// One premise of the guarantee that a defender watches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Monitor {
+    /// Its state is outside the safe set its lease's law guarantees.
+    Outside,
+    /// The intruder sample it acts on is older than its lease's tolerance.
+    StaleSample,
+    /// Its own pose is older than its lease's tolerance allows, or poses stopped coming.
+    StalePose,
+    /// Its robot does not follow its commands within the declared dynamics.
+    NotFollowing,
+}
+
+impl Monitor {
+    /// Every monitor, in the order of [`Raised`]'s bits.
+    pub const ALL: [Monitor; 4] =
+        [Monitor::Outside, Monitor::StaleSample, Monitor::StalePose, Monitor::NotFollowing];
+
+    /// The name of the alarm reason it raises (`outside`, `stale_sample`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Monitor::Outside => "outside",
+            Monitor::StaleSample => "stale_sample",
+            Monitor::StalePose => "stale_pose",
+            Monitor::NotFollowing => "not_following",
+        }
+    }
+
+    fn bit(self) -> u8 {
+        1 << (self as u8)
+    }
+}
+
+impl std::fmt::Display for Monitor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A set of monitors: those raised.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct Raised(u8);
+
+impl Raised {
+    /// The set of the given monitors.
+    pub fn of(monitors: &[Monitor]) -> Self {
+        Self(monitors.iter().fold(0, |bits, m| bits | m.bit()))
+    }
+
+    /// The set whose bits are `bits` (bit `k` for [`Monitor::ALL`]`[k]`), or `None` when a
+    /// bit names no monitor.
+    pub fn from_bits(bits: u8) -> Option<Self> {
+        (bits >> Monitor::ALL.len() == 0).then_some(Self(bits))
+    }
+
+    pub fn bits(self) -> u8 {
+        self.0
+    }
+
+    pub fn contains(self, monitor: Monitor) -> bool {
+        self.0 & monitor.bit() != 0
+    }
+
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// The monitors in the set, in [`Monitor::ALL`]'s order.
+    pub fn iter(self) -> impl Iterator<Item = Monitor> {
+        Monitor::ALL.into_iter().filter(move |m| self.contains(*m))
+    }
+}
+
+/// What one look at the loop found, monitor by monitor: `Some(true)` the premise is broken now,
+/// `Some(false)` it holds now, `None` not looked at this time. `certified`: whether the data
+/// certify the state inside the tightened safe set now (`None`: not computed).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Findings {
+    pub outside: Option<bool>,
+    pub stale_sample: Option<bool>,
+    pub stale_pose: Option<bool>,
+    pub not_following: Option<bool>,
+    pub certified: Option<bool>,
+}
+
+impl Findings {
+    fn of(&self, monitor: Monitor) -> Option<bool> {
+        match monitor {
+            Monitor::Outside => self.outside,
+            Monitor::StaleSample => self.stale_sample,
+            Monitor::StalePose => self.stale_pose,
+            Monitor::NotFollowing => self.not_following,
+        }
+    }
+}
+
+/// One monitor's state.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum State {
+    #[default]
+    Clear,
+    /// Raised at `since`; `cause_gone` once its premise holds again (it clears at the next
+    /// certification).
+    Raised { since: f64, cause_gone: bool },
+}
+
+/// A monitor raised or cleared, at a time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    pub monitor: Monitor,
+    pub raised: bool,
+    pub at: f64,
+}
+
+/// The four monitors of one defender.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Monitors {
+    states: [State; 4],
+}
+
+impl Monitors {
+    /// Takes what one look found at `time`; returns what was raised or cleared.
+    pub fn observe(&mut self, time: f64, findings: &Findings) -> Vec<Transition> {
+        let mut changes = Vec::new();
+        for (monitor, state) in Monitor::ALL.into_iter().zip(&mut self.states) {
+            let finding = findings.of(monitor);
+            *state = match (*state, finding) {
+                (State::Clear, Some(true)) => {
+                    changes.push(Transition { monitor, raised: true, at: time });
+                    State::Raised { since: time, cause_gone: false }
+                }
+                (State::Raised { since, .. }, Some(true)) => State::Raised { since, cause_gone: false },
+                (State::Raised { since, .. }, Some(false)) => State::Raised { since, cause_gone: true },
+                (other, _) => other,
+            };
+            if let (State::Raised { cause_gone: true, .. }, Some(true)) = (*state, findings.certified) {
+                changes.push(Transition { monitor, raised: false, at: time });
+                *state = State::Clear;
+            }
+        }
+        changes
+    }
+
+    /// Clears every monitor at once: the defender holds another lease, or none, and what was
+    /// watched no longer applies.
+    pub fn reset(&mut self, time: f64) -> Vec<Transition> {
+        let changes =
+            self.raised().iter().map(|monitor| Transition { monitor, raised: false, at: time }).collect();
+        self.states = Default::default();
+        changes
+    }
+
+    /// The monitors raised now.
+    pub fn raised(&self) -> Raised {
+        Raised::of(
+            &Monitor::ALL
+                .into_iter()
+                .zip(&self.states)
+                .filter(|(_, s)| matches!(s, State::Raised { .. }))
+                .map(|(m, _)| m)
+                .collect::<Vec<_>>(),
+        )
+    }
+
+    /// Since when `monitor` is raised, if it is.
+    pub fn since(&self, monitor: Monitor) -> Option<f64> {
+        match self.states[monitor as usize] {
+            State::Raised { since, .. } => Some(since),
+            State::Clear => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_monitor_is_raised_at_once_and_clears_only_once_certified() {
+        let mut m = Monitors::default();
+        let stale = Findings { stale_sample: Some(true), certified: Some(true), ..Findings::default() };
+        let changes = m.observe(1.0, &stale);
+        assert_eq!(changes, vec![Transition { monitor: Monitor::StaleSample, raised: true, at: 1.0 }]);
+        // Fresh again but not certified: still raised.
+        let fresh = Findings { stale_sample: Some(false), certified: Some(false), ..Findings::default() };
+        assert!(m.observe(2.0, &fresh).is_empty());
+        assert_eq!(m.since(Monitor::StaleSample), Some(1.0));
+        // Certified later, without a new look at the samples: now it clears.
+        let certified = Findings { certified: Some(true), ..Findings::default() };
+        assert_eq!(
+            m.observe(3.0, &certified),
+            vec![Transition { monitor: Monitor::StaleSample, raised: false, at: 3.0 }]
+        );
+        assert!(m.raised().is_empty());
+    }
+
+    #[test]
+    fn a_cause_that_returns_keeps_the_alarm_since_its_start() {
+        let mut m = Monitors::default();
+        m.observe(1.0, &Findings { not_following: Some(true), ..Findings::default() });
+        m.observe(2.0, &Findings { not_following: Some(false), ..Findings::default() });
+        m.observe(3.0, &Findings { not_following: Some(true), certified: Some(true), ..Findings::default() });
+        assert_eq!(m.since(Monitor::NotFollowing), Some(1.0));
+        assert!(m.raised().contains(Monitor::NotFollowing));
+    }
+
+    #[test]
+    fn raised_sets_round_trip_through_their_bits() {
+        let set = Raised::of(&[Monitor::Outside, Monitor::NotFollowing]);
+        assert_eq!(Raised::from_bits(set.bits()), Some(set));
+        assert_eq!(set.iter().collect::<Vec<_>>(), vec![Monitor::Outside, Monitor::NotFollowing]);
+        assert_eq!(Raised::from_bits(0x10), None);
+        assert_eq!(Monitor::StalePose.to_string(), "stale_pose");
+    }
+}
