@@ -14,7 +14,7 @@
 //! arrival, from the sample's timestamp; the time the agent itself takes to answer is not in
 //! it, so the budget should leave room for it (robust-control.md (A3)).
 
-use barrier::{Barriers, Vec2};
+use barrier::{Barriers, Vec2, VelocityBounds};
 use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease, LeaseAck, Pose};
 use protocol::{DefenderId, IntruderId};
 
@@ -342,7 +342,7 @@ impl Agent {
         let (u, barriers) = match (&held.law, &self.intruder, self.degraded) {
             (None, _, _) => (0.0, None),
             (Some(law), Some(sample), false) => {
-                let (u, b) = law.command(&x_d, &Vec2::from(sample.position));
+                let (u, b) = law.command(&x_d, VelocityBounds::AT_REST, &Vec2::from(sample.position));
                 (u, Some(b))
             }
             (Some(law), _, _) => (hold_neutral(law.nominal(), &x_d), None),

@@ -164,7 +164,7 @@ pub(crate) mod tests {
         assert_eq!(law.latency_budget(), Some(0.004));
         assert_eq!(law.nominal().gamma(), robust.gamma());
         let (x_d, x_a) = (Vec2::new(3.0, 0.0), Vec2::new(5.9, 0.3));
-        let (u, barriers) = law.command(&x_d, &x_a);
+        let (u, barriers) = law.command(&x_d, barrier::VelocityBounds::AT_REST, &x_a);
         assert_eq!(u, robust.command(&x_d, &x_a));
         assert_eq!(barriers, robust.nominal().barriers(&x_d, &x_a), "the reported barriers are untightened");
     }

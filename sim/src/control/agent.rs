@@ -1,7 +1,7 @@
 //! The agents of a controlled run: per defender, its law, its two impaired links, what its
 //! controller last heard of the intruder and what its actuator holds.
 
-use barrier::{Barriers, Law, RobustGuardLaw, Vec2};
+use barrier::{Barriers, Law, RobustGuardLaw, Vec2, VelocityBounds};
 use planner::Plan;
 
 use super::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
@@ -87,7 +87,7 @@ impl Agents {
     pub(super) fn command(&mut self, now: f64, defenders: &[Defender]) {
         for (agent, defender) in self.agents.iter_mut().zip(defenders) {
             let newest = *agent.samples.newest(now);
-            let (u, _) = agent.law.command(&defender.position, &newest.position);
+            let (u, _) = agent.law.command(&defender.position, VelocityBounds::AT_REST, &newest.position);
             let pose = Some(defender.position);
             let setpoint = Setpoint { computed_at: now, sample_time: newest.time, pose, degraded: false, u };
             agent.actuator.send(now, setpoint);
@@ -158,7 +158,7 @@ impl Agents {
             .zip(&plan.assignments)
             .filter_map(|(agent, a)| match agent.law {
                 Law::Robust(law) => Some((a.defender.as_str(), law)),
-                Law::Nominal(_) => None,
+                Law::Nominal(_) | Law::Accel(_) => None,
             })
             .collect()
     }
