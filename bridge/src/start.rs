@@ -107,6 +107,7 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
         partial: scenario.partial_layer,
         search: None,
         control: scenario.control,
+        fleet: Vec::new(),
     })
 }
 
@@ -127,5 +128,11 @@ pub fn assignment_of(lease: &Lease) -> Result<Assignment, String> {
         explicit: false,
         initially_safe: true,
         budget: granted.budget().copied(),
+        accel: match granted {
+            barrier::Law::Accel(law) => Some(law),
+            barrier::Law::Nominal(_) | barrier::Law::Robust(_) => None,
+        },
+        accel_capacity: None,
+        any_law_limit: None,
     })
 }

@@ -511,15 +511,17 @@ impl Coordinator {
                 id: id.to_string(),
                 params: *params,
                 placement: named(id).and_then(|d| d.placement),
+                max_accel: None, // DYN-TODO
             })
             .collect();
-        fleet.extend(
-            roster.iter().filter(|(id, _, _)| named(id).is_none()).map(|(id, _, params)| DefenderSpec {
+        fleet.extend(roster.iter().filter(|(id, _, _)| named(id).is_none()).map(|(id, _, params)| {
+            DefenderSpec {
                 id: id.to_string(),
                 params: *params,
                 placement: None,
-            }),
-        );
+                max_accel: None, // DYN-TODO
+            }
+        }));
         fleet
     }
 

@@ -82,13 +82,23 @@ pub fn replan(
                 let right = span.to_point.unwrap_or_else(|| edge.point_at(span.to));
                 let h = &in_layer[span.holder];
                 let placement = Placement { side, segment: Segment::new(left, right), position: None, layer };
-                fleet.push(DefenderSpec { id: h.id.clone(), params: h.params, placement: Some(placement) });
+                fleet.push(DefenderSpec {
+                    id: h.id.clone(),
+                    params: h.params,
+                    placement: Some(placement),
+                    max_accel: None, /* DYN-TODO */
+                });
             }
         }
     }
     let deployed = fleet.len();
     for spare in holders.iter().filter(|h| h.stretch.is_none()) {
-        fleet.push(DefenderSpec { id: spare.id.clone(), params: spare.params, placement: spare.placement });
+        fleet.push(DefenderSpec {
+            id: spare.id.clone(),
+            params: spare.params,
+            placement: spare.placement,
+            max_accel: None, /* DYN-TODO */
+        });
     }
     let plan = |fleet: &[DefenderSpec]| {
         let layering = Layering { covers: layering.covers.max(1), ..layering };

@@ -121,6 +121,7 @@ pub fn copied_fleet(scenario: &Scenario, copies: usize) -> Vec<DefenderSpec> {
                 id: format!("{}-{c}", d.id),
                 params: d.params,
                 placement: None,
+                max_accel: d.max_accel,
             })
         })
         .collect()

@@ -52,7 +52,7 @@ pub mod synthetic;
 pub mod table;
 
 use barrier::robust::Budget;
-use barrier::{GuardLaw, IntruderLimits, Polygon, Segment, Vec2};
+use barrier::{AccelGuardLaw, GuardLaw, IntruderLimits, Law, Polygon, Segment, Vec2};
 
 use crate::{DefenderSpec, Layering, Scenario};
 use model::{Allocation, Candidate, Problem};
@@ -96,6 +96,20 @@ pub struct Plan {
     /// The timing budget the plan was made for (the scenario's `[control]`); `None`: the
     /// paper's continuous-time law.
     pub control: Option<Budget>,
+    /// What each defender of the fleet could hold, used or not (empty when the plan was not
+    /// made from a fleet, as a plan rebuilt from leases).
+    pub fleet: Vec<FleetMember>,
+}
+
+/// What one defender of the fleet could hold: the capacity the plan respects, and what no law
+/// lets it hold alone beyond (D13).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetMember {
+    pub defender: String,
+    /// `None`: unbounded.
+    pub capacity: Option<f64>,
+    /// `None`: no bound from the dash.
+    pub any_law_limit: Option<f64>,
 }
 
 /// One defender on one subsegment.
@@ -121,13 +135,47 @@ pub struct Assignment {
     /// The timing budget this subsegment was planned with (the plan's), `None` for the
     /// paper's continuous-time law. The lease carries it to the agent.
     pub budget: Option<Budget>,
+    /// For a defender with `max_accel`, the acceleration-limited law it runs
+    /// (docs/robust-control.md sections 13-17); [`Assignment::law`] is then that law's paper
+    /// law at its cruise speed.
+    pub accel: Option<AccelGuardLaw>,
+    /// `ℓ*_a` (D10) for an acceleration-limited defender, the capacity its margin is against.
+    pub accel_capacity: Option<f64>,
+    /// The longest subsegment this defender can guarantee alone under ANY law (D13); `None`:
+    /// the dash gives no bound.
+    pub any_law_limit: Option<f64>,
 }
 
 impl Assignment {
-    /// The capacity the plan respects: the robust `ℓ*(v_D, s, τ + Δt)` (R11) with a budget,
-    /// `ℓ*` (25) without; `None` when unbounded.
+    /// The capacity the plan respects: `ℓ*_a` (D10) for an acceleration-limited defender, the
+    /// robust `ℓ*(v_D, s, τ + Δt)` (R11) with a budget, `ℓ*` (25) without; `None` when
+    /// unbounded.
     pub fn robust_capacity(&self) -> Option<f64> {
-        control::capacity(self.law.defender(), self.law.limits(), self.budget.as_ref())
+        match self.accel {
+            Some(_) => self.accel_capacity,
+            None => {
+                let spec = DefenderSpec::new(self.defender.clone(), *self.law.defender());
+                control::capacity(&spec, self.law.limits(), self.budget.as_ref())
+            }
+        }
+    }
+
+    /// The robot's top speed `v_D` (for an acceleration-limited defender, above the cruise speed
+    /// of [`Assignment::law`]).
+    pub fn top_speed(&self) -> f64 {
+        self.accel.map_or(self.law.defender().v_d(), |a| a.top_speed())
+    }
+
+    /// The robot's acceleration, `None` when it takes any speed at once.
+    pub fn max_accel(&self) -> Option<f64> {
+        self.accel.map(|a| a.max_accel())
+    }
+
+    /// The law an agent runs on this assignment: the acceleration-limited law, or the paper's
+    /// law with the plan's gain (an agent under a lease with a budget builds the robust law
+    /// from it, `barrier::RobustGuardLaw`).
+    pub fn agent_law(&self) -> Law {
+        self.accel.map_or(Law::Nominal(self.law), Law::Accel)
     }
 
     /// `1 - ℓ/ℓ*` with the capacity the plan respects ([`Assignment::robust_capacity`]): how
@@ -140,13 +188,17 @@ impl Assignment {
     /// with an exact pose, at the budget's period, or as `Δt -> 0` without a budget (then it
     /// is `δ_max(ℓ)` (R14), the sum `τ + Δt` it tolerates). In seconds.
     pub fn max_latency(&self) -> f64 {
-        control::max_latency(&self.law, self.budget.as_ref())
+        control::max_latency(&self.law, self.accel.as_ref(), self.budget.as_ref())
     }
 
     /// What this assignment's law tolerates of a sampled, delayed loop
-    /// (`barrier::either::tolerance`): what its lease carries, and what a driver checks.
+    /// (`barrier::either::tolerance`, and for the acceleration-limited law
+    /// `barrier::Law::loop_tolerance`): what its lease carries, and what a driver checks.
     pub fn tolerance(&self) -> barrier::Tolerance {
-        barrier::either::tolerance(&self.law, self.budget.as_ref())
+        match self.accel {
+            Some(law) => Law::Accel(law).loop_tolerance(),
+            None => barrier::either::tolerance(&self.law, self.budget.as_ref()),
+        }
     }
 }
 
@@ -323,7 +375,7 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
     let lengths: Vec<f64> = gaps.iter().map(|g| g.length()).collect();
     let longest = gaps.iter().chain(&partial_gaps).map(|g| g.length()).fold(0.0, f64::max);
     let candidate = |i: usize| {
-        let capacity = control::capacity(&fleet[i].params, limits, budget);
+        let capacity = control::capacity(&fleet[i], limits, budget);
         Candidate::new(capacity, fleet[i].params.s(), absolute_guard)
     };
     let (usable, candidates): (Vec<usize>, Vec<Candidate>) = auto
@@ -379,6 +431,14 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
     let feasible = uncovered.is_empty() && assignments.iter().all(|a| a.initially_safe);
     let guaranteed = if feasible { layers } else { 0 };
     let intruders = intruders.to_vec();
+    let fleet = fleet
+        .iter()
+        .map(|spec| FleetMember {
+            defender: spec.id.clone(),
+            capacity: control::capacity(spec, limits, budget),
+            any_law_limit: control::any_law_limit(spec, limits),
+        })
+        .collect();
     Ok(Plan {
         feasible,
         limits: *limits,
@@ -391,6 +451,7 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
         partial,
         search,
         control,
+        fleet,
     })
 }
 
@@ -492,7 +553,7 @@ fn planned(
     request: &Request,
 ) -> Result<Assignment, PlanError> {
     let Request { limits, intruders, control, .. } = *request;
-    let law = control::bind(segment, spec.params, *limits, control.as_ref()).map_err(|e| {
+    let law = control::bind(segment, spec, *limits, control.as_ref()).map_err(|e| {
         PlanError::Invalid(format!("defender {}: internal planner error, invalid subsegment: {e}", spec.id))
     })?;
     Ok(assignment(spec, place, law, intruders, control))
@@ -501,13 +562,17 @@ fn planned(
 fn assignment(
     spec: &DefenderSpec,
     place: Place,
-    law: GuardLaw,
+    bound: control::Bound,
     intruders: &[Vec2],
     budget: Option<Budget>,
 ) -> Assignment {
     let Place { layer, side, given, explicit } = place;
+    let control::Bound { law, accel } = bound;
     let position = given.unwrap_or_else(|| law.best_position_against(intruders));
-    let initially_safe = intruders.iter().all(|x_a| law.barriers(&position, x_a).in_safe_set());
+    // A defender starts at rest: the acceleration-limited barriers (D3) carry its lags at 0.
+    let agent_law = accel.map_or(Law::Nominal(law), Law::Accel);
+    let at_rest = |x_a: &Vec2| agent_law.barriers(&position, barrier::VelocityBounds::AT_REST, x_a);
+    let initially_safe = intruders.iter().all(|x_a| at_rest(x_a).in_safe_set());
     Assignment {
         defender: spec.id.clone(),
         layer,
@@ -518,6 +583,9 @@ fn assignment(
         explicit,
         initially_safe,
         budget,
+        accel,
+        accel_capacity: control::accel_capacity(spec, law.limits(), budget.as_ref()).and_then(|c| c.length),
+        any_law_limit: control::any_law_limit(spec, law.limits()),
     }
 }
 
@@ -552,3 +620,6 @@ mod layer_tests;
 
 #[cfg(test)]
 mod partial_tests;
+
+#[cfg(test)]
+mod accel_tests;

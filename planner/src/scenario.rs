@@ -113,9 +113,14 @@ pub struct Scenario {
     pub defenders: Vec<DefenderSpec>,
     pub sim: SimSettings,
     /// `[control]`: the agents' control period `Δt` and the largest intruder-sample age `τ`
-    /// they are planned for (`docs/robust-control.md`; the pose is taken as exact). `None`:
-    /// the paper's continuous-time law, planned with the nominal capacity (25).
+    /// they are planned for, with the tracker's accuracy `intruder.position_error`
+    /// (`docs/robust-control.md`; the pose is taken as exact). `None`: the paper's
+    /// continuous-time law, planned with the nominal capacity (25).
     pub control: Option<Budget>,
+    /// `intruder.position_error`: how far (m) a tracker's sample may be from the intruder's
+    /// true position (0 when the file does not say). It is in `control`'s tightening, which it
+    /// needs (docs/robust-control.md section 13).
+    pub position_error: f64,
 }
 
 /// A further intruder: its id (never [`FIRST_INTRUDER`]) and its motion.
@@ -183,6 +188,17 @@ pub struct DefenderSpec {
     pub params: DefenderParams,
     /// The explicit subsegment, when the file gives one; otherwise the planner places it.
     pub placement: Option<Placement>,
+    /// `max_accel`: how fast (m/s^2) the robot changes its speed along its side; `None`: at
+    /// once, the paper's (2). With it the defender runs the acceleration-limited law
+    /// (docs/robust-control.md sections 13-17).
+    pub max_accel: Option<f64>,
+}
+
+impl DefenderSpec {
+    /// A defender the planner places, with the paper's instant velocity.
+    pub fn new(id: impl Into<String>, params: DefenderParams) -> Self {
+        Self { id: id.into(), params, placement: None, max_accel: None }
+    }
 }
 
 /// An explicit subsegment, projected onto its side and oriented like the side (from vertex

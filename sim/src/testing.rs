@@ -42,6 +42,9 @@ pub fn assignment(
         // The planner's verdict; the simulator judges initial safety from the barriers itself.
         initially_safe: true,
         budget: None,
+        accel: None,
+        accel_capacity: None,
+        any_law_limit: None,
     }
 }
 
@@ -58,6 +61,7 @@ pub fn plan(assignments: Vec<Assignment>) -> Plan {
         partial: false,
         search: None,
         control: None,
+        fleet: vec![],
     }
 }
 

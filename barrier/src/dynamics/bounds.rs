@@ -221,15 +221,32 @@ pub fn accel_detection_distance(
     equations::detection_distance(length, guard, cruise, v_a, epsilon)
 }
 
-/// The longest subsegment ANY law can hold with a guard `s` and an acceleration `a` against an
-/// intruder of speed `v_A`, (D13) of robust-control.md section 17:
-/// `4 v_A s / (v_A + sqrt(v_A^2 - 2 a s))` when `2 a s < v_A^2`, `None` (no bound of this
-/// kind) otherwise. An intruder
-/// waiting just outside the middle of a longer subsegment dashes along it, to the side the
-/// defender's state favours least, and crosses before the guard can reach it.
-pub fn dash_limit(s: f64, max_accel: f64, v_a: f64) -> Option<f64> {
+/// The longest subsegment a defender can guarantee ALONE, whatever law it runs, (D13) of
+/// robust-control.md section 17, for a guard `s`, an acceleration `a` (`INFINITY`: instant)
+/// and a top speed `v_D`, against an intruder of speed `v_A`: `2 v_A T_1`, where `T_1` is the
+/// first time the intruder's run `v_A T` outgrows the guard plus the farthest the defender gets
+/// from rest, `s + d(T)` with `d(T) = a T^2 / 2` up to `T = v_D / a` and `v_D T - v_D^2 / (2a)`
+/// after. `None` when the run never outgrows it (`v_D = v_A` with `2 a s >= v_A^2`).
+///
+/// An intruder waiting just outside the middle of a longer subsegment dashes along it towards
+/// the end the defender's state favours least and crosses there at `T_1`: whatever the
+/// defender's position and velocity, the two ends' reaches sum to at most `2 (s + d(T))`
+/// (the farthest reach is concave in the start velocity, so the sum is largest from rest).
+/// Without a limit it is `2 v_A s / (v_A - v_D)`, (25) at `ε = 0`.
+pub fn dash_limit(s: f64, max_accel: f64, v_d: f64, v_a: f64) -> Option<f64> {
+    let full_speed_at = v_d / max_accel;
     let root = v_a * v_a - 2.0 * max_accel * s;
-    (root > 0.0).then(|| 4.0 * v_a * s / (v_a + root.sqrt()))
+    if root > 0.0 {
+        let ramping = 2.0 * s / (v_a + root.sqrt());
+        if ramping <= full_speed_at {
+            return Some(2.0 * v_a * ramping);
+        }
+    }
+    if v_a > v_d {
+        let cruising = (s - v_d * full_speed_at / 2.0) / (v_a - v_d);
+        return Some(2.0 * v_a * cruising.max(full_speed_at));
+    }
+    None
 }
 
 #[cfg(test)]
@@ -307,15 +324,21 @@ mod tests {
             for a in [5.0, 15.0, 40.0] {
                 for v_d in [2.0, 5.5, 8.5] {
                     let law = accel_capacity(v_d, s, a, V_A, 0.0, 0.0, 0.0).length.expect("bounded");
-                    if let Some(limit) = dash_limit(s, a, V_A) {
-                        assert!(law <= limit + 1e-9, "s {s} a {a} v_D {v_d}: {law} > {limit}");
-                    }
+                    let limit = dash_limit(s, a, v_d, V_A).expect("bounded below v_A");
+                    assert!(law <= limit + 1e-9, "s {s} a {a} v_D {v_d}: {law} > {limit}");
                 }
             }
         }
         // A static defender holds its span; a robot that cannot move holds nothing more.
-        assert!((dash_limit(0.5, 1e-9, V_A).expect("bounded") - 1.0).abs() < 1e-9);
-        assert_eq!(dash_limit(1.5, 40.0, V_A), None);
+        assert!((dash_limit(0.5, 1e-9, 8.5, V_A).expect("bounded") - 1.0).abs() < 1e-9);
+        // Without a limit it is (25) at epsilon = 0, which (25) approaches as epsilon -> 0.
+        let instant = dash_limit(0.5, f64::INFINITY, 8.5, V_A).expect("bounded");
+        let paper = equations::capacity(8.5, 0.5, V_A, 0.0).expect("bounded");
+        assert!((instant - paper).abs() < 1e-12, "{instant} {paper}");
+        // Robot 7 at 40 m/s^2 cannot be outrun while ramping up, but once at full speed it can.
+        let seven = dash_limit(1.5, 40.0, 5.5, V_A).expect("bounded");
+        assert!((seven - 2.0 * V_A * (1.5 - 5.5 * 5.5 / 80.0) / 4.5).abs() < 1e-12, "{seven}");
+        assert_eq!(dash_limit(1.5, 40.0, 10.0, V_A), None);
     }
 
     /// The dash of (D13), replayed: from rest at the middle, an intruder running along the
@@ -323,7 +346,7 @@ mod tests {
     #[test]
     fn the_dash_escapes_the_guard_at_the_limit() {
         let (s, a) = (0.5, 40.0);
-        let half = dash_limit(s, a, V_A).expect("bounded") / 2.0;
+        let half = dash_limit(s, a, 8.5, V_A).expect("bounded") / 2.0;
         let escape = half / V_A;
         let edge = s + 0.5 * a * escape * escape;
         assert!(

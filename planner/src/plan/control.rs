@@ -1,4 +1,5 @@
-//! What the scenario's `[control]` budget changes in a plan (`docs/robust-control.md`).
+//! What the scenario's `[control]` budget and each defender's `max_accel` change in a plan
+//! (`docs/robust-control.md`).
 //!
 //! An agent that commands every `Δt` from intruder samples up to `τ` old keeps the guarantee
 //! on a subsegment only if the budget `δ = τ + Δt` is at most `δ_max(ℓ) = (23)/2` (R6);
@@ -9,13 +10,68 @@
 //! reports for each assignment the largest latency it tolerates (R15). Without a budget all
 //! of this reduces to the paper's: capacity (25), gain (63), and latencies for `Δt -> 0`.
 //!
+//! A defender with `max_accel` runs the acceleration-limited law instead (sections 13-17): its
+//! capacity is `ℓ*_a` (D10), the best over cruise speeds, and each of its subsegments is bound
+//! with [`AccelGuardLaw::new`] at the cruise speed that leaves it the most budget (D11).
+//!
 //! The pose is taken as exact (`e = 0`): the agents run on the pose their driver reports.
 
+use barrier::dynamics::bounds::{self as accel, AccelCapacity};
 use barrier::robust::{bounds, Budget, RobustError, RobustGuardLaw};
-use barrier::{DefenderParams, GuardLaw, IntruderLimits, ParamError, Segment};
+use barrier::{AccelError, AccelGuardLaw, GuardLaw, IntruderLimits, ParamError, Segment};
 
 use super::{fmt_ms, fmt_num, PlanError};
 use crate::DefenderSpec;
+
+/// The law a plan binds to a subsegment: the paper's (with the robust gain under a budget),
+/// or for an acceleration-limited defender the paper's at its cruise speed, with the
+/// acceleration-limited law it is part of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Bound {
+    pub law: GuardLaw,
+    pub accel: Option<AccelGuardLaw>,
+}
+
+/// Why a subsegment cannot be bound.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum BindError {
+    Robust(RobustError),
+    Accel(AccelError),
+}
+
+impl std::fmt::Display for BindError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BindError::Robust(e) => e.fmt(f),
+            BindError::Accel(e) => e.fmt(f),
+        }
+    }
+}
+
+/// The part of the acceleration-limited budget (D9) that does not depend on the cruise speed,
+/// `τ + e_A / v_A + 2 Δt` (0 without a budget).
+fn fixed_budget(control: Option<&Budget>, v_d: f64) -> f64 {
+    control.map_or(0.0, |b| accel::accel_total_budget(b.tightening(v_d), b.period()))
+}
+
+/// `spec`'s capacity under its acceleration limit and the plan's budget, with the cruise speed
+/// that reaches it (D10); `None` without a limit.
+pub(crate) fn accel_capacity(
+    spec: &DefenderSpec,
+    limits: &IntruderLimits,
+    control: Option<&Budget>,
+) -> Option<AccelCapacity> {
+    let a = spec.max_accel?;
+    let (v_d, s) = (spec.params.v_d(), spec.params.s());
+    Some(accel::accel_capacity(v_d, s, a, limits.v_a(), limits.epsilon(), fixed_budget(control, v_d), 0.0))
+}
+
+/// The longest subsegment `spec` can guarantee alone under any law (D13): the dash bound for
+/// its acceleration (or instant velocity) and top speed; `None` when there is none.
+pub(crate) fn any_law_limit(spec: &DefenderSpec, limits: &IntruderLimits) -> Option<f64> {
+    let (v_d, s) = (spec.params.v_d(), spec.params.s());
+    accel::dash_limit(s, spec.max_accel.unwrap_or(f64::INFINITY), v_d, limits.v_a())
+}
 
 /// The budget `δ = τ + Δt` (R6) of `control` for a defender of speed `v_d`; 0 without one.
 fn delta(control: Option<&Budget>, v_d: f64) -> f64 {
@@ -27,13 +83,18 @@ pub(crate) fn period(control: Option<&Budget>) -> f64 {
     control.map_or(0.0, Budget::period)
 }
 
-/// The capacity the plan must respect: `ℓ*(v_D, s, δ)` (R11)-(R12) with the budget, which is
-/// (25) itself without one. `None` when unbounded.
+/// The capacity the plan must respect: `ℓ*_a` (D10) for an acceleration-limited defender,
+/// else `ℓ*(v_D, s, δ)` (R11)-(R12) with the budget, which is (25) itself without one. `None`
+/// when unbounded.
 pub(crate) fn capacity(
-    params: &DefenderParams,
+    spec: &DefenderSpec,
     limits: &IntruderLimits,
     control: Option<&Budget>,
 ) -> Option<f64> {
+    if let Some(limited) = accel_capacity(spec, limits, control) {
+        return limited.length;
+    }
+    let params = &spec.params;
     match control {
         None => params.capacity(limits),
         Some(budget) => bounds::robust_capacity(
@@ -46,29 +107,60 @@ pub(crate) fn capacity(
     }
 }
 
-/// The law on `segment`: with a budget, the robust law's nominal part (its gain is the lower
-/// end of the window (R4)-(R5)); without, the gain (63).
+/// The law on `segment`: for an acceleration-limited defender, the acceleration-limited law at
+/// the cruise speed (D11) with the lowest gain of its window (D8); with a budget, the robust
+/// law's nominal part (its gain is the lower end of the window (R4)-(R5)); without, the gain
+/// (63).
 pub(crate) fn bind(
     segment: Segment,
-    params: DefenderParams,
+    spec: &DefenderSpec,
     limits: IntruderLimits,
     control: Option<&Budget>,
-) -> Result<GuardLaw, RobustError> {
-    match control {
-        None => Ok(GuardLaw::new(segment, params, limits, None)?),
-        Some(budget) => Ok(*RobustGuardLaw::new(segment, params, limits, *budget, None)?.nominal()),
+) -> Result<Bound, BindError> {
+    let params = spec.params;
+    if let Some(a) = spec.max_accel {
+        let cruise = accel::cruise_speed_for(segment.length(), params.s(), params.v_d(), a, 0.0);
+        let law = AccelGuardLaw::new(segment, params, limits, a, cruise, control.copied(), None)
+            .map_err(BindError::Accel)?;
+        return Ok(Bound { law: *law.cruise_law(), accel: Some(law) });
+    }
+    let law = match control {
+        None => GuardLaw::new(segment, params, limits, None).map_err(|e| BindError::Robust(e.into()))?,
+        Some(budget) => {
+            *RobustGuardLaw::new(segment, params, limits, *budget, None).map_err(BindError::Robust)?.nominal()
+        }
+    };
+    Ok(Bound { law, accel: None })
+}
+
+/// The largest intruder-sample age the subsegment of `law` (with `accel` when the defender is
+/// acceleration-limited) tolerates at the plan's period (or as `Δt -> 0` without a budget),
+/// with an exact pose: (R15), or for the acceleration-limited law what (D9) leaves,
+/// `m_a / 2 - 2 Δt - e_A / v_A`.
+pub(crate) fn max_latency(law: &GuardLaw, accel: Option<&AccelGuardLaw>, control: Option<&Budget>) -> f64 {
+    let (d, lim) = (law.defender(), law.limits());
+    match accel {
+        Some(limited) => {
+            let tolerance = accel::accel_tolerance(
+                law.length(),
+                d.s(),
+                d.v_d(),
+                lim.v_a(),
+                lim.epsilon(),
+                limited.max_accel(),
+            );
+            tolerance - fixed_budget(control, d.v_d()) + control.map_or(0.0, Budget::latency)
+        }
+        None => {
+            bounds::max_latency(law.length(), d.s(), d.v_d(), lim.v_a(), lim.epsilon(), period(control), 0.0)
+                - control.map_or(0.0, |b| b.tightening(d.v_d()) - b.latency())
+        }
     }
 }
 
-/// The largest intruder-sample age `law`'s subsegment tolerates (R15) at the plan's period
-/// (or as `Δt -> 0` without a budget), with an exact pose.
-pub(crate) fn max_latency(law: &GuardLaw, control: Option<&Budget>) -> f64 {
-    let (d, lim) = (law.defender(), law.limits());
-    bounds::max_latency(law.length(), d.s(), d.v_d(), lim.v_a(), lim.epsilon(), period(control), 0.0)
-}
-
 /// Refuses a defender the planner is to place that cannot run at the period on any
-/// subsegment: even its shortest, `ℓ = 2s`, needs `δ < δ_max(2s)` (R13).
+/// subsegment: even its shortest, `ℓ = 2s`, needs `δ < δ_max(2s)` (R13) (for an
+/// acceleration-limited defender, `τ + e_A/v_A + 2Δt < δ_max(2s)`, (D9) as `v_c -> 0`).
 pub(crate) fn check_span(
     spec: &DefenderSpec,
     limits: &IntruderLimits,
@@ -77,7 +169,8 @@ pub(crate) fn check_span(
     let Some(budget) = control else { return Ok(()) };
     let (v_d, s) = (spec.params.v_d(), spec.params.s());
     let tolerance = bounds::span_tolerance(s, v_d, limits.v_a(), limits.epsilon());
-    if delta(control, v_d) < tolerance {
+    let needed = if spec.max_accel.is_some() { fixed_budget(control, v_d) } else { delta(control, v_d) };
+    if needed < tolerance {
         return Ok(());
     }
     let largest = tolerance - budget.tightening(v_d);
@@ -99,21 +192,32 @@ pub(crate) fn placement_error(
     limits: &IntruderLimits,
     control: Option<&Budget>,
     length: f64,
-    err: &RobustError,
+    err: &BindError,
 ) -> PlanError {
     let id = &spec.id;
+    let shown = |c: Option<f64>| c.map_or("unbounded".to_string(), fmt_num);
+    if let (Some(a), BindError::Accel(_)) = (spec.max_accel, err) {
+        return PlanError::Invalid(format!(
+            "defender {id}: subsegment length {} is not below its capacity l*_a = {} at max_accel = {a} m/s^2 \
+             (robust-control.md (D10); with instant velocity l* = {}); no law lets this defender alone hold more \
+             than {} (D13): shorten it or add a defender",
+            fmt_num(length),
+            shown(capacity(spec, limits, control)),
+            shown(spec.params.capacity(limits)),
+            shown(any_law_limit(spec, limits)),
+        ));
+    }
     let Some(budget) = control else {
         return PlanError::Invalid(format!("defender {id}: {err}"));
     };
     let params = &spec.params;
     let (v_d, s, v_a, eps) = (params.v_d(), params.s(), limits.v_a(), limits.epsilon());
-    let shown = |c: Option<f64>| c.map_or("unbounded".to_string(), fmt_num);
     let tolerance = bounds::budget_tolerance(length, s, v_d, v_a, eps);
     let largest = bounds::max_period_for(length, s, v_d, v_a, eps, budget.tightening(v_d));
     PlanError::Invalid(format!(
         "defender {id}: subsegment length {} is not below its robust capacity l* = {} for control.latency_budget = {} s and control.period = {} s (nominal l* = {}), so the law cannot run at that period there: {}",
         fmt_num(length),
-        shown(capacity(params, limits, control)),
+        shown(capacity(spec, limits, control)),
         budget.latency(),
         budget.period(),
         shown(params.capacity(limits)),
@@ -134,10 +238,11 @@ fn largest_period(largest: f64, budget: &Budget, tolerance: f64) -> String {
     }
 }
 
-/// `err` as the [`ParamError`] of (64), when it is one.
-pub(crate) fn param_error(err: &RobustError) -> Option<&ParamError> {
+/// `err` as the [`ParamError`] of (64), when it is one (for a defender without an
+/// acceleration limit: the acceleration-limited law's own (64) is its capacity (D10)).
+pub(crate) fn param_error(err: &BindError) -> Option<&ParamError> {
     match err {
-        RobustError::Param(p) => Some(p),
+        BindError::Robust(RobustError::Param(p)) => Some(p),
         _ => None,
     }
 }

@@ -3,7 +3,7 @@
 //! and turned into the *gaps* (intervals of sides) they leave for the planner.
 
 use barrier::robust::Budget;
-use barrier::{GuardLaw, IntruderLimits, ParamError, Polygon, Segment};
+use barrier::{IntruderLimits, ParamError, Polygon, Segment};
 
 use super::{control, fmt_num, PlanError};
 use crate::scenario::COORDINATE_TOLERANCE;
@@ -30,7 +30,7 @@ pub(crate) struct Fixed {
     pub index: usize,
     pub layer: usize,
     pub side: usize,
-    pub law: GuardLaw,
+    pub law: control::Bound,
 }
 
 /// Validates every explicit placement of `fleet` and returns them with the gaps they leave in
@@ -58,11 +58,9 @@ pub(crate) fn fixed(
         }
         let (side, from, to, segment) = on_side(polygon, spec, placement.side, &placement.segment)?;
         let law =
-            control::bind(segment, spec.params, *limits, budget).map_err(|e| {
-                match control::param_error(&e) {
-                    Some(p) => length_error(spec, limits, p),
-                    None => control::placement_error(spec, limits, budget, segment.length(), &e),
-                }
+            control::bind(segment, spec, *limits, budget).map_err(|e| match control::param_error(&e) {
+                Some(p) => length_error(spec, limits, p),
+                None => control::placement_error(spec, limits, budget, segment.length(), &e),
             })?;
         per_side[layer * sides + side].push((from, to, index));
         fixed.push(Fixed { index, layer, side, law });

@@ -46,6 +46,23 @@ pub struct PlanReport {
     /// partial layer: every layer then tiles the perimeter once.
     #[serde(default)]
     pub beyond: Vec<CoveredReport>,
+    /// Added (dynamics): what the whole fleet could hold against what the covers need.
+    #[serde(default)]
+    pub fleet: Option<FleetReport>,
+}
+
+/// What the whole fleet could hold, used or not, against what the plan's covers need, in
+/// metres (docs/robust-control.md sections 15 and 17).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FleetReport {
+    /// The perimeter's length times the number of complete covers.
+    pub needed: f64,
+    /// The sum of the capacities the plan respects (`null`: some defender is unbounded).
+    pub capacity: Option<f64>,
+    /// The sum of what each defender can guarantee alone under ANY law, (D13) (`null`: some
+    /// defender has no such bound). Below `needed`, no plan of this fleet can hold the
+    /// perimeter, whatever its law.
+    pub any_law: Option<f64>,
 }
 
 /// A stretch of one side.
@@ -81,6 +98,9 @@ pub struct IntruderReport {
     /// first (empty when unknown).
     #[serde(default)]
     pub starts: Vec<[f64; 2]>,
+    /// Added (dynamics): `intruder.position_error`, the tracker's accuracy, m.
+    #[serde(default)]
+    pub position_error: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -97,9 +117,10 @@ pub struct AssignmentReport {
     /// `ℓ*` (25), `null` when `v_D = v_A`.
     pub capacity: Option<f64>,
     /// The gain in use: the bound (63), or with a `[control]` budget the lower end of the
-    /// robust window `2/((23) - 2τ)` (R4).
+    /// robust window `2/((23) - 2τ)` (R4); for an acceleration-limited defender, the lower end
+    /// of its window (D8).
     pub gamma: f64,
-    /// `d_LR` (55).
+    /// `d_LR` (55); (D12) for an acceleration-limited defender.
     pub detection_distance: f64,
     pub position: [f64; 2],
     /// Added: `v_D` and `s`.
@@ -115,9 +136,11 @@ pub struct AssignmentReport {
     /// intruders, the least `h_L` and the least `h_R` over their starts.
     pub barriers: Option<[f64; 2]>,
     /// Added: the capacity the plan respects, `ℓ*(v_D, s, τ + Δt)` (R11) for the plan's
-    /// budget; equal to `capacity` without one; `null` when unbounded. `margin` is against it.
+    /// budget; equal to `capacity` without one; `ℓ*_a` (D10) for an acceleration-limited
+    /// defender; `null` when unbounded. `margin` is against it.
     pub robust_capacity: Option<f64>,
-    /// Added: the upper end `1/Δt` (R5) of the gain window, `null` without a budget.
+    /// Added: the upper end `1/Δt` (R5) of the gain window (`1/(2Δt)` (D8) for an
+    /// acceleration-limited defender), `null` without a budget.
     pub gamma_max: Option<f64>,
     /// Added: the largest intruder-sample age this subsegment tolerates, in seconds, (R15) at
     /// the plan's period, or as `Δt -> 0` without a budget (then `δ_max(ℓ)` (R14)).
@@ -127,6 +150,18 @@ pub struct AssignmentReport {
     /// command may act (`{"age": 0, "hold": 1/γ}` for the paper's law, the budget `τ`, `Δt` for
     /// the robust one). The lease carries it; outside it the stretch is alarmed as `late`.
     pub tolerance: barrier::Tolerance,
+    /// Added (dynamics): the robot's `max_accel`, m/s^2; `null` for the paper's instant
+    /// velocity.
+    #[serde(default)]
+    pub max_accel: Option<f64>,
+    /// Added (dynamics): the cruise speed `v_c` the acceleration-limited law commands at most
+    /// (D11), m/s; `null` without `max_accel`.
+    #[serde(default)]
+    pub cruise_speed: Option<f64>,
+    /// Added (dynamics): the longest subsegment this defender can guarantee alone under ANY
+    /// law (D13); `null` when the dash gives no bound.
+    #[serde(default)]
+    pub any_law_limit: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -168,6 +203,13 @@ impl From<&Plan> for PlanReport {
             plan.assignments.iter().map(|a| AssignmentReport::new(a, &plan.intruders)).collect();
         let margin = assignments.iter().map(|a| a.margin).reduce(f64::min);
         let max_latency = assignments.iter().map(|a| a.max_latency).reduce(f64::min);
+        let covers = plan.assignments.iter().filter(|a| a.layer < plan.layers).map(|a| a.law.length());
+        let needed = covers.chain(plan.uncovered.iter().map(|s| s.segment.length())).sum();
+        let fleet = (!plan.fleet.is_empty()).then(|| FleetReport {
+            needed,
+            capacity: plan.fleet.iter().map(|m| m.capacity).sum(),
+            any_law: plan.fleet.iter().map(|m| m.any_law_limit).sum(),
+        });
         PlanReport {
             feasible: plan.feasible,
             intruder: IntruderReport {
@@ -175,6 +217,7 @@ impl From<&Plan> for PlanReport {
                 epsilon: plan.limits.epsilon(),
                 position: plan.intruders.first().map(xy),
                 starts: plan.intruders.iter().map(xy).collect(),
+                position_error: plan.control.map_or(0.0, |b| b.intruder_error()),
             },
             assignments,
             uncovered: plan.uncovered.iter().map(StretchReport::from).collect(),
@@ -196,6 +239,7 @@ impl From<&Plan> for PlanReport {
                     length: s.length(),
                 })
                 .collect(),
+            fleet,
         }
     }
 }
@@ -204,6 +248,12 @@ impl AssignmentReport {
     fn new(a: &Assignment, intruders: &[barrier::Vec2]) -> Self {
         let segment = a.law.segment();
         let defender = a.law.defender();
+        let law = a.agent_law();
+        let at_rest = |x_a| law.barriers(&a.position, barrier::VelocityBounds::AT_REST, x_a);
+        let gamma_max = match a.accel {
+            Some(_) => a.budget.map(|b| barrier::dynamics::bounds::accel_gain_upper_bound(b.period())),
+            None => a.budget.map(|b| bounds::gain_upper_bound(b.period())),
+        };
         Self {
             defender: a.defender.clone(),
             layer: a.layer,
@@ -213,21 +263,24 @@ impl AssignmentReport {
             length: a.law.length(),
             capacity: a.capacity,
             gamma: a.law.gamma(),
-            detection_distance: a.law.detection_distance(),
+            detection_distance: a.accel.map_or(a.law.detection_distance(), |l| l.detection_distance()),
             position: xy(&a.position),
-            max_speed: defender.v_d(),
+            max_speed: a.top_speed(),
             guard: defender.s(),
             margin: a.margin(),
             explicit: a.explicit,
             initially_safe: a.initially_safe,
-            barriers: intruders.iter().map(|x_a| a.law.barriers(&a.position, x_a)).fold(None, |least, b| {
+            barriers: intruders.iter().map(at_rest).fold(None, |least, b| {
                 let [l, r] = least.unwrap_or([f64::INFINITY; 2]);
                 Some([l.min(b.h_l), r.min(b.h_r)])
             }),
             robust_capacity: a.robust_capacity(),
-            gamma_max: a.budget.map(|b| bounds::gain_upper_bound(b.period())),
+            gamma_max,
             max_latency: a.max_latency(),
             tolerance: a.tolerance(),
+            max_accel: a.max_accel(),
+            cruise_speed: a.accel.map(|l| l.cruise_speed()),
+            any_law_limit: a.any_law_limit,
         }
     }
 }

@@ -49,7 +49,7 @@ pub fn instance(seed: u64, sides: usize, defenders: usize, supply: f64) -> Resul
             let (v_d, s) = (rng.uniform(3.0, 9.5), rng.uniform(0.02, 0.1));
             let params =
                 DefenderParams::new(v_d, s, &limits).expect("v_D <= 9.5 < v_A and s >= 0.02 are valid");
-            DefenderSpec { id: format!("r{k}"), params, placement: None }
+            DefenderSpec::new(format!("r{k}"), params)
         })
         .collect();
     let capacity: f64 = fleet.iter().filter_map(|d| d.params.capacity(&limits)).sum();

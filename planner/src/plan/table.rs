@@ -7,7 +7,9 @@
 
 use std::fmt::Write;
 
-use super::json::{AssignmentReport, CoveredReport, PlanReport, PlannedBudget, SearchReport, StretchReport};
+use super::json::{
+    AssignmentReport, CoveredReport, FleetReport, PlanReport, PlannedBudget, SearchReport, StretchReport,
+};
 use super::{fmt_ms as ms, fmt_num, Plan};
 
 /// Renders `plan`; `name` is the scenario's name, if it has one.
@@ -36,9 +38,13 @@ pub fn render(plan: &Plan, name: Option<&str>) -> String {
         };
         let _ = writeln!(out, "layers: {} (one complete cover per intruder at once){partial}", report.layers);
     }
-    out.push_str(&assignments_table(&report.assignments, report.control.is_some(), layered));
+    let limited = report.assignments.iter().any(|a| a.max_accel.is_some());
+    out.push_str(&assignments_table(&report.assignments, report.control.is_some(), layered, limited));
     out.push('\n');
     out.push_str(&uncovered_lines(&report.uncovered, report.layers > 1));
+    if let Some(fleet) = report.fleet.as_ref().filter(|_| limited) {
+        let _ = writeln!(out, "dynamics: {}", fleet_line(fleet));
+    }
     if report.partial_layer {
         out.push_str(&beyond_lines(&report.beyond, report.layers));
     }
@@ -70,9 +76,11 @@ fn control_line(control: Option<&PlannedBudget>) -> String {
     }
 }
 
-fn assignments_table(rows: &[AssignmentReport], robust: bool, layered: bool) -> String {
+fn assignments_table(rows: &[AssignmentReport], robust: bool, layered: bool, limited: bool) -> String {
     let mut header = vec!["defender", "v_D", "s", "l*"];
-    if robust {
+    if limited {
+        header.extend(["a", "v_c", "l*_a", "any law"]);
+    } else if robust {
         header.push("l* robust");
     }
     if layered {
@@ -91,7 +99,15 @@ fn assignments_table(rows: &[AssignmentReport], robust: bool, layered: bool) -> 
                 fmt_num(a.guard),
                 capacity(a.capacity),
             ];
-            if robust {
+            if limited {
+                let limit = |x: Option<f64>| x.map_or("-".to_string(), fmt_num);
+                row.extend([
+                    limit(a.max_accel),
+                    limit(a.cruise_speed),
+                    if a.max_accel.is_some() { capacity(a.robust_capacity) } else { "-".to_string() },
+                    limit(a.any_law_limit),
+                ]);
+            } else if robust {
                 row.push(capacity(a.robust_capacity));
             }
             if layered {
@@ -177,6 +193,27 @@ fn beyond_lines(stretches: &[CoveredReport], layers: usize) -> String {
     out
 }
 
+/// What the fleet holds under its declared dynamics, and what no law lets it hold.
+fn fleet_line(fleet: &FleetReport) -> String {
+    let total = |x: Option<f64>| x.map_or("unbounded".to_string(), fmt_num);
+    let verdict = match (fleet.capacity, fleet.any_law) {
+        (Some(c), _) if c < fleet.needed => format!(", {} short", fmt_num(fleet.needed - c)),
+        _ => String::new(),
+    };
+    let no_law = match fleet.any_law {
+        Some(bound) if bound < fleet.needed => format!(
+            "; no law holds it with this fleet: alone, no defender guarantees more than the dash allows (D13), {} in all",
+            fmt_num(bound)
+        ),
+        _ => format!("; what any law could give is at most {} (D13)", total(fleet.any_law)),
+    };
+    format!(
+        "the fleet's capacities under the declared accelerations add up to {} of the {} needed{verdict} (robust-control.md (D10)){no_law}",
+        total(fleet.capacity),
+        fmt_num(fleet.needed),
+    )
+}
+
 fn search_line(s: &SearchReport) -> String {
     let what = format!("{} defender(s) for {} gap(s)", s.candidates, s.gaps);
     let margin =
@@ -204,9 +241,10 @@ fn search_line(s: &SearchReport) -> String {
 fn latency_clause(report: &PlanReport) -> String {
     let weakest = report.assignments.iter().min_by(|a, b| a.max_latency.total_cmp(&b.max_latency));
     let Some(a) = weakest else { return String::new() };
+    let twice = if a.max_accel.is_some() { "twice " } else { "" };
     let at = match &report.control {
         Some(c) => format!("at the {} period", ms(c.period)),
-        None => "for a period -> 0, less the control period".to_string(),
+        None => format!("for a period -> 0, less {twice}the control period"),
     };
     format!("; largest tolerable latency {} {at} ({})", ms(a.max_latency), a.defender)
 }

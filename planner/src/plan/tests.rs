@@ -20,11 +20,7 @@ pub(super) fn square(side: f64) -> Polygon {
 }
 
 pub(super) fn defender(id: &str, v_d: f64, s: f64) -> DefenderSpec {
-    DefenderSpec {
-        id: id.to_string(),
-        params: DefenderParams::new(v_d, s, &limits()).unwrap(),
-        placement: None,
-    }
+    DefenderSpec::new(id, DefenderParams::new(v_d, s, &limits()).unwrap())
 }
 
 fn placed(id: &str, v_d: f64, s: f64, side: usize, left: Vec2, right: Vec2) -> DefenderSpec {

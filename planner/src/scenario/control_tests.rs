@@ -57,3 +57,64 @@ fn control_errors_name_the_field() {
         assert!(message.contains(expected), "{table:?}: expected {expected:?} in {message:?}");
     }
 }
+
+/// A scenario whose first intruder table gets `intruder` and whose one defender gets
+/// `defender`, with `control` after.
+fn dynamics(intruder: &str, defender: &str, control: &str) -> Result<Scenario, ScenarioError> {
+    let text = BASE.replace("epsilon = 0.001", &format!("epsilon = 0.001\n{intruder}"));
+    let text =
+        format!("{text}\n[[defender]]\nid = \"d1\"\nmax_speed = 5.0\nguard = 1.0\n{defender}\n{control}\n");
+    Scenario::parse(&text, "test.toml")
+}
+
+fn dynamics_error(intruder: &str, defender: &str, control: &str) -> String {
+    match dynamics(intruder, defender, control) {
+        Ok(s) => panic!("accepted: {:?} {:?}", s.position_error, s.defenders),
+        Err(ScenarioError::Invalid(message)) => {
+            assert!(!message.contains('\n'), "not one line: {message}");
+            message
+        }
+    }
+}
+
+#[test]
+fn max_accel_and_the_trackers_error_are_optional_and_validated() {
+    let s = dynamics("", "", "").expect("valid");
+    assert_eq!((s.position_error, s.defenders[0].max_accel), (0.0, None));
+    let s = dynamics(
+        "position_error = 0.05",
+        "max_accel = 15.0",
+        "[control]\nperiod = 0.004\nlatency_budget = 0.01",
+    )
+    .expect("valid");
+    assert_eq!((s.position_error, s.defenders[0].max_accel), (0.05, Some(15.0)));
+    let budget = s.control.expect("a budget");
+    assert_eq!(budget.intruder_error(), 0.05);
+    assert!((budget.tightening(5.0) - 0.015).abs() < 1e-15, "10 ms + 5 cm at 10 m/s");
+    let cases = [
+        ("", "max_accel = 0.0", "", "defender d1: max_accel must be positive, got 0"),
+        ("", "max_accel = -3.0", "", "defender d1: max_accel must be positive, got -3"),
+        ("", "max_accel = inf", "", "defender d1: max_accel must be a finite number, got inf"),
+        ("", "max_accel = \"fast\"", "", "invalid type"),
+        (
+            "position_error = -0.1",
+            "",
+            "[control]\nperiod = 0.004\nlatency_budget = 0.01",
+            "intruder.position_error must not be negative, got -0.1",
+        ),
+        (
+            "position_error = nan",
+            "",
+            "[control]\nperiod = 0.004\nlatency_budget = 0.01",
+            "intruder.position_error must be a finite number",
+        ),
+        ("position_error = 0.05", "", "", "intruder.position_error = 0.05 needs a [control] section"),
+    ];
+    for (intruder, defender, control, expected) in cases {
+        let message = dynamics_error(intruder, defender, control);
+        assert!(
+            message.contains(expected),
+            "{intruder:?} {defender:?}: expected {expected:?} in {message:?}"
+        );
+    }
+}

@@ -61,6 +61,8 @@ pub(super) struct RawIntruder {
     pub simultaneous: Option<i64>,
     pub partial_layer: Option<bool>,
     pub cover_margin: Option<f64>,
+    /// The tracker's accuracy, m.
+    pub position_error: Option<f64>,
     #[serde(default)]
     pub extra: Vec<RawExtraIntruder>,
 }
@@ -136,6 +138,8 @@ pub(super) struct RawDefender {
     pub position: Option<RawPoint>,
     /// Signed, so that a negative layer is refused naming the key.
     pub layer: Option<i64>,
+    /// The robot's acceleration, m/s^2 (absent: it takes any speed at once).
+    pub max_accel: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

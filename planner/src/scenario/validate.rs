@@ -45,7 +45,14 @@ pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String
         .map(|d| defender(d, &polygon, &limits, layers))
         .collect::<Result<Vec<_>, _>>()?;
     let sim = raw.sim.map_or(Ok(DEFAULT_SIM), sim)?;
-    let control = raw.control.map(control).transpose()?;
+    let position_error = position_error(raw.intruder.position_error, raw.control.is_some())?;
+    let control = raw
+        .control
+        .map(control)
+        .transpose()?
+        .map(|budget| budget.with_intruder_error(position_error, limits.v_a()))
+        .transpose()
+        .map_err(|e| format!("intruder.position_error: {e}"))?;
     Ok(Scenario {
         name: raw.name,
         limits,
@@ -58,7 +65,24 @@ pub(super) fn scenario(raw: RawScenario, base: &Path) -> Result<Scenario, String
         defenders,
         sim,
         control,
+        position_error,
     })
+}
+
+/// `intruder.position_error`: a finite distance, at least 0; a positive one needs `[control]`,
+/// whose law tightens its barriers by it (the paper's law assumes exact samples).
+fn position_error(raw: Option<f64>, has_control: bool) -> Result<f64, String> {
+    let error = finite("intruder.position_error", raw.unwrap_or(0.0))?;
+    if error < 0.0 {
+        return Err(format!("intruder.position_error must not be negative, got {error}"));
+    }
+    if error > 0.0 && !has_control {
+        return Err(format!(
+            "intruder.position_error = {error} needs a [control] section: only a law with a timing budget \
+             tightens its barriers by the tracker's error (docs/robust-control.md section 13)"
+        ));
+    }
+    Ok(error)
 }
 
 /// The keys that make the layers a placement may name, for an error message.
@@ -317,7 +341,8 @@ fn defender(
             Some(Placement { layer, ..p })
         }
     };
-    Ok(DefenderSpec { id: id.clone(), params, placement })
+    let max_accel = raw.max_accel.map(|a| positive("max_accel", a)).transpose().map_err(in_defender)?;
+    Ok(DefenderSpec { id: id.clone(), params, placement, max_accel })
 }
 
 /// Finds the side that holds both points (within the tolerance), projects them onto it,
