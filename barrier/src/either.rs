@@ -95,7 +95,16 @@ impl Law {
     /// The command to hold for the pose `x_d`, the velocity `velocity` and the intruder sample
     /// `x_a`, with the barriers of [`Law::barriers`] (untightened, as an agent reports them).
     pub fn command(&self, x_d: &Vec2, velocity: VelocityBounds, x_a: &Vec2) -> (f64, Barriers) {
-        let barriers = self.barriers(x_d, velocity, x_a);
+        self.command_on(self.nominal().barriers(x_d, x_a), velocity)
+    }
+
+    /// [`Law::command`] given the paper's barriers (59)/(60) of [`Law::nominal`] on the pose and
+    /// the sample, for a caller that has them.
+    pub fn command_on(&self, paper: Barriers, velocity: VelocityBounds) -> (f64, Barriers) {
+        let barriers = match self {
+            Law::Accel(law) => law.with_velocity(paper, velocity),
+            Law::Nominal(_) | Law::Robust(_) => paper,
+        };
         let tightened = bounds::tightened_barriers(barriers, self.tightening());
         let u = match self {
             Law::Nominal(law) => law.control(&barriers),

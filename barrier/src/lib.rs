@@ -16,6 +16,8 @@
 //!   defender knows of its own velocity ([`VelocityEstimate`]).
 //! - [`either`]: [`Law`], whichever of the three a defender runs.
 //! - [`monitors`]: the premises of the guarantee, watched ([`Monitors`]).
+//! - [`onboard`]: what a defender computes on board ([`Onboard`]): the law on its velocity
+//!   estimate, and the monitors' findings; the agents and the offline simulator share it.
 //! - [`geometry`]: points, segments, polygon validation and segment intersection.
 //!
 //! Reading notes: the extraction of the paper has typos; this crate follows
@@ -28,6 +30,7 @@ pub mod equations;
 pub mod geometry;
 pub mod law;
 pub mod monitors;
+pub mod onboard;
 pub mod params;
 pub mod robust;
 
@@ -35,6 +38,7 @@ pub use dynamics::{AccelError, AccelGuardLaw, VelocityBounds, VelocityEstimate};
 pub use either::{Law, Tolerance};
 pub use geometry::{Polygon, PolygonError, Segment, Vec2};
 pub use law::{Barriers, GuardLaw};
-pub use monitors::{Monitor, Monitors, Raised};
+pub use monitors::{Findings, Monitor, Monitors, Raised};
+pub use onboard::{Decision, Onboard};
 pub use params::{DefenderParams, IntruderLimits, ParamError};
 pub use robust::{Budget, RobustError, RobustGuardLaw};

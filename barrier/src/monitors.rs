@@ -14,8 +14,16 @@
 //!
 //! A monitor clears once its cause is gone **and** the agent's data certify the state inside
 //! the tightened safe set: the guarantee is forward invariance, so it resumes only from inside.
+//! A robot that cannot follow fails the check whenever it is asked for more than it can do and
+//! passes it in between, so for `not_following` the cause counts as gone only once the robot
+//! has followed for [`FOLLOWED_FOR`] without a failure.
 
 use serde::{Deserialize, Serialize};
+
+/// How long (run clock, s) a robot found not following must follow its commands, every check
+/// passed, before that alarm clears: a tenth of a second of good behaviour, a hundred pose
+/// intervals in lockstep at 1 ms, ten at a driver's 100 Hz.
+pub const FOLLOWED_FOR: f64 = 0.1;
 
 /// One premise of the guarantee that a defender watches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -49,6 +57,14 @@ impl Monitor {
     fn bit(self) -> u8 {
         1 << (self as u8)
     }
+
+    /// How long its cause must have been gone before it may clear.
+    fn settle(self) -> f64 {
+        match self {
+            Monitor::NotFollowing => FOLLOWED_FOR,
+            Monitor::Outside | Monitor::StaleSample | Monitor::StalePose => 0.0,
+        }
+    }
 }
 
 impl std::fmt::Display for Monitor {
@@ -75,6 +91,11 @@ impl Raised {
 
     pub fn bits(self) -> u8 {
         self.0
+    }
+
+    /// The monitors in either set.
+    pub fn union(self, other: Raised) -> Raised {
+        Raised(self.0 | other.0)
     }
 
     pub fn contains(self, monitor: Monitor) -> bool {
@@ -119,9 +140,9 @@ impl Findings {
 enum State {
     #[default]
     Clear,
-    /// Raised at `since`; `cause_gone` once its premise holds again (it clears at the next
-    /// certification).
-    Raised { since: f64, cause_gone: bool },
+    /// Raised at `since`; `gone_since`, since when its premise has held again (it clears at a
+    /// certification once that is [`Monitor::settle`] old).
+    Raised { since: f64, gone_since: Option<f64> },
 }
 
 /// A monitor raised or cleared, at a time.
@@ -147,15 +168,20 @@ impl Monitors {
             *state = match (*state, finding) {
                 (State::Clear, Some(true)) => {
                     changes.push(Transition { monitor, raised: true, at: time });
-                    State::Raised { since: time, cause_gone: false }
+                    State::Raised { since: time, gone_since: None }
                 }
-                (State::Raised { since, .. }, Some(true)) => State::Raised { since, cause_gone: false },
-                (State::Raised { since, .. }, Some(false)) => State::Raised { since, cause_gone: true },
+                (State::Raised { since, .. }, Some(true)) => State::Raised { since, gone_since: None },
+                (State::Raised { since, gone_since: None }, Some(false)) => {
+                    State::Raised { since, gone_since: Some(time) }
+                }
                 (other, _) => other,
             };
-            if let (State::Raised { cause_gone: true, .. }, Some(true)) = (*state, findings.certified) {
-                changes.push(Transition { monitor, raised: false, at: time });
-                *state = State::Clear;
+            let settled = |gone: f64| time - gone >= monitor.settle();
+            if let (State::Raised { gone_since: Some(gone), .. }, Some(true)) = (*state, findings.certified) {
+                if settled(gone) {
+                    changes.push(Transition { monitor, raised: false, at: time });
+                    *state = State::Clear;
+                }
             }
         }
         changes
@@ -212,6 +238,23 @@ mod tests {
             vec![Transition { monitor: Monitor::StaleSample, raised: false, at: 3.0 }]
         );
         assert!(m.raised().is_empty());
+    }
+
+    #[test]
+    fn a_robot_found_not_following_must_follow_for_a_while_before_it_clears() {
+        let mut m = Monitors::default();
+        let look = |failed: bool| Findings {
+            not_following: Some(failed),
+            certified: Some(true),
+            ..Findings::default()
+        };
+        m.observe(1.0, &look(true));
+        assert!(m.observe(1.05, &look(false)).is_empty(), "followed for 0 s yet");
+        assert!(m.observe(1.1, &look(false)).is_empty(), "followed for 0.05 s");
+        m.observe(1.12, &look(true));
+        assert!(m.observe(1.2, &look(false)).is_empty(), "a new failure starts the count again");
+        let cleared = m.observe(1.3, &look(false));
+        assert_eq!(cleared, vec![Transition { monitor: Monitor::NotFollowing, raised: false, at: 1.3 }]);
     }
 
     #[test]

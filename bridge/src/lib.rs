@@ -40,6 +40,7 @@ use protocol::messages::{Alarms, Command, IntruderSample, Lateness, Lease, Lease
 use protocol::{DefenderId, IntruderId};
 use sim::control::Links;
 use sim::motion::IntruderMotion;
+use sim::oracle::Standing;
 use sim::report::Report;
 use sim::trace::Trace;
 use sim::world::{SimError, Simulation};
@@ -348,10 +349,12 @@ impl Bridge {
     fn step(&mut self, controls: &mut Vec<f64>, mono: f64, out: &mut Vec<Action>) -> Result<(), BridgeError> {
         controls.resize(self.sim.defenders().len(), 0.0);
         let late = self.late_over_step(mono, out);
+        let standing: Vec<Standing> =
+            late.into_iter().map(|late| Standing { late, ..Standing::default() }).collect();
         if self.trace.samples(self.sim.tick()) {
             self.trace.record(&self.sim.observe(), controls);
         }
-        self.sim.advance_with_late(controls, &late)?;
+        self.sim.advance_with(controls, &standing)?;
         if self.sim.tick() % self.clock_every == 0 {
             out.push(Action::Clock(SimClock { tick: self.sim.tick(), time: self.sim.time(), done: false }));
         }

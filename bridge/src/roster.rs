@@ -170,9 +170,10 @@ impl Roster {
             }
             return;
         };
-        // The world judges with the nominal barriers; the agent may act with the robust law.
+        // The world judges with the law's own barriers: the paper's for the robust law (the
+        // agent tightens them), (D3) for the acceleration-limited one.
         let law = match agents::lease::law_of(grant, grant.max_speed, grant.guard) {
-            Ok(granted) => *granted.nominal(),
+            Ok(granted) => granted,
             Err(reason) => {
                 tracing::warn!(defender = %id, reason, "an accepted lease the bridge cannot simulate");
                 return;
@@ -181,13 +182,14 @@ impl Roster {
         let side = grant.side as usize;
         match self.index.get(id).copied() {
             Some(i) => {
-                sim.reassign(i, side, law);
+                sim.reassign(i, side, &law);
                 self.resume(i, sim);
                 self.log(time, id, ChangeKind::Switched);
             }
             None => {
-                let position = grant.position.map(Vec2::from).unwrap_or_else(|| law.neutral_position());
-                let i = sim.add_defender(id.to_string(), side, law, position);
+                let position =
+                    grant.position.map(Vec2::from).unwrap_or_else(|| law.nominal().neutral_position());
+                let i = sim.add_defender(id.to_string(), side, &law, position);
                 self.index.insert(id.clone(), i);
                 self.presence.push(Presence::Guarding);
                 self.log(time, id, ChangeKind::Joined);

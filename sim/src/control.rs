@@ -119,8 +119,8 @@ pub enum ControlError {
     BadPeriod(f64),
     #[error("the control period {period} s is not a whole number of integration steps of {dt} s")]
     PeriodNotWholeSteps { period: f64, dt: f64 },
-    #[error("defender {defender}: the robust law cannot be used: {source}")]
-    Robust { defender: String, source: RobustError },
+    #[error("defender {defender}: the robust law cannot be used: {reason}")]
+    Robust { defender: String, reason: String },
     #[error("the robust budget: {0}")]
     Budget(RobustError),
 }
@@ -227,7 +227,8 @@ pub fn run_controlled_against(
     control: &ControlSettings,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, ControlError> {
-    let mut sim = Simulation::with_intruders(polygon, plan, intruders, settings.dt())?;
+    let mut sim = Simulation::with_intruders(polygon, plan, intruders, settings.dt())?
+        .with_robot_accel(settings.robot_accel());
     let mut agents = Agents::new(&sim, plan, control)?;
     let steps = settings.steps();
     let mut trace = Trace::new(&sim, steps);
@@ -239,11 +240,11 @@ pub fn run_controlled_against(
             agents.command(now, sim.defenders());
         }
         let controls = agents.actuate(now, sim.defenders());
-        let late = agents.late_over_step(now, sim.dt(), sim.barriers());
+        let standing = agents.standing_over_step(now, sim.dt(), sim.barriers());
         if trace.samples(tick) {
             trace.record(&sim.observe(), &controls);
         }
-        sim.advance_with_late(&controls, &late)?;
+        sim.advance_with(&controls, &standing)?;
         if (tick + 1) % every == 0 {
             progress(tick + 1, steps);
         }
@@ -251,6 +252,7 @@ pub fn run_controlled_against(
     let mut report = Report::from_simulation(&sim, settings.duration());
     report.control = Some(agents.report(plan, control, sim.time()));
     report.late = agents.late_episodes();
+    report.alarms = agents.alarm_episodes();
     Ok(Outcome { report, trace })
 }
 

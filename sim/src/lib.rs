@@ -21,11 +21,14 @@
 //! - [`impair`]: a link's delay, jitter, loss and reordering, as a pure seeded model;
 //!   [`control`]: the offline run with the control at its own period (zero-order hold) over
 //!   impaired links, with the paper's law or the robust one; [`lateness`]: whether what a
-//!   defender executes is fresh enough for its guarantee.
+//!   defender executes is fresh enough for its guarantee; [`alarms`]: the alarms defenders
+//!   raise over their own guarantee, which an offline run raises on board (`aboard`).
 //! - `testing` (with the `fixtures` feature): hand-built polygons and plans for unit tests.
 
+mod aboard;
 pub mod adversary;
 mod ahead;
+pub mod alarms;
 pub mod control;
 pub mod impair;
 pub mod lateness;

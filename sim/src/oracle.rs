@@ -20,7 +20,7 @@
 //! and leaves it elsewhere is credited where it leaves.)
 
 use barrier::geometry::cross;
-use barrier::{Polygon, Segment, Vec2};
+use barrier::{Polygon, Raised, Segment, Vec2};
 
 /// Absolute tolerance (m) of every "contains" test: side extent, stretch, guard span, and
 /// the merging of hits at a vertex.
@@ -61,6 +61,21 @@ pub enum Direction {
 /// a plan deals in.
 pub const ON_STRETCH: f64 = 1e-6;
 
+/// Where a guard stands over a step, as far as its guarantee goes: late (what it executes is
+/// outside its lease's tolerance, [`crate::lateness`]), and the monitors its agent raised.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Standing {
+    pub late: bool,
+    pub raised: Raised,
+}
+
+impl Standing {
+    /// Whether its guarantee is in force: neither late nor alarmed by its own monitors.
+    pub fn guaranteed(self) -> bool {
+        !self.late && self.raised.is_empty()
+    }
+}
+
 /// One perimeter crossing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Crossing {
@@ -75,6 +90,12 @@ pub struct Crossing {
     /// Whether every defender assigned there was late at that instant (its guarantee not in
     /// force: [`crate::lateness`]); false where none is assigned.
     pub late: bool,
+    /// The monitors raised by the defenders assigned there at that instant (their own watch over
+    /// their guarantee: `barrier::monitors`).
+    pub raised: Raised,
+    /// Whether every defender assigned there was without its guarantee at that instant, late
+    /// or with a monitor raised: a miss is expected. False where none is assigned.
+    pub unguaranteed: bool,
     /// The index of the defender that intercepted it, if any.
     pub defender: Option<usize>,
     /// The intruder that crossed, by index in the run's intruders (0, the first, for an
@@ -168,18 +189,19 @@ impl Oracle {
         defenders_at_t0: &[Vec2],
         defenders_at_t1: &[Vec2],
     ) -> Vec<Crossing> {
-        self.observe_with_late(t0, dt, (x_a0, x_a1), (defenders_at_t0, defenders_at_t1), &[])
+        self.observe_with(t0, dt, (x_a0, x_a1), (defenders_at_t0, defenders_at_t1), &[])
     }
 
-    /// [`Oracle::observe`], where `late[i]` says guard `i` is late over the step (missing
-    /// entries: not late): a crossing whose every assigned guard is late is marked so.
-    pub fn observe_with_late(
+    /// [`Oracle::observe`], where `standing[i]` says whether guard `i` is late over the step
+    /// and which monitors it has raised (missing entries: neither): a crossing whose every
+    /// assigned guard is late, or without its guarantee, is marked so.
+    pub fn observe_with(
         &mut self,
         t0: f64,
         dt: f64,
         (x_a0, x_a1): (&Vec2, &Vec2),
         (defenders_at_t0, defenders_at_t1): (&[Vec2], &[Vec2]),
-        late: &[bool],
+        standing: &[Standing],
     ) -> Vec<Crossing> {
         let mut hits = self.line_hits(x_a0, x_a1);
         if hits.is_empty() {
@@ -195,14 +217,19 @@ impl Oracle {
                 let assigned = self.assigned_guards(&group, &point);
                 let defender = assigned.iter().copied().find(|&i| self.guard_holds(i, &point, &at(i)));
                 let side = defender.map_or(group[0].side, |i| self.guards[i].side);
-                let is_late = |i: &usize| late.get(*i).copied().unwrap_or(false);
+                let of = |i: &usize| standing.get(*i).copied().unwrap_or_default();
+                let raised = assigned.iter().fold(Raised::default(), |all, i| all.union(of(i).raised));
+                let every =
+                    |test: fn(Standing) -> bool| !assigned.is_empty() && assigned.iter().all(|i| test(of(i)));
                 Some(Crossing {
                     time: t0 + fraction * dt,
                     point,
                     side,
                     direction,
                     covered: !assigned.is_empty(),
-                    late: !assigned.is_empty() && assigned.iter().all(is_late),
+                    late: every(|s| s.late),
+                    raised,
+                    unguaranteed: every(|s| !s.guaranteed()),
                     defender,
                     intruder: 0,
                     outnumbered: false,

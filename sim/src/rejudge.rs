@@ -15,10 +15,10 @@
 //! The perimeter itself is not on the wire: [`perimeter_of`] rebuilds it from a plan's
 //! stretches, which tile every side.
 
-use barrier::{Barriers, GuardLaw, Polygon, Segment, Vec2};
+use barrier::{Barriers, GuardLaw, Polygon, Raised, Segment, Vec2};
 use planner::scenario::FIRST_INTRUDER;
 
-use crate::oracle::{Guard, Oracle, ON_STRETCH};
+use crate::oracle::{Guard, Oracle, Standing, ON_STRETCH};
 use crate::report::{CrossingRecord, Names, Report};
 use crate::stats::{DefenderStats, Statistics};
 
@@ -32,6 +32,8 @@ pub struct DefenderAt {
     pub u: Option<f64>,
     /// Whether its executor measured it late over this step.
     pub late: bool,
+    /// The monitors its agent had raised with that control (the command's alarms).
+    pub raised: Raised,
 }
 
 /// The world at one observed step.
@@ -254,14 +256,22 @@ impl Judge {
             .iter()
             .map(|t| to.defenders.iter().find(|d| d.id == t.id).map_or(t.position, |d| d.position))
             .collect();
-        let late: Vec<bool> =
-            self.tracked.iter().map(|t| from.defenders.iter().any(|d| d.id == t.id && d.late)).collect();
-        let step = self.oracle.observe_with_late(
+        let standing: Vec<Standing> = self
+            .tracked
+            .iter()
+            .map(|t| {
+                from.defenders
+                    .iter()
+                    .find(|d| d.id == t.id)
+                    .map_or_else(Standing::default, |d| Standing { late: d.late, raised: d.raised })
+            })
+            .collect();
+        let step = self.oracle.observe_with(
             from.time,
             dt,
             (&from.intruder, &to.intruder),
             (&before, &after),
-            &late,
+            &standing,
         );
         let stats = self.stats.get_or_insert_with(|| Statistics::new(&[]));
         stats.record_crossings(&step);

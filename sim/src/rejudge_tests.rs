@@ -17,7 +17,13 @@ fn observed_paper_run(steps: u64) -> (Simulation, Vec<Observed>, Vec<f64>) {
             .defenders()
             .iter()
             .zip(&u)
-            .map(|(d, &u)| DefenderAt { id: d.id.clone(), position: d.position, u: Some(u), late: false })
+            .map(|(d, &u)| DefenderAt {
+                id: d.id.clone(),
+                position: d.position,
+                u: Some(u),
+                late: false,
+                raised: Default::default(),
+            })
             .collect();
         for (m, b) in min_h.iter_mut().zip(sim.barriers()) {
             *m = m.min(b.min());

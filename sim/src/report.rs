@@ -8,12 +8,14 @@
 
 use std::fmt;
 
+use barrier::Monitor;
 use serde::{Deserialize, Serialize};
 
 pub mod control;
 
 use control::ControlReport;
 
+use crate::alarms::AlarmEpisode;
 use crate::lateness::LateEpisode;
 use crate::oracle::{Crossing, Direction};
 use crate::stats::Statistics;
@@ -53,6 +55,11 @@ pub struct Report {
     /// Each intruder's crossings, the first (`i1`) first (docs/multi-intruder.md).
     #[serde(default)]
     pub intruders: Vec<IntruderReport>,
+    /// Every episode a defender's own monitor was raised (`barrier::monitors`: `outside`,
+    /// `stale_sample`, `stale_pose`, `not_following`): its stretch was alarmed, and a miss on it
+    /// then is expected.
+    #[serde(default)]
+    pub alarms: Vec<AlarmEpisode>,
 }
 
 /// One intruder's line of the report.
@@ -102,6 +109,10 @@ pub struct CrossingRecord {
     /// is outnumbered. `#[serde(default)]` lets a reader take reports without it.
     #[serde(default)]
     pub layer: Option<usize>,
+    /// The monitors the defenders assigned there had raised at that instant (`alarms`); a
+    /// miss is expected when every one of them was late or had one raised.
+    #[serde(default)]
+    pub alarms: Vec<Monitor>,
 }
 
 fn first_intruder() -> String {
@@ -166,6 +177,7 @@ impl Report {
             late: Vec::new(),
             control: None,
             intruders,
+            alarms: Vec::new(),
         }
     }
 }
@@ -194,6 +206,7 @@ impl CrossingRecord {
             intruder,
             outnumbered: crossing.outnumbered,
             layer: (!crossing.outnumbered).then_some(crossing.intruder),
+            alarms: crossing.raised.iter().collect(),
         }
     }
 }

@@ -1,23 +1,28 @@
 //! The offline simulator: the world stepped under the law computed in the same process,
 //! `loop { observe; u = law(observation); advance(u) }`, deterministic and as fast as the
 //! machine allows: intruders that do not react to the defenders are stepped ahead of them on a
-//! second thread ([`crate::ahead`]), with the same result to the last bit.
+//! second thread ([`crate::ahead`]), with the same result to the last bit. Each defender
+//! computes its setpoint on board, as its agent would ([`crate::aboard`]), and raises the
+//! alarms its monitors find; a miss under one is expected.
 
 use barrier::Polygon;
 use planner::Plan;
 
+use crate::aboard::Crew;
 use crate::ahead::Ahead;
 use crate::motion::IntruderMotion;
-use crate::oracle::Crossing;
+use crate::oracle::{Crossing, Standing};
 use crate::report::Report;
 use crate::trace::Trace;
 use crate::world::{SimError, Simulation};
 
-/// How long to simulate and with which step.
+/// How long to simulate and with which step, and the robots' acceleration when the run
+/// imposes one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSettings {
     duration: f64,
     dt: f64,
+    robot_accel: Option<f64>,
 }
 
 impl RunSettings {
@@ -32,7 +37,18 @@ impl RunSettings {
         if dt > duration {
             return Err(SimError::StepLongerThanRun { dt, duration });
         }
-        Ok(Self { duration, dt })
+        Ok(Self { duration, dt, robot_accel: None })
+    }
+
+    /// The same run on robots that change their speed at most at `accel` m/s^2 (D1),
+    /// whatever the plan declares: a limit the plan does not know (`None`: as declared).
+    pub fn with_robot_accel(self, accel: Option<f64>) -> Self {
+        Self { robot_accel: accel, ..self }
+    }
+
+    /// The robots' acceleration the run imposes, if any.
+    pub fn robot_accel(&self) -> Option<f64> {
+        self.robot_accel
     }
 
     pub fn duration(&self) -> f64 {
@@ -63,8 +79,9 @@ pub struct Outcome {
     pub trace: Trace,
 }
 
-/// Simulates `plan` against `intruder` on `polygon` with the saturated law (67).
-/// `progress(done, total)` is called about a hundred times along the way.
+/// Simulates `plan` against `intruder` on `polygon` with each assignment's law, on robots of
+/// the acceleration the plan declares, or that `settings` imposes (a limit the plan does not
+/// know). `progress(done, total)` is called about a hundred times along the way.
 pub fn run_offline(
     polygon: &Polygon,
     plan: &Plan,
@@ -72,8 +89,8 @@ pub fn run_offline(
     settings: RunSettings,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, SimError> {
-    let sim = Simulation::new(polygon, plan, intruder, settings.dt)?;
-    run(sim, settings, progress)
+    let first = vec![(planner::scenario::FIRST_INTRUDER.to_string(), intruder)];
+    run_offline_against(polygon, plan, first, settings, progress)
 }
 
 /// [`run_offline`] against several intruders at once, each with its id, the first first
@@ -85,52 +102,66 @@ pub fn run_offline_against(
     settings: RunSettings,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, SimError> {
-    let sim = Simulation::with_intruders(polygon, plan, intruders, settings.dt)?;
-    run(sim, settings, progress)
+    let sim = Simulation::with_intruders(polygon, plan, intruders, settings.dt)?
+        .with_robot_accel(settings.robot_accel);
+    run(sim, Crew::new(plan), settings, progress)
 }
 
 fn run(
     mut sim: Simulation,
+    mut crew: Crew,
     settings: RunSettings,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Outcome, SimError> {
     let steps = settings.steps();
     let mut trace = Trace::new(&sim, steps);
     if sim.intruders_watch_defenders() {
-        step_all(&mut sim, &mut trace, steps, progress, |sim, controls| sim.advance(controls))?;
+        step_all(&mut sim, &mut crew, &mut trace, steps, progress, |sim, controls, standing| {
+            sim.advance_with(controls, standing)
+        })?;
     } else {
         std::thread::scope(|scope| {
             let (mut ahead, stepper) = Ahead::start(scope, &sim, steps);
-            step_all(&mut sim, &mut trace, steps, progress, |sim, controls| match ahead.next_tick() {
-                Some(intruders) => sim.advance_to(controls, intruders),
-                None => Err(SimError::IntruderThreadStopped),
-            })?;
+            step_all(
+                &mut sim,
+                &mut crew,
+                &mut trace,
+                steps,
+                progress,
+                |sim, controls, standing| match ahead.next_tick() {
+                    Some(intruders) => sim.advance_to(controls, standing, intruders),
+                    None => Err(SimError::IntruderThreadStopped),
+                },
+            )?;
             drop(ahead);
             let motions = stepper.join().map_err(|_| SimError::IntruderThreadStopped)?;
             sim.set_motions(motions);
             Ok(())
         })?;
     }
-    Ok(Outcome { report: Report::from_simulation(&sim, settings.duration), trace })
+    let mut report = Report::from_simulation(&sim, settings.duration);
+    report.alarms = crew.episodes();
+    Ok(Outcome { report, trace })
 }
 
 /// `loop { observe; u = law(observation); advance(u) }` for `steps` ticks, `advance` moving
 /// the world by one.
 fn step_all(
     sim: &mut Simulation,
+    crew: &mut Crew,
     trace: &mut Trace,
     steps: u64,
     progress: &mut dyn FnMut(u64, u64),
-    mut advance: impl FnMut(&mut Simulation, &[f64]) -> Result<Vec<Crossing>, SimError>,
+    mut advance: impl FnMut(&mut Simulation, &[f64], &[Standing]) -> Result<Vec<Crossing>, SimError>,
 ) -> Result<(), SimError> {
     let every = (steps / 100).max(1);
-    let mut controls = Vec::new();
+    let (mut controls, mut standing) = (Vec::new(), Vec::new());
     for tick in 0..steps {
-        sim.law_controls_into(&mut controls);
+        crew.command(sim, &mut controls, &mut standing);
         if trace.samples(tick) {
             trace.record(&sim.observe(), &controls);
         }
-        for crossing in advance(sim, &controls)? {
+        for crossing in advance(sim, &controls, &standing)? {
             tracing::debug!(
                 time = crossing.time,
                 side = crossing.side,

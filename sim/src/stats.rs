@@ -102,8 +102,9 @@ impl Statistics {
     }
 
     /// The oracle's verdicts on some crossings. A miss is expected where no defender is
-    /// assigned, where the defenders assigned were late, or by an intruder that had no layer
-    /// of its own (outnumbered); unexpected otherwise.
+    /// assigned, where the defenders assigned were without their guarantee (late, or with a
+    /// monitor of their own raised), or by an intruder that had no layer of its own
+    /// (outnumbered); unexpected otherwise.
     pub fn record_crossings(&mut self, crossings: &[Crossing]) {
         for c in crossings {
             self.crossings += 1;
@@ -115,7 +116,7 @@ impl Statistics {
                         stats.interceptions += 1;
                     }
                 }
-                None if c.covered && !c.late && !c.outnumbered => self.missed_unexpected += 1,
+                None if c.covered && !c.unguaranteed && !c.outnumbered => self.missed_unexpected += 1,
                 None => self.missed_expected += 1,
             }
             if let Some(counts) = intruder {
@@ -139,6 +140,7 @@ mod tests {
     use super::*;
     use crate::oracle::Direction;
     use barrier::Vec2;
+    use barrier::{Monitor, Raised};
 
     fn b(h_l: f64, h_r: f64) -> Barriers {
         Barriers { h_l, h_r }
@@ -190,6 +192,8 @@ mod tests {
             direction: Direction::In,
             covered,
             late: false,
+            raised: Raised::default(),
+            unguaranteed: false,
             defender,
             intruder: 0,
             outnumbered: false,
@@ -199,11 +203,14 @@ mod tests {
         stats.record_crossings(&[crossing(true, Some(1))]);
         assert_eq!((stats.crossings, stats.intercepted, stats.missed()), (4, 2, 2));
         assert_eq!((stats.missed_expected, stats.missed_unexpected), (1, 1));
-        stats.record_crossings(&[Crossing { late: true, ..crossing(true, None) }]);
+        stats.record_crossings(&[Crossing { late: true, unguaranteed: true, ..crossing(true, None) }]);
         assert_eq!(stats.missed_expected, 2, "a miss on a late defender's stretch is expected");
+        let alarmed = Raised::of(&[Monitor::NotFollowing]);
+        stats.record_crossings(&[Crossing { raised: alarmed, unguaranteed: true, ..crossing(true, None) }]);
+        assert_eq!(stats.missed_expected, 3, "a miss under a defender's own alarm is expected");
         assert_eq!(stats.defenders[1].interceptions, 2);
         assert_eq!(stats.defenders[0].interceptions, 0);
-        assert_eq!(stats.intruders, [IntruderStats { crossings: 5, intercepted: 2, missed: 3 }]);
+        assert_eq!(stats.intruders, [IntruderStats { crossings: 6, intercepted: 2, missed: 4 }]);
     }
 
     #[test]
@@ -215,6 +222,8 @@ mod tests {
             direction: Direction::In,
             covered: true,
             late: false,
+            raised: Raised::default(),
+            unguaranteed: false,
             defender,
             intruder,
             outnumbered,

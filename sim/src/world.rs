@@ -10,17 +10,23 @@
 //! stepping serves the offline simulator, which computes them with the law in the same
 //! process, and a networked bridge, whose controls come from agent processes. One step is:
 //! record the statistics of the current state, hold each `u` over the step
-//! (`x_D += u dt l̂`, the kinematics `ẋ_D = u l̂` of (58)), move the intruder (showing it
-//! where the defenders were at the start of the step: an adversarial intruder reacts to
-//! them, as the defenders react to it), and let the oracle judge the step.
+//! (`x_D += u dt l̂`, the kinematics `ẋ_D = u l̂` of (58); for a robot of limited acceleration
+//! the actuator (D1) of docs/robust-control.md, its velocity moving towards `u`), move the
+//! intruder (showing it where the defenders were at the start of the step: an adversarial
+//! intruder reacts to them, as the defenders react to it), and let the oracle judge the step.
+//!
+//! A robot's acceleration is what its plan declares (`max_accel`), unless the run imposes
+//! another on every robot ([`Simulation::with_robot_accel`]): a limit the plan does not know,
+//! which the defenders' own monitors must then notice.
 
-use barrier::{Barriers, GuardLaw, Polygon, Segment, Vec2};
+use barrier::dynamics::bounds::{accel_barriers, actuate};
+use barrier::{Barriers, GuardLaw, Law, Polygon, Segment, Vec2, VelocityBounds};
 use planner::scenario::FIRST_INTRUDER;
 use planner::Plan;
 
 use crate::adversary::{Field, FieldGuard, View};
 use crate::motion::IntruderMotion;
-use crate::oracle::{Crossing, Guard, Oracle, ON_STRETCH};
+use crate::oracle::{Crossing, Guard, Oracle, Standing, ON_STRETCH};
 use crate::stats::Statistics;
 use arrivals::Arrivals;
 pub(crate) use arrivals::Ends;
@@ -54,19 +60,45 @@ pub(crate) struct IntrudersAhead<'a> {
     pub(crate) arrival_times: &'a [f64],
 }
 
-/// One assigned defender: its identity, its law (subsegment, parameters, gain) and where it
-/// is.
+/// One assigned defender: its identity, its law (subsegment, parameters, gain: for an
+/// acceleration-limited defender the paper's law at its cruise speed), the acceleration that
+/// law was planned for, where it is and how fast it moves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Defender {
     pub id: String,
     pub law: GuardLaw,
+    /// The acceleration its law's barriers (D3) carry; `None`: the paper's barriers.
+    pub max_accel: Option<f64>,
     pub position: Vec2,
+    /// Its velocity along its stretch's direction `l̂`, m/s.
+    pub velocity: f64,
+}
+
+impl Defender {
+    /// A defender at rest at `position` under `law`.
+    pub fn at_rest(id: String, law: &Law, position: Vec2) -> Self {
+        Self { id, law: *law.nominal(), max_accel: law.max_accel(), position, velocity: 0.0 }
+    }
+
+    /// The barriers its law keeps non-negative, from the paper's (59)/(60) of its law: those
+    /// themselves, or (D3) with its lags at its true velocity.
+    fn law_barriers(&self, paper: Barriers) -> Barriers {
+        match self.max_accel {
+            None => paper,
+            Some(a) => {
+                accel_barriers(paper, VelocityBounds::exact(self.velocity), self.law.defender().v_d(), a)
+            }
+        }
+    }
 }
 
 /// What a defender's controller sees of itself.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DefenderObservation {
     pub position: Vec2,
+    /// Its velocity along `l̂`, which a real driver does not report: for the simulators'
+    /// own traces and tests.
+    pub velocity: f64,
     pub barriers: Barriers,
 }
 
@@ -83,17 +115,21 @@ pub struct Observation {
     pub defenders: Vec<DefenderObservation>,
 }
 
-/// A defender's direction of travel `l̂` and top speed `v_D`, as its law has them: read every
-/// step, so kept at hand.
+/// A defender's direction of travel `l̂` and speed `v_D` as its law has them, and its robot's
+/// acceleration (`INFINITY`: it takes its setpoint at once): read every step, so kept at hand.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Drive {
     unit: Vec2,
     v_d: f64,
+    accel: f64,
 }
 
 impl Drive {
-    fn of(law: &GuardLaw) -> Self {
-        Self { unit: law.segment().unit(), v_d: law.defender().v_d() }
+    /// `defender`'s drive, on a robot of acceleration `robot_accel` when the run imposes one.
+    fn of(defender: &Defender, robot_accel: Option<f64>) -> Self {
+        let law = &defender.law;
+        let accel = robot_accel.or(defender.max_accel).unwrap_or(f64::INFINITY);
+        Self { unit: law.segment().unit(), v_d: law.defender().v_d(), accel }
     }
 }
 
@@ -110,8 +146,10 @@ struct Track {
 #[derive(Debug, Clone)]
 pub struct Simulation {
     defenders: Vec<Defender>,
-    /// The barriers of the current state, kept in step with the positions: each against the
-    /// intruder its defender follows.
+    /// The paper's barriers (59)/(60) of each defender's law (at its law's speed) in the current
+    /// state, kept in step with the positions: each against the intruder its defender follows.
+    paper: Vec<Barriers>,
+    /// The barriers each law keeps non-negative: `paper`, or (D3) at the defenders' velocities.
     barriers: Vec<Barriers>,
     /// Never empty; the first is the run's first intruder.
     intruders: Vec<Track>,
@@ -140,6 +178,8 @@ pub struct Simulation {
     after: Vec<Vec2>,
     /// The ends of the subsegments, for the barriers of each step; kept in step with the laws.
     arrivals: Arrivals,
+    /// The acceleration every robot has, whatever its plan declares (`None`: as declared).
+    robot_accel: Option<f64>,
 }
 
 impl Simulation {
@@ -169,7 +209,7 @@ impl Simulation {
         let defenders: Vec<Defender> = plan
             .assignments
             .iter()
-            .map(|a| Defender { id: a.defender.clone(), law: a.law, position: a.position })
+            .map(|a| Defender::at_rest(a.defender.clone(), &a.agent_law(), a.position))
             .collect();
         let guards: Vec<Guard> = plan
             .assignments
@@ -181,17 +221,19 @@ impl Simulation {
         let intruders: Vec<Track> =
             intruders.into_iter().map(|(id, motion)| Track { id, motion, oracle: oracle.clone() }).collect();
         let intruders_at: Vec<Vec2> = intruders.iter().map(|t| t.motion.position()).collect();
-        let barriers: Vec<Barriers> = defenders
+        let paper: Vec<Barriers> = defenders
             .iter()
             .zip(&follows)
             .map(|(d, &j)| d.law.barriers(&d.position, &intruders_at[j]))
             .collect();
+        let barriers: Vec<Barriers> = defenders.iter().zip(&paper).map(|(d, b)| d.law_barriers(*b)).collect();
         let stats = Statistics::with_intruders(&barriers, count);
-        let drives = defenders.iter().map(|d| Drive::of(&d.law)).collect();
+        let drives = defenders.iter().map(|d| Drive::of(d, None)).collect();
         let positions: Vec<Vec2> = defenders.iter().map(|d| d.position).collect();
         let arrivals = Arrivals::new(&defenders, &follows);
         Ok(Self {
             defenders,
+            paper,
             barriers,
             intruders,
             follows,
@@ -207,7 +249,16 @@ impl Simulation {
             before: positions.clone(),
             after: positions,
             arrivals,
+            robot_accel: None,
         })
+    }
+
+    /// The same world with every robot changing its speed at most at `accel` m/s^2 (D1),
+    /// whatever its plan declares (`None`: as declared).
+    pub fn with_robot_accel(mut self, accel: Option<f64>) -> Self {
+        self.robot_accel = accel;
+        self.drives = self.defenders.iter().map(|d| Drive::of(d, accel)).collect();
+        self
     }
 
     pub fn dt(&self) -> f64 {
@@ -258,7 +309,15 @@ impl Simulation {
         &self.crossings
     }
 
-    /// Each defender's barriers `h_L` (59), `h_R` (60) now, in index order.
+    /// Each defender's paper barriers `h_L` (59), `h_R` (60) now, of its law at its law's
+    /// speed (without the lags of (D3)), in index order: what its agent computes from its pose
+    /// and sample.
+    pub fn paper_barriers(&self) -> &[Barriers] {
+        &self.paper
+    }
+
+    /// Each defender's barriers now, in index order: `h_L` (59), `h_R` (60), or for an
+    /// acceleration-limited law (D3) at the defender's true velocity.
     pub fn barriers(&self) -> &[Barriers] {
         &self.barriers
     }
@@ -278,12 +337,18 @@ impl Simulation {
                 .defenders
                 .iter()
                 .zip(&self.barriers)
-                .map(|(d, b)| DefenderObservation { position: d.position, barriers: *b })
+                .map(|(d, b)| DefenderObservation {
+                    position: d.position,
+                    velocity: d.velocity,
+                    barriers: *b,
+                })
                 .collect(),
         }
     }
 
-    /// The controls of the offline simulator: the saturated law (67) on the current barriers.
+    /// The saturated law (67) on the current barriers, defender by defender: the paper's law,
+    /// as tests and tools that step a world without agents use it (an offline run computes
+    /// each defender's command on board, `barrier::Onboard`).
     pub fn law_controls(&self) -> Vec<f64> {
         let mut controls = Vec::with_capacity(self.defenders.len());
         self.law_controls_into(&mut controls);
@@ -300,13 +365,18 @@ impl Simulation {
     /// One step of `dt` under the given controls (one per defender, in the plan's order,
     /// held constant over the step). Returns the crossings of this step.
     pub fn advance(&mut self, controls: &[f64]) -> Result<Vec<Crossing>, SimError> {
-        self.advance_with_late(controls, &[])
+        self.advance_with(controls, &[])
     }
 
-    /// [`Simulation::advance`], where `late[i]` says defender `i` is late over the step
-    /// ([`crate::lateness`]): a miss on its stretch is then expected.
-    pub fn advance_with_late(&mut self, controls: &[f64], late: &[bool]) -> Result<Vec<Crossing>, SimError> {
-        self.step(controls, late, None)
+    /// [`Simulation::advance`], where `standing[i]` says whether defender `i` is late over the
+    /// step ([`crate::lateness`]) and which of its monitors are raised: a miss on its stretch
+    /// is then expected.
+    pub fn advance_with(
+        &mut self,
+        controls: &[f64],
+        standing: &[Standing],
+    ) -> Result<Vec<Crossing>, SimError> {
+        self.step(controls, standing, None)
     }
 
     /// [`Simulation::advance`] to the intruders' positions at the end of the step, given in the
@@ -317,11 +387,12 @@ impl Simulation {
     pub(crate) fn advance_to(
         &mut self,
         controls: &[f64],
+        standing: &[Standing],
         ahead: IntrudersAhead<'_>,
     ) -> Result<Vec<Crossing>, SimError> {
         debug_assert_eq!(ahead.intruders_at.len(), self.intruders.len(), "one position per intruder");
         debug_assert_eq!(ahead.arrival_times.len(), self.arrivals.ends().len(), "one time per end");
-        self.step(controls, &[], Some(ahead))
+        self.step(controls, standing, Some(ahead))
     }
 
     /// The ends of the subsegments, where the barriers need the intruders' arrival times: what a
@@ -353,16 +424,23 @@ impl Simulation {
     fn step(
         &mut self,
         controls: &[f64],
-        late: &[bool],
+        standing: &[Standing],
         given: Option<IntrudersAhead<'_>>,
     ) -> Result<Vec<Crossing>, SimError> {
         self.check_controls(controls)?;
         let speeds = self.drives.iter().map(|drive| drive.v_d);
         self.stats.record_tick(&self.barriers, controls.iter().copied().zip(speeds));
         let moves = self.defenders.iter_mut().zip(&self.drives).zip(controls);
-        for (((d, drive), u), (before, after)) in moves.zip(self.before.iter_mut().zip(&mut self.after)) {
+        for (((d, drive), &u), (before, after)) in moves.zip(self.before.iter_mut().zip(&mut self.after)) {
             *before = d.position;
-            d.position += drive.unit * (u * self.dt);
+            if drive.accel.is_infinite() {
+                d.position += drive.unit * (u * self.dt);
+                d.velocity = u;
+            } else {
+                let (moved, velocity) = actuate(d.velocity, u, drive.accel, self.dt);
+                d.position += drive.unit * moved;
+                d.velocity = velocity;
+            }
             *after = d.position;
         }
         let t0 = self.time();
@@ -379,13 +457,8 @@ impl Simulation {
             };
             self.intruders_at[j] = x_a1;
             self.stats.record_intruder_step(&(x_a1 - x_a0), self.dt);
-            let crossings = track.oracle.observe_with_late(
-                t0,
-                self.dt,
-                (&x_a0, &x_a1),
-                (&self.before, &self.after),
-                late,
-            );
+            let crossings =
+                track.oracle.observe_with(t0, self.dt, (&x_a0, &x_a1), (&self.before, &self.after), standing);
             let guarded = |c: &Crossing| {
                 j < self.guarded
                     || j == self.guarded && self.partial.iter().any(|s| s.distance_to(&c.point) <= ON_STRETCH)
@@ -404,9 +477,12 @@ impl Simulation {
         self.tick += 1;
         match given {
             Some(ahead) => {
-                self.arrivals.barriers_from_times(&self.defenders, ahead.arrival_times, &mut self.barriers)
+                self.arrivals.barriers_from_times(&self.defenders, ahead.arrival_times, &mut self.paper)
             }
-            None => self.arrivals.barriers_into(&self.defenders, &self.intruders_at, &mut self.barriers),
+            None => self.arrivals.barriers_into(&self.defenders, &self.intruders_at, &mut self.paper),
+        }
+        for ((b, paper), d) in self.barriers.iter_mut().zip(&self.paper).zip(&self.defenders) {
+            *b = d.law_barriers(*paper);
         }
         Ok(step)
     }
@@ -426,7 +502,7 @@ impl Simulation {
         for track in &mut self.intruders {
             track.oracle.set_guards(guards.clone());
         }
-        self.drives = self.defenders.iter().map(|d| Drive::of(&d.law)).collect();
+        self.drives = self.defenders.iter().map(|d| Drive::of(d, self.robot_accel)).collect();
         self.arrivals = Arrivals::new(&self.defenders, &self.follows);
         self.before = self.defenders.iter().map(|d| d.position).collect();
         self.after.clone_from(&self.before);

@@ -50,13 +50,19 @@ pub struct Args {
     /// Seed of the links' impairments and of an adversary's ties from --motion adversarial.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Every simulated robot changes its speed at most at this rate, m/s^2, whatever the
+    /// scenario declares: a limit the plan does not know, which the defenders' own monitors
+    /// must notice (docs/design.md, "The agents watch their own guarantee").
+    #[arg(long, value_name = "M_PER_S2", allow_negative_numbers = true)]
+    pub robot_accel: Option<f64>,
     #[command(flatten)]
     pub control: ControlArgs,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
-    let settings = options::run_settings(&scenario, args.duration, args.dt)?;
+    let settings = options::run_settings(&scenario, args.duration, args.dt)?
+        .with_robot_accel(options::robot_accel(args.robot_accel)?);
     let motion = options::motion(&scenario, args.motion, args.seed)?;
     let control = args.control.any().then(|| args.control.settings(settings.dt(), args.seed)).transpose()?;
     let intruders = options::intruders(&scenario, &motion)?;

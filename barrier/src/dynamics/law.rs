@@ -139,10 +139,14 @@ impl AccelGuardLaw {
         self.with_velocity(self.cruise.barriers(x_d, x_a), velocity)
     }
 
-    /// (D3) from the paper's barriers (59)/(60) at the cruise speed.
+    /// (D3) from the paper's barriers (59)/(60) at the cruise speed. The velocity bounds are
+    /// taken within `[-v_c, v_c]`, where a robot that follows the law's setpoints stays.
     #[inline]
     pub fn with_velocity(&self, cruise_barriers: Barriers, velocity: VelocityBounds) -> Barriers {
-        bounds::accel_barriers(cruise_barriers, velocity, self.cruise_speed(), self.max_accel)
+        let v_c = self.cruise_speed();
+        let within =
+            VelocityBounds { low: velocity.low.clamp(-v_c, v_c), high: velocity.high.clamp(-v_c, v_c) };
+        bounds::accel_barriers(cruise_barriers, within, v_c, self.max_accel)
     }
 
     /// The setpoint (D7) for the tightened barriers.

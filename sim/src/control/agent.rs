@@ -1,13 +1,17 @@
-//! The agents of a controlled run: per defender, its law, its two impaired links, what its
-//! controller last heard of the intruder and what its actuator holds.
+//! The agents of a controlled run: per defender, its law computed on board
+//! ([`crate::aboard`]), its two impaired links, what its controller last heard of the intruder
+//! and what its actuator holds.
 
-use barrier::{Barriers, Law, RobustGuardLaw, Vec2, VelocityBounds};
-use planner::Plan;
+use barrier::{AccelGuardLaw, Barriers, DefenderParams, Law, RobustGuardLaw, Vec2};
+use planner::{Assignment, Plan};
 
 use super::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
 use super::{fleet_max_latency, ControlError, ControlSettings, LawSpec};
+use crate::aboard::Aboard;
+use crate::alarms::AlarmEpisode;
 use crate::impair::LinkCounts;
 use crate::lateness::{Held, LateEpisode, Watch};
+use crate::oracle::Standing;
 use crate::report::control::{BudgetReport, ControlReport, LinkReport, Observed, Tolerance};
 use crate::world::{Defender, Simulation};
 
@@ -28,6 +32,8 @@ impl Stamped for Sample {
 #[derive(Debug)]
 struct Agent {
     law: Law,
+    /// Its law on board, with its monitors.
+    aboard: Aboard,
     samples: SampleFeed<Sample>,
     actuator: Actuator,
     /// Whether what its actuator holds is fresh enough for the law's guarantee.
@@ -57,8 +63,9 @@ impl Agents {
             .zip(&plan.assignments)
             .enumerate()
             .map(|(i, (d, a))| {
-                let law = law(d, &control.law)?;
+                let law = law(d, a, &control.law)?;
                 Ok(Agent {
+                    aboard: Aboard::new(&d.id, law),
                     watch: Watch::new(
                         d.id.clone(),
                         d.law.defender().v_d(),
@@ -87,7 +94,7 @@ impl Agents {
     pub(super) fn command(&mut self, now: f64, defenders: &[Defender]) {
         for (agent, defender) in self.agents.iter_mut().zip(defenders) {
             let newest = *agent.samples.newest(now);
-            let (u, _) = agent.law.command(&defender.position, VelocityBounds::AT_REST, &newest.position);
+            let u = agent.aboard.command_on(now, &defender.position, &newest.position);
             let pose = Some(defender.position);
             let setpoint = Setpoint { computed_at: now, sample_time: newest.time, pose, degraded: false, u };
             agent.actuator.send(now, setpoint);
@@ -105,18 +112,23 @@ impl Agents {
             .collect()
     }
 
-    /// Which defenders are late over the step from `now` of length `dt`, from what each
+    /// Where each defender stands over the step from `now` of length `dt`: late, from what each
     /// actuator holds and whether each defender is inside its safe set (`barriers`, in the
-    /// same order).
-    pub(super) fn late_over_step(&mut self, now: f64, dt: f64, barriers: &[Barriers]) -> Vec<bool> {
+    /// same order), and the monitors its agent last raised.
+    pub(super) fn standing_over_step(&mut self, now: f64, dt: f64, barriers: &[Barriers]) -> Vec<Standing> {
         self.agents
             .iter_mut()
             .zip(barriers)
             .map(|(agent, b)| {
                 agent.watch.observe(now, dt, agent.actuator.in_effect(), b.in_safe_set());
-                agent.watch.is_late()
+                Standing { late: agent.watch.is_late(), raised: agent.aboard.raised() }
             })
             .collect()
+    }
+
+    /// Every episode a defender's own monitor was raised, by defender.
+    pub(super) fn alarm_episodes(&self) -> Vec<AlarmEpisode> {
+        self.agents.iter().flat_map(|a| a.aboard.episodes().iter().cloned()).collect()
     }
 
     /// Every episode a defender was late, by defender.
@@ -164,15 +176,34 @@ impl Agents {
     }
 }
 
-/// The law of one defender: its assignment's, or the robust law on the same subsegment.
-fn law(defender: &Defender, spec: &LawSpec) -> Result<Law, ControlError> {
+/// The law of one defender: its assignment's, or the robust law on the same subsegment (for
+/// an acceleration-limited defender, its law with the budget, at the same cruise speed).
+fn law(defender: &Defender, assignment: &Assignment, spec: &LawSpec) -> Result<Law, ControlError> {
     let nominal = defender.law;
-    match spec {
-        LawSpec::Nominal => Ok(Law::Nominal(nominal)),
-        LawSpec::Robust(budget) => {
-            RobustGuardLaw::new(*nominal.segment(), *nominal.defender(), *nominal.limits(), *budget, None)
-                .map(Law::Robust)
-                .map_err(|source| ControlError::Robust { defender: defender.id.clone(), source })
+    let budget = match spec {
+        LawSpec::Nominal => return Ok(assignment.agent_law()),
+        LawSpec::Robust(budget) => *budget,
+    };
+    let fails = |reason: String| ControlError::Robust { defender: defender.id.clone(), reason };
+    match assignment.accel {
+        Some(limited) => {
+            let params = DefenderParams::new(limited.top_speed(), nominal.defender().s(), nominal.limits())
+                .map_err(|e| fails(e.to_string()))?;
+            let (segment, cruise) = (*nominal.segment(), limited.cruise_speed());
+            AccelGuardLaw::new(
+                segment,
+                params,
+                *nominal.limits(),
+                limited.max_accel(),
+                cruise,
+                Some(budget),
+                None,
+            )
+            .map(Law::Accel)
+            .map_err(|e| fails(e.to_string()))
         }
+        None => RobustGuardLaw::new(*nominal.segment(), *nominal.defender(), *nominal.limits(), budget, None)
+            .map(Law::Robust)
+            .map_err(|e| fails(e.to_string())),
     }
 }

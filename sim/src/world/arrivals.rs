@@ -137,7 +137,7 @@ mod tests {
         let plan = paper_plan();
         plan.assignments
             .iter()
-            .map(|a| Defender { id: a.defender.clone(), law: a.law, position: a.position })
+            .map(|a| Defender::at_rest(a.defender.clone(), &a.agent_law(), a.position))
             .collect()
     }
 

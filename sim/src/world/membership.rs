@@ -3,7 +3,7 @@
 //! re-plans, and retires one whose agent was lost (its body stays where it is, guarding
 //! nothing). Indices never change, so crossings keep naming the right defender.
 
-use barrier::{GuardLaw, Vec2};
+use barrier::{Law, Vec2};
 
 use super::Simulation;
 use crate::oracle::Guard;
@@ -20,11 +20,15 @@ impl Simulation {
         self.defenders.iter().position(|d| d.id == id)
     }
 
-    /// A new defender at `position`, under `law`, on `side`; returns its index.
-    pub fn add_defender(&mut self, id: String, side: usize, law: GuardLaw, position: Vec2) -> usize {
+    /// A new defender at rest at `position`, under `law`, on `side`; returns its index.
+    pub fn add_defender(&mut self, id: String, side: usize, law: &Law, position: Vec2) -> usize {
         // A defender added at run time follows the first intruder (the runtime plans one layer).
-        let barriers = law.barriers(&position, &self.intruders_at[0]);
-        self.defenders.push(super::Defender { id, law, position });
+        let defender = super::Defender::at_rest(id, law, position);
+        let law = defender.law;
+        let paper = law.barriers(&position, &self.intruders_at[0]);
+        let barriers = defender.law_barriers(paper);
+        self.defenders.push(defender);
+        self.paper.push(paper);
         self.follows.push(0);
         self.barriers.push(barriers);
         self.stats.defenders.push(DefenderStats {
@@ -38,12 +42,18 @@ impl Simulation {
         self.defenders.len() - 1
     }
 
-    /// Defender `index` switches to `law` on `side`, from where it stands.
-    pub fn reassign(&mut self, index: usize, side: usize, law: GuardLaw) {
+    /// Defender `index` switches to `law` on `side`, from where it stands, as fast as it
+    /// moves (projected on its new stretch's direction).
+    pub fn reassign(&mut self, index: usize, side: usize, law: &Law) {
         let followed = self.followed_position(index);
         let Some(defender) = self.defenders.get_mut(index) else { return };
-        defender.law = law;
-        self.barriers[index] = law.barriers(&defender.position, &followed);
+        let along = defender.law.segment().unit().dot(&law.nominal().segment().unit());
+        defender.velocity *= along;
+        defender.law = *law.nominal();
+        defender.max_accel = law.max_accel();
+        let law = defender.law;
+        self.paper[index] = law.barriers(&defender.position, &followed);
+        self.barriers[index] = defender.law_barriers(self.paper[index]);
         let mut guards = self.guards().to_vec();
         guards[index] = Guard { side, stretch: *law.segment(), s: law.defender().s() };
         self.set_guards(guards);
@@ -73,6 +83,7 @@ mod tests {
     use crate::motion::IntruderMotion;
     use crate::testing::{bottom_plan, square, v};
     use crate::world::Simulation;
+    use barrier::Law;
     use planner::MotionSpec;
 
     fn crossing_sim() -> Simulation {
@@ -103,10 +114,10 @@ mod tests {
     #[test]
     fn an_added_defender_guards_its_stretch() {
         let mut sim = crossing_sim();
-        let law = sim.defenders()[0].law;
+        let law = Law::Nominal(sim.defenders()[0].law);
         let position = sim.defenders()[0].position;
         sim.retire(0);
-        let index = sim.add_defender("spare".into(), 0, law, position);
+        let index = sim.add_defender("spare".into(), 0, &law, position);
         assert_eq!(sim.index_of("spare"), Some(index));
         run(&mut sim, 500);
         assert_eq!(sim.crossings()[0].defender, Some(index));
@@ -115,8 +126,8 @@ mod tests {
     #[test]
     fn a_reassigned_defender_acts_under_its_new_law() {
         let mut sim = crossing_sim();
-        let law = sim.defenders()[0].law;
-        sim.reassign(0, 0, law);
+        let law = Law::Nominal(sim.defenders()[0].law);
+        sim.reassign(0, 0, &law);
         run(&mut sim, 500);
         assert_eq!(sim.crossings()[0].defender, Some(0));
     }

@@ -236,7 +236,7 @@ fn observed(world: &World, commands: &HashMap<(String, u64), f64>, late: &Late) 
             let id = p.defender.to_string();
             let u = commands.get(&(id.clone(), tick)).copied();
             let late = late.at(&id, world.sample.time);
-            DefenderAt { id, position: Vec2::from(p.position), u, late }
+            DefenderAt { id, position: Vec2::from(p.position), u, late, raised: Default::default() }
         })
         .collect();
     Observed { tick, time: world.sample.time, intruder: Vec2::from(world.sample.position), defenders }

@@ -81,6 +81,16 @@ pub fn run_settings(
     )
 }
 
+/// `--robot-accel`: a positive finite acceleration, m/s^2, when given.
+pub fn robot_accel(value: Option<f64>) -> anyhow::Result<Option<f64>> {
+    match value {
+        Some(a) if !(a.is_finite() && a > 0.0) => {
+            Err(anyhow!("--robot-accel must be a positive number of m/s^2, got {a}"))
+        }
+        other => Ok(other),
+    }
+}
+
 /// Which intruder to simulate.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum MotionChoice {

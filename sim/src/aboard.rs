@@ -1,0 +1,102 @@
+//! What each defender computes on board in an offline run, as its agent process would: the
+//! law's setpoint on its own velocity estimate (`barrier::Onboard`), the monitors of its
+//! premises (`barrier::Monitors`), and the record of the alarms they raise
+//! ([`crate::alarms`]).
+//!
+//! Each tick is what an agent does with a lockstep bridge's `World`: its pose first (the
+//! follow check of the step that brought it there), then the sample of the intruder it
+//! follows, answered with a setpoint; samples and poses are exact and fresh, so the stale
+//! monitors hold.
+
+use barrier::{Findings, Law, Monitors, Onboard, Vec2};
+use planner::Plan;
+
+use crate::alarms::{AlarmEpisode, AlarmLog};
+use crate::oracle::Standing;
+use crate::world::Simulation;
+
+/// One defender's on-board state.
+#[derive(Debug, Clone)]
+pub(crate) struct Aboard {
+    onboard: Onboard,
+    monitors: Monitors,
+    log: AlarmLog,
+}
+
+impl Aboard {
+    /// Defender `id` at rest under `law`.
+    pub(crate) fn new(id: &str, law: Law) -> Self {
+        Self { onboard: Onboard::new(law), monitors: Monitors::default(), log: AlarmLog::new(id.to_string()) }
+    }
+
+    /// The pose at `now`, then the setpoint for it and the intruder at `x_a` (whose paper
+    /// barriers (59)/(60) at the law's speed, `paper`, the caller has), with the monitors
+    /// updated; returns the setpoint and the monitors now raised.
+    pub(crate) fn command(&mut self, now: f64, position: &Vec2, paper: barrier::Barriers) -> (f64, Standing) {
+        self.onboard.pose(now, position, 0.0);
+        let decision = self.onboard.command_with(now, paper);
+        let findings = Findings { stale_sample: Some(false), stale_pose: Some(false), ..decision.findings };
+        self.monitors.observe(now, &findings);
+        let raised = self.monitors.raised();
+        self.log.observe(now, raised);
+        (decision.u, Standing { late: false, raised })
+    }
+
+    /// A setpoint computed from other data than the world's current state (a sample from an
+    /// impaired link): the pose at `now`, then the setpoint for the sample `x_a`.
+    pub(crate) fn command_on(&mut self, now: f64, position: &Vec2, x_a: &Vec2) -> f64 {
+        self.onboard.pose(now, position, 0.0);
+        let decision = self.onboard.command(now, position, x_a);
+        let findings = Findings { stale_sample: Some(false), stale_pose: Some(false), ..decision.findings };
+        self.monitors.observe(now, &findings);
+        self.log.observe(now, self.monitors.raised());
+        decision.u
+    }
+
+    /// The monitors raised now.
+    pub(crate) fn raised(&self) -> barrier::Raised {
+        self.monitors.raised()
+    }
+
+    pub(crate) fn episodes(&self) -> &[AlarmEpisode] {
+        self.log.episodes()
+    }
+}
+
+/// Every defender's, in the plan's order.
+#[derive(Debug, Clone)]
+pub(crate) struct Crew {
+    members: Vec<Aboard>,
+}
+
+impl Crew {
+    /// The crew of `plan`, each with its assignment's law.
+    pub(crate) fn new(plan: &Plan) -> Self {
+        Self { members: plan.assignments.iter().map(|a| Aboard::new(&a.defender, a.agent_law())).collect() }
+    }
+
+    /// Every defender's setpoint for the world's current state into `controls`, and where it
+    /// stands into `standing` (both replaced).
+    pub(crate) fn command(
+        &mut self,
+        sim: &Simulation,
+        controls: &mut Vec<f64>,
+        standing: &mut Vec<Standing>,
+    ) {
+        controls.clear();
+        standing.clear();
+        let now = sim.time();
+        for ((member, defender), paper) in
+            self.members.iter_mut().zip(sim.defenders()).zip(sim.paper_barriers())
+        {
+            let (u, stands) = member.command(now, &defender.position, *paper);
+            controls.push(u);
+            standing.push(stands);
+        }
+    }
+
+    /// Every episode of every defender, in the plan's order then in time.
+    pub(crate) fn episodes(&self) -> Vec<AlarmEpisode> {
+        self.members.iter().flat_map(|m| m.episodes().iter().cloned()).collect()
+    }
+}
