@@ -295,6 +295,7 @@ fn sizes() -> (usize, usize) {
         sample_time: 12.3456,
         sample_stamp_ns: 1 << 60,
         tolerance: Some(Tolerance { age: 0.0, hold: 0.005 }),
+        alarms: Vec::new(),
     };
     (encode(&world).len(), encode(&command).len())
 }

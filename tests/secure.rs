@@ -205,8 +205,16 @@ fn forgeries(held: &Lease, d1: &DefenderId) -> Forgeries {
             sample_time: 0.0,
             sample_stamp_ns: 1,
             tolerance: None,
+            alarms: Vec::new(),
         },
-        leave: Announce { defender: d1.clone(), max_speed: 8.5, guard: 0.5, leaving: true },
+        leave: Announce {
+            defender: d1.clone(),
+            max_speed: 8.5,
+            guard: 0.5,
+            leaving: true,
+            max_accel: None,
+            position_error: 0.0,
+        },
     }
 }
 
@@ -279,7 +287,14 @@ fn deployment(tag: &str) -> Deployment {
 /// delivered by then, or dropped.
 fn flush(d: &Deployment, forger: &zenoh::Session) {
     let d9 = DefenderId::new("d9").expect("valid id");
-    let sentinel = encode(&Announce { defender: d9.clone(), max_speed: 5.5, guard: 0.5, leaving: false });
+    let sentinel = encode(&Announce {
+        defender: d9.clone(),
+        max_speed: 5.5,
+        guard: 0.5,
+        leaving: false,
+        max_accel: None,
+        position_error: 0.0,
+    });
     forger.put(keys::agent_announce(&d.site, &d9), sentinel.clone()).wait().expect("put");
     poll("the observer to hear d9's own announcement", Duration::from_secs(20), ms(100), || {
         heard_contains(&d.heard, &keys::agent_announce(&d.site, &d9), &sentinel)
@@ -365,7 +380,14 @@ fn an_agent_cannot_speak_for_another_defender_on_its_own_keys() {
     let _fake_state = serve_state(&forger, keys::agent_state(&d.site, &d9), fake);
     // Then d9 announces a new guard of its own: once the coordinator's lease for d9 carries
     // it, the coordinator has handled the spoofed departure before it.
-    let own = Announce { defender: d9.clone(), max_speed: 5.5, guard: 0.6, leaving: false };
+    let own = Announce {
+        defender: d9.clone(),
+        max_speed: 5.5,
+        guard: 0.6,
+        leaving: false,
+        max_accel: None,
+        position_error: 0.0,
+    };
     forger.put(keys::agent_announce(&d.site, &d9), encode(&own)).wait().expect("put");
     poll("the coordinator to handle d9's new guard", Duration::from_secs(20), ms(100), || {
         let leases = query::<Lease>(&d.observer, &keys::leases(&d.site));

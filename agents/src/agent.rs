@@ -13,15 +13,32 @@
 //! degraded, until a sample within the budget arrives. The age is the one measured on
 //! arrival, from the sample's timestamp; the time the agent itself takes to answer is not in
 //! it, so the budget should leave room for it (robust-control.md (A3)).
+//!
+//! The agent computes its law on board ([`barrier::Onboard`]): on its own velocity, which it
+//! predicts from its poses and its own commands (the acceleration-limited law needs it), and
+//! it watches the premises of its guarantee with four monitors ([`barrier::monitors`]): its
+//! state outside the safe set, a stale sample, a stale or missing pose, a robot that does not
+//! follow its commands. Each raised is an alarm on its stretch: every command carries them,
+//! and the agent publishes them (`AgentAlarms`) at each change and every
+//! [`ALARMS_AGAIN_AFTER`] while it holds a lease; the coordinator holds them.
 
-use barrier::{Barriers, Vec2, VelocityBounds};
-use protocol::messages::{AgentState, Announce, Command, IntruderSample, Lease, LeaseAck, Pose};
+use barrier::monitors::Findings;
+use barrier::{Barriers, Law, Monitors, Onboard, Raised, Vec2};
+use protocol::messages::{
+    AgentAlarms, AgentState, Announce, Command, IntruderSample, Lease, LeaseAck, Pose, RaisedAlarm,
+};
 use protocol::{DefenderId, IntruderId};
 
 use crate::ages::SampleAges;
-use barrier::Law;
+use crate::alarms::reason_of;
+use crate::lease::{decide, HeldLease, LeaseDecision, Robot};
 
-use crate::lease::{decide, HeldLease, LeaseDecision};
+/// How often (s, the agent's clock) the alarms in force are published again while it holds a
+/// lease, changed or not.
+pub const ALARMS_AGAIN_AFTER: f64 = 0.5;
+
+/// Slack (s) of the age comparisons with a tolerance, for times computed on a tick grid.
+const AGE_SLACK: f64 = 1e-9;
 
 /// Who the agent is and how long it trusts intruder data.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,6 +52,22 @@ pub struct AgentConfig {
     pub stale_after: f64,
     /// The clock a sample's age is measured on.
     pub age_clock: AgeClock,
+    /// How fast the robot changes its speed, m/s^2; `None`: at once (the paper's (2)).
+    pub max_accel: Option<f64>,
+    /// The accuracy of the intruder's tracker, m (what a grant must have been planned for).
+    pub position_error: f64,
+}
+
+impl AgentConfig {
+    /// The robot a grant must have been planned for.
+    pub fn robot(&self) -> Robot {
+        Robot {
+            max_speed: self.max_speed,
+            guard: self.guard,
+            max_accel: self.max_accel,
+            position_error: self.position_error,
+        }
+    }
 }
 
 /// The clock on which the agent measures how old an intruder sample is.
@@ -75,8 +108,8 @@ pub enum AgentEvent {
     /// An intruder sample arrived at local time `now` (seconds, monotonic); `age` is how old
     /// it was on arrival, from its timestamp.
     Intruder { sample: IntruderSample, age: f64, now: f64 },
-    /// This defender's own pose.
-    Pose(Pose),
+    /// This defender's own pose, arrived at local time `now`.
+    Pose { pose: Pose, now: f64 },
     /// A sim bridge's world: the samples of every intruder it simulates, with this defender's
     /// pose of the same tick when the world has one (it is handled as that pose, then the
     /// sample of the intruder the agent follows; `age` is that of the samples, which share
@@ -94,6 +127,8 @@ pub enum AgentAction {
     Announce(Announce),
     Ack(LeaseAck),
     Command(Command),
+    /// Its own alarms: published on its `alarms` key.
+    Alarms(AgentAlarms),
 }
 
 /// Counters of things the agent refused or ignored, for its status.
@@ -112,9 +147,10 @@ pub struct Agent {
     config: AgentConfig,
     held: Option<HeldLease>,
     pose: Option<Vec2>,
-    /// The tick and run time of that pose.
+    /// The tick and run time of that pose, and the local time it arrived.
     pose_tick: Option<u64>,
     pose_time: Option<f64>,
+    pose_at: Option<f64>,
     intruder: Option<IntruderSample>,
     last_sample_at: Option<f64>,
     degraded: bool,
@@ -126,6 +162,11 @@ pub struct Agent {
     over_budget_samples: u64,
     /// The first intruder's id, followed without a lease.
     first: IntruderId,
+    /// The law on board, with what the agent knows of its velocity (with a lease that has one).
+    onboard: Option<Onboard>,
+    monitors: Monitors,
+    /// The alarms last published, and when (local time).
+    alarms_sent: Option<(Raised, f64)>,
 }
 
 impl Agent {
@@ -136,6 +177,7 @@ impl Agent {
             pose: None,
             pose_tick: None,
             pose_time: None,
+            pose_at: None,
             intruder: None,
             last_sample_at: None,
             degraded: false,
@@ -145,6 +187,9 @@ impl Agent {
             budget_exceeded: false,
             over_budget_samples: 0,
             first: IntruderId::first(),
+            onboard: None,
+            monitors: Monitors::default(),
+            alarms_sent: None,
         }
     }
 
@@ -170,6 +215,11 @@ impl Agent {
         self.counters
     }
 
+    /// The agent's own alarms in force.
+    pub fn raised(&self) -> Raised {
+        self.monitors.raised()
+    }
+
     /// The intruder whose samples the agent answers: the one its lease names (its layer's,
     /// docs/multi-intruder.md), the first (`i1`) without a lease.
     pub fn follows(&self) -> &IntruderId {
@@ -185,10 +235,10 @@ impl Agent {
             AgentEvent::Started => vec![AgentAction::Announce(self.announce(false))],
             AgentEvent::Shutdown => vec![AgentAction::Announce(self.announce(true))],
             AgentEvent::Lease(lease) => self.on_lease(lease),
-            AgentEvent::Pose(pose) => self.on_pose(pose),
+            AgentEvent::Pose { pose, now } => self.on_pose(pose, now),
             AgentEvent::Intruder { sample, age, now } => self.on_intruder(sample, age, now),
             AgentEvent::World { pose, samples, age, now } => {
-                let mut actions = pose.map(|p| self.on_pose(p)).unwrap_or_default();
+                let mut actions = pose.map(|p| self.on_pose(p, now)).unwrap_or_default();
                 if let Some(sample) = samples.into_iter().find(|s| s.intruder == *self.follows()) {
                     actions.extend(self.on_intruder(sample, age, now));
                 }
@@ -212,6 +262,9 @@ impl Agent {
             dropped,
             budget_exceeded: self.budget_exceeded,
             over_budget_samples: self.over_budget_samples,
+            max_accel: self.config.max_accel,
+            position_error: self.config.position_error,
+            raised: self.raised_alarms(),
         }
     }
 
@@ -221,12 +274,23 @@ impl Agent {
             max_speed: self.config.max_speed,
             guard: self.config.guard,
             leaving,
+            max_accel: self.config.max_accel,
+            position_error: self.config.position_error,
         }
+    }
+
+    /// The alarms in force, with since when.
+    fn raised_alarms(&self) -> Vec<RaisedAlarm> {
+        self.monitors
+            .raised()
+            .iter()
+            .filter_map(|m| Some(RaisedAlarm { reason: reason_of(m), since: self.monitors.since(m)? }))
+            .collect()
     }
 
     fn on_lease(&mut self, lease: Lease) -> Vec<AgentAction> {
         let c = &self.config;
-        let decision = decide(&c.id, c.max_speed, c.guard, self.held.as_ref(), &lease);
+        let decision = decide(&c.id, &c.robot(), self.held.as_ref(), &lease);
         let (accepted, reason) = match decision {
             LeaseDecision::NotAddressed => {
                 self.counters.leases_not_addressed += 1;
@@ -234,6 +298,16 @@ impl Agent {
             }
             LeaseDecision::Accept(held) => {
                 let before = self.follows().clone();
+                self.onboard = match (self.onboard.take(), held.law) {
+                    (_, None) => None,
+                    (Some(mut onboard), Some(law)) => {
+                        onboard.rebind(law);
+                        Some(onboard)
+                    }
+                    (None, Some(law)) => Some(Onboard::new(law)),
+                };
+                // What was watched was the old stretch's guarantee.
+                self.monitors.reset(0.0);
                 self.held = Some(*held);
                 if *self.follows() != before {
                     // The last sample is of the intruder it no longer follows: it is not
@@ -253,14 +327,19 @@ impl Agent {
         vec![AgentAction::Ack(LeaseAck { defender: lease.defender, epoch: lease.epoch, accepted, reason })]
     }
 
-    fn on_pose(&mut self, pose: Pose) -> Vec<AgentAction> {
+    fn on_pose(&mut self, pose: Pose, now: f64) -> Vec<AgentAction> {
         if pose.defender != self.config.id {
             self.counters.poses_not_addressed += 1;
             return Vec::new();
         }
-        self.pose = Some(Vec2::from(pose.position));
+        let position = Vec2::from(pose.position);
+        if let Some(onboard) = self.onboard.as_mut() {
+            onboard.pose(pose.time, &position, 0.0);
+        }
+        self.pose = Some(position);
         self.pose_tick = Some(pose.tick);
         self.pose_time = Some(pose.time);
+        self.pose_at = Some(now);
         Vec::new()
     }
 
@@ -292,7 +371,7 @@ impl Agent {
         self.degraded = self.budget_exceeded;
         let tick = sample.tick;
         self.intruder = Some(sample);
-        self.command(tick, age).into_iter().map(AgentAction::Command).collect()
+        self.command(tick, age, now)
     }
 
     /// Whether a sample of `age` is older than the held lease's latency budget (never for a
@@ -309,16 +388,91 @@ impl Agent {
             None => self.intruder.is_none() && self.held.as_ref().is_some_and(|h| h.law.is_some()),
         };
         if !stale {
-            return Vec::new();
+            // No command: what a tick can tell is that samples or poses stopped.
+            let findings = self.silence(since_sample, now);
+            return self.watch(findings, now);
         }
         self.degraded = true;
         // A stale-data command is tagged with the tick of the last sample, which nobody waits
         // for any more (a lockstep bridge waits for the next one). Before the first sample there
         // is no tick to tag it with, and nothing to answer: the agent is degraded but silent,
         // and a driver holds the robot still.
-        let (Some(sample), Some(elapsed)) = (&self.intruder, since_sample) else { return Vec::new() };
+        let (Some(sample), Some(elapsed)) = (&self.intruder, since_sample) else {
+            let findings = self.silence(since_sample, now);
+            return self.watch(findings, now);
+        };
         let tick = sample.tick;
-        self.command(tick, elapsed.max(0.0)).into_iter().map(AgentAction::Command).collect()
+        self.command(tick, elapsed.max(0.0), now)
+    }
+
+    /// What a look at the clock finds: samples or poses that stopped for longer than a
+    /// command may act (the lease's tolerated age plus its hold).
+    fn silence(&self, since_sample: Option<f64>, now: f64) -> Findings {
+        let Some(limit) = self.tolerated_silence() else { return Findings::default() };
+        let stopped = |elapsed: Option<f64>| elapsed.is_some_and(|e| e > limit).then_some(true);
+        Findings {
+            stale_sample: stopped(since_sample),
+            stale_pose: stopped(self.pose_age(now)),
+            ..Findings::default()
+        }
+    }
+
+    /// The lease's tolerance, as the longest a sample or a pose may be missing: the age it
+    /// tolerates plus the longest a command may act. `None` without a law.
+    fn tolerated_silence(&self) -> Option<f64> {
+        let t = self.law()?.tolerance();
+        Some(t.age + t.hold + AGE_SLACK)
+    }
+
+    fn law(&self) -> Option<&Law> {
+        self.held.as_ref()?.law.as_ref()
+    }
+
+    /// How old the newest pose is: on the run clock, the newest sample's time past the pose's
+    /// (in lockstep, 0); on the wall clock, the local time since it arrived.
+    fn pose_age(&self, now: f64) -> Option<f64> {
+        let (pose_time, pose_at) = (self.pose_time?, self.pose_at?);
+        match self.intruder.as_ref() {
+            Some(sample) if self.config.age_clock.on_run_clock(sample) => {
+                Some((sample.time - pose_time).max(0.0))
+            }
+            _ => Some(now - pose_at),
+        }
+    }
+
+    /// The run clock's time now: the newest pose's, advanced by the local time since it
+    /// arrived off a run clock (on one, no run time passes between poses).
+    fn run_time(&self, now: f64) -> f64 {
+        let (Some(pose_time), Some(pose_at)) = (self.pose_time, self.pose_at) else { return 0.0 };
+        match self.intruder.as_ref() {
+            Some(sample) if self.config.age_clock.on_run_clock(sample) => pose_time,
+            _ => pose_time + (now - pose_at).max(0.0),
+        }
+    }
+
+    /// Takes what the monitors found; returns the alarms to publish, when they changed or
+    /// are due again.
+    fn watch(&mut self, findings: Findings, now: f64) -> Vec<AgentAction> {
+        if self.law().is_none() {
+            self.monitors.reset(0.0);
+            return Vec::new();
+        }
+        let time = self.run_time(now);
+        let changed = !self.monitors.observe(time, &findings).is_empty();
+        let due = self
+            .alarms_sent
+            .is_none_or(|(sent, at)| sent != self.monitors.raised() || now - at >= ALARMS_AGAIN_AFTER);
+        if !(changed || due) {
+            return Vec::new();
+        }
+        self.alarms_sent = Some((self.monitors.raised(), now));
+        let epoch = self.held.as_ref().map(HeldLease::epoch);
+        vec![AgentAction::Alarms(AgentAlarms {
+            defender: self.config.id.clone(),
+            time,
+            epoch,
+            raised: self.raised_alarms(),
+        })]
     }
 
     /// How long ago the newest sample arrived, on the age clock: on the wall clock, local time
@@ -334,25 +488,53 @@ impl Agent {
         }
     }
 
-    /// The command for the current state, if the agent holds a lease and knows its pose.
-    fn command(&mut self, tick: u64, sample_age: f64) -> Option<Command> {
+    /// The command for the current state, if the agent holds a lease and knows its pose, and
+    /// the alarms its monitors then raise.
+    fn command(&mut self, tick: u64, sample_age: f64, now: f64) -> Vec<AgentAction> {
+        let Some(mut command) = self.compute(tick, sample_age, now) else {
+            let findings = self.silence(self.since_last_sample(now), now);
+            return self.watch(findings, now);
+        };
+        let mut actions = self.watch(command.1, now);
+        command.0.alarms = self.monitors.raised().iter().map(reason_of).collect();
+        actions.insert(0, AgentAction::Command(command.0));
+        actions
+    }
+
+    /// The command, with what the monitors find in computing it.
+    fn compute(&mut self, tick: u64, sample_age: f64, now: f64) -> Option<(Command, Findings)> {
         let held = self.held.as_ref()?;
         let x_d = self.pose?;
+        let pose_time = self.pose_time.unwrap_or(0.0);
         let epoch = Some(held.epoch());
-        let (u, barriers) = match (&held.law, &self.intruder, self.degraded) {
-            (None, _, _) => (0.0, None),
-            (Some(law), Some(sample), false) => {
-                let (u, b) = law.command(&x_d, VelocityBounds::AT_REST, &Vec2::from(sample.position));
-                (u, Some(b))
+        let mut findings = Findings::default();
+        let (u, barriers) = match (&held.law, &self.intruder, self.degraded, self.onboard.as_mut()) {
+            (Some(_), Some(sample), false, Some(onboard)) => {
+                let decision = onboard.command(pose_time, &x_d, &Vec2::from(sample.position));
+                findings = decision.findings;
+                (decision.u, Some(decision.barriers))
             }
-            (Some(law), _, _) => (hold_neutral(law.nominal(), &x_d), None),
+            (Some(law), _, _, onboard) => {
+                let u = hold_neutral(law.nominal(), &x_d);
+                if let Some(onboard) = onboard {
+                    onboard.sent(pose_time, u);
+                }
+                (u, None)
+            }
+            (None, ..) => (0.0, None),
         };
+        if let Some(tolerance) = held.law.as_ref().map(Law::tolerance) {
+            let stale_sample = self.degraded || sample_age > tolerance.age + AGE_SLACK;
+            let silence = tolerance.age + tolerance.hold + AGE_SLACK;
+            findings.stale_sample = Some(stale_sample);
+            findings.stale_pose = self.pose_age(now).map(|age| age > silence);
+        }
         if barriers.is_some() {
             self.last_barriers = barriers;
         }
         let b = barriers.or(self.last_barriers).unwrap_or(Barriers { h_l: 0.0, h_r: 0.0 });
         let answered = self.intruder.as_ref();
-        Some(Command {
+        let command = Command {
             defender: self.config.id.clone(),
             tick,
             pose_tick: self.pose_tick?,
@@ -365,7 +547,9 @@ impl Agent {
             sample_time: answered.map_or(0.0, |s| s.time),
             sample_stamp_ns: answered.map_or(0, |s| s.stamp_ns),
             tolerance: held.lease.grant.as_ref().map(|g| g.tolerance),
-        })
+            alarms: Vec::new(),
+        };
+        Some((command, findings))
     }
 }
 
@@ -383,3 +567,6 @@ mod tests;
 
 #[cfg(test)]
 mod budget_tests;
+
+#[cfg(test)]
+mod monitor_tests;

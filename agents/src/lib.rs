@@ -9,10 +9,12 @@
 //!   timing budget.
 //! - [`agent`]: the state machine [`Agent`] with its [`AgentEvent`]s and [`AgentAction`]s.
 //! - [`ages`]: sample-age statistics (median and maximum) for the status report.
+//! - [`alarms`]: the agents' own alarms (the monitors of `barrier`) as the protocol's reasons.
 
 pub mod agent;
 pub mod ages;
+pub mod alarms;
 pub mod lease;
 
 pub use agent::{AgeClock, Agent, AgentAction, AgentConfig, AgentEvent};
-pub use lease::{HeldLease, LeaseDecision};
+pub use lease::{HeldLease, LeaseDecision, Robot};

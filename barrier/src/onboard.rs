@@ -46,6 +46,22 @@ impl Onboard {
         &self.law
     }
 
+    /// The same defender under `law` from now on (a new lease). On a stretch of the same
+    /// direction it keeps what it knows of its velocity and its last pose (re-measured along
+    /// the new stretch); on another it starts again at rest, as a robot that changes sides
+    /// stops first.
+    pub fn rebind(&mut self, law: Law) {
+        let (old, new) = (self.law.nominal().segment(), law.nominal().segment());
+        let same_direction = old.unit().dot(&new.unit()) > 1.0 - 1e-9;
+        let mut next = Onboard::new(law);
+        if same_direction {
+            next.estimate =
+                self.estimate.clone().retuned(&next.estimate, (old.left - new.left).dot(&new.unit()));
+            next.following = self.following;
+        }
+        *self = next;
+    }
+
     /// What the defender knows of its velocity when a command answering its newest pose takes
     /// effect.
     pub fn velocity(&self) -> VelocityBounds {

@@ -86,6 +86,9 @@ pub struct Settings {
     pub command_timeout: f64,
     /// Lockstep: the least time per tick on the bridge's clock, s.
     pub pace: Option<f64>,
+    /// The acceleration every simulated robot has, whatever its lease declares (`None`: as
+    /// declared).
+    pub robot_accel: Option<f64>,
 }
 
 /// What happens to the bridge.
@@ -171,7 +174,8 @@ impl Bridge {
         intruders: Vec<(String, IntruderMotion)>,
         settings: Settings,
     ) -> Result<Bridge, BridgeError> {
-        let sim = Simulation::with_intruders(polygon, &start.plan, intruders, settings.dt)?;
+        let sim = Simulation::with_intruders(polygon, &start.plan, intruders, settings.dt)?
+            .with_robot_accel(settings.robot_accel);
         let ids = start
             .plan
             .assignments
@@ -349,8 +353,11 @@ impl Bridge {
     fn step(&mut self, controls: &mut Vec<f64>, mono: f64, out: &mut Vec<Action>) -> Result<(), BridgeError> {
         controls.resize(self.sim.defenders().len(), 0.0);
         let late = self.late_over_step(mono, out);
-        let standing: Vec<Standing> =
-            late.into_iter().map(|late| Standing { late, ..Standing::default() }).collect();
+        let standing: Vec<Standing> = late
+            .into_iter()
+            .enumerate()
+            .map(|(i, late)| Standing { late, raised: self.network.raised(i) })
+            .collect();
         if self.trace.samples(self.sim.tick()) {
             self.trace.record(&self.sim.observe(), controls);
         }

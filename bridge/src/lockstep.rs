@@ -8,6 +8,8 @@
 //! that flapped, and an agent answers the same tick with the same command. After that the
 //! missing defenders keep the commands they hold, and the tick counts as timed out.
 
+use agents::alarms::raised_of;
+use barrier::Raised;
 use protocol::messages::{Command, IntruderSample};
 use sim::control::ends::Setpoint;
 
@@ -43,11 +45,13 @@ pub(crate) struct Asking {
     deadline: f64,
 }
 
-/// What the bridge keeps of an answer: the control, and whether its agent marked it degraded.
+/// What the bridge keeps of an answer: the control, whether its agent marked it degraded, and
+/// the alarms its agent raised with it.
 #[derive(Debug, Clone, Copy)]
 struct Answered {
     u: f64,
     degraded: bool,
+    raised: Raised,
 }
 
 /// What a command is worth to a lockstep tick.
@@ -164,7 +168,10 @@ impl Bridge {
             if !asking.answers.iter().any(|(j, _)| *j == i) {
                 match judge_answer(command, asking.tick) {
                     Answer::Counts => {
-                        asking.answers.push((i, Answered { u: command.u, degraded: command.degraded }))
+                        let raised = raised_of(&command.alarms);
+                        asking
+                            .answers
+                            .push((i, Answered { u: command.u, degraded: command.degraded, raised }))
                     }
                     Answer::StalePose => self.stats.stale_pose_answers += 1,
                     Answer::OtherTick => {}
@@ -219,11 +226,11 @@ impl Bridge {
     fn apply_tick(&mut self, now: Now, out: &mut Vec<Action>) -> Result<(), BridgeError> {
         let State::Asking(asking) = std::mem::take(&mut self.lockstep) else { return Ok(()) };
         let sample_time = asking.asked.time();
-        for (i, Answered { u, degraded }) in asking.answers {
+        for (i, Answered { u, degraded, raised }) in asking.answers {
             // The answer counted only if computed from the pose of this tick, where the
             // defender still is.
             let pose = self.sim.defenders().get(i).map(|d| d.position);
-            let setpoint = Setpoint { computed_at: asking.now, sample_time, pose, degraded, u };
+            let setpoint = Setpoint { computed_at: asking.now, sample_time, pose, degraded, u, raised };
             self.network.command(i, asking.now, setpoint);
         }
         let mut controls = self.actuate(asking.now);

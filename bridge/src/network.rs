@@ -104,6 +104,11 @@ impl EmulatedNetwork {
         self.actuators.get(i).and_then(Actuator::in_effect)
     }
 
+    /// The alarms defender `i`'s agent raised with the command its actuator holds.
+    pub fn raised(&self, i: usize) -> barrier::Raised {
+        self.actuators.get(i).map_or_else(barrier::Raised::default, Actuator::raised)
+    }
+
     /// Defender `i` stopped guarding: its actuator forgets the command it held.
     pub fn release(&mut self, i: usize) {
         if let Some(actuator) = self.actuators.get_mut(i) {

@@ -116,6 +116,7 @@ impl Bridge {
                 pose,
                 degraded: command.degraded,
                 u: command.u,
+                raised: agents::alarms::raised_of(&command.alarms),
             },
         );
         self.realtime.last_command.insert(i, now.mono);

@@ -172,7 +172,7 @@ impl Roster {
         };
         // The world judges with the law's own barriers: the paper's for the robust law (the
         // agent tightens them), (D3) for the acceleration-limited one.
-        let law = match agents::lease::law_of(grant, grant.max_speed, grant.guard) {
+        let law = match agents::lease::law_of(grant, &agents::Robot::granted(grant)) {
             Ok(granted) => granted,
             Err(reason) => {
                 tracing::warn!(defender = %id, reason, "an accepted lease the bridge cannot simulate");
@@ -278,7 +278,8 @@ impl Roster {
 
     /// The report, with the frozen records of defenders that stopped guarding, and each miss
     /// classified: expected on a stretch the coordinator had alarmed as unguarded, on one
-    /// whose guarding defender the bridge measured late (the oracle's `late`), or on no
+    /// whose guarding defender the bridge measured late or whose agent had an alarm of its own
+    /// raised with the command the bridge executed (the oracle's `unguaranteed`), or on no
     /// guarding defender's stretch but on a silent one's, which the bridge was executing
     /// nothing for (`report.late`'s episodes).
     pub fn finish(&self, mut report: Report) -> Report {
@@ -293,7 +294,7 @@ impl Roster {
             c.late |= !c.covered && late.iter().any(|e| e.covers(c.time, c.side, point));
             let alarmed = self.alarmed_at(c.time, c.side, point, &c.intruder);
             c.covered = !alarmed;
-            expected += usize::from(alarmed || c.late);
+            expected += usize::from(alarmed || c.late || c.unguaranteed);
         }
         report.missed_expected = expected;
         report.missed_unexpected = report.missed - expected;

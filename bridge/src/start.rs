@@ -114,7 +114,7 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
 /// The assignment a lease describes.
 pub fn assignment_of(lease: &Lease) -> Result<Assignment, String> {
     let grant = lease.grant.as_ref().ok_or_else(|| format!("{} holds a revoked lease", lease.defender))?;
-    let granted = agents::lease::law_of(grant, grant.max_speed, grant.guard)
+    let granted = agents::lease::law_of(grant, &agents::Robot::granted(grant))
         .map_err(|reason| format!("the lease of {} is unusable: {reason}", lease.defender))?;
     let law = *granted.nominal();
     let position = grant.position.map(Vec2::from).unwrap_or_else(|| law.neutral_position());

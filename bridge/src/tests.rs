@@ -34,6 +34,7 @@ fn settings(mode: Mode, duration: f64) -> Settings {
         tick_timeout: 1.0,
         command_timeout: 0.25,
         pace: None,
+        robot_accel: None,
     }
 }
 
@@ -94,6 +95,7 @@ fn command(defender: &str, tick: u64, u: f64) -> Command {
         sample_time: tick as f64 * DT,
         sample_stamp_ns: 0,
         tolerance: None,
+        alarms: Vec::new(),
     }
 }
 

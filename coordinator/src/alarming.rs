@@ -1,7 +1,11 @@
 //! The alarms in force, recomputed from the state: the stretches that no live defender holds
 //! against each intruder a layer follows (`unguarded`), the held ones whose driver reports
-//! them `late`, and, over the whole perimeter, every track a layer is still switching to
-//! (`switching`) or that no layer follows at all (`outnumbered`).
+//! them `late`, the held ones whose own agent raises an alarm about its guarantee (`outside`,
+//! `stale_sample`, `stale_pose`, `not_following`, one alarm each), and, over the whole
+//! perimeter, every track a layer is still switching to (`switching`) or that no layer follows
+//! at all (`outnumbered`).
+//!
+//! Each alarm is logged once when it is raised (`warn`) and once when it clears (`info`).
 //!
 //! In a plan of one layer the `unguarded` and `late` alarms name no intruder: they hold
 //! against every one, as they always did. In a plan of several layers each names the
@@ -26,20 +30,7 @@ impl Coordinator {
             return Vec::new();
         }
         if changed {
-            for a in &alarms {
-                tracing::warn!(
-                    side = a.side,
-                    from = ?a.from,
-                    to = ?a.to,
-                    since = ?a.since,
-                    reason = %a.reason,
-                    intruder = ?a.intruder.as_ref().map(IntruderId::as_str),
-                    "alarm"
-                );
-            }
-            if alarms.is_empty() {
-                tracing::info!(now = self.now, "every stretch is covered");
-            }
+            log_changes(&self.published_alarms, &alarms, self.now);
         }
         self.alarms_sent_at = now;
         self.published_alarms = alarms.clone();
@@ -83,23 +74,64 @@ impl Coordinator {
     }
 
     /// The alarms in force: the sets of [`Coordinator::alarm_subjects`], then every held
-    /// stretch whose driver reports its defender late.
+    /// stretch whose driver reports its defender late, then every one its own agent alarms.
     pub(crate) fn alarm_messages(&self) -> Vec<Alarm> {
         let layered = self.layers.count() > 1;
         let mut alarms = self.alarms.messages(&self.scenario.polygon);
-        alarms.extend(self.members.iter().filter(|(_, m)| m.token_present()).filter_map(|(id, m)| {
-            let (report, _) = m.lateness.as_ref().filter(|(l, _)| l.late)?;
-            let grant = m.held.as_ref()?.grant.as_ref()?;
-            Some(Alarm {
+        for (id, m) in self.members.iter().filter(|(_, m)| m.token_present()) {
+            let Some(grant) = m.held.as_ref().and_then(|l| l.grant.as_ref()) else { continue };
+            let on_stretch = |reason, since| Alarm {
                 side: grant.side,
                 from: grant.from,
                 to: grant.to,
-                since: Some(report.since),
-                reason: AlarmReason::Late,
+                since: Some(since),
+                reason,
                 defender: Some(id.clone()),
                 intruder: layered.then(|| grant.intruder.clone()),
-            })
-        }));
+            };
+            if let Some((report, _)) = m.lateness.as_ref().filter(|(l, _)| l.late) {
+                alarms.push(on_stretch(AlarmReason::Late, report.since));
+            }
+            if let Some(report) = m.alarms_in_force() {
+                alarms.extend(report.raised.iter().map(|r| on_stretch(r.reason, r.since)));
+            }
+        }
         alarms
+    }
+}
+
+/// Logs each alarm of `now` that was not in `before` (raised) and each of `before` that is not
+/// in `now` (cleared), once. An alarm is the same one while its stretch, reason, defender and
+/// intruder are (its `since` is when it was raised).
+fn log_changes(before: &[Alarm], now: &[Alarm], time: f64) {
+    let same = |a: &Alarm, b: &Alarm| {
+        (a.side, a.from, a.to, a.reason, &a.defender, &a.intruder)
+            == (b.side, b.from, b.to, b.reason, &b.defender, &b.intruder)
+    };
+    let name = |a: &Alarm| a.intruder.as_ref().map(IntruderId::as_str).map(str::to_owned);
+    for a in now.iter().filter(|a| !before.iter().any(|b| same(a, b))) {
+        tracing::warn!(
+            side = a.side,
+            from = ?a.from,
+            to = ?a.to,
+            since = ?a.since,
+            reason = %a.reason,
+            defender = ?a.defender.as_ref().map(|d| d.as_str()),
+            intruder = ?name(a),
+            "alarm raised"
+        );
+    }
+    for a in before.iter().filter(|b| !now.iter().any(|a| same(a, b))) {
+        tracing::info!(
+            side = a.side,
+            reason = %a.reason,
+            defender = ?a.defender.as_ref().map(|d| d.as_str()),
+            intruder = ?name(a),
+            time,
+            "alarm cleared"
+        );
+    }
+    if now.is_empty() && !before.is_empty() {
+        tracing::info!(time, "every stretch is covered");
     }
 }

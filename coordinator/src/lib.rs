@@ -37,12 +37,14 @@ mod report;
 
 use std::collections::BTreeMap;
 
-use barrier::{DefenderParams, GuardLaw, Segment, Vec2};
+use barrier::{DefenderParams, Vec2, VelocityBounds};
 use protocol::messages::{
-    AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck, PlanAnnouncement,
+    AgentAlarms, AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck,
+    PlanAnnouncement,
 };
 use protocol::{DefenderId, IntruderId};
 
+use barrier::IntruderLimits;
 use layers::Layers;
 pub use member::GONE_GRACE;
 use member::{Deployment, Member, Offer, Params, Target, Token};
@@ -64,9 +66,10 @@ pub const ALARMS_AGAIN_AFTER: f64 = 1.0;
 /// announces itself only when it starts.
 pub const ASK_AGAIN_AFTER: f64 = 1.0;
 
-/// Seconds of the coordinator's clock after which a driver's lateness report is forgotten if
-/// it was not repeated: the driver stopped (a run ended), and says nothing any more. Drivers
-/// repeat their reports every half second.
+/// Seconds of the coordinator's clock after which a driver's lateness report, or an agent's
+/// report of its own alarms, is forgotten if it was not repeated: the driver stopped (a run
+/// ended), and says nothing any more. Drivers and agents repeat their reports every half
+/// second.
 pub const LATENESS_EXPIRES: f64 = 2.0;
 
 /// What happens to the coordinator.
@@ -93,6 +96,9 @@ pub enum CoordinatorEvent {
     /// A defender's driver (or the sim bridge) reports how old the information behind what
     /// it executes is: while `late`, its stretch is alarmed as `late`.
     Lateness(Lateness),
+    /// A defender's agent reports its own alarms (its monitors): while it holds the lease they
+    /// are about, its stretch is alarmed for each.
+    AgentAlarms(AgentAlarms),
     /// This coordinator is now in charge, having learnt the agents' states.
     TakeCharge,
     /// The run clock (the sim bridge's, or the coordinator's own), in seconds.
@@ -188,7 +194,8 @@ impl Coordinator {
                 CoordinatorEvent::AgentVanished(id) => self.vanish(&id, now),
                 CoordinatorEvent::Announce(a) if a.leaving => self.remove(&a.defender),
                 CoordinatorEvent::Announce(a) => {
-                    let params = Some(Params { max_speed: a.max_speed, guard: a.guard });
+                    let params =
+                        Some(Params { max_speed: a.max_speed, guard: a.guard, max_accel: a.max_accel });
                     self.update_member(a.defender, |m| m.params = params)
                 }
                 CoordinatorEvent::AgentState(state) => self.learn(*state),
@@ -209,6 +216,12 @@ impl Coordinator {
                 CoordinatorEvent::Lateness(report) => {
                     if let Some(m) = self.members.get_mut(&report.defender) {
                         m.lateness = Some((report, now));
+                    }
+                    false
+                }
+                CoordinatorEvent::AgentAlarms(report) => {
+                    if let Some(m) = self.members.get_mut(&report.defender) {
+                        m.alarms = Some((report, now));
                     }
                     false
                 }
@@ -284,12 +297,17 @@ impl Coordinator {
         replan
     }
 
-    /// Forgets the lateness reports no driver repeated for [`LATENESS_EXPIRES`]; whether any.
+    /// Forgets the lateness and alarm reports no driver or agent repeated for
+    /// [`LATENESS_EXPIRES`]; whether any.
     fn forget_old_lateness(&mut self, now: f64) -> bool {
         let mut forgot = false;
         for m in self.members.values_mut() {
             if m.lateness.as_ref().is_some_and(|(_, at)| now - at >= LATENESS_EXPIRES) {
                 m.lateness = None;
+                forgot = true;
+            }
+            if m.alarms.as_ref().is_some_and(|(_, at)| now - at >= LATENESS_EXPIRES) {
+                m.alarms = None;
                 forgot = true;
             }
         }
@@ -302,7 +320,7 @@ impl Coordinator {
         let Some(member) = self.members.remove(id) else { return false };
         if let Some(t) = member.target.as_ref().filter(|_| member.deployed()) {
             let (layer, side) = (t.grant.layer as usize, t.grant.side as usize);
-            self.released.push(Released { layer, side, segment: *t.law.segment() });
+            self.released.push(Released { layer, side, segment: *t.law.nominal().segment() });
         }
         tracing::info!(defender = %id, "left the roster");
         member.plannable()
@@ -319,7 +337,8 @@ impl Coordinator {
     fn learn(&mut self, state: AgentState) -> bool {
         let member = self.members.entry(state.defender).or_default();
         let before = (member.plannable(), member.params);
-        member.params = Some(Params { max_speed: state.max_speed, guard: state.guard });
+        member.params =
+            Some(Params { max_speed: state.max_speed, guard: state.guard, max_accel: state.max_accel });
         let mut newer_term = false;
         if let Some(lease) = state.lease {
             if member.held.as_ref().is_none_or(|h| lease.epoch > h.epoch) {
@@ -395,7 +414,7 @@ impl Coordinator {
                 .assignments
                 .iter()
                 .find(|a| a.defender == id.as_str())
-                .map(|a| Target { grant: grant_of(a, self.layers.following(a.layer)), law: a.law });
+                .map(|a| Target { grant: grant_of(a, self.layers.following(a.layer)), law: a.agent_law() });
             let unchanged = match (&member.target, &target) {
                 (Some(a), Some(b)) => same_terms(&a.grant, &b.grant),
                 (None, None) => true,
@@ -463,11 +482,12 @@ impl Coordinator {
             .map(|(id, m, params)| Holder {
                 id: id.to_string(),
                 params: *params,
+                max_accel: m.params.and_then(|p| p.max_accel),
                 stretch: m
                     .target
                     .as_ref()
                     .filter(|_| m.deployed())
-                    .map(|t| (t.grant.side as usize, *t.law.segment())),
+                    .map(|t| (t.grant.side as usize, *t.law.nominal().segment())),
                 layer: m.target.as_ref().filter(|_| m.deployed()).map_or(0, |t| t.grant.layer as usize),
                 placement: self
                     .scenario
@@ -486,7 +506,7 @@ impl Coordinator {
             .iter()
             .filter(|(_, m)| m.plannable())
             .filter_map(|(id, m)| {
-                let Params { max_speed: v_d, guard: s } = m.params?;
+                let Params { max_speed: v_d, guard: s, .. } = m.params?;
                 match DefenderParams::new(v_d, s, &self.scenario.limits) {
                     Ok(p) => Some((id, m, p)),
                     Err(err) => {
@@ -507,19 +527,19 @@ impl Coordinator {
             .defenders
             .iter()
             .filter_map(|d| roster.iter().find(|(id, _, _)| id.as_str() == d.id))
-            .map(|(id, _, params)| DefenderSpec {
+            .map(|(id, m, params)| DefenderSpec {
                 id: id.to_string(),
                 params: *params,
                 placement: named(id).and_then(|d| d.placement),
-                max_accel: None, // DYN-TODO
+                max_accel: m.params.and_then(|p| p.max_accel),
             })
             .collect();
-        fleet.extend(roster.iter().filter(|(id, _, _)| named(id).is_none()).map(|(id, _, params)| {
+        fleet.extend(roster.iter().filter(|(id, _, _)| named(id).is_none()).map(|(id, m, params)| {
             DefenderSpec {
                 id: id.to_string(),
                 params: *params,
                 placement: None,
-                max_accel: None, // DYN-TODO
+                max_accel: m.params.and_then(|p| p.max_accel),
             }
         }));
         fleet
@@ -580,20 +600,21 @@ fn switch_is_safe(member: &Member, intruder: Option<Vec2>) -> bool {
 
 /// Whether `member` is inside the safe set `C_i` of its target's law against an intruder at
 /// `intruder` (unknown: yes): both barriers non-negative at the defender's position, its
-/// planned one if it is not deployed yet. A member without a target is in no set.
+/// planned one if it is not deployed yet. A member without a target is in no set. The
+/// coordinator sees poses, not velocities: for an acceleration-limited law the barriers (D3)
+/// are taken at the worst velocity the law allows.
 fn safe_against(member: &Member, intruder: Option<Vec2>) -> bool {
     let Some(target) = &member.target else { return false };
     let Some(x_a) = intruder else { return true };
     let position = member.position().or(target.grant.position.map(Vec2::from));
-    position.is_some_and(|x_d| target.law.barriers(&x_d, &x_a).in_safe_set())
+    let unknown = VelocityBounds { low: f64::NEG_INFINITY, high: f64::INFINITY };
+    position.is_some_and(|x_d| target.law.barriers(&x_d, unknown, &x_a).in_safe_set())
 }
 
 /// The target a held grant describes, if it is valid for the scenario's intruder.
 fn target_of(grant: Grant, scenario: &Scenario) -> Option<Target> {
-    let limits = scenario.limits;
-    let params = DefenderParams::new(grant.max_speed, grant.guard, &limits).ok()?;
-    let segment = Segment::new(Vec2::from(grant.from), Vec2::from(grant.to));
-    let law = GuardLaw::new(segment, params, limits, Some(grant.gamma)).ok()?;
+    IntruderLimits::new(grant.intruder_speed, grant.epsilon).ok().filter(|l| *l == scenario.limits)?;
+    let law = agents::lease::law_of(&grant, &agents::Robot::granted(&grant)).ok()?;
     Some(Target { grant, law })
 }
 

@@ -1,8 +1,8 @@
 //! One defender as the coordinator knows it: its token, its parameters, the lease it holds,
 //! the offer in flight, what the plan wants of it, and where it stands.
 
-use barrier::{GuardLaw, Vec2};
-use protocol::messages::{Grant, Lateness, Lease};
+use barrier::{Law, Vec2};
+use protocol::messages::{AgentAlarms, Grant, Lateness, Lease};
 
 /// How long a vanished liveliness token is given to come back before its defender counts as
 /// lost, on the coordinator's clock, s. A token also vanishes when a link flaps and
@@ -48,14 +48,16 @@ pub(crate) enum Deployment {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Target {
     pub grant: Grant,
-    pub law: GuardLaw,
+    pub law: Law,
 }
 
-/// A defender's announced top speed `v_D` and guard half-length `s`.
+/// A defender's announced top speed `v_D`, guard half-length `s` and acceleration (`None`:
+/// instant).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Params {
     pub max_speed: f64,
     pub guard: f64,
+    pub max_accel: Option<f64>,
 }
 
 /// One defender as the coordinator knows it.
@@ -78,6 +80,8 @@ pub(crate) struct Member {
     /// Its driver's latest report on the age of what it executes, and when it came (the
     /// coordinator's clock).
     pub lateness: Option<(Lateness, f64)>,
+    /// Its agent's latest report of its own alarms, and when it came (the coordinator's clock).
+    pub alarms: Option<(AgentAlarms, f64)>,
     /// When it was last asked for its state because its parameters were unknown (the
     /// coordinator's clock).
     pub asked_at: Option<f64>,
@@ -108,6 +112,13 @@ impl Member {
             Deployment::Deployed { at } => at,
             Deployment::Undeployed => None,
         }
+    }
+
+    /// Its agent's own alarms, when they are about the lease it holds (a report about an older
+    /// lease says nothing of the new one).
+    pub fn alarms_in_force(&self) -> Option<&AgentAlarms> {
+        let (report, _) = self.alarms.as_ref()?;
+        (report.epoch.is_some() && report.epoch == self.held.as_ref().map(|l| l.epoch)).then_some(report)
     }
 
     /// Whether its token has stayed away for the grace at `now`.

@@ -3,7 +3,8 @@
 //! A defender cannot leave the line of its side, so once the fleet is deployed a re-plan keeps
 //! every defender on its side and in its order. When a defender is lost, the neighbours on its
 //! side stretch towards each other over the gap it left, each at most to [`STRETCH_LIMIT`] of
-//! its capacity; what they cannot close stays uncovered. Defenders that hold nothing yet
+//! the capacity the plan respects (with the plan's budget and the robot's acceleration,
+//! `planner::plan::capacity`); what they cannot close stays uncovered. Defenders that hold nothing yet
 //! (spares) are then placed by the planner on what is left, as in the first plan. Stretch
 //! endpoints that do not move are kept bit for bit, so an unchanged stretch gives an unchanged
 //! lease.
@@ -29,12 +30,21 @@ pub const STRETCH_LIMIT: f64 = 0.99;
 pub struct Holder {
     pub id: String,
     pub params: DefenderParams,
+    /// Its robot's acceleration (`None`: instant).
+    pub max_accel: Option<f64>,
     /// The side and stretch it holds now; `None` for a spare.
     pub stretch: Option<(usize, Segment)>,
     /// The layer of that stretch (0 for a spare).
     pub layer: usize,
     /// For a spare: where the scenario would place it, if it names it.
     pub placement: Option<Placement>,
+}
+
+impl Holder {
+    /// The planner's view of it, with `placement`.
+    fn spec(&self, placement: Option<Placement>) -> DefenderSpec {
+        DefenderSpec { id: self.id.clone(), params: self.params, placement, max_accel: self.max_accel }
+    }
 }
 
 /// A lost defender's stretch, which its neighbours in its layer may take over.
@@ -76,29 +86,19 @@ pub fn replan(
         let freed: Vec<(usize, Segment)> =
             released.iter().filter(|r| r.layer == layer).map(|r| (r.side, r.segment)).collect();
         for side in 0..polygon.side_count() {
-            for span in stretched(polygon, limits, &in_layer, &freed, side) {
+            for span in stretched(polygon, (limits, control.as_ref()), &in_layer, &freed, side) {
                 let edge = polygon.side(side);
                 let left = span.from_point.unwrap_or_else(|| edge.point_at(span.from));
                 let right = span.to_point.unwrap_or_else(|| edge.point_at(span.to));
                 let h = &in_layer[span.holder];
                 let placement = Placement { side, segment: Segment::new(left, right), position: None, layer };
-                fleet.push(DefenderSpec {
-                    id: h.id.clone(),
-                    params: h.params,
-                    placement: Some(placement),
-                    max_accel: None, /* DYN-TODO */
-                });
+                fleet.push(h.spec(Some(placement)));
             }
         }
     }
     let deployed = fleet.len();
     for spare in holders.iter().filter(|h| h.stretch.is_none()) {
-        fleet.push(DefenderSpec {
-            id: spare.id.clone(),
-            params: spare.params,
-            placement: spare.placement,
-            max_accel: None, /* DYN-TODO */
-        });
+        fleet.push(spare.spec(spare.placement));
     }
     let plan = |fleet: &[DefenderSpec]| {
         let layering = Layering { covers: layering.covers.max(1), ..layering };
@@ -116,7 +116,7 @@ pub fn replan(
 /// The stretches of the holders on `side` after closing the gaps as far as they can.
 fn stretched(
     polygon: &Polygon,
-    limits: &IntruderLimits,
+    (limits, control): (&IntruderLimits, Option<&Budget>),
     holders: &[Holder],
     released: &[(usize, Segment)],
     side: usize,
@@ -133,7 +133,8 @@ fn stretched(
                 let (a, b) = (edge.along(&seg.left), edge.along(&seg.right));
                 let (from, to, fp, tp) =
                     if a <= b { (a, b, seg.left, seg.right) } else { (b, a, seg.right, seg.left) };
-                let max_length = h.params.capacity(limits).map_or(f64::INFINITY, |c| c * STRETCH_LIMIT);
+                let capacity = planner::plan::capacity(&h.spec(None), limits, control);
+                let max_length = capacity.map_or(f64::INFINITY, |c| c * STRETCH_LIMIT);
                 Span {
                     holder,
                     from,
@@ -232,7 +233,7 @@ mod tests {
             let edge = square().side(side);
             (side, Segment::new(edge.point_at(a), edge.point_at(b)))
         });
-        Holder { id: id.into(), params, stretch, layer: 0, placement: None }
+        Holder { id: id.into(), params, max_accel: None, stretch, layer: 0, placement: None }
     }
 
     fn bottom(a: f64, b: f64) -> Released {
@@ -311,6 +312,7 @@ mod tests {
                 Holder {
                     id: format!("n{side}"),
                     params,
+                    max_accel: None,
                     stretch: Some((side, edge)),
                     layer: 0,
                     placement: None,

@@ -32,6 +32,7 @@ impl Coordinator {
                 budget_exceeded: None,
                 over_budget_samples: None,
                 late: m.lateness.as_ref().map(|(l, _)| l.late),
+                raised: m.alarms_in_force().map(|a| a.raised.clone()).unwrap_or_default(),
             })
             .collect();
         let pending = self
@@ -66,6 +67,7 @@ pub fn grant_of(a: &Assignment, intruder: IntruderId) -> Grant {
     let seg = a.law.segment();
     let limits = a.law.limits();
     let defender = a.law.defender();
+    let position_error = a.budget.map_or(0.0, |b| b.intruder_error());
     Grant {
         side: a.side as u32,
         from: seg.left.into(),
@@ -74,7 +76,7 @@ pub fn grant_of(a: &Assignment, intruder: IntruderId) -> Grant {
         epsilon: limits.epsilon(),
         gamma: a.law.gamma(),
         guard: defender.s(),
-        max_speed: defender.v_d(),
+        max_speed: a.top_speed(),
         position: Some(a.position.into()),
         period: a.budget.map(|b| b.period()),
         latency_budget: a.budget.map(|b| b.latency()),
@@ -84,6 +86,9 @@ pub fn grant_of(a: &Assignment, intruder: IntruderId) -> Grant {
         },
         layer: a.layer as u32,
         intruder,
+        max_accel: a.max_accel(),
+        cruise_speed: a.accel.map(|l| l.cruise_speed()),
+        position_error,
     }
 }
 

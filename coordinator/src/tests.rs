@@ -43,7 +43,14 @@ fn in_charge() -> Coordinator {
 }
 
 pub(super) fn announce(name: &str, v_d: f64) -> CoordinatorEvent {
-    CoordinatorEvent::Announce(Announce { defender: id(name), max_speed: v_d, guard: 0.5, leaving: false })
+    CoordinatorEvent::Announce(Announce {
+        defender: id(name),
+        max_speed: v_d,
+        guard: 0.5,
+        leaving: false,
+        max_accel: None,
+        position_error: 0.0,
+    })
 }
 
 pub(super) fn ack(lease: &Lease) -> CoordinatorEvent {
@@ -281,7 +288,14 @@ fn a_spare_that_joins_covers_an_alarmed_stretch() {
 fn a_leaving_announcement_is_a_departure() {
     let mut c = in_charge();
     join(&mut c, "d1", 10.0);
-    let leaving = Announce { defender: id("d1"), max_speed: 10.0, guard: 0.5, leaving: true };
+    let leaving = Announce {
+        defender: id("d1"),
+        max_speed: 10.0,
+        guard: 0.5,
+        leaving: true,
+        max_accel: None,
+        position_error: 0.0,
+    };
     let actions = c.handle(CoordinatorEvent::Announce(leaving), 0.0);
     assert!(plans(&actions)[0].assignments.is_empty());
     assert!(c.status().defenders.is_empty());
@@ -307,6 +321,9 @@ pub(super) fn holding_at(name: &str, v_d: f64, lease: &Lease) -> AgentState {
         dropped: 0,
         budget_exceeded: false,
         over_budget_samples: 0,
+        max_accel: None,
+        position_error: 0.0,
+        raised: Vec::new(),
     }
 }
 

@@ -589,6 +589,13 @@ fn assignment(
     }
 }
 
+/// The capacity a plan respects for `spec` with the timing budget `control`: `ℓ*_a` (D10) for
+/// an acceleration-limited defender, the robust `ℓ*(v_D, s, τ + Δt)` (R11) with a budget, `ℓ*`
+/// (25) without; `None` when unbounded. What a re-plan may stretch a deployed defender to.
+pub fn capacity(spec: &DefenderSpec, limits: &IntruderLimits, control: Option<&Budget>) -> Option<f64> {
+    control::capacity(spec, limits, control)
+}
+
 /// A duration in seconds, for a message or a table, in milliseconds (by [`fmt_num`]).
 pub fn fmt_ms(seconds: f64) -> String {
     format!("{} ms", fmt_num(1e3 * seconds))

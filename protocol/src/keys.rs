@@ -81,6 +81,17 @@ pub fn agent_commands(site: &Site) -> String {
     agent_key(site, "*", "command")
 }
 
+/// `perimeter/{site}/agent/{id}/alarms`: the agent's own alarms, what its monitors find of the
+/// premises of its guarantee, as `AgentAlarms`.
+pub fn agent_alarms(site: &Site, id: &DefenderId) -> String {
+    agent_key(site, id.as_str(), "alarms")
+}
+
+/// `perimeter/{site}/agent/*/alarms`: every agent's [`agent_alarms`].
+pub fn agent_alarms_all(site: &Site) -> String {
+    agent_key(site, "*", "alarms")
+}
+
 /// `perimeter/{site}/agent/{id}/ack`: the agent accepts or refuses a lease, as `LeaseAck`.
 pub fn agent_ack(site: &Site, id: &DefenderId) -> String {
     agent_key(site, id.as_str(), "ack")

@@ -76,6 +76,7 @@ impl Qos {
                 "published again with every change and every second, and served in the status"
             }
             MessageKind::Lateness => "published again every half second while its defender runs",
+            MessageKind::AgentAlarms => "published again every half second while its agent holds a lease",
             MessageKind::SimClock => "the next clock supersedes it",
             MessageKind::SimReport => "also printed by the bridge; a lost copy loses no run",
         }
@@ -93,7 +94,8 @@ impl MessageKind {
             | MessageKind::LeaseAck
             | MessageKind::Announce
             | MessageKind::Alarms
-            | MessageKind::Lateness => Qos::CONTROL,
+            | MessageKind::Lateness
+            | MessageKind::AgentAlarms => Qos::CONTROL,
             MessageKind::AgentState
             | MessageKind::PlanAnnouncement
             | MessageKind::StatusReport

@@ -30,7 +30,8 @@ const GOLDEN_POSE: &str = r#"{"time":0.0007,"position":[-4.5,2.598076]}"#;
 const GOLDEN_COMMAND: &str = concat!(
     r#"{"defender":"d1","time":0.03,"u":-8.5,"velocity":[-4.2500002593029125,7.361215782459116],"#,
     r#""h_l":0.41,"h_r":0.37,"degraded":false,"tick":300,"pose_tick":299,"epoch":{"term":2,"seq":5},"#,
-    r#""sample_age":0.002,"sample_stamp_ns":1099511627776,"tolerance":{"age":0.004,"hold":0.001}}"#
+    r#""sample_age":0.002,"sample_stamp_ns":1099511627776,"tolerance":{"age":0.004,"hold":0.001},"#,
+    r#""alarms":["outside","not_following"]}"#
 );
 
 fn text<M>(json: protocol::codec::json::Json<M>) -> String {
@@ -118,4 +119,28 @@ proptest! {
 
 fn fail(err: DecodeError) -> TestCaseError {
     TestCaseError::fail(err.to_string())
+}
+
+#[test]
+fn a_command_lists_only_its_agents_own_alarms_once_each_in_their_order() {
+    let with = |alarms: &str| GOLDEN_COMMAND.replace(r#""alarms":["outside","not_following"]"#, alarms);
+    for bad in [
+        r#""alarms":["unguarded"]"#,
+        r#""alarms":["outside","outside"]"#,
+        r#""alarms":["not_following","outside"]"#,
+    ] {
+        let err = from_json::<Command>(with(bad).as_bytes(), "k").unwrap_err();
+        assert!(
+            matches!(err, DecodeError::Invalid(InvalidMessage::NotAgentAlarms { field: "Command.alarms" })),
+            "{bad}: {err}"
+        );
+    }
+    assert!(matches!(
+        from_json::<Command>(with(r#""alarms":["tired"]"#).as_bytes(), "k"),
+        Err(DecodeError::Json(_))
+    ));
+    // A command written before the agents' own alarms reads as one with none.
+    let older = GOLDEN_COMMAND.replace(r#","alarms":["outside","not_following"]"#, "");
+    let command: Command = from_json(older.as_bytes(), "k").unwrap();
+    assert_eq!(command, Command { alarms: vec![], ..sample_command() });
 }

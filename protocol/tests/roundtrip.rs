@@ -60,4 +60,6 @@ proptest! {
 
     #[test]
     fn world(msg in worlds()) { round_trip(&msg)?; }
+    #[test]
+    fn agent_alarms(msg in agent_alarm_sets()) { round_trip(&msg)?; }
 }

@@ -1,7 +1,6 @@
 //! What each defender computes on board in an offline run, as its agent process would: the
-//! law's setpoint on its own velocity estimate (`barrier::Onboard`), the monitors of its
-//! premises (`barrier::Monitors`), and the record of the alarms they raise
-//! ([`crate::alarms`]).
+//! law's setpoint on its own velocity estimate (`barrier::Onboard`) and the monitors of its
+//! premises (`barrier::Monitors`), whose alarms ride with the setpoint.
 //!
 //! Each tick is what an agent does with a lockstep bridge's `World`: its pose first (the
 //! follow check of the step that brought it there), then the sample of the intruder it
@@ -11,7 +10,6 @@
 use barrier::{Findings, Law, Monitors, Onboard, Vec2};
 use planner::Plan;
 
-use crate::alarms::{AlarmEpisode, AlarmLog};
 use crate::oracle::Standing;
 use crate::world::Simulation;
 
@@ -20,13 +18,12 @@ use crate::world::Simulation;
 pub(crate) struct Aboard {
     onboard: Onboard,
     monitors: Monitors,
-    log: AlarmLog,
 }
 
 impl Aboard {
-    /// Defender `id` at rest under `law`.
-    pub(crate) fn new(id: &str, law: Law) -> Self {
-        Self { onboard: Onboard::new(law), monitors: Monitors::default(), log: AlarmLog::new(id.to_string()) }
+    /// A defender at rest under `law`.
+    pub(crate) fn new(law: Law) -> Self {
+        Self { onboard: Onboard::new(law), monitors: Monitors::default() }
     }
 
     /// The pose at `now`, then the setpoint for it and the intruder at `x_a` (whose paper
@@ -37,9 +34,7 @@ impl Aboard {
         let decision = self.onboard.command_with(now, paper);
         let findings = Findings { stale_sample: Some(false), stale_pose: Some(false), ..decision.findings };
         self.monitors.observe(now, &findings);
-        let raised = self.monitors.raised();
-        self.log.observe(now, raised);
-        (decision.u, Standing { late: false, raised })
+        (decision.u, Standing { late: false, raised: self.monitors.raised() })
     }
 
     /// A setpoint computed from other data than the world's current state (a sample from an
@@ -49,17 +44,12 @@ impl Aboard {
         let decision = self.onboard.command(now, position, x_a);
         let findings = Findings { stale_sample: Some(false), stale_pose: Some(false), ..decision.findings };
         self.monitors.observe(now, &findings);
-        self.log.observe(now, self.monitors.raised());
         decision.u
     }
 
     /// The monitors raised now.
     pub(crate) fn raised(&self) -> barrier::Raised {
         self.monitors.raised()
-    }
-
-    pub(crate) fn episodes(&self) -> &[AlarmEpisode] {
-        self.log.episodes()
     }
 }
 
@@ -72,7 +62,7 @@ pub(crate) struct Crew {
 impl Crew {
     /// The crew of `plan`, each with its assignment's law.
     pub(crate) fn new(plan: &Plan) -> Self {
-        Self { members: plan.assignments.iter().map(|a| Aboard::new(&a.defender, a.agent_law())).collect() }
+        Self { members: plan.assignments.iter().map(|a| Aboard::new(a.agent_law())).collect() }
     }
 
     /// Every defender's setpoint for the world's current state into `controls`, and where it
@@ -93,10 +83,5 @@ impl Crew {
             controls.push(u);
             standing.push(stands);
         }
-    }
-
-    /// Every episode of every defender, in the plan's order then in time.
-    pub(crate) fn episodes(&self) -> Vec<AlarmEpisode> {
-        self.members.iter().flat_map(|m| m.episodes().iter().cloned()).collect()
     }
 }

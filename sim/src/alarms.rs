@@ -2,7 +2,8 @@
 //! records them: every episode a monitor of a defender was raised, on the run's clock.
 //!
 //! The offline simulator raises them on board ([`crate::aboard`]), the sim bridge reads them
-//! off each agent's commands; both feed the raised set of every tick to an [`AlarmLog`], so
+//! off the commands its actuators execute; both hand every step's set to the world
+//! ([`crate::world::Simulation::advance_with`]), which keeps an [`AlarmLog`] per defender, so
 //! their reports list the same episodes.
 
 use barrier::{Monitor, Raised};

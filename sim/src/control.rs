@@ -252,7 +252,6 @@ pub fn run_controlled_against(
     let mut report = Report::from_simulation(&sim, settings.duration());
     report.control = Some(agents.report(plan, control, sim.time()));
     report.late = agents.late_episodes();
-    report.alarms = agents.alarm_episodes();
     Ok(Outcome { report, trace })
 }
 

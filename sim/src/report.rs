@@ -109,10 +109,13 @@ pub struct CrossingRecord {
     /// is outnumbered. `#[serde(default)]` lets a reader take reports without it.
     #[serde(default)]
     pub layer: Option<usize>,
-    /// The monitors the defenders assigned there had raised at that instant (`alarms`); a
-    /// miss is expected when every one of them was late or had one raised.
+    /// The monitors the defenders assigned there had raised at that instant (`alarms`).
     #[serde(default)]
     pub alarms: Vec<Monitor>,
+    /// Whether every defender assigned there was without its guarantee at that instant, late
+    /// or with an alarm of its own raised: a miss is expected.
+    #[serde(default)]
+    pub unguaranteed: bool,
 }
 
 fn first_intruder() -> String {
@@ -127,7 +130,8 @@ impl Report {
         let intruders = sim.intruder_ids();
         let named = Names { defenders: &ids, intruders: &intruders };
         let crossings = sim.crossings().iter().map(|c| CrossingRecord::new(c, &named)).collect();
-        Self::from_statistics(&sim.final_statistics(), &named, crossings, sim.dt(), duration)
+        let report = Self::from_statistics(&sim.final_statistics(), &named, crossings, sim.dt(), duration);
+        Self { alarms: sim.alarm_episodes(), ..report }
     }
 
     /// The report of a run of step `dt` asked to last `duration` s, from its statistics, the
@@ -207,6 +211,7 @@ impl CrossingRecord {
             outnumbered: crossing.outnumbered,
             layer: (!crossing.outnumbered).then_some(crossing.intruder),
             alarms: crossing.raised.iter().collect(),
+            unguaranteed: crossing.unguaranteed,
         }
     }
 }

@@ -139,9 +139,7 @@ fn run(
             Ok(())
         })?;
     }
-    let mut report = Report::from_simulation(&sim, settings.duration);
-    report.alarms = crew.episodes();
-    Ok(Outcome { report, trace })
+    Ok(Outcome { report: Report::from_simulation(&sim, settings.duration), trace })
 }
 
 /// `loop { observe; u = law(observation); advance(u) }` for `steps` ticks, `advance` moving

@@ -25,6 +25,7 @@ use planner::scenario::FIRST_INTRUDER;
 use planner::Plan;
 
 use crate::adversary::{Field, FieldGuard, View};
+use crate::alarms::{AlarmEpisode, AlarmLog};
 use crate::motion::IntruderMotion;
 use crate::oracle::{Crossing, Guard, Oracle, Standing, ON_STRETCH};
 use crate::stats::Statistics;
@@ -180,6 +181,8 @@ pub struct Simulation {
     arrivals: Arrivals,
     /// The acceleration every robot has, whatever its plan declares (`None`: as declared).
     robot_accel: Option<f64>,
+    /// Each defender's own alarms over the run, from the standing of every step.
+    alarm_logs: Vec<AlarmLog>,
 }
 
 impl Simulation {
@@ -250,6 +253,7 @@ impl Simulation {
             after: positions,
             arrivals,
             robot_accel: None,
+            alarm_logs: Vec::new(),
         })
     }
 
@@ -428,6 +432,7 @@ impl Simulation {
         given: Option<IntrudersAhead<'_>>,
     ) -> Result<Vec<Crossing>, SimError> {
         self.check_controls(controls)?;
+        self.log_alarms(standing);
         let speeds = self.drives.iter().map(|drive| drive.v_d);
         self.stats.record_tick(&self.barriers, controls.iter().copied().zip(speeds));
         let moves = self.defenders.iter_mut().zip(&self.drives).zip(controls);
@@ -485,6 +490,24 @@ impl Simulation {
             *b = d.law_barriers(*paper);
         }
         Ok(step)
+    }
+
+    /// Each defender's alarms of the step about to be taken, as `standing` gives them (a
+    /// defender without an entry has none).
+    fn log_alarms(&mut self, standing: &[Standing]) {
+        let time = self.time();
+        for (i, d) in self.defenders.iter().enumerate() {
+            if self.alarm_logs.len() <= i {
+                self.alarm_logs.push(AlarmLog::new(d.id.clone()));
+            }
+            let raised = standing.get(i).map_or_else(Default::default, |s| s.raised);
+            self.alarm_logs[i].observe(time, raised);
+        }
+    }
+
+    /// Every episode a defender's own alarm was raised, defender by defender in index order.
+    pub fn alarm_episodes(&self) -> Vec<AlarmEpisode> {
+        self.alarm_logs.iter().flat_map(|log| log.episodes().iter().cloned()).collect()
     }
 
     /// The statistics including the current (last) state, for the final report.

@@ -9,13 +9,18 @@
 //! for robot drivers written outside the project: with `velocity`, the command in world
 //! coordinates (`u` along the stretch of the lease it was computed under), what a robot base
 //! executes without knowing the perimeter.
+//!
+//! Its own alarms (what its monitors find of its guarantee's premises) ride on every command
+//! and go out on its `alarms` key; each change is logged once, at `warn` when one is raised and
+//! at `info` when it clears.
 
+use std::cell::RefCell;
 use std::time::{Duration, Instant};
 
 use agents::{AgeClock, Agent, AgentAction, AgentConfig, AgentEvent};
 use anyhow::{anyhow, bail};
 use protocol::codec::json::command_json;
-use protocol::messages::{Command, Grant, IntruderSample, Lease, Pose, World};
+use protocol::messages::{AgentAlarms, AlarmReason, Command, Grant, IntruderSample, Lease, Pose, World};
 use protocol::{encode, keys, DefenderId, IntruderId, Site};
 use zenoh::config::WhatAmI;
 use zenoh::Session;
@@ -56,6 +61,21 @@ pub struct Args {
     /// the project; every receiver of the project reads both).
     #[arg(long, value_enum, default_value_t = CommandEncoding::Postcard, env = "PERIMETER_COMMAND_ENCODING")]
     pub command_encoding: CommandEncoding,
+    /// How fast the robot changes its speed along its side, m/s^2 (absent: at once, the
+    /// paper's instant velocity). The agent runs the acceleration-limited law for it and checks
+    /// that the robot follows; a lease planned for another acceleration is refused.
+    #[arg(long, value_name = "M_PER_S2", env = "PERIMETER_MAX_ACCEL", allow_negative_numbers = true)]
+    pub max_accel: Option<f64>,
+    /// The accuracy of the intruder's tracker, m: a lease planned for a more accurate one is
+    /// refused.
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.0,
+        env = "PERIMETER_POSITION_ERROR",
+        allow_negative_numbers = true
+    )]
+    pub position_error: f64,
     #[command(flatten)]
     pub net: NetArgs,
 }
@@ -91,6 +111,12 @@ impl Args {
                 bail!("{flag} must be a positive number, got {value}");
             }
         }
+        if let Some(a) = self.max_accel.filter(|a| !(a.is_finite() && *a > 0.0)) {
+            bail!("--max-accel must be a positive number of m/s^2, got {a}");
+        }
+        if !(self.position_error.is_finite() && self.position_error >= 0.0) {
+            bail!("--position-error must be a distance of at least 0 m, got {}", self.position_error);
+        }
         let age_clock = match self.age_clock {
             AgeClockChoice::Source => AgeClock::Source,
             AgeClockChoice::Wall => AgeClock::Wall,
@@ -102,6 +128,8 @@ impl Args {
             guard: self.guard,
             stale_after: self.stale_after,
             age_clock,
+            max_accel: self.max_accel,
+            position_error: self.position_error,
         })
     }
 }
@@ -128,8 +156,11 @@ async fn serve(
     let _leases = inbox
         .subscribe(session, keys::lease(site, &id), |lease: Lease, _| Some(AgentEvent::Lease(lease)))
         .await?;
-    let _poses =
-        inbox.subscribe(session, keys::pose(site, &id), |pose: Pose, _| Some(AgentEvent::Pose(pose))).await?;
+    let _poses = inbox
+        .subscribe(session, keys::pose(site, &id), move |pose: Pose, _| {
+            Some(AgentEvent::Pose { pose, now: started.elapsed().as_secs_f64() })
+        })
+        .await?;
     let _intruder = inbox
         .subscribe(session, keys::intruder(site), move |sample: IntruderSample, _| {
             let age = age_of(sample.stamp_ns);
@@ -158,7 +189,7 @@ async fn serve(
         .await
         .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
     let commands = publisher(session, keys::agent_command(site, &id)).await?;
-    let out = Outbox { session, site, commands, encoding };
+    let out = Outbox { session, site, commands, encoding, raised: RefCell::new(Vec::new()) };
     let mut agent = Agent::new(config);
     let stop = shutdown::install();
     tracing::info!(defender = %id, command_encoding = ?encoding, "agent up");
@@ -277,6 +308,8 @@ struct Outbox<'a> {
     site: &'a Site,
     commands: Publisher<Command>,
     encoding: CommandEncoding,
+    /// The alarms last published, to log each change once.
+    raised: RefCell<Vec<AlarmReason>>,
 }
 
 impl Outbox<'_> {
@@ -305,9 +338,25 @@ impl Outbox<'_> {
                     put(session, &keys::agent_ack(site, &ack.defender), &ack).await?
                 }
                 AgentAction::Command(c) => self.command(&c, agent).await?,
+                AgentAction::Alarms(alarms) => {
+                    self.log_changes(&alarms);
+                    put(session, &keys::agent_alarms(site, &alarms.defender), &alarms).await?
+                }
             }
         }
         Ok(())
+    }
+
+    /// Logs each alarm raised and each one cleared since the last publication, once.
+    fn log_changes(&self, alarms: &AgentAlarms) {
+        let now: Vec<AlarmReason> = alarms.raised.iter().map(|r| r.reason).collect();
+        let before = self.raised.replace(now.clone());
+        for alarm in alarms.raised.iter().filter(|r| !before.contains(&r.reason)) {
+            tracing::warn!(defender = %alarms.defender, reason = %alarm.reason, since = alarm.since, "alarm raised");
+        }
+        for reason in before.iter().filter(|r| !now.contains(r)) {
+            tracing::info!(defender = %alarms.defender, reason = %reason, time = alarms.time, "alarm cleared");
+        }
     }
 
     async fn command(&self, command: &Command, agent: &Agent) -> anyhow::Result<()> {

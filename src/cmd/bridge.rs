@@ -61,6 +61,11 @@ pub struct Args {
     /// Seed of the emulated links' impairments and of an adversary's ties.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Every simulated robot changes its speed at most at this rate, m/s^2, whatever the
+    /// leases declare: a limit the plan does not know, which the agents' own monitors must
+    /// notice (as `simulate --robot-accel`).
+    #[arg(long, value_name = "M_PER_S2", allow_negative_numbers = true)]
+    pub robot_accel: Option<f64>,
     #[command(flatten)]
     pub links: LinkArgs,
     /// Lockstep: the least wall time per tick, s (none: as fast as the fleet answers). With it
@@ -130,6 +135,7 @@ impl Args {
             tick_timeout: self.tick_timeout,
             command_timeout: self.command_timeout,
             pace: self.pace,
+            robot_accel: crate::cmd::simulate::options::robot_accel(self.robot_accel)?,
         })
     }
 

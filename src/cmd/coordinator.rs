@@ -18,8 +18,8 @@ use anyhow::{anyhow, Context};
 use coordinator::{Coordinator, CoordinatorAction, CoordinatorEvent};
 use planner::Scenario;
 use protocol::messages::{
-    Announce, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock, StatusReport,
-    World,
+    AgentAlarms, Announce, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock,
+    StatusReport, World,
 };
 use protocol::{encode, keys, CoordinatorName, DefenderId, IntruderId, Site};
 use zenoh::config::WhatAmI;
@@ -189,6 +189,11 @@ async fn subscribe(
             on_own_key(s, &l.defender).then_some(CoordinatorEvent::Lateness(l))
         })
         .await?;
+    let agent_alarms = inbox
+        .subscribe(session, keys::agent_alarms_all(site), |a: AgentAlarms, s| {
+            on_own_key(s, &a.defender).then_some(CoordinatorEvent::AgentAlarms(a))
+        })
+        .await?;
     let store = latest.clone();
     let intruder = inbox
         .subscribe(session, keys::intruder(site), move |s: IntruderSample, _| {
@@ -228,7 +233,7 @@ async fn subscribe(
             Some(if alive { CoordinatorEvent::AgentAlive(id) } else { CoordinatorEvent::AgentVanished(id) })
         })
         .await?;
-    Ok(vec![announces, acks, lateness, intruder, poses, world, clock, roster])
+    Ok(vec![announces, acks, lateness, agent_alarms, intruder, poses, world, clock, roster])
 }
 
 /// `c{start time in ms}-{pid}`: names order coordinators by age, so the oldest one alive

@@ -52,6 +52,10 @@ pub struct Args {
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Every simulated robot changes its speed at most at this rate, m/s^2, whatever the
+    /// scenario declares (passed to the sim bridge: `sim --robot-accel`).
+    #[arg(long, value_name = "M_PER_S2", allow_negative_numbers = true)]
+    pub robot_accel: Option<f64>,
 }
 
 pub async fn run(args: Args) -> anyhow::Result<Exit> {
@@ -117,7 +121,7 @@ async fn run_children(
         false,
     )?;
     for d in &scenario.defenders {
-        let agent = strings(&[
+        let mut agent = strings(&[
             "agent",
             "--id",
             &d.id,
@@ -125,7 +129,12 @@ async fn run_children(
             &d.params.v_d().to_string(),
             "--guard",
             &d.params.s().to_string(),
+            "--position-error",
+            &scenario.position_error.to_string(),
         ]);
+        if let Some(a) = d.max_accel {
+            agent.extend(strings(&["--max-accel", &a.to_string()]));
+        }
         // The agents' default age clock follows the bridge: the run's in lockstep, wall time
         // in real time.
         children.spawn(&format!("agent-{}", d.id), &exe, &[agent, client.clone()].concat(), logs, false)?;
@@ -138,7 +147,7 @@ async fn run_children(
         bridge.push("--json".into());
     }
     let dt = args.dt.or(args.scenario.is_none().then_some(BUILT_IN_DT));
-    for (flag, value) in [("--duration", args.duration), ("--dt", dt)] {
+    for (flag, value) in [("--duration", args.duration), ("--dt", dt), ("--robot-accel", args.robot_accel)] {
         if let Some(v) = value {
             bridge.extend([flag.to_string(), v.to_string()]);
         }

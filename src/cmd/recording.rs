@@ -23,8 +23,8 @@ use std::path::Path;
 use anyhow::{anyhow, bail};
 use protocol::codec::HEADER_LEN;
 use protocol::messages::{
-    AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose,
-    SimClock, SimReportMsg, StatusReport, World,
+    AgentAlarms, AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck,
+    PlanAnnouncement, Pose, SimClock, SimReportMsg, StatusReport, World,
 };
 use protocol::{decode, DecodeError, MessageKind};
 
@@ -98,6 +98,7 @@ pub enum Msg {
     Report(SimReportMsg),
     Lateness(Lateness),
     World(World),
+    AgentAlarms(AgentAlarms),
 }
 
 /// The message in `frame`, whatever its kind (its header says which), through protocol's one
@@ -123,6 +124,7 @@ pub fn decode_any(frame: &[u8]) -> Result<Msg, DecodeError> {
         MessageKind::SimReport => Msg::Report(decode(frame)?),
         MessageKind::Lateness => Msg::Lateness(decode(frame)?),
         MessageKind::World => Msg::World(decode(frame)?),
+        MessageKind::AgentAlarms => Msg::AgentAlarms(decode(frame)?),
     })
 }
 
@@ -144,6 +146,7 @@ impl Msg {
             Msg::Report(_) => MessageKind::SimReport,
             Msg::Lateness(_) => MessageKind::Lateness,
             Msg::World(_) => MessageKind::World,
+            Msg::AgentAlarms(_) => MessageKind::AgentAlarms,
         }
     }
 

@@ -164,6 +164,7 @@ async fn publish(session: &Session, key: &str, msg: &Msg) -> anyhow::Result<()> 
         Msg::Report(m) => put(session, key, m).await,
         Msg::Lateness(m) => put(session, key, m).await,
         Msg::World(m) => put(session, key, m).await,
+        Msg::AgentAlarms(m) => put(session, key, m).await,
     }
 }
 

@@ -53,7 +53,7 @@ fn pair(p: [f64; 2]) -> String {
 pub fn table(r: &StatusReport) -> String {
     let mut out = format!("epoch {}.{}  ({} undecodable messages dropped)\n", r.term, r.seq, r.dropped);
     out += &format!(
-        "{:<10} {:>5} {:>8} {:>5} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}\n",
+        "{:<10} {:>5} {:>8} {:>5} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}  {}\n",
         "defender",
         "alive",
         "degraded",
@@ -67,7 +67,8 @@ pub fn table(r: &StatusReport) -> String {
         "h_R",
         "age",
         "age max",
-        "over τ"
+        "over τ",
+        "own alarms"
     );
     for d in &r.defenders {
         let (epoch, side, from, to) = match &d.lease {
@@ -83,8 +84,10 @@ pub fn table(r: &StatusReport) -> String {
             .over_budget_samples
             .map_or("-".into(), |n| format!("{n}{}", if d.budget_exceeded == Some(true) { "!" } else { "" }));
         let late = d.late.map_or("-".to_string(), |l| l.to_string());
+        let own: Vec<String> = d.raised.iter().map(|r| r.reason.to_string()).collect();
+        let own = if own.is_empty() { "-".to_string() } else { own.join(",") };
         out += &format!(
-            "{:<10} {:>5} {:>8} {:>5} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}\n",
+            "{:<10} {:>5} {:>8} {:>5} {:>6} {:>4} {:>20} {:>20} {:>4} {:>9} {:>9} {:>8} {:>8} {:>8}  {own}\n",
             d.defender.as_str(),
             d.alive,
             d.degraded,

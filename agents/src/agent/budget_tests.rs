@@ -22,7 +22,10 @@ fn lease_with(grant: protocol::messages::Grant, seq: u64) -> Lease {
 fn robust_agent(x: f64) -> Agent {
     let mut a = agent();
     a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)));
-    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 0, time: 0.0, position: [x, 0.0] }));
+    a.handle(AgentEvent::Pose {
+        pose: Pose { defender: id("d1"), tick: 0, time: 0.0, position: [x, 0.0] },
+        now: 0.0,
+    });
     a
 }
 
@@ -115,7 +118,10 @@ fn the_next_sample_within_the_budget_recovers_and_the_count_stays() {
 fn without_a_budget_an_old_sample_is_no_alarm() {
     let mut a = agent();
     a.handle(AgentEvent::Lease(lease_with(grant(), 1)));
-    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 0, time: 0.0, position: [3.0, 0.0] }));
+    a.handle(AgentEvent::Pose {
+        pose: Pose { defender: id("d1"), tick: 0, time: 0.0, position: [3.0, 0.0] },
+        now: 0.0,
+    });
     let c = answer(&mut a, 1, [3.0, 5.0], 0.5, 0.0);
     assert!(!c.degraded && !a.budget_exceeded());
     assert_eq!(a.state(0).over_budget_samples, 0);
@@ -137,7 +143,7 @@ fn stale_data_and_the_alarm_both_end_with_a_sample_within_the_budget() {
     let mut a = robust_agent(3.0);
     answer(&mut a, 1, [3.0, 5.0], 2.0 * TAU, 0.0);
     let actions = a.handle(AgentEvent::Tick { now: 1.5 });
-    assert!(matches!(actions.as_slice(), [AgentAction::Command(c)] if c.degraded));
+    assert!(matches!(actions.as_slice(), [AgentAction::Command(c), AgentAction::Alarms(_)] if c.degraded));
     assert!(a.degraded() && a.budget_exceeded());
     let c = answer(&mut a, 2, [3.0, 5.0], 0.001, 1.6);
     assert!(!c.degraded && !a.degraded() && !a.budget_exceeded());
@@ -147,7 +153,10 @@ fn stale_data_and_the_alarm_both_end_with_a_sample_within_the_budget() {
 fn on_the_run_clock_the_age_is_the_newest_pose_time_minus_the_sample_time() {
     let mut a = agent_on(AgeClock::Run);
     a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)));
-    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 10, time: 0.010, position: [3.0, 0.0] }));
+    a.handle(AgentEvent::Pose {
+        pose: Pose { defender: id("d1"), tick: 10, time: 0.010, position: [3.0, 0.0] },
+        now: 0.0,
+    });
     let taken_at = |tick, time| sample(tick, [3.0, 3.0], time);
     // The wall clock says 9 ms (a loaded machine); the run's clock says 3 ms: within budget.
     a.handle(AgentEvent::Intruder { sample: taken_at(10, 0.007), age: 0.009, now: 1.0 });

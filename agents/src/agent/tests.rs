@@ -11,11 +11,19 @@ pub(super) fn agent() -> Agent {
 }
 
 pub(super) fn agent_on(age_clock: AgeClock) -> Agent {
-    Agent::new(AgentConfig { id: id("d1"), max_speed: 8.5, guard: 0.5, stale_after: 1.0, age_clock })
+    Agent::new(AgentConfig {
+        id: id("d1"),
+        max_speed: 8.5,
+        guard: 0.5,
+        stale_after: 1.0,
+        age_clock,
+        max_accel: None,
+        position_error: 0.0,
+    })
 }
 
 fn pose(name: &str, x: f64) -> AgentEvent {
-    AgentEvent::Pose(Pose { defender: id(name), tick: 0, time: 0.0, position: [x, 0.0] })
+    AgentEvent::Pose { pose: Pose { defender: id(name), tick: 0, time: 0.0, position: [x, 0.0] }, now: 0.0 }
 }
 
 /// A tracker's sample of the first intruder at `position`, taken at `now`.
@@ -162,7 +170,7 @@ fn stale_data_degrades_to_the_midpoint_and_fresh_data_recovers() {
     let mut a = leased();
     a.handle(pose("d1", 1.0));
     a.handle(intruder(1, [3.0, 5.0], 0.0));
-    assert!(a.handle(AgentEvent::Tick { now: 0.5 }).is_empty(), "still fresh");
+    assert!(commands(a.handle(AgentEvent::Tick { now: 0.5 })).is_empty(), "still fresh");
     let c = one(commands(a.handle(AgentEvent::Tick { now: 1.5 })));
     assert!(c.degraded && a.degraded());
     assert!(c.u > 0.0, "from x = 1 the midpoint x = 3 is to the right: u = {}", c.u);
@@ -194,7 +202,7 @@ fn state_reports_lease_barriers_and_ages() {
 #[test]
 fn before_the_first_sample_the_agent_is_degraded_but_silent() {
     let mut a = leased();
-    assert!(a.handle(AgentEvent::Tick { now: 5.0 }).is_empty(), "no sample yet: no tick to answer");
+    assert!(commands(a.handle(AgentEvent::Tick { now: 5.0 })).is_empty(), "no sample yet: no tick to answer");
     assert!(a.degraded());
     let c = one(commands(a.handle(intruder(0, [3.0, 5.0], 5.1))));
     assert!(!c.degraded && !a.degraded(), "the first sample is answered normally");
@@ -204,7 +212,10 @@ fn before_the_first_sample_the_agent_is_degraded_but_silent() {
 fn a_command_names_the_pose_it_was_computed_from() {
     let mut a = leased();
     assert_eq!(one(commands(a.handle(intruder(7, [3.0, 3.0], 0.0)))).pose_tick, 0);
-    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 8, time: 0.008, position: [3.1, 0.0] }));
+    a.handle(AgentEvent::Pose {
+        pose: Pose { defender: id("d1"), tick: 8, time: 0.008, position: [3.1, 0.0] },
+        now: 0.0,
+    });
     let answer = one(commands(a.handle(intruder(8, [3.0, 3.0], 0.008))));
     assert_eq!((answer.tick, answer.pose_tick), (8, 8));
 }
@@ -234,13 +245,14 @@ fn a_new_run_of_the_source_is_followed_though_its_ticks_start_again() {
 fn on_the_run_clock_data_goes_stale_only_as_run_time_passes() {
     let mut a = agent_on(AgeClock::Run);
     a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
-    let pose_at = |tick: u64, time: f64| {
-        AgentEvent::Pose(Pose { defender: id("d1"), tick, time, position: [1.0, 0.0] })
+    let pose_at = |tick: u64, time: f64| AgentEvent::Pose {
+        pose: Pose { defender: id("d1"), tick, time, position: [1.0, 0.0] },
+        now: 0.0,
     };
     a.handle(pose_at(0, 0.0));
     a.handle(intruder(0, [3.0, 5.0], 0.0));
     // A lockstep world that waits ten wall-clock seconds (a reconnecting link) has not moved.
-    assert!(a.handle(AgentEvent::Tick { now: 10.0 }).is_empty(), "no run time has passed");
+    assert!(commands(a.handle(AgentEvent::Tick { now: 10.0 })).is_empty(), "no run time has passed");
     assert!(!a.degraded());
     // Poses go on without samples (they are lost): 1.5 s of run time later the data is stale.
     a.handle(pose_at(1500, 1.5));
@@ -253,7 +265,10 @@ fn on_the_run_clock_data_goes_stale_only_as_run_time_passes() {
 fn by_default_the_sample_says_which_clock_its_age_is_on() {
     let mut a = agent_on(AgeClock::Source);
     a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
-    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 5, time: 0.005, position: [3.0, 0.0] }));
+    a.handle(AgentEvent::Pose {
+        pose: Pose { defender: id("d1"), tick: 5, time: 0.005, position: [3.0, 0.0] },
+        now: 0.0,
+    });
     let sample = |lockstep| IntruderSample {
         tick: 3,
         time: 0.003,
@@ -269,11 +284,14 @@ fn by_default_the_sample_says_which_clock_its_age_is_on() {
     // A lockstep bridge's: its world waited, so the age is the run time since the sample.
     let mut a = agent_on(AgeClock::Source);
     a.handle(AgentEvent::Lease(lease("d1", 1, 1)));
-    a.handle(AgentEvent::Pose(Pose { defender: id("d1"), tick: 5, time: 0.005, position: [3.0, 0.0] }));
+    a.handle(AgentEvent::Pose {
+        pose: Pose { defender: id("d1"), tick: 5, time: 0.005, position: [3.0, 0.0] },
+        now: 0.0,
+    });
     let asked = AgentEvent::Intruder { sample: sample(true), age: 0.25, now: 1.0 };
     assert!((one(commands(a.handle(asked))).sample_age - 0.002).abs() < 1e-12);
     assert!(
-        a.handle(AgentEvent::Tick { now: 30.0 }).is_empty(),
+        commands(a.handle(AgentEvent::Tick { now: 30.0 })).is_empty(),
         "and it does not go stale while the world waits"
     );
 }
@@ -313,7 +331,7 @@ fn a_world_is_its_pose_then_its_sample() {
         lockstep: true,
         intruder: IntruderId::first(),
     };
-    apart.handle(AgentEvent::Pose(pose.clone()));
+    apart.handle(AgentEvent::Pose { pose: pose.clone(), now: 1.0 });
     let one_by_one = apart.handle(AgentEvent::Intruder { sample: sample.clone(), age: 0.0, now: 1.0 });
     let at_once =
         together.handle(AgentEvent::World { pose: Some(pose), samples: vec![sample], age: 0.0, now: 1.0 });

@@ -101,6 +101,18 @@ impl VelocityEstimate {
         }
     }
 
+    /// This estimate with the robot and delay of `like` (a new lease's law), its positions
+    /// measured from an origin `shift` metres further back along the line.
+    pub fn retuned(self, like: &VelocityEstimate, shift: f64) -> Self {
+        Self {
+            max_accel: like.max_accel,
+            top_speed: like.top_speed,
+            delay: like.delay,
+            last_pose: self.last_pose.map(|(t, along)| (t, along + shift)),
+            ..self
+        }
+    }
+
     /// The velocity at the last pose's time.
     pub fn bounds(&self) -> VelocityBounds {
         self.bounds

@@ -45,6 +45,9 @@ fn stretch() -> Grant {
         tolerance: Tolerance { age: 0.01, hold: 0.01 },
         layer: 0,
         intruder: IntruderId::first(),
+        max_accel: None,
+        cruise_speed: None,
+        position_error: 0.0,
     }
 }
 
@@ -63,6 +66,7 @@ fuzz_target!(|data: &[u8]| {
     check::<SimReportMsg>(data);
     check::<Lateness>(data);
     check::<World>(data);
+    check::<AgentAlarms>(data);
     check_json::<IntruderSample>(data, intruder_json);
     check_json::<Pose>(data, pose_json);
     let grant = stretch();

@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{DecodeError, Received};
 use crate::keys;
-use crate::messages::{Command, Epoch, Grant, IntruderSample, InvalidMessage, Pose, Tolerance};
+use crate::messages::{AlarmReason, Command, Epoch, Grant, IntruderSample, InvalidMessage, Pose, Tolerance};
 use crate::names::{DefenderId, IntruderId};
 
 /// The Zenoh encoding of a JSON payload.
@@ -103,6 +103,10 @@ struct CommandJson {
     sample_stamp_ns: u64,
     #[serde(default)]
     tolerance: Option<Object<ToleranceJson>>,
+    /// Optional on reading, so that a command of an agent before the agents' own alarms still
+    /// reads (as none).
+    #[serde(default)]
+    alarms: Vec<AlarmReason>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -154,6 +158,7 @@ pub fn command_json(command: &Command, grant: Option<&Grant>) -> Json<Command> {
         sample_age: command.sample_age,
         sample_stamp_ns: command.sample_stamp_ns,
         tolerance: command.tolerance.map(|Tolerance { age, hold }| Object(ToleranceJson { age, hold })),
+        alarms: command.alarms.clone(),
     })
 }
 
@@ -216,6 +221,7 @@ pub(super) fn command_from_json(json: &[u8], _received: &Received<'_>) -> Result
         sample_time: c.time,
         sample_stamp_ns: c.sample_stamp_ns,
         tolerance: c.tolerance.map(|Object(ToleranceJson { age, hold })| Tolerance { age, hold }),
+        alarms: c.alarms,
     })
 }
 
@@ -295,6 +301,9 @@ mod tests {
             tolerance: Tolerance { age: 0.01, hold: 0.01 },
             layer: 0,
             intruder: IntruderId::first(),
+            max_accel: None,
+            cruise_speed: None,
+            position_error: 0.0,
         }
     }
 
@@ -312,6 +321,7 @@ mod tests {
             sample_time: 1.25,
             sample_stamp_ns: 1_700_000_000_000_000_000,
             tolerance: Some(Tolerance { age: 0.01, hold: 0.02 }),
+            alarms: vec![AlarmReason::NotFollowing],
         }
     }
 

@@ -41,8 +41,8 @@ use serde::{de::DeserializeOwned, Serialize};
 
 pub use crate::messages::InvalidMessage;
 use crate::messages::{
-    AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose,
-    SimClock, SimReportMsg, StatusReport, World,
+    AgentAlarms, AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck,
+    PlanAnnouncement, Pose, SimClock, SimReportMsg, StatusReport, World,
 };
 pub use drop_counter::DropCounter;
 pub use payload::{decode_payload, Encoding, Received, FRAME_ENCODING};
@@ -74,7 +74,12 @@ pub use payload::{decode_payload, Encoding, Received, FRAME_ENCODING};
 ///   `PlannedStretch` gains `layer`, `PlanAnnouncement` gains `layers` (which intruder each
 ///   layer follows), `Alarm` gains `intruder` and the reasons `outnumbered` and `switching`,
 ///   `World` gains `others` (the other intruders' samples).
-pub const PROTOCOL_VERSION: u16 = 8;
+/// - 9: robot dynamics and the agents' own alarms. `Announce` and `AgentState` gain
+///   `max_accel` and `position_error`, `Grant` gains `max_accel`, `cruise_speed` and
+///   `position_error`; `Command` gains `alarms`, `AgentState` and `DefenderStatus` gain
+///   `raised`; the new `AgentAlarms` (kind 15) carries an agent's alarms; `AlarmReason` gains
+///   `outside`, `stale_sample`, `stale_pose` and `not_following`.
+pub const PROTOCOL_VERSION: u16 = 9;
 
 /// Bytes before the body: the version (2) and the kind (1).
 pub const HEADER_LEN: usize = 3;
@@ -97,11 +102,12 @@ pub enum MessageKind {
     SimReport = 12,
     Lateness = 13,
     World = 14,
+    AgentAlarms = 15,
 }
 
 impl MessageKind {
     /// Every kind, in the order of their numbers.
-    pub const ALL: [MessageKind; 14] = [
+    pub const ALL: [MessageKind; 15] = [
         Self::IntruderSample,
         Self::Pose,
         Self::Announce,
@@ -116,6 +122,7 @@ impl MessageKind {
         Self::SimReport,
         Self::Lateness,
         Self::World,
+        Self::AgentAlarms,
     ];
 
     /// The kind's byte in a frame.
@@ -222,6 +229,7 @@ message_kinds! {
     SimReportMsg => SimReport;
     Lateness => Lateness;
     World => World;
+    AgentAlarms => AgentAlarms;
 }
 
 /// The frame of `msg`: header and postcard body.
@@ -278,13 +286,13 @@ mod tests {
             assert_eq!(MessageKind::from_byte(kind.byte()), Some(kind));
         }
         assert_eq!(MessageKind::from_byte(0), None);
-        assert_eq!(MessageKind::from_byte(15), None);
+        assert_eq!(MessageKind::from_byte(16), None);
     }
 
     #[test]
     fn frame_starts_with_version_and_kind() {
         let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
-        assert_eq!(frame[..HEADER_LEN], [0x08, 0x00, MessageKind::SimClock.byte()]);
+        assert_eq!(frame[..HEADER_LEN], [0x09, 0x00, MessageKind::SimClock.byte()]);
     }
 
     #[test]

@@ -24,6 +24,9 @@ pub enum InvalidMessage {
     /// A JSON command's world velocity is not its `u`: its length must be `|u|`.
     #[error("Command.velocity has length {speed}, but |u| is {}", u.abs())]
     VelocityNotU { speed: f64, u: f64 },
+    /// A list of an agent's own alarms holds another reason, or one twice, or out of order.
+    #[error("{field} must list an agent's own alarms (outside, stale_sample, stale_pose, not_following) once each, in that order")]
+    NotAgentAlarms { field: &'static str },
 }
 
 pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, InvalidMessage> {

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::checks::{finite, non_negative, optional_point, positive, InvalidMessage};
-use super::from_coordinator::{Epoch, Lease, Tolerance};
+use super::from_coordinator::{AlarmReason, Epoch, Lease, Tolerance};
 use crate::names::DefenderId;
 
 /// The agent tells the coordinator what it can do. Published on `keys::agent_announce` when
@@ -19,13 +19,20 @@ pub struct Announce {
     pub guard: f64,
     /// True when the agent is shutting down and gives up any lease.
     pub leaving: bool,
+    /// How fast the robot changes its speed, m/s^2 (`None`: at once, the paper's (2)).
+    pub max_accel: Option<f64>,
+    /// The accuracy of the intruder's tracker the agent was told, m.
+    pub position_error: f64,
 }
 
 impl Announce {
-    /// Refuses a speed or guard that is not a positive finite number.
+    /// Refuses a speed, guard or acceleration that is not a positive finite number, and a
+    /// negative tracker error.
     pub fn validate(&self) -> Result<(), InvalidMessage> {
         positive("Announce.max_speed", self.max_speed)?;
-        positive("Announce.guard", self.guard)
+        positive("Announce.guard", self.guard)?;
+        self.max_accel.map_or(Ok(()), |a| positive("Announce.max_accel", a))?;
+        non_negative("Announce.position_error", self.position_error)
     }
 }
 
@@ -82,17 +89,69 @@ pub struct Command {
     /// The tolerance of the lease acted under (`Grant::tolerance`): outside it the executor
     /// raises the `late` alarm. `None` without a law.
     pub tolerance: Option<Tolerance>,
+    /// The agent's own alarms in force when it computed the command, each at most once, in the
+    /// order of [`AlarmReason::RAISED_BY_AGENTS`]: while any is, its stretch has no guarantee
+    /// (a miss on it is expected).
+    pub alarms: Vec<AlarmReason>,
 }
 
 impl Command {
-    /// Refuses non-finite controls, barrier values or times, and negative ages or tolerances.
+    /// Refuses non-finite controls, barrier values or times, negative ages or tolerances, and
+    /// alarms that are not an agent's own, repeated or out of order.
     pub fn validate(&self) -> Result<(), InvalidMessage> {
         finite("Command.u", self.u)?;
         finite("Command.h_l", self.h_l)?;
         finite("Command.h_r", self.h_r)?;
         non_negative("Command.sample_age", self.sample_age)?;
         finite("Command.sample_time", self.sample_time)?;
-        self.tolerance.map_or(Ok(()), |t| t.validate("Command.tolerance"))
+        self.tolerance.map_or(Ok(()), |t| t.validate("Command.tolerance"))?;
+        own_alarms("Command.alarms", self.alarms.iter().copied())
+    }
+}
+
+/// Whether `reasons` are an agent's own alarms, each at most once, in the order of
+/// [`AlarmReason::RAISED_BY_AGENTS`].
+fn own_alarms(field: &'static str, reasons: impl Iterator<Item = AlarmReason>) -> Result<(), InvalidMessage> {
+    let mut last = None;
+    for reason in reasons {
+        if !reason.raised_by_agents() || last.is_some_and(|before| before >= reason) {
+            return Err(InvalidMessage::NotAgentAlarms { field });
+        }
+        last = Some(reason);
+    }
+    Ok(())
+}
+
+/// One of an agent's own alarms, and since when it is raised.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RaisedAlarm {
+    pub reason: AlarmReason,
+    /// Since when, on the run's clock (the pose clock of the agent), in seconds.
+    pub since: f64,
+}
+
+/// The agent's own alarms: what its monitors find of the premises of its guarantee.
+/// Published on `keys::agent_alarms` at each change and every half second while it holds a
+/// lease; the coordinator alarms the agent's stretch for each.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentAlarms {
+    pub defender: DefenderId,
+    /// When the agent looked, on the run's clock, in seconds.
+    pub time: f64,
+    /// The lease's epoch the alarms are about (`None`: it holds none, and raises nothing).
+    pub epoch: Option<Epoch>,
+    /// The alarms in force, in the order of [`AlarmReason::RAISED_BY_AGENTS`]; empty: none.
+    pub raised: Vec<RaisedAlarm>,
+}
+
+impl AgentAlarms {
+    /// Refuses non-finite times and reasons that are not an agent's own (or repeated).
+    pub fn validate(&self) -> Result<(), InvalidMessage> {
+        finite("AgentAlarms.time", self.time)?;
+        for alarm in &self.raised {
+            finite("AgentAlarms.raised.since", alarm.since)?;
+        }
+        own_alarms("AgentAlarms.raised", self.raised.iter().map(|a| a.reason))
     }
 }
 
@@ -123,6 +182,12 @@ pub struct AgentState {
     pub budget_exceeded: bool,
     /// How many intruder samples arrived older than the lease's latency budget.
     pub over_budget_samples: u64,
+    /// The robot's acceleration, m/s^2 (`None`: instant), as in its announcement.
+    pub max_accel: Option<f64>,
+    /// The tracker's accuracy the agent was told, m, as in its announcement.
+    pub position_error: f64,
+    /// Its own alarms in force (as its latest `AgentAlarms`).
+    pub raised: Vec<RaisedAlarm>,
 }
 
 impl AgentState {
@@ -136,6 +201,9 @@ impl AgentState {
         }
         optional_point("AgentState.h", &self.h)?;
         non_negative("AgentState.sample_age_p50", self.sample_age_p50)?;
-        non_negative("AgentState.sample_age_max", self.sample_age_max)
+        non_negative("AgentState.sample_age_max", self.sample_age_max)?;
+        self.max_accel.map_or(Ok(()), |a| positive("AgentState.max_accel", a))?;
+        non_negative("AgentState.position_error", self.position_error)?;
+        own_alarms("AgentState.raised", self.raised.iter().map(|a| a.reason))
     }
 }

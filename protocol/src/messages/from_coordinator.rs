@@ -87,6 +87,15 @@ pub struct Grant {
     /// The intruder whose samples the law answers: its layer's (`i1` in a plan of one layer).
     /// The agent ignores every other track.
     pub intruder: IntruderId,
+    /// The robot's acceleration the plan assumed, m/s^2 (`None`: instant velocity, the
+    /// paper's). With it the agent runs the acceleration-limited law at `cruise_speed`
+    /// (docs/robust-control.md sections 13-16). Given together with `cruise_speed`.
+    pub max_accel: Option<f64>,
+    /// The speed the acceleration-limited law commands at most, m/s (at most `max_speed`).
+    pub cruise_speed: Option<f64>,
+    /// The tracker's accuracy the plan assumed, m (`intruder.position_error`): the law
+    /// tightens its barriers by it (with a timing budget only).
+    pub position_error: f64,
 }
 
 /// What a law's guarantee tolerates of a sampled, delayed loop (docs/robust-control.md,
@@ -124,6 +133,26 @@ impl Grant {
         positive("Grant.max_speed", self.max_speed)?;
         optional_point("Grant.position", &self.position)?;
         self.tolerance.validate("Grant.tolerance")?;
+        non_negative("Grant.position_error", self.position_error)?;
+        match (self.max_accel, self.cruise_speed) {
+            (None, None) => {}
+            (Some(accel), Some(cruise)) => {
+                positive("Grant.max_accel", accel)?;
+                positive("Grant.cruise_speed", cruise)?;
+            }
+            (Some(_), None) => {
+                return Err(InvalidMessage::Unpaired {
+                    field: "Grant.max_accel",
+                    missing: "Grant.cruise_speed",
+                })
+            }
+            (None, Some(_)) => {
+                return Err(InvalidMessage::Unpaired {
+                    field: "Grant.cruise_speed",
+                    missing: "Grant.max_accel",
+                })
+            }
+        }
         match (self.period, self.latency_budget) {
             (None, None) => Ok(()),
             (Some(period), Some(latency)) => {
@@ -241,9 +270,11 @@ impl PlanAnnouncement {
     }
 }
 
-/// Why a stretch is without the guarantee.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+/// Why a stretch is without the guarantee. The last four are raised by the stretch's own
+/// agent, whose monitors watch the premises of its guarantee (docs/design.md, "The agents
+/// watch their own guarantee"); the coordinator holds each as an alarm on its stretch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum AlarmReason {
     /// No live defender holds an accepted lease for it (lost, vanished, switching, never
     /// planned).
@@ -258,6 +289,28 @@ pub enum AlarmReason {
     /// defender of the layer is still outside its safe set `C_i` for it. The whole perimeter
     /// is without the guarantee against it until the layer follows it.
     Switching,
+    /// Its agent's data put its state outside the safe set its lease's law guarantees: the
+    /// barriers on them are below what the law tolerates (`-ρ`).
+    Outside,
+    /// The intruder sample its agent acts on is older than its lease's tolerance, on the
+    /// agent's own clock.
+    StaleSample,
+    /// Its agent's own pose is older than its lease's tolerance allows, or poses stopped.
+    StalePose,
+    /// Its robot does not follow its agent's commands within the declared dynamics: the
+    /// velocity between two poses is not one the commands and `max_accel` allow.
+    NotFollowing,
+}
+
+impl AlarmReason {
+    /// The reasons an agent raises about itself (its monitors), in this order on the wire.
+    pub const RAISED_BY_AGENTS: [AlarmReason; 4] =
+        [AlarmReason::Outside, AlarmReason::StaleSample, AlarmReason::StalePose, AlarmReason::NotFollowing];
+
+    /// Whether an agent raises this reason about itself.
+    pub fn raised_by_agents(self) -> bool {
+        Self::RAISED_BY_AGENTS.contains(&self)
+    }
 }
 
 impl fmt::Display for AlarmReason {
@@ -267,6 +320,10 @@ impl fmt::Display for AlarmReason {
             AlarmReason::Late => "late",
             AlarmReason::Outnumbered => "outnumbered",
             AlarmReason::Switching => "switching",
+            AlarmReason::Outside => "outside",
+            AlarmReason::StaleSample => "stale_sample",
+            AlarmReason::StalePose => "stale_pose",
+            AlarmReason::NotFollowing => "not_following",
         })
     }
 }
@@ -283,7 +340,7 @@ pub struct Alarm {
     /// Since when, on the run's clock in seconds, when known.
     pub since: Option<f64>,
     pub reason: AlarmReason,
-    /// The defender whose stretch it is, for a `late` alarm.
+    /// The defender whose stretch it is, for a `late` alarm and those its agent raises.
     pub defender: Option<DefenderId>,
     /// The intruder the alarm is about; `None`: every intruder (the alarms of a plan of one
     /// layer). Against the other intruders the stretch keeps its guarantee. `#[serde(default)]`
@@ -369,6 +426,9 @@ mod tests {
             tolerance: Tolerance { age: 0.0, hold: 0.0057 },
             layer: 0,
             intruder: IntruderId::first(),
+            max_accel: None,
+            cruise_speed: None,
+            position_error: 0.0,
         }
     }
 

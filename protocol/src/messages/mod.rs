@@ -4,7 +4,7 @@
 //! | sender | messages |
 //! |---|---|
 //! | tracker, robot driver or sim bridge ([`from_sensors`]) | [`IntruderSample`], [`Pose`], [`Lateness`] |
-//! | agent ([`from_agent`]) | [`Announce`], [`LeaseAck`], [`Command`], [`AgentState`] |
+//! | agent ([`from_agent`]) | [`Announce`], [`LeaseAck`], [`Command`], [`AgentState`], [`AgentAlarms`] |
 //! | coordinator ([`from_coordinator`], [`status`]) | [`Lease`] (with [`Grant`] and [`Epoch`]), [`PlanAnnouncement`], [`Alarms`] (of [`Alarm`]s), [`StatusReport`] |
 //! | sim bridge ([`from_sim`]) | [`World`], [`SimClock`], [`SimReportMsg`] |
 //!
@@ -21,7 +21,7 @@ pub mod from_sim;
 pub mod status;
 
 pub use checks::InvalidMessage;
-pub use from_agent::{AgentState, Announce, Command, LeaseAck};
+pub use from_agent::{AgentAlarms, AgentState, Announce, Command, LeaseAck, RaisedAlarm};
 pub use from_coordinator::{
     Alarm, AlarmReason, Alarms, Epoch, Grant, LayerFollowing, Lease, PlanAnnouncement, PlannedStretch,
     StretchMsg, Tolerance,

@@ -11,6 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::checks::{non_negative, optional_point, point, InvalidMessage};
+use super::from_agent::RaisedAlarm;
 use super::from_coordinator::{Alarm, Epoch, PlannedStretch, StretchMsg};
 use crate::names::DefenderId;
 
@@ -66,6 +67,10 @@ pub struct DefenderStatus {
     /// lease's tolerance (`Lateness::late`); `null` before any report.
     #[serde(default)]
     pub late: Option<bool>,
+    /// Its agent's own alarms in force (its latest `AgentAlarms`), `[]` when none or before
+    /// any report.
+    #[serde(default)]
+    pub raised: Vec<RaisedAlarm>,
 }
 
 /// A lease without its law parameters: which stretch, under which epoch.
@@ -135,6 +140,7 @@ mod tests {
                 budget_exceeded: Some(false),
                 over_budget_samples: Some(3),
                 late: Some(false),
+                raised: vec![RaisedAlarm { reason: AlarmReason::NotFollowing, since: 4.5 }],
             }],
             alarms: vec![Alarm {
                 side: 3,
@@ -162,7 +168,7 @@ mod tests {
                   "lease": { "epoch": [2, 5], "side": 0, "from": [-6.0, 5.196152], "to": [-3.0, 0.0] },
                   "acknowledged": true, "h": [0.41, 0.37], "sample_age": 0.002,
                   "sample_age_max": 0.004, "budget_exceeded": false, "over_budget_samples": 3,
-                  "late": false } ],
+                  "late": false, "raised": [ { "reason": "not_following", "since": 4.5 } ] } ],
               "alarms": [ { "side": 3, "from": [6.0, 5.196152], "to": [3.9, 4.46], "since": 12.5,
                             "reason": "unguarded", "defender": null, "intruder": null } ],
               "pending": [ { "defender": "d10", "side": 3, "from": [0.0, 0.0], "to": [0.0, 0.0],
@@ -187,6 +193,7 @@ mod tests {
             budget_exceeded: None,
             over_budget_samples: None,
             late: None,
+            raised: vec![],
         };
         let json = serde_json::to_value(&status).expect("serializes");
         assert_eq!(json["lease"], serde_json::Value::Null);

@@ -31,6 +31,9 @@ pub fn grant() -> Grant {
         tolerance: Tolerance { age: 0.004, hold: 0.001 },
         layer: 1,
         intruder: IntruderId::new("i2").expect("a valid id"),
+        max_accel: Some(40.0),
+        cruise_speed: Some(1.25),
+        position_error: 0.05,
     }
 }
 
@@ -51,7 +54,14 @@ pub fn sample_pose() -> Pose {
 }
 
 pub fn sample_announce() -> Announce {
-    Announce { defender: id("d1"), max_speed: 8.5, guard: 0.5, leaving: false }
+    Announce {
+        defender: id("d1"),
+        max_speed: 8.5,
+        guard: 0.5,
+        leaving: false,
+        max_accel: Some(40.0),
+        position_error: 0.05,
+    }
 }
 
 pub fn sample_lease() -> Lease {
@@ -76,7 +86,19 @@ pub fn sample_command() -> Command {
         sample_time: 0.03,
         sample_stamp_ns: 1 << 40,
         tolerance: Some(Tolerance { age: 0.004, hold: 0.001 }),
+        alarms: vec![AlarmReason::Outside, AlarmReason::NotFollowing],
     }
+}
+
+pub fn raised() -> Vec<RaisedAlarm> {
+    vec![
+        RaisedAlarm { reason: AlarmReason::StaleSample, since: 1.5 },
+        RaisedAlarm { reason: AlarmReason::NotFollowing, since: 2.25 },
+    ]
+}
+
+pub fn sample_agent_alarms() -> AgentAlarms {
+    AgentAlarms { defender: id("d1"), time: 2.5, epoch: Some(epoch(2, 5)), raised: raised() }
 }
 
 pub fn sample_agent_state() -> AgentState {
@@ -92,6 +114,9 @@ pub fn sample_agent_state() -> AgentState {
         dropped: 3,
         budget_exceeded: true,
         over_budget_samples: 17,
+        max_accel: Some(40.0),
+        position_error: 0.05,
+        raised: raised(),
     }
 }
 
@@ -159,6 +184,7 @@ pub fn sample_status() -> StatusReport {
             budget_exceeded: Some(true),
             over_budget_samples: Some(12),
             late: Some(true),
+            raised: raised(),
         }],
         alarms: vec![alarm()],
         pending: vec![planned()],
@@ -215,6 +241,7 @@ pub fn sample_frames() -> Vec<(MessageKind, Vec<u8>)> {
         (MessageKind::SimReport, encode(&sample_report())),
         (MessageKind::Lateness, encode(&sample_lateness())),
         (MessageKind::World, encode(&sample_world())),
+        (MessageKind::AgentAlarms, encode(&sample_agent_alarms())),
     ]
 }
 
@@ -235,6 +262,7 @@ pub fn decode_and_reencode(kind: MessageKind, frame: &[u8]) -> Result<Vec<u8>, D
         MessageKind::SimReport => decode::<SimReportMsg>(frame).map(|m| encode(&m)),
         MessageKind::Lateness => decode::<Lateness>(frame).map(|m| encode(&m)),
         MessageKind::World => decode::<World>(frame).map(|m| encode(&m)),
+        MessageKind::AgentAlarms => decode::<AgentAlarms>(frame).map(|m| encode(&m)),
     }
 }
 
@@ -300,8 +328,38 @@ pub fn poses() -> impl Strategy<Value = Pose> {
 }
 
 pub fn announces() -> impl Strategy<Value = Announce> {
-    (defender_id(), positive(), positive(), any::<bool>())
-        .prop_map(|(defender, max_speed, guard, leaving)| Announce { defender, max_speed, guard, leaving })
+    (defender_id(), positive(), positive(), any::<bool>(), prop::option::of(positive()), non_negative())
+        .prop_map(|(defender, max_speed, guard, leaving, max_accel, position_error)| Announce {
+            defender,
+            max_speed,
+            guard,
+            leaving,
+            max_accel,
+            position_error,
+        })
+}
+
+/// A set of an agent's own alarms: each reason at most once, in their order.
+pub fn own_alarms() -> impl Strategy<Value = Vec<AlarmReason>> {
+    prop::bits::u8::between(0, 4).prop_map(|bits| {
+        AlarmReason::RAISED_BY_AGENTS
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| bits & (1 << k) != 0)
+            .map(|(_, r)| r)
+            .collect()
+    })
+}
+
+pub fn raised_alarms() -> impl Strategy<Value = Vec<RaisedAlarm>> {
+    (own_alarms(), finite()).prop_map(|(reasons, since)| {
+        reasons.into_iter().map(|reason| RaisedAlarm { reason, since }).collect()
+    })
+}
+
+pub fn agent_alarm_sets() -> impl Strategy<Value = AgentAlarms> {
+    (defender_id(), finite(), prop::option::of(any_epoch()), raised_alarms())
+        .prop_map(|(defender, time, epoch, raised)| AgentAlarms { defender, time, epoch, raised })
 }
 
 pub fn tolerances() -> impl Strategy<Value = Tolerance> {
@@ -318,6 +376,7 @@ pub fn grants() -> impl Strategy<Value = Grant> {
         prop::option::of((positive(), non_negative())),
         tolerances(),
         (any::<u32>(), intruder_ids()),
+        (prop::option::of((positive(), positive())), non_negative()),
     )
         .prop_map(
             |(
@@ -329,6 +388,7 @@ pub fn grants() -> impl Strategy<Value = Grant> {
                 budget,
                 tolerance,
                 (layer, intruder),
+                (dynamics, position_error),
             )| Grant {
                 side,
                 from,
@@ -344,6 +404,9 @@ pub fn grants() -> impl Strategy<Value = Grant> {
                 tolerance,
                 layer,
                 intruder,
+                max_accel: dynamics.map(|d| d.0),
+                cruise_speed: dynamics.map(|d| d.1),
+                position_error,
             },
         )
 }
@@ -370,6 +433,7 @@ pub fn commands() -> impl Strategy<Value = Command> {
         any::<bool>(),
         non_negative(),
         (finite(), any::<u64>(), prop::option::of(tolerances())),
+        own_alarms(),
     )
         .prop_map(
             |(
@@ -380,6 +444,7 @@ pub fn commands() -> impl Strategy<Value = Command> {
                 degraded,
                 sample_age,
                 (time, stamp, tolerance),
+                alarms,
             )| {
                 Command {
                     defender,
@@ -394,6 +459,7 @@ pub fn commands() -> impl Strategy<Value = Command> {
                     sample_time: time,
                     sample_stamp_ns: stamp,
                     tolerance,
+                    alarms,
                 }
             },
         )
@@ -408,9 +474,19 @@ pub fn agent_states() -> impl Strategy<Value = AgentState> {
         prop::option::of(point()),
         (non_negative(), non_negative()),
         (any::<u64>(), any::<bool>(), any::<u64>()),
+        (prop::option::of(positive()), non_negative(), raised_alarms()),
     )
         .prop_map(
-            |(defender, (max_speed, guard), lease, degraded, h, (p50, max), (dropped, exceeded, over))| {
+            |(
+                defender,
+                (max_speed, guard),
+                lease,
+                degraded,
+                h,
+                (p50, max),
+                (dropped, exceeded, over),
+                (max_accel, position_error, raised),
+            )| {
                 AgentState {
                     defender,
                     max_speed,
@@ -423,6 +499,9 @@ pub fn agent_states() -> impl Strategy<Value = AgentState> {
                     dropped,
                     budget_exceeded: exceeded,
                     over_budget_samples: over,
+                    max_accel,
+                    position_error,
+                    raised,
                 }
             },
         )
@@ -443,7 +522,11 @@ pub fn alarms() -> impl Strategy<Value = Alarm> {
         Just(AlarmReason::Unguarded),
         Just(AlarmReason::Late),
         Just(AlarmReason::Outnumbered),
-        Just(AlarmReason::Switching)
+        Just(AlarmReason::Switching),
+        Just(AlarmReason::Outside),
+        Just(AlarmReason::StaleSample),
+        Just(AlarmReason::StalePose),
+        Just(AlarmReason::NotFollowing)
     ];
     let who = (prop::option::of(defender_id()), prop::option::of(intruder_ids()));
     (any::<u32>(), point(), point(), prop::option::of(finite()), reason, who).prop_map(
@@ -492,6 +575,7 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
         prop::option::of(point()),
         (prop::option::of(non_negative()), prop::option::of(non_negative())),
         (prop::option::of(any::<bool>()), prop::option::of(any::<u64>()), prop::option::of(any::<bool>())),
+        raised_alarms(),
     )
         .prop_map(
             |(
@@ -501,6 +585,7 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
                 h,
                 ages,
                 (budget_exceeded, over_budget_samples, late),
+                raised,
             )| {
                 DefenderStatus {
                     defender,
@@ -514,6 +599,7 @@ pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
                     budget_exceeded,
                     over_budget_samples,
                     late,
+                    raised,
                 }
             },
         )

@@ -8,7 +8,6 @@ use planner::{Assignment, Plan};
 use super::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
 use super::{fleet_max_latency, ControlError, ControlSettings, LawSpec};
 use crate::aboard::Aboard;
-use crate::alarms::AlarmEpisode;
 use crate::impair::LinkCounts;
 use crate::lateness::{Held, LateEpisode, Watch};
 use crate::oracle::Standing;
@@ -65,7 +64,7 @@ impl Agents {
             .map(|(i, (d, a))| {
                 let law = law(d, a, &control.law)?;
                 Ok(Agent {
-                    aboard: Aboard::new(&d.id, law),
+                    aboard: Aboard::new(law),
                     watch: Watch::new(
                         d.id.clone(),
                         d.law.defender().v_d(),
@@ -95,8 +94,9 @@ impl Agents {
         for (agent, defender) in self.agents.iter_mut().zip(defenders) {
             let newest = *agent.samples.newest(now);
             let u = agent.aboard.command_on(now, &defender.position, &newest.position);
-            let pose = Some(defender.position);
-            let setpoint = Setpoint { computed_at: now, sample_time: newest.time, pose, degraded: false, u };
+            let (pose, raised) = (Some(defender.position), agent.aboard.raised());
+            let setpoint =
+                Setpoint { computed_at: now, sample_time: newest.time, pose, degraded: false, u, raised };
             agent.actuator.send(now, setpoint);
         }
     }
@@ -114,21 +114,16 @@ impl Agents {
 
     /// Where each defender stands over the step from `now` of length `dt`: late, from what each
     /// actuator holds and whether each defender is inside its safe set (`barriers`, in the
-    /// same order), and the monitors its agent last raised.
+    /// same order), and the alarms its agent raised with the command its actuator holds.
     pub(super) fn standing_over_step(&mut self, now: f64, dt: f64, barriers: &[Barriers]) -> Vec<Standing> {
         self.agents
             .iter_mut()
             .zip(barriers)
             .map(|(agent, b)| {
                 agent.watch.observe(now, dt, agent.actuator.in_effect(), b.in_safe_set());
-                Standing { late: agent.watch.is_late(), raised: agent.aboard.raised() }
+                Standing { late: agent.watch.is_late(), raised: agent.actuator.raised() }
             })
             .collect()
-    }
-
-    /// Every episode a defender's own monitor was raised, by defender.
-    pub(super) fn alarm_episodes(&self) -> Vec<AlarmEpisode> {
-        self.agents.iter().flat_map(|a| a.aboard.episodes().iter().cloned()).collect()
     }
 
     /// Every episode a defender was late, by defender.

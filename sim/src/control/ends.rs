@@ -6,7 +6,7 @@
 //! impairments apply the same commands at the same ticks. Both ends are pure: the caller
 //! drives them with its clock (simulated time, or a bridge's wall-clock run time).
 
-use barrier::Vec2;
+use barrier::{Raised, Vec2};
 
 use crate::impair::{Impairment, Link, LinkCounts};
 use crate::lateness::InEffect;
@@ -77,7 +77,8 @@ impl<S: Stamped + Clone> SampleFeed<S> {
 
 /// A command on its way to an actuator: when it was computed, from a sample taken when and
 /// from which own position (`None`: the executor cannot tell which, so the command has no
-/// guarantee), and whether its agent marked it degraded (not the law: no guarantee either).
+/// guarantee), whether its agent marked it degraded (not the law: no guarantee either), and
+/// the alarms its agent had raised with it (its guarantee not in force while it acts).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setpoint {
     pub computed_at: f64,
@@ -85,6 +86,7 @@ pub struct Setpoint {
     pub pose: Option<Vec2>,
     pub degraded: bool,
     pub u: f64,
+    pub raised: Raised,
 }
 
 /// The receiving end of a command link: the actuator applies the newest command by
@@ -134,6 +136,11 @@ impl Actuator {
             pose_error,
             degraded: setpoint.degraded,
         })
+    }
+
+    /// The alarms its agent had raised with the command held (none when none is held).
+    pub fn raised(&self) -> Raised {
+        self.applied.map_or(Raised::default(), |(setpoint, ..)| setpoint.raised)
     }
 
     /// Records in `observed` how long the last command was held when the run ended at `end`.
@@ -195,13 +202,27 @@ mod tests {
         assert_eq!(actuator.actuate(0.0, here, &mut observed), 0.0, "still before the first command");
         actuator.send(
             0.0,
-            Setpoint { computed_at: 0.0, sample_time: 0.0, pose: Some(here), degraded: false, u: 1.0 },
+            Setpoint {
+                computed_at: 0.0,
+                sample_time: 0.0,
+                pose: Some(here),
+                degraded: false,
+                u: 1.0,
+                raised: Raised::default(),
+            },
         );
         assert_eq!(actuator.actuate(0.0005, here, &mut observed), 0.0);
         assert_eq!(actuator.actuate(0.001, here, &mut observed), 1.0);
         actuator.send(
             0.002,
-            Setpoint { computed_at: 0.002, sample_time: 0.0015, pose: Some(here), degraded: false, u: -2.0 },
+            Setpoint {
+                computed_at: 0.002,
+                sample_time: 0.0015,
+                pose: Some(here),
+                degraded: false,
+                u: -2.0,
+                raised: Raised::default(),
+            },
         );
         assert_eq!(actuator.actuate(0.0025, here, &mut observed), 1.0, "held");
         assert_eq!(actuator.actuate(0.003, here, &mut observed), -2.0);
@@ -227,6 +248,7 @@ mod tests {
                 pose: Some(computed_from),
                 degraded: false,
                 u: 1.0,
+                raised: Raised::default(),
             },
         );
         // 2 ms later the defender, still under the command before, has moved 3 cm.
@@ -235,7 +257,14 @@ mod tests {
         assert!((effect.pose_error - 0.03).abs() < 1e-12, "{effect:?}");
         actuator.send(
             0.002,
-            Setpoint { computed_at: 0.002, sample_time: 0.002, pose: None, degraded: false, u: 0.0 },
+            Setpoint {
+                computed_at: 0.002,
+                sample_time: 0.002,
+                pose: None,
+                degraded: false,
+                u: 0.0,
+                raised: Raised::default(),
+            },
         );
         actuator.actuate(0.004, Vec2::new(1.05, 0.0), &mut observed);
         assert_eq!(actuator.in_effect().map(|e| e.pose_error), Some(f64::INFINITY), "an unknown pose");

@@ -51,6 +51,8 @@ fn the_scene_draws_the_perimeter_the_stretches_the_guards_and_the_intruder() {
             max_speed: 8.5,
             guard: 0.5,
             leaving: false,
+            max_accel: None,
+            position_error: 0.0,
         }),
         0,
     );

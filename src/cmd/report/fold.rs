@@ -9,7 +9,8 @@
 
 use std::collections::{BTreeMap, HashMap};
 
-use barrier::{Segment, Tolerance, Vec2};
+use agents::alarms::raised_of;
+use barrier::{Raised, Segment, Tolerance, Vec2};
 use protocol::messages::{Alarm, AlarmReason, Grant, Lateness, Lease, PlanAnnouncement, World};
 use sim::lateness::LateEpisode;
 use sim::rejudge::{perimeter_of, DefenderAt, Judge, Judged, Observed};
@@ -105,7 +106,7 @@ impl Leases {
 /// Gives `judge` the law of `id`'s held lease.
 fn hold(judge: &mut Judge, leases: &Leases, id: &str) -> Result<(), FoldError> {
     let Some(grant) = leases.grant(id) else { return Ok(()) };
-    let law = agents::lease::law_of(grant, grant.max_speed, grant.guard)
+    let law = agents::lease::law_of(grant, &agents::Robot::granted(grant))
         .map_err(|reason| FoldError::Lease { defender: id.to_string(), reason })?;
     judge.hold(id, grant.side as usize, *law.nominal());
     Ok(())
@@ -213,30 +214,33 @@ fn unguarded(alarms: &[Alarm]) -> Vec<(usize, Segment)> {
         .collect()
 }
 
-/// Each defender's command for each tick: the first that answers the tick from the tick's own
-/// pose (what a lockstep bridge takes).
-fn commands_of(frames: &[(u64, Msg)]) -> HashMap<(String, u64), f64> {
+/// Each defender's command for each tick, with the alarms its agent raised with it: the first
+/// that answers the tick from the tick's own pose (what a lockstep bridge takes).
+fn commands_of(frames: &[(u64, Msg)]) -> HashMap<(String, u64), (f64, Raised)> {
     let mut commands = HashMap::new();
     for (_, msg) in frames {
         if let Msg::Command(c) = msg {
             if c.tick == c.pose_tick {
-                commands.entry((c.defender.to_string(), c.tick)).or_insert(c.u);
+                commands.entry((c.defender.to_string(), c.tick)).or_insert((c.u, raised_of(&c.alarms)));
             }
         }
     }
     commands
 }
 
-fn observed(world: &World, commands: &HashMap<(String, u64), f64>, late: &Late) -> Observed {
+fn observed(world: &World, commands: &HashMap<(String, u64), (f64, Raised)>, late: &Late) -> Observed {
     let tick = world.sample.tick;
     let defenders = world
         .poses
         .iter()
         .map(|p| {
             let id = p.defender.to_string();
-            let u = commands.get(&(id.clone(), tick)).copied();
+            let (u, raised) = match commands.get(&(id.clone(), tick)) {
+                Some(&(u, raised)) => (Some(u), raised),
+                None => (None, Raised::default()),
+            };
             let late = late.at(&id, world.sample.time);
-            DefenderAt { id, position: Vec2::from(p.position), u, late, raised: Default::default() }
+            DefenderAt { id, position: Vec2::from(p.position), u, late, raised }
         })
         .collect();
     Observed { tick, time: world.sample.time, intruder: Vec2::from(world.sample.position), defenders }

@@ -97,6 +97,7 @@ fn command(defender: &str, tick: u64, u: f64) -> Command {
         sample_time: 0.0,
         sample_stamp_ns: 0,
         tolerance: None,
+        alarms: Vec::new(),
     }
 }
 

@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 
-use protocol::messages::{Alarm, Epoch};
+use protocol::messages::{Alarm, AlarmReason, Epoch};
 use serde::Serialize;
 
 /// The whole view at one instant.
@@ -68,6 +68,9 @@ pub struct DefenderSnapshot {
     pub late: Option<bool>,
     /// The robust law's budget alarm, from the coordinator's status (`null`: not known).
     pub budget_exceeded: Option<bool>,
+    /// Its agent's own alarms with its newest command (`outside`, `stale_sample`,
+    /// `stale_pose`, `not_following`), `[]` when none.
+    pub alarms: Vec<AlarmReason>,
     /// Recent `[run time, h_L, h_R]`, oldest first.
     pub trace: Vec<[f64; 3]>,
 }

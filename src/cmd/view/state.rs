@@ -10,8 +10,8 @@
 use std::collections::{BTreeMap, VecDeque};
 
 use protocol::messages::{
-    Alarm, Alarms, Command, Epoch, IntruderSample, Lateness, Lease, PlanAnnouncement, Pose, SimClock,
-    StatusReport, World,
+    Alarm, AlarmReason, Alarms, Command, Epoch, IntruderSample, Lateness, Lease, PlanAnnouncement, Pose,
+    SimClock, StatusReport, World,
 };
 use protocol::{DefenderId, IntruderId};
 
@@ -84,6 +84,8 @@ struct Defender {
     degraded: bool,
     late: Option<bool>,
     budget_exceeded: Option<bool>,
+    /// Its agent's own alarms with its newest command.
+    alarms: Vec<AlarmReason>,
     trace: Series<[f64; 2]>,
 }
 
@@ -113,6 +115,7 @@ impl Defender {
             degraded: self.degraded,
             late: self.late,
             budget_exceeded: self.budget_exceeded,
+            alarms: self.alarms.clone(),
             trace: self.trace.points.iter().map(|&(t, [l, r])| [t, l, r]).collect(),
         }
     }
@@ -200,6 +203,7 @@ impl ViewState {
         let d = self.defender(&command.defender);
         d.h = Some([command.h_l, command.h_r]);
         d.degraded = command.degraded;
+        d.alarms.clone_from(&command.alarms);
         d.trace.push(command.sample_time, [command.h_l, command.h_r], TRACE_STEP, TRACE_SPAN);
     }
 

@@ -52,6 +52,9 @@ fn grant(side: u32, from: [f64; 2], to: [f64; 2]) -> Grant {
         tolerance: Tolerance { age: 0.0, hold: 0.005 },
         layer: 0,
         intruder: IntruderId::first(),
+        max_accel: None,
+        cruise_speed: None,
+        position_error: 0.0,
     }
 }
 
@@ -73,6 +76,7 @@ fn command(name: &str, sample_time: f64, h: [f64; 2], degraded: bool) -> ViewEve
         sample_time,
         sample_stamp_ns: 0,
         tolerance: None,
+        alarms: Vec::new(),
     })
 }
 
@@ -93,6 +97,7 @@ fn defender_status(name: &str, alive: bool, lease: Option<LeaseSummary>) -> Defe
         budget_exceeded: Some(true),
         over_budget_samples: Some(2),
         late: Some(false),
+        raised: Vec::new(),
     }
 }
 
