@@ -94,8 +94,12 @@ fn a_defender_that_starts_too_far_misses() {
     assert_eq!(report["initially_safe"], false);
     assert_eq!(report["crossings"], 1, "{report}");
     assert_eq!(report["missed"], 1, "{report}");
-    assert_eq!(report["missed_unexpected"], 1, "the miss is on a covered stretch");
     assert!(report["defenders"][0]["min_h"].as_f64().unwrap() < 0.0);
+    // Outside its safe set from the start, the defender's own monitor says so before the
+    // crossing: the miss is on a covered stretch, but announced.
+    assert_eq!(report["crossing_events"][0]["alarms"], serde_json::json!(["outside"]), "{report}");
+    assert_eq!(report["alarms"][0]["from"], 0.0, "{report}");
+    assert_eq!(report["missed_unexpected"], 0, "the outside alarm announced the miss");
 }
 
 #[test]

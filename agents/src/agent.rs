@@ -37,9 +37,6 @@ use crate::lease::{decide, HeldLease, LeaseDecision, Robot};
 /// lease, changed or not.
 pub const ALARMS_AGAIN_AFTER: f64 = 0.5;
 
-/// Slack (s) of the age comparisons with a tolerance, for times computed on a tick grid.
-const AGE_SLACK: f64 = 1e-9;
-
 /// Who the agent is and how long it trusts intruder data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AgentConfig {
@@ -420,8 +417,7 @@ impl Agent {
     /// The lease's tolerance, as the longest a sample or a pose may be missing: the age it
     /// tolerates plus the longest a command may act. `None` without a law.
     fn tolerated_silence(&self) -> Option<f64> {
-        let t = self.law()?.tolerance();
-        Some(t.age + t.hold + AGE_SLACK)
+        Some(self.law()?.tolerance().silence())
     }
 
     fn law(&self) -> Option<&Law> {
@@ -524,10 +520,8 @@ impl Agent {
             (None, ..) => (0.0, None),
         };
         if let Some(tolerance) = held.law.as_ref().map(Law::tolerance) {
-            let stale_sample = self.degraded || sample_age > tolerance.age + AGE_SLACK;
-            let silence = tolerance.age + tolerance.hold + AGE_SLACK;
-            findings.stale_sample = Some(stale_sample);
-            findings.stale_pose = self.pose_age(now).map(|age| age > silence);
+            findings.stale_sample = Some(self.degraded || tolerance.sample_is_stale(sample_age));
+            findings.stale_pose = self.pose_age(now).map(|age| age > tolerance.silence());
         }
         if barriers.is_some() {
             self.last_barriers = barriers;

@@ -136,6 +136,18 @@ impl Tolerance {
     pub fn admits(&self, age_at_effect: f64, held: f64) -> bool {
         age_at_effect <= self.age + SLACK && held <= self.hold + SLACK
     }
+
+    /// Whether a sample `age` old when a command is computed from it is older than the
+    /// tolerance admits (the `stale_sample` monitor's test).
+    pub fn sample_is_stale(&self, age: f64) -> bool {
+        age > self.age + SLACK
+    }
+
+    /// The longest a sample or a pose may be missing: the age the tolerance admits plus the
+    /// longest a command may act.
+    pub fn silence(&self) -> f64 {
+        self.age + self.hold + SLACK
+    }
 }
 
 /// The tolerance of the law on `nominal`'s subsegment:

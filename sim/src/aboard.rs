@@ -38,11 +38,14 @@ impl Aboard {
     }
 
     /// A setpoint computed from other data than the world's current state (a sample from an
-    /// impaired link): the pose at `now`, then the setpoint for the sample `x_a`.
-    pub(crate) fn command_on(&mut self, now: f64, position: &Vec2, x_a: &Vec2) -> f64 {
+    /// impaired link, `sample_age` old): the pose at `now`, then the setpoint for the sample
+    /// `x_a`. The sample is stale, as an agent finds it, when older than the law tolerates.
+    pub(crate) fn command_on(&mut self, now: f64, position: &Vec2, x_a: &Vec2, sample_age: f64) -> f64 {
         self.onboard.pose(now, position, 0.0);
         let decision = self.onboard.command(now, position, x_a);
-        let findings = Findings { stale_sample: Some(false), stale_pose: Some(false), ..decision.findings };
+        let stale_sample = self.onboard.law().tolerance().sample_is_stale(sample_age);
+        let findings =
+            Findings { stale_sample: Some(stale_sample), stale_pose: Some(false), ..decision.findings };
         self.monitors.observe(now, &findings);
         decision.u
     }

@@ -24,11 +24,12 @@ pub fn distributed_report(kind: RouterKind, scenario: &Path, flags: &[&str]) -> 
 }
 
 /// Same crossings, same interceptions, and every defender's `min_h` and `max_u_ratio` equal
-/// to the offline run to 1e-9; no lockstep tick timed out and nothing was undecodable.
+/// to the offline run to 1e-9, the same alarm episodes of the agents' monitors; no lockstep tick timed out and nothing was undecodable.
 pub fn assert_same_report(distributed: &Value, offline: &Value) {
     assert_same_outcome("lockstep vs offline", distributed, offline);
     assert_eq!(distributed["missed_unexpected"], offline["missed_unexpected"]);
     assert_eq!(distributed["crossing_events"], offline["crossing_events"]);
+    assert_eq!(distributed["alarms"], offline["alarms"], "the agents' own alarms, episode by episode");
     assert_eq!(distributed["bridge"]["tick_timeouts"], 0, "no tick may time out in lockstep");
     assert_eq!(distributed["bridge"]["dropped"], 0);
 }

@@ -93,7 +93,7 @@ impl Agents {
     pub(super) fn command(&mut self, now: f64, defenders: &[Defender]) {
         for (agent, defender) in self.agents.iter_mut().zip(defenders) {
             let newest = *agent.samples.newest(now);
-            let u = agent.aboard.command_on(now, &defender.position, &newest.position);
+            let u = agent.aboard.command_on(now, &defender.position, &newest.position, now - newest.time);
             let (pose, raised) = (Some(defender.position), agent.aboard.raised());
             let setpoint =
                 Setpoint { computed_at: now, sample_time: newest.time, pose, degraded: false, u, raised };
