@@ -101,9 +101,16 @@ fn usage_error(err: clap::Error) -> ExitCode {
         print!("{err}");
         return ExitCode::SUCCESS;
     }
+    // clap's message runs over lines until a blank one (a missing argument's name is on the
+    // second); the usage and tip after it are for a terminal, not for a log.
     let text = err.to_string();
-    let first = text.lines().next().unwrap_or("invalid command line");
-    eprintln!("{} (see --help)", first.trim_end());
+    let message: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|line| !line.is_empty() && !line.starts_with("Usage:"))
+        .collect();
+    let message = if message.is_empty() { "invalid command line".to_string() } else { message.join(" ") };
+    eprintln!("{message} (see --help)");
     ExitCode::FAILURE
 }
 

@@ -252,3 +252,61 @@ fn the_latency_sweep_runs_every_intruder_as_simulate_does() {
     let late = &nominal[1]["intruders"];
     assert!(late.as_array().is_some_and(|l| l.iter().all(|i| i["missed"].as_u64() > Some(0))), "{late}");
 }
+
+/// `perimeter sweep --accels`: the paper's nine on robots of 40 and 15 m/s², the plan not
+/// knowing it, miss crossings, each under an alarm the defenders raised; each point is
+/// `simulate --robot-accel` of the same plan. Declared, no plan of the nine holds, and the row
+/// says what the fleet could hold; the fleet of scenarios/accel-15.toml, planned for 15 m/s²,
+/// misses nothing.
+#[test]
+fn the_sweep_over_acceleration_limits_announces_every_miss_and_refuses_what_no_law_holds() {
+    let paper = paper();
+    let args =
+        ["sweep", paper.as_str(), "--accels", "none,40,15", "--duration", "4", "--dt", "0.001", "--json"];
+    let report = cli(&args).json("sweep --accels");
+    let rows = report["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 6);
+    for r in rows {
+        assert_eq!(r["missed_unexpected"], 0, "{r}");
+    }
+    let undeclared: Vec<_> = rows.iter().filter(|r| r["plan"] == "undeclared").collect();
+    assert_eq!(undeclared[0]["accel"], serde_json::Value::Null);
+    assert_eq!((undeclared[0]["missed"].as_u64(), undeclared[0]["alarms"].as_u64()), (Some(0), Some(0)));
+    for (row, accel) in undeclared[1..].iter().zip(["40", "15"]) {
+        assert!(row["missed"].as_u64() > Some(0) && row["alarms"].as_u64() > Some(0), "{row}");
+        let alone =
+            cli(&["simulate", &paper, "--robot-accel", accel, "--duration", "4", "--dt", "0.001", "--json"])
+                .json("simulate --robot-accel");
+        assert_eq!((&row["crossings"], &row["missed"]), (&alone["crossings"], &alone["missed"]), "{accel}");
+        assert_eq!(row["alarms"].as_u64(), alone["alarms"].as_array().map(|a| a.len() as u64), "{accel}");
+    }
+    for declared in rows.iter().filter(|r| r["plan"] == "declared" && !r["accel"].is_null()) {
+        let refused = declared["refused"].as_str().unwrap_or_else(|| panic!("refused: {declared}"));
+        assert!(refused.starts_with("no law holds"), "{refused}");
+        let fleet = &declared["fleet"];
+        assert!(fleet["capacity"].as_f64() < fleet["needed"].as_f64(), "{fleet}");
+    }
+    let holds = scenario("accel-15.toml").display().to_string();
+    let table = stdout_of(&cli(&["sweep", &holds, "--accels", "15", "--duration", "4"]));
+    let declared = table.lines().find(|l| l.contains(" declared |")).unwrap_or_else(|| panic!("{table}"));
+    let cells: Vec<&str> = declared.split('|').nth(1).expect("the run's cells").split_whitespace().collect();
+    assert!(cells[0].parse::<u32>().is_ok_and(|c| c > 0), "it crosses: {table}");
+    assert_eq!(&cells[1..3], ["0", "0"], "none missed: {table}");
+}
+
+#[test]
+fn bad_acceleration_sweeps_are_one_line_errors() {
+    let paper = paper();
+    for (bad, needle) in
+        [("0", "\"0\" is not an acceleration limit"), ("fast", "\"fast\" is not"), ("-3", "is not")]
+    {
+        let output = cli(&["sweep", &paper, "--accels", bad, "--duration", "0.1"]);
+        assert!(!output.success() && output.stderr.contains(needle), "{bad}: {}", output.stderr);
+    }
+    let mixed = cli(&["sweep", &paper, "--accels", "40", "--latencies", "1ms"]);
+    assert!(!mixed.success() && mixed.stderr.contains("cannot be used with"), "{}", mixed.stderr);
+    let zero = cli(&["sweep", &paper, "--accels", "40", "--copies", "0", "--duration", "0.1"]);
+    assert_one_line_error(&zero, "--copies counts from 1");
+    let alone = cli(&["sweep", &paper, "--copies", "2", "--duration", "0.1"]);
+    assert!(!alone.success() && alone.stderr.contains("--intruders"), "{}", alone.stderr);
+}

@@ -8,13 +8,16 @@
 //!
 //! With `--intruders` it sweeps something else: the number of intruders at once and the
 //! fleet's size (`--copies`), one offline run of every intruder per point (`lab::layer_sweep`,
-//! docs/multi-intruder.md).
+//! docs/multi-intruder.md). With `--accels` it sweeps the robots' acceleration limit: at each,
+//! the scenario's plan on robots so limited and a plan made for the limit declared, refused
+//! with the fleet's shortfall where none holds (`lab::accel_sweep`).
 //!
 //! Exit status 0 once the table is printed; 1 for any invalid input.
 
 use std::path::PathBuf;
 
 use anyhow::{anyhow, bail, Context};
+use lab::accel_sweep::{sweep_accels, AccelSweepSettings};
 use lab::layer_sweep::{sweep_layers, LayerSweepSettings};
 use lab::sweep::{sweep_against, SweepError, SweepSettings};
 use planner::Scenario;
@@ -31,6 +34,7 @@ const DEFAULT_RANGE: (f64, f64, f64) = (0.0, 0.02, 0.001);
 const MAX_POINTS: usize = 10_000;
 
 #[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("fleet_sweep").args(["intruders", "accels"])))]
 pub struct Args {
     /// The scenario file (TOML).
     pub scenario: PathBuf,
@@ -75,9 +79,15 @@ pub struct Args {
     /// scenario's intruders, for each N of the comma-separated list (1,2,3).
     #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with_all = ["latencies", "from", "to", "step", "periods", "jitter", "loss", "plot"])]
     pub intruders: Option<Vec<usize>>,
-    /// With --intruders: the fleet sizes, as copies of the scenario's defenders, each placed by
-    /// the planner (comma-separated; default 1).
-    #[arg(long, value_name = "LIST", value_delimiter = ',', requires = "intruders", default_value = "1")]
+    /// Sweep the robots' acceleration limit instead of latencies, m/s^2, comma-separated
+    /// (`none`: the paper's instant velocity): at each, the scenario's plan on robots so
+    /// limited, and a plan made for the limit declared (docs/robust-control.md section 17).
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = accel, allow_hyphen_values = true, conflicts_with_all = ["latencies", "from", "to", "step", "periods", "jitter", "loss", "plot", "intruders"])]
+    pub accels: Option<Vec<Accel>>,
+    /// With --intruders or --accels: the fleet sizes, as copies of the scenario's defenders,
+    /// each placed by the planner (comma-separated; default 1; with --accels, one copy runs
+    /// the scenario's own placements where the limit is undeclared).
+    #[arg(long, value_name = "LIST", value_delimiter = ',', requires = "fleet_sweep", default_value = "1")]
     pub copies: Vec<usize>,
     /// Print the sweep as JSON.
     #[arg(long)]
@@ -113,6 +123,9 @@ pub fn run(args: Args) -> anyhow::Result<Exit> {
     let scenario = Scenario::load(&args.scenario)?;
     if let Some(intruders) = args.intruders.clone() {
         return run_layers(&args, &scenario, intruders);
+    }
+    if let Some(accels) = args.accels.clone() {
+        return run_accels(&args, &scenario, accels);
     }
     let run = options::run_settings(&scenario, args.duration, args.dt)?;
     let first = options::motion(&scenario, args.motion, args.seed)?;
@@ -160,6 +173,41 @@ fn run_layers(args: &Args, scenario: &Scenario, intruders: Vec<usize>) -> anyhow
     let report =
         sweep_layers(scenario, &settings, &mut |done, total| progress.show(done as u64, total as u64))
             .map_err(|err| anyhow!("{err}"))?;
+    progress.finish();
+    tracing::info!(runs = report.rows.len(), "sweep done");
+    print_report(&report, args.json)
+}
+
+/// An acceleration limit of `--accels`: m/s^2, or none.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Accel(Option<f64>);
+
+fn accel(text: &str) -> Result<Accel, String> {
+    let text = text.trim();
+    if text == "none" {
+        return Ok(Accel(None));
+    }
+    match text.parse::<f64>() {
+        Ok(a) if a.is_finite() && a > 0.0 => Ok(Accel(Some(a))),
+        _ => Err(format!("{text:?} is not an acceleration limit: give a positive number of m/s^2, or none")),
+    }
+}
+
+/// The sweep over acceleration limits (`accels`) and fleet sizes (`--copies`).
+fn run_accels(args: &Args, scenario: &Scenario, accels: Vec<Accel>) -> anyhow::Result<Exit> {
+    let run = options::run_settings(scenario, args.duration, args.dt)?;
+    let first = options::motion(scenario, args.motion, args.seed)?;
+    let intruders = options::intruder_specs(scenario, &first);
+    let settings = AccelSweepSettings {
+        accels: accels.into_iter().map(|Accel(a)| a).collect(),
+        copies: args.copies.clone(),
+        run,
+    };
+    let mut progress = Progress::on_terminal("sweeping");
+    let report = sweep_accels(scenario, &intruders, &settings, &mut |done, total| {
+        progress.show(done as u64, total as u64)
+    })
+    .map_err(|err| anyhow!("{err}"))?;
     progress.finish();
     tracing::info!(runs = report.rows.len(), "sweep done");
     print_report(&report, args.json)
