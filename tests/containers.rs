@@ -362,13 +362,13 @@ fn restart_the_router(fleet: &Fleet, run: &str) -> Sim {
     for id in &ids {
         fleet.wait_log("coordinator", &["token vanished", &format!("defender={id}")], restarted, secs(30));
     }
-    let first_alarm = fleet.wait_log("coordinator", &["alarm side="], restarted, secs(30));
+    let first_alarm = fleet.wait_log("coordinator", &["alarm raised side="], restarted, secs(30));
     let (_, took) = fleet.wait_status("everyone back", started, secs(60), |s| {
         ids.iter().all(|id| leased(s, id)) && alarms(s).is_empty()
     });
     // The alarms stood from the first vanished token until the last stretch was held again.
     let logs = fleet.logs("coordinator");
-    let last_alarm = log_times(&logs, &["alarm side="]).into_iter().max().expect("alarms were logged");
+    let last_alarm = log_times(&logs, &["alarm raised side="]).into_iter().max().expect("alarms were logged");
     let cleared = fleet.wait_log("coordinator", &["every stretch is covered"], last_alarm, secs(10));
     eprintln!(
         "router restarted: every stretch alarmed {:.0} ms after the restart began, until {:.0} ms; \

@@ -13,40 +13,10 @@ use kit::*;
 use protocol::codec::json::{intruder_json, pose_json};
 use protocol::messages::{AgentState, Command, IntruderSample, Pose};
 use protocol::{decode_payload, keys, DefenderId, Encoding, IntruderId, Received, Site};
-use serde_json::Value;
 use zenoh::bytes::Encoding as ZenohEncoding;
-
-/// The Python world needs python3 with `eclipse-zenoh` (`.ci/run` installs it): without it the
-/// test fails, saying so, rather than passing without having run.
-fn require_python_zenoh() {
-    assert!(
-        has_python_zenoh(),
-        "python3 cannot `import zenoh`: install the stock client with \
-         `python3 -m pip install eclipse-zenoh==1.10.2` (as .ci/run does)"
-    );
-}
 
 fn json_flags() -> Vec<String> {
     args(&["--command-encoding", "json"])
-}
-
-/// The world's figures: `python3 examples/python/world.py` against the fleet at `endpoint`.
-fn run_world(endpoint: &str, scenario: &std::path::Path, duration: f64) -> Value {
-    let script = repo_root().join("examples/python/world.py");
-    let a = args(&[
-        &script.to_string_lossy(),
-        "--connect",
-        endpoint,
-        "--scenario",
-        &scenario.to_string_lossy(),
-        "--duration",
-        &duration.to_string(),
-    ]);
-    let mut world = Proc::spawn("world.py", "python3", &a);
-    let (code, stdout) = world.wait_exit(Duration::from_secs(120));
-    assert_eq!(code, Some(0), "world.py failed; stderr tail:\n{}", world.stderr_tail());
-    let last = stdout.lines().last().unwrap_or_default();
-    serde_json::from_str(last).unwrap_or_else(|e| panic!("world.py printed no figures ({e}): {stdout}"))
 }
 
 #[test]
@@ -55,7 +25,7 @@ fn a_python_world_is_defended_by_nine_agents_commanding_in_json() {
     let paper = scenario("paper.toml");
     let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
     wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
-    let figures = run_world(fleet.endpoint(), &paper, 10.0);
+    let figures = python_world(fleet.endpoint(), &paper, 10.0, &[]);
     println!("world.py figures: {figures}");
 
     for (id, _, _) in defenders_of(&paper) {

@@ -195,7 +195,7 @@ pub fn defender_of(key: &str) -> Option<DefenderId> {
     let chunks: Vec<&str> = key.split('/').collect();
     let id = match chunks.as_slice() {
         [ROOT, _, "pose" | "lease" | "lateness", id] => id,
-        [ROOT, _, "agent", id, "announce" | "command" | "ack" | "state"] => id,
+        [ROOT, _, "agent", id, "announce" | "command" | "ack" | "state" | "alarms"] => id,
         [ROOT, _, "alive", "agent", id] => id,
         _ => return None,
     };
@@ -243,6 +243,7 @@ mod tests {
             agent_command(&s, &id),
             agent_ack(&s, &id),
             agent_state(&s, &id),
+            agent_alarms(&s, &id),
             lease(&s, &id),
             plan(&s),
             alarms(&s),
@@ -266,6 +267,7 @@ mod tests {
             "perimeter/north/agent/d1/command",
             "perimeter/north/agent/d1/ack",
             "perimeter/north/agent/d1/state",
+            "perimeter/north/agent/d1/alarms",
             "perimeter/north/lease/d1",
             "perimeter/north/plan",
             "perimeter/north/alarms",
@@ -289,10 +291,28 @@ mod tests {
         assert_eq!(agent_commands(&s), "perimeter/north/agent/*/command");
         assert_eq!(agent_acks(&s), "perimeter/north/agent/*/ack");
         assert_eq!(agent_states(&s), "perimeter/north/agent/*/state");
+        assert_eq!(agent_alarms_all(&s), "perimeter/north/agent/*/alarms");
         assert_eq!(leases(&s), "perimeter/north/lease/*");
         assert_eq!(alive_agents(&s), "perimeter/north/alive/agent/*");
         assert_eq!(alive_coordinators(&s), "perimeter/north/alive/coordinator/*");
         assert_eq!(everything(&s), "perimeter/north/**");
+    }
+
+    type PerDefender = fn(&Site, &DefenderId) -> String;
+
+    /// Every per-defender key with the wildcard over all defenders: one list, so that a key
+    /// added here is checked by every test of per-defender keys.
+    fn per_defender(s: &Site) -> [(String, PerDefender); 8] {
+        [
+            (poses(s), pose),
+            (lateness_all(s), lateness),
+            (agent_announces(s), agent_announce),
+            (agent_commands(s), agent_command),
+            (agent_acks(s), agent_ack),
+            (agent_states(s), agent_state),
+            (agent_alarms_all(s), agent_alarms),
+            (leases(s), lease),
+        ]
     }
 
     #[test]
@@ -300,16 +320,7 @@ mod tests {
         let s = site();
         let d2 = DefenderId::new("d_2").expect("valid id");
         let c = CoordinatorName::new("c-1").expect("valid name");
-        type PerDefender = fn(&Site, &DefenderId) -> String;
-        let cases: [(String, PerDefender); 7] = [
-            (poses(&s), pose),
-            (lateness_all(&s), lateness),
-            (agent_announces(&s), agent_announce),
-            (agent_commands(&s), agent_command),
-            (agent_acks(&s), agent_ack),
-            (agent_states(&s), agent_state),
-            (leases(&s), lease),
-        ];
+        let cases = per_defender(&s);
         let mut all = concrete_keys();
         all.push(alive_agent(&s, &d2));
         for (wildcard, single) in &cases {
@@ -345,16 +356,9 @@ mod tests {
     #[test]
     fn defender_of_reads_the_id_from_per_defender_keys() {
         let (s, id) = (site(), d1());
-        for key in [
-            pose(&s, &id),
-            lateness(&s, &id),
-            lease(&s, &id),
-            agent_announce(&s, &id),
-            agent_command(&s, &id),
-            agent_ack(&s, &id),
-            agent_state(&s, &id),
-            alive_agent(&s, &id),
-        ] {
+        let mut keys: Vec<String> = per_defender(&s).iter().map(|(_, single)| single(&s, &id)).collect();
+        keys.push(alive_agent(&s, &id));
+        for key in keys {
             assert_eq!(defender_of(&key), Some(id.clone()), "{key}");
         }
     }

@@ -154,15 +154,15 @@ async fn serve(
     let (inbox, mut events) = Inbox::new(4096);
     // Subscriptions first, then the token: whoever sees the token can already reach us.
     let _leases = inbox
-        .subscribe(session, keys::lease(site, &id), |lease: Lease, _| Some(AgentEvent::Lease(lease)))
+        .subscribe(session, keys::lease(site, &id), |lease: Lease| Some(AgentEvent::Lease(lease)))
         .await?;
     let _poses = inbox
-        .subscribe(session, keys::pose(site, &id), move |pose: Pose, _| {
+        .subscribe(session, keys::pose(site, &id), move |pose: Pose| {
             Some(AgentEvent::Pose { pose, now: started.elapsed().as_secs_f64() })
         })
         .await?;
     let _intruder = inbox
-        .subscribe(session, keys::intruder(site), move |sample: IntruderSample, _| {
+        .subscribe(session, keys::intruder(site), move |sample: IntruderSample| {
             let age = age_of(sample.stamp_ns);
             Some(AgentEvent::Intruder { sample, age, now: started.elapsed().as_secs_f64() })
         })
@@ -170,7 +170,7 @@ async fn serve(
     // A sim bridge publishes the samples and the poses together.
     let me = id.clone();
     let _world = inbox
-        .subscribe(session, keys::sim_world(site), move |world: World, _| {
+        .subscribe(session, keys::sim_world(site), move |world: World| {
             let World { sample, poses, others } = world;
             let pose = poses.into_iter().find(|p| p.defender == me);
             let age = age_of(sample.stamp_ns);

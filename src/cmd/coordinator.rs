@@ -18,8 +18,8 @@ use anyhow::{anyhow, Context};
 use coordinator::{Coordinator, CoordinatorAction, CoordinatorEvent};
 use planner::Scenario;
 use protocol::messages::{
-    AgentAlarms, Announce, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock,
-    StatusReport, World,
+    AgentAlarms, AgentState, Announce, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose,
+    SimClock, StatusReport, World,
 };
 use protocol::{encode, keys, CoordinatorName, DefenderId, IntruderId, Site};
 use zenoh::config::WhatAmI;
@@ -27,8 +27,7 @@ use zenoh::pubsub::Subscriber;
 use zenoh::query::Query;
 use zenoh::Session;
 
-use crate::net::inbox::on_own_key;
-use crate::net::query::query_states;
+use crate::net::query::query_all;
 use crate::net::wire::put;
 use crate::net::{shutdown, Inbox, NetArgs};
 use crate::Exit;
@@ -90,7 +89,7 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
     let started = Instant::now();
     let now = || started.elapsed().as_secs_f64();
     let mut machine = Coordinator::new(scenario);
-    for state in query_states(session, &keys::agent_states(site), LEARN_TIMEOUT).await? {
+    for state in query_all::<AgentState>(session, &keys::agent_states(site), LEARN_TIMEOUT).await? {
         machine.handle(CoordinatorEvent::AgentState(Box::new(state)), now());
     }
     let published = Arc::new(Mutex::new(Published::default()));
@@ -175,44 +174,36 @@ async fn subscribe(
     // An agent speaks only for itself: a message naming another defender than its key does
     // is dropped.
     let announces = inbox
-        .subscribe(session, keys::agent_announces(site), |a: Announce, s| {
-            on_own_key(s, &a.defender).then_some(CoordinatorEvent::Announce(a))
-        })
+        .subscribe(session, keys::agent_announces(site), |a: Announce| Some(CoordinatorEvent::Announce(a)))
         .await?;
     let acks = inbox
-        .subscribe(session, keys::agent_acks(site), |a: LeaseAck, s| {
-            on_own_key(s, &a.defender).then_some(CoordinatorEvent::Ack(a))
-        })
+        .subscribe(session, keys::agent_acks(site), |a: LeaseAck| Some(CoordinatorEvent::Ack(a)))
         .await?;
     let lateness = inbox
-        .subscribe(session, keys::lateness_all(site), |l: Lateness, s| {
-            on_own_key(s, &l.defender).then_some(CoordinatorEvent::Lateness(l))
-        })
+        .subscribe(session, keys::lateness_all(site), |l: Lateness| Some(CoordinatorEvent::Lateness(l)))
         .await?;
     let agent_alarms = inbox
-        .subscribe(session, keys::agent_alarms_all(site), |a: AgentAlarms, s| {
-            on_own_key(s, &a.defender).then_some(CoordinatorEvent::AgentAlarms(a))
+        .subscribe(session, keys::agent_alarms_all(site), |a: AgentAlarms| {
+            Some(CoordinatorEvent::AgentAlarms(a))
         })
         .await?;
     let store = latest.clone();
     let intruder = inbox
-        .subscribe(session, keys::intruder(site), move |s: IntruderSample, _| {
+        .subscribe(session, keys::intruder(site), move |s: IntruderSample| {
             store.lock().map(|mut l| l.intruders.insert(s.intruder, s.position)).ok();
             None
         })
         .await?;
     let store = latest.clone();
     let poses = inbox
-        .subscribe(session, keys::poses(site), move |p: Pose, s| {
-            if on_own_key(s, &p.defender) {
-                store.lock().map(|mut l| l.poses.insert(p.defender, p.position)).ok();
-            }
+        .subscribe(session, keys::poses(site), move |p: Pose| {
+            store.lock().map(|mut l| l.poses.insert(p.defender, p.position)).ok();
             None
         })
         .await?;
     let store = latest.clone();
     let world = inbox
-        .subscribe(session, keys::sim_world(site), move |w: World, _| {
+        .subscribe(session, keys::sim_world(site), move |w: World| {
             if let Ok(mut l) = store.lock() {
                 l.intruders.extend(w.samples().map(|s| (s.intruder.clone(), s.position)));
                 l.poses.extend(w.poses.into_iter().map(|p| (p.defender, p.position)));
@@ -222,7 +213,7 @@ async fn subscribe(
         .await?;
     let store = latest.clone();
     let clock = inbox
-        .subscribe(session, keys::sim_clock(site), move |c: SimClock, _| {
+        .subscribe(session, keys::sim_clock(site), move |c: SimClock| {
             store.lock().map(|mut l| l.clock = Some(c.time)).ok();
             None
         })
@@ -253,7 +244,7 @@ fn coordinator_name() -> anyhow::Result<CoordinatorName> {
 fn learn_parameters(session: &Session, site: &Site, id: &DefenderId, inbox: &Inbox<CoordinatorEvent>) {
     let (session, key, inbox, id) = (session.clone(), keys::agent_state(site, id), inbox.clone(), id.clone());
     tokio::spawn(async move {
-        match query_states(&session, &key, AGENT_QUERY_TIMEOUT).await {
+        match query_all::<AgentState>(&session, &key, AGENT_QUERY_TIMEOUT).await {
             Ok(states) => {
                 for state in states.into_iter().filter(|s| s.defender == id) {
                     inbox.push(CoordinatorEvent::AgentState(Box::new(state)));
@@ -327,8 +318,9 @@ fn reply_all(query: Query, replies: Vec<(String, Vec<u8>)>) {
 
 /// The status, completed with what the agents themselves report (barriers, degraded, ages).
 async fn answer_status(session: &Session, site: &Site, query: Query, mut status: StatusReport, dropped: u64) {
-    let states =
-        query_states(session, &keys::agent_states(site), AGENT_QUERY_TIMEOUT).await.unwrap_or_default();
+    let states = query_all::<AgentState>(session, &keys::agent_states(site), AGENT_QUERY_TIMEOUT)
+        .await
+        .unwrap_or_default();
     for d in &mut status.defenders {
         if let Some(s) = states.iter().find(|s| s.defender == d.defender) {
             d.degraded = s.degraded;

@@ -177,7 +177,7 @@ async fn show_progress(endpoint: String, duration: f64) -> anyhow::Result<()> {
     let site = net.site()?;
     let session = net.open(WhatAmI::Peer).await?;
     let (inbox, mut clocks) = Inbox::new(64);
-    let _sub = inbox.subscribe(&session, keys::sim_clock(&site), |c: SimClock, _| Some(c)).await?;
+    let _sub = inbox.subscribe(&session, keys::sim_clock(&site), |c: SimClock| Some(c)).await?;
     while let Some(clock) = clocks.recv().await {
         eprint!("\rsimulated {:6.2} s of {duration} s ({:3.0} %)", clock.time, 100.0 * clock.time / duration);
         std::io::stderr().flush().ok();

@@ -20,14 +20,14 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{anyhow, bail};
-use protocol::messages::{Lease, PlanAnnouncement, StatusReport};
+use protocol::messages::{AgentState, Lease, PlanAnnouncement, StatusReport};
 use protocol::{encode, keys, Message, Site};
 use zenoh::config::WhatAmI;
 use zenoh::sample::SampleKind;
 use zenoh::Session;
 
 use crate::cmd::recording::Origin;
-use crate::net::query::{query_all, query_states};
+use crate::net::query::query_all;
 use crate::net::session::one_line;
 use crate::net::wire::unix_now_ns;
 use crate::net::{shutdown, NetArgs};
@@ -145,7 +145,7 @@ async fn ask_fleet(session: &Session, site: &Site, feed: &Feed) {
     record_replies(feed, plan, |_| keys::plan(site));
     let leases = query_all::<Lease>(session, &keys::leases(site), QUERY_TIMEOUT).await;
     record_replies(feed, leases, |l| keys::lease(site, &l.defender));
-    let states = query_states(session, &keys::agent_states(site), QUERY_TIMEOUT).await;
+    let states = query_all::<AgentState>(session, &keys::agent_states(site), QUERY_TIMEOUT).await;
     record_replies(feed, states, |s| keys::agent_state(site, &s.defender));
 }
 

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use anyhow::anyhow;
-use protocol::{decode_payload, keys, DecodeError, DefenderId, DropCounter, Encoding, Message, Received};
+use protocol::{decode_payload, DecodeError, DropCounter, Encoding, Message, Received};
 use tokio::sync::mpsc;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::{Sample, SampleKind};
@@ -40,8 +40,9 @@ impl<E: Send + 'static> Inbox<E> {
         (inbox, rx)
     }
 
-    /// Subscribes to `key`; each decodable `M` becomes `wrap(msg, sample)` (or is ignored when
-    /// `wrap` returns `None`).
+    /// Subscribes to `key`; each decodable `M` becomes `wrap(msg)` (or is ignored when `wrap`
+    /// returns `None`). A message naming another defender than its key is one that does not
+    /// decode (`protocol::decode_payload`): dropped and counted.
     pub async fn subscribe<M, F>(
         &self,
         session: &Session,
@@ -50,14 +51,14 @@ impl<E: Send + 'static> Inbox<E> {
     ) -> anyhow::Result<Subscriber<()>>
     where
         M: Message + Send + 'static,
-        F: Fn(M, &Sample) -> Option<E> + Send + Sync + 'static,
+        F: Fn(M) -> Option<E> + Send + Sync + 'static,
     {
         let inbox = self.clone();
         session
             .declare_subscriber(key.clone())
             .callback(move |sample| {
                 if let Some(msg) = inbox.decode::<M>(&sample) {
-                    if let Some(event) = wrap(msg, &sample) {
+                    if let Some(event) = wrap(msg) {
                         inbox.push(event);
                     }
                 }
@@ -145,12 +146,4 @@ fn encoding_of(encoding: &zenoh::bytes::Encoding) -> Result<Encoding, DecodeErro
         return Ok(Encoding::Postcard);
     }
     Encoding::from_zenoh(&encoding.to_string())
-}
-
-/// Whether `sample` arrived on one of defender `id`'s own keys. A secured router lets only
-/// defender `id` publish on its keys (`deploy/zenoh/make-router-config.sh`), so the defender a
-/// message names counts only when its key names the same one: receivers drop the others, or
-/// any agent could speak for another from its own keys.
-pub fn on_own_key(sample: &Sample, id: &DefenderId) -> bool {
-    keys::defender_of(sample.key_expr().as_str()).as_ref() == Some(id)
 }

@@ -6,8 +6,7 @@
 use std::time::Duration;
 
 use anyhow::anyhow;
-use protocol::messages::AgentState;
-use protocol::{keys, Message};
+use protocol::Message;
 use zenoh::qos::CongestionControl;
 use zenoh::query::{ConsolidationMode, QueryTarget};
 use zenoh::Session;
@@ -17,42 +16,13 @@ use super::session::one_line;
 use super::wire::query_priority;
 
 /// Queries `key` and returns every reply that decodes as `M`, waiting at most `timeout`.
-/// Replies that do not decode are logged and skipped.
+/// Replies that do not decode are logged and skipped; so is one that names another defender
+/// than its reply key (an agent answers only for itself: `protocol::decode_payload`).
 pub async fn query_all<M: Message>(
     session: &Session,
     key: &str,
     timeout: Duration,
 ) -> anyhow::Result<Vec<M>> {
-    Ok(query_keyed(session, key, timeout).await?.into_iter().map(|(_, msg)| msg).collect())
-}
-
-/// The agents' states that answer `key`, each from its own agent: a state whose reply key
-/// names another defender than the state itself is dropped (see [`super::inbox::on_own_key`]).
-pub async fn query_states(
-    session: &Session,
-    key: &str,
-    timeout: Duration,
-) -> anyhow::Result<Vec<AgentState>> {
-    let replies = query_keyed::<AgentState>(session, key, timeout).await?;
-    Ok(replies
-        .into_iter()
-        .filter(|(reply_key, state)| {
-            let own = keys::defender_of(reply_key).as_ref() == Some(&state.defender);
-            if !own {
-                tracing::warn!(key = reply_key.as_str(), defender = %state.defender, "dropping a state sent for another defender");
-            }
-            own
-        })
-        .map(|(_, state)| state)
-        .collect())
-}
-
-/// [`query_all`] with the key of each reply.
-async fn query_keyed<M: Message>(
-    session: &Session,
-    key: &str,
-    timeout: Duration,
-) -> anyhow::Result<Vec<(String, M)>> {
     let replies = session
         .get(key)
         .target(QueryTarget::All)
@@ -66,7 +36,7 @@ async fn query_keyed<M: Message>(
     while let Ok(reply) = replies.recv_async().await {
         match reply.into_result() {
             Ok(sample) => match decode_sample::<M>(&sample) {
-                Ok(msg) => out.push((sample.key_expr().to_string(), msg)),
+                Ok(msg) => out.push(msg),
                 Err(err) => {
                     tracing::warn!(key = sample.key_expr().as_str(), error = %err, "undecodable reply")
                 }

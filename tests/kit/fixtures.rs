@@ -1,5 +1,5 @@
-//! Fixtures: scenario variants, the offline reference run, and the Python watcher of
-//! `tests/fixtures/`.
+//! Fixtures: scenario variants, the offline reference run, the Python watcher of
+//! `tests/fixtures/` and the Python world of `examples/python/world.py`.
 
 use std::path::Path;
 use std::time::Duration;
@@ -51,6 +51,37 @@ pub fn watcher(endpoint: &str, mode: &str) -> Proc {
 /// Whether python3 with the `eclipse-zenoh` package is installed (what [`watcher`] needs).
 pub fn has_python_zenoh() -> bool {
     tool_works("python3", &["-c", "import zenoh"])
+}
+
+/// The outside-client tests need python3 with `eclipse-zenoh` (`.ci/run` installs it): without
+/// it the test fails, saying so, rather than passing without having run.
+pub fn require_python_zenoh() {
+    assert!(
+        has_python_zenoh(),
+        "python3 cannot `import zenoh`: install the stock client with \
+         `python3 -m pip install eclipse-zenoh==1.10.2` (as .ci/run does)"
+    );
+}
+
+/// The world's figures: `python3 examples/python/world.py` against the fleet at `endpoint`,
+/// `duration` seconds of `scenario`'s intruder, with `extra` flags (`--accel`, `--plan`, ...).
+pub fn python_world(endpoint: &str, scenario: &Path, duration: f64, extra: &[&str]) -> Value {
+    let script = repo_root().join("examples/python/world.py");
+    let mut a = args(&[
+        &script.to_string_lossy(),
+        "--connect",
+        endpoint,
+        "--scenario",
+        &scenario.to_string_lossy(),
+        "--duration",
+        &duration.to_string(),
+    ]);
+    a.extend(args(extra));
+    let mut world = Proc::spawn("world.py", "python3", &a);
+    let (code, stdout) = world.wait_exit(Duration::from_secs(120));
+    assert_eq!(code, Some(0), "world.py failed; stderr tail:\n{}", world.stderr_tail());
+    let last = stdout.lines().last().unwrap_or_default();
+    serde_json::from_str(last).unwrap_or_else(|e| panic!("world.py printed no figures ({e}): {stdout}"))
 }
 
 /// A generated site of `n` defenders, for the scale tests and bench: a regular `n`-gon with

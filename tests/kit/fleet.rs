@@ -12,6 +12,25 @@ pub fn defenders_of(scenario: &Path) -> Vec<(String, f64, f64)> {
     s.defenders.iter().map(|d| (d.id.clone(), d.params.v_d(), d.params.s())).collect()
 }
 
+/// The flags that tell each defender's agent its robot's dynamics and its tracker's accuracy
+/// as `scenario` declares them (`--max-accel`, `--position-error`), by defender id.
+pub fn dynamics_flags(scenario: &Path) -> Vec<(String, Vec<String>)> {
+    let s = planner::Scenario::load(scenario).expect("the test scenario is valid");
+    s.defenders
+        .iter()
+        .map(|d| {
+            let mut flags = Vec::new();
+            if let Some(a) = d.max_accel {
+                flags.extend(args(&["--max-accel", &a.to_string()]));
+            }
+            if s.position_error > 0.0 {
+                flags.extend(args(&["--position-error", &s.position_error.to_string()]));
+            }
+            (d.id.clone(), flags)
+        })
+        .collect()
+}
+
 /// `perimeter agent` for one defender, without network flags.
 pub fn agent_args(id: &str, v_d: f64, s: f64) -> Vec<String> {
     args(&["agent", "--id", id, "--max-speed", &v_d.to_string(), "--guard", &s.to_string()])
@@ -72,10 +91,13 @@ impl Crew {
             Proc::spawn_wrapped(&member.name(), bin(), &a, &host(member))
         };
         let coordinator = start(Member::Coordinator, args(&["coordinator", &scenario.to_string_lossy()]));
+        let dynamics = dynamics_flags(scenario);
         let agents = defenders_of(scenario)
             .iter()
-            .map(|(id, v, s)| {
+            .zip(dynamics)
+            .map(|((id, v, s), (_, declared))| {
                 let mut a = agent_args(id, *v, *s);
+                a.extend(declared);
                 a.extend_from_slice(agent_flags);
                 start(Member::Agent(id), a)
             })
@@ -89,7 +111,8 @@ pub fn here(_: Member) -> Vec<String> {
     Vec::new()
 }
 
-/// A router on 127.0.0.1 and the crew of a scenario connected to it.
+/// A router on 127.0.0.1 and the crew of a scenario connected to it (each agent told the
+/// dynamics its defender declares).
 pub struct Fleet {
     pub router: Router,
     pub coordinator: Proc,

@@ -46,7 +46,10 @@ mod temp;
 use std::path::PathBuf;
 use std::time::Duration;
 
-pub use fixtures::{edited, has_python_zenoh, offline_report, ring_scenario, scenario_edited, watcher};
+pub use fixtures::{
+    edited, has_python_zenoh, offline_report, python_world, require_python_zenoh, ring_scenario,
+    scenario_edited, watcher,
+};
 pub use fleet::{agent_args, defenders_of, here, Crew, Fleet, Member};
 pub use net::{
     client_config, client_flags, free_port, free_udp_and_tcp_port, wait_port, wait_udp_port, wait_unix_socket,

@@ -25,10 +25,12 @@ pub fn command_latency(report: &Value) -> (f64, f64) {
 pub fn latency_summary(what: &str, report: &Value) -> String {
     let (p50, p99) = command_latency(report);
     format!(
-        "{what}: missed {} of {} ({} unexpected), sample -> all commands p50 {:.2} ms, p99 {:.2} ms",
+        "{what}: missed {} of {} ({} unexpected), {} of {} samples unanswered, sample -> all commands p50 {:.2} ms, p99 {:.2} ms",
         report["missed"],
         report["crossings"],
         report["missed_unexpected"],
+        report["bridge"]["unanswered_samples"],
+        report["bridge"]["network"]["samples"]["sent"],
         p50 * 1e3,
         p99 * 1e3
     )

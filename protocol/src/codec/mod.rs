@@ -44,6 +44,7 @@ use crate::messages::{
     AgentAlarms, AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck,
     PlanAnnouncement, Pose, SimClock, SimReportMsg, StatusReport, World,
 };
+use crate::DefenderId;
 pub use drop_counter::DropCounter;
 pub use payload::{decode_payload, Encoding, Received, FRAME_ENCODING};
 
@@ -177,6 +178,10 @@ pub enum DecodeError {
     /// A JSON pose arrived on a key that names no defender.
     #[error("JSON pose on {0}, which names no defender")]
     KeyNamesNoDefender(String),
+    /// A message naming one defender arrived on another defender's key: an agent speaks only
+    /// for itself (a secured router lets only defender `id` publish on its keys).
+    #[error("message names defender {names} but arrived on {key}, another defender's key")]
+    ForeignKey { names: String, key: String },
 }
 
 mod sealed {
@@ -197,16 +202,26 @@ pub trait Message: Serialize + DeserializeOwned + sealed::Sealed {
         let _ = (json, received);
         Err(DecodeError::NoJsonForm(Self::KIND))
     }
+
+    /// The defender the message speaks for or to, for the types that name one: on a key of
+    /// one defender ([`crate::keys::defender_of`]) it must be that defender
+    /// ([`decode_payload`] refuses it otherwise).
+    fn defender(&self) -> Option<&DefenderId> {
+        None
+    }
 }
 
 macro_rules! message_kinds {
-    ($($ty:ident => $kind:ident $(, json $from_json:path)?;)*) => {$(
+    ($($ty:ident => $kind:ident $(@ $field:ident)? $(, json $from_json:path)?;)*) => {$(
         impl sealed::Sealed for $ty {}
         impl Message for $ty {
             const KIND: MessageKind = MessageKind::$kind;
             fn validate(&self) -> Result<(), InvalidMessage> {
                 $ty::validate(self)
             }
+            $(fn defender(&self) -> Option<&DefenderId> {
+                Some(&self.$field)
+            })?
             $(fn from_json(json: &[u8], received: &Received<'_>) -> Result<Self, DecodeError> {
                 $from_json(json, received)
             })?
@@ -214,22 +229,23 @@ macro_rules! message_kinds {
     )*};
 }
 
+// `@ field`: the message names a defender in `field` (`Message::defender`).
 message_kinds! {
     IntruderSample => IntruderSample, json json::intruder_from_json;
-    Pose => Pose, json json::pose_from_json;
-    Announce => Announce;
-    Lease => Lease;
-    LeaseAck => LeaseAck;
-    Command => Command, json json::command_from_json;
-    AgentState => AgentState;
+    Pose => Pose @ defender, json json::pose_from_json;
+    Announce => Announce @ defender;
+    Lease => Lease @ defender;
+    LeaseAck => LeaseAck @ defender;
+    Command => Command @ defender, json json::command_from_json;
+    AgentState => AgentState @ defender;
     PlanAnnouncement => PlanAnnouncement;
     Alarms => Alarms;
     StatusReport => StatusReport;
     SimClock => SimClock;
     SimReportMsg => SimReport;
-    Lateness => Lateness;
+    Lateness => Lateness @ defender;
     World => World;
-    AgentAlarms => AgentAlarms;
+    AgentAlarms => AgentAlarms @ defender;
 }
 
 /// The frame of `msg`: header and postcard body.

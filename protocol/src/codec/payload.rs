@@ -4,6 +4,7 @@
 //! hands it the encoding's name, the key and its clock; this module knows no Zenoh.
 
 use super::{decode, json::JSON_ENCODING, DecodeError, Message};
+use crate::keys;
 
 /// The Zenoh encoding of the project's frames: Zenoh's default, which every publisher of the
 /// project sends (it never sets another).
@@ -45,19 +46,27 @@ pub struct Received<'a> {
 /// The message in `payload`, decoded as `encoding` says: a frame with every check of
 /// [`decode`], or a JSON form with the checks of [`super::json`] and then the message's
 /// `validate()`. Message types without a JSON form refuse JSON ([`DecodeError::NoJsonForm`]).
-/// Never panics, whatever the bytes.
+/// A message that names a defender, on a key of another one, is refused
+/// ([`DecodeError::ForeignKey`]): every receiver gets the rule from here. Never panics,
+/// whatever the bytes.
 pub fn decode_payload<M: Message>(
     payload: &[u8],
     encoding: Encoding,
     received: &Received<'_>,
 ) -> Result<M, DecodeError> {
-    match encoding {
-        Encoding::Postcard => decode(payload),
+    let msg: M = match encoding {
+        Encoding::Postcard => decode(payload)?,
         Encoding::Json => {
             let msg = M::from_json(payload, received)?;
             msg.validate()?;
-            Ok(msg)
+            msg
         }
+    };
+    match (msg.defender(), keys::defender_of(received.key)) {
+        (Some(names), Some(owner)) if *names != owner => {
+            Err(DecodeError::ForeignKey { names: names.to_string(), key: received.key.to_owned() })
+        }
+        _ => Ok(msg),
     }
 }
 
@@ -101,5 +110,39 @@ mod tests {
             DecodeError::NoJsonForm(MessageKind::SimClock).to_string(),
             "message kind 11 (SimClock) has no JSON form"
         );
+    }
+
+    /// A message is refused on another defender's key, in either encoding, whatever its kind,
+    /// and kept on its own and on keys of no defender (a query reply, a test's own key).
+    #[test]
+    fn a_message_naming_another_defender_than_its_key_is_refused() {
+        use crate::messages::AgentAlarms;
+        use crate::{keys, DefenderId, Site};
+        let (site, d1, d2) =
+            (Site::new("north").expect("site"), DefenderId::new("d1"), DefenderId::new("d2"));
+        let (d1, d2) = (d1.expect("id"), d2.expect("id"));
+        let alarms = AgentAlarms { defender: d1.clone(), time: 1.0, epoch: None, raised: Vec::new() };
+        let frame = encode(&alarms);
+        let on = |key: &str| {
+            decode_payload::<AgentAlarms>(&frame, Encoding::Postcard, &Received { key, at_ns: 0 })
+        };
+        assert_eq!(on(&keys::agent_alarms(&site, &d1)), Ok(alarms.clone()));
+        assert_eq!(on("perimeter/north/somewhere"), Ok(alarms.clone()));
+        let foreign = keys::agent_alarms(&site, &d2);
+        let refused = on(&foreign);
+        assert_eq!(refused, Err(DecodeError::ForeignKey { names: "d1".into(), key: foreign.clone() }));
+        assert_eq!(
+            refused.expect_err("refused").to_string(),
+            format!("message names defender d1 but arrived on {foreign}, another defender's key")
+        );
+        let command = br#"{"defender":"d1","time":0.03,"u":1,"velocity":[1,0],"h_l":0.41,"h_r":0.37,
+            "degraded":false,"tick":300,"pose_tick":299,"epoch":{"term":2,"seq":5},"sample_age":0.002,
+            "sample_stamp_ns":1099511627776,"tolerance":{"age":0.004,"hold":0.001}}"#;
+        let json = decode_payload::<crate::messages::Command>(
+            command,
+            Encoding::Json,
+            &Received { key: &keys::agent_command(&site, &d2), at_ns: 0 },
+        );
+        assert!(matches!(json, Err(DecodeError::ForeignKey { .. })), "{json:?}");
     }
 }

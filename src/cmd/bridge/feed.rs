@@ -11,7 +11,6 @@ use protocol::{keys, Site};
 use zenoh::pubsub::Subscriber;
 use zenoh::Session;
 
-use crate::net::inbox::on_own_key;
 use crate::net::wire::{publisher, put, unix_now_ns, Publisher};
 use crate::net::Inbox;
 
@@ -117,28 +116,18 @@ async fn subscribe(
     Ok(vec![
         // A defender's message counts only on its own key.
         inbox
-            .subscribe(session, keys::agent_commands(site), move |c: Command, s| {
-                on_own_key(s, &c.defender).then(|| stamp(Event::Command(c)))
-            })
+            .subscribe(session, keys::agent_commands(site), move |c: Command| Some(stamp(Event::Command(c))))
+            .await?,
+        inbox.subscribe(session, keys::leases(site), move |l: Lease| Some(stamp(Event::Lease(l)))).await?,
+        inbox
+            .subscribe(session, keys::agent_acks(site), move |a: LeaseAck| Some(stamp(Event::Ack(a))))
             .await?,
         inbox
-            .subscribe(session, keys::leases(site), move |l: Lease, s| {
-                on_own_key(s, &l.defender).then(|| stamp(Event::Lease(l)))
+            .subscribe(session, keys::agent_announces(site), move |a: Announce| {
+                a.leaving.then(|| stamp(Event::Leaving(a.defender)))
             })
             .await?,
-        inbox
-            .subscribe(session, keys::agent_acks(site), move |a: LeaseAck, s| {
-                on_own_key(s, &a.defender).then(|| stamp(Event::Ack(a)))
-            })
-            .await?,
-        inbox
-            .subscribe(session, keys::agent_announces(site), move |a: Announce, s| {
-                (a.leaving && on_own_key(s, &a.defender)).then(|| stamp(Event::Leaving(a.defender)))
-            })
-            .await?,
-        inbox
-            .subscribe(session, keys::alarms(site), move |a: Alarms, _| Some(stamp(Event::Alarms(a))))
-            .await?,
+        inbox.subscribe(session, keys::alarms(site), move |a: Alarms| Some(stamp(Event::Alarms(a)))).await?,
         inbox
             .liveliness(session, keys::alive_agents(site), move |alive, key| {
                 keys::defender_of(key).map(|defender| stamp(Event::Liveliness { defender, alive }))

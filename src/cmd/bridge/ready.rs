@@ -7,11 +7,11 @@ use std::time::{Duration, Instant};
 use anyhow::bail;
 use bridge::start::{expected_defenders, start_from, Start, StartError};
 use planner::Scenario;
-use protocol::messages::{PlanAnnouncement, StatusReport};
+use protocol::messages::{AgentState, PlanAnnouncement, StatusReport};
 use protocol::{keys, Site};
 use zenoh::Session;
 
-use crate::net::query::{query_all, query_states};
+use crate::net::query::query_all;
 
 /// How long one round of queries waits for replies.
 const QUERY_TIMEOUT: Duration = Duration::from_millis(500);
@@ -31,7 +31,7 @@ pub async fn wait_for_start(
     loop {
         let plans = query_all::<PlanAnnouncement>(session, &keys::plan(site), QUERY_TIMEOUT).await?;
         if let Some(plan) = plans.into_iter().max_by_key(|p| p.epoch) {
-            let states = query_states(session, &keys::agent_states(site), QUERY_TIMEOUT).await?;
+            let states = query_all::<AgentState>(session, &keys::agent_states(site), QUERY_TIMEOUT).await?;
             let status = query_all::<StatusReport>(session, &keys::status(site), QUERY_TIMEOUT).await?;
             let alarms =
                 status.into_iter().max_by_key(|s| (s.term, s.seq)).map(|s| s.alarms).unwrap_or_default();

@@ -17,7 +17,6 @@ use zenoh::pubsub::Subscriber;
 use zenoh::Session;
 
 use super::state::ViewEvent;
-use crate::net::inbox::on_own_key;
 use crate::net::query::query_all;
 use crate::net::Inbox;
 
@@ -33,33 +32,21 @@ pub async fn listen(
     inbox: &Inbox<ViewEvent>,
 ) -> anyhow::Result<Vec<Subscriber<()>>> {
     Ok(vec![
-        inbox.subscribe(session, keys::sim_world(site), |w: World, _| Some(ViewEvent::World(w))).await?,
+        inbox.subscribe(session, keys::sim_world(site), |w: World| Some(ViewEvent::World(w))).await?,
         inbox
-            .subscribe(session, keys::intruder(site), |s: IntruderSample, _| Some(ViewEvent::Intruder(s)))
+            .subscribe(session, keys::intruder(site), |s: IntruderSample| Some(ViewEvent::Intruder(s)))
+            .await?,
+        inbox.subscribe(session, keys::poses(site), |p: Pose| Some(ViewEvent::Pose(p))).await?,
+        inbox.subscribe(session, keys::leases(site), |l: Lease| Some(ViewEvent::Lease(l))).await?,
+        inbox
+            .subscribe(session, keys::agent_commands(site), |c: Command| Some(ViewEvent::Command(c)))
             .await?,
         inbox
-            .subscribe(session, keys::poses(site), |p: Pose, s| {
-                on_own_key(s, &p.defender).then_some(ViewEvent::Pose(p))
-            })
+            .subscribe(session, keys::lateness_all(site), |l: Lateness| Some(ViewEvent::Lateness(l)))
             .await?,
-        inbox
-            .subscribe(session, keys::leases(site), |l: Lease, s| {
-                on_own_key(s, &l.defender).then_some(ViewEvent::Lease(l))
-            })
-            .await?,
-        inbox
-            .subscribe(session, keys::agent_commands(site), |c: Command, s| {
-                on_own_key(s, &c.defender).then_some(ViewEvent::Command(c))
-            })
-            .await?,
-        inbox
-            .subscribe(session, keys::lateness_all(site), |l: Lateness, s| {
-                on_own_key(s, &l.defender).then_some(ViewEvent::Lateness(l))
-            })
-            .await?,
-        inbox.subscribe(session, keys::alarms(site), |a: Alarms, _| Some(ViewEvent::Alarms(a))).await?,
-        inbox.subscribe(session, keys::plan(site), |p: PlanAnnouncement, _| Some(ViewEvent::Plan(p))).await?,
-        inbox.subscribe(session, keys::sim_clock(site), |c: SimClock, _| Some(ViewEvent::Clock(c))).await?,
+        inbox.subscribe(session, keys::alarms(site), |a: Alarms| Some(ViewEvent::Alarms(a))).await?,
+        inbox.subscribe(session, keys::plan(site), |p: PlanAnnouncement| Some(ViewEvent::Plan(p))).await?,
+        inbox.subscribe(session, keys::sim_clock(site), |c: SimClock| Some(ViewEvent::Clock(c))).await?,
         inbox
             .liveliness(session, keys::alive_agents(site), |alive, key| {
                 keys::defender_of(key).map(|id| ViewEvent::Alive(id, alive))
