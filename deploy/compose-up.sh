@@ -113,15 +113,19 @@ command -v openssl >/dev/null || die "openssl is not installed (it makes the PKI
 scenario="$(cd "$(dirname "$scenario")" && pwd)/$(basename "$scenario")"
 export PERIMETER_SCENARIO="$scenario"
 
-# The defenders of the scenario and the spares: "id max_speed guard" per line.
+# The defenders of the scenario and the spares: "id max_speed guard kind max_accel
+# position_error" per line (max_accel "-" for a robot of instant velocity; position_error the
+# scenario's [intruder] one, every agent's tracker accuracy).
 fleet="$(python3 - "$scenario" "${spares[@]+"${spares[@]}"}" <<'EOF'
 import re, sys, tomllib
 path, spares = sys.argv[1], sys.argv[2:]
 try:
     with open(path, "rb") as f:
-        defenders = tomllib.load(f).get("defender", [])
+        scenario = tomllib.load(f)
 except (OSError, tomllib.TOMLDecodeError) as e:
     sys.exit(f"compose-up.sh: {path}: {e}")
+defenders = scenario.get("defender", [])
+position_error = scenario.get("intruder", {}).get("position_error", 0)
 if not defenders:
     sys.exit(f"compose-up.sh: {path} lists no [[defender]]: for a fleet not known in advance use "
              "`docker compose up -d --scale agent=N` (docs/deploy.md)")
@@ -130,22 +134,24 @@ for d in defenders:
     missing = [k for k in ("id", "max_speed", "guard") if k not in d]
     if missing:
         sys.exit(f"compose-up.sh: {path}: a [[defender]] lacks {', '.join(missing)}")
-    rows.append((str(d["id"]), float(d["max_speed"]), float(d["guard"]), "defender"))
+    accel = d.get("max_accel")
+    rows.append((str(d["id"]), float(d["max_speed"]), float(d["guard"]), "defender",
+                 "-" if accel is None else repr(float(accel))))
 for s in spares:
     parts = s.split(":")
     try:
-        rows.append((parts[0], float(parts[1]), float(parts[2]), "spare"))
+        rows.append((parts[0], float(parts[1]), float(parts[2]), "spare", "-"))
     except (IndexError, ValueError):
         sys.exit(f"compose-up.sh: --spare {s!r}: expected ID:MAX_SPEED:GUARD, e.g. d10:5.5:0.5")
 seen = set()
-for id_, v, g, _ in rows:
+for id_, v, g, *_ in rows:
     if not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", id_) or id_ in seen:
         sys.exit(f"compose-up.sh: defender id {id_!r} is not a valid, unique name")
     if not (v > 0 and g > 0):
         sys.exit(f"compose-up.sh: {id_}: max_speed and guard must be positive")
     seen.add(id_)
-for id_, v, g, kind in rows:
-    print(id_, repr(v), repr(g), kind)
+for id_, v, g, kind, accel in rows:
+    print(id_, repr(v), repr(g), kind, accel, repr(float(position_error)))
 EOF
 )"
 ids="$(awk '{print $1}' <<<"$fleet" | tr '\n' ' ')"
@@ -230,7 +236,7 @@ for k in range(2, routers + 1):
             "    networks:",
             "      default:",
             f"        aliases: [{name(k)}]"]
-for index, (id_, speed, guard, kind) in enumerate(fleet):
+for index, (id_, speed, guard, kind, accel, position_error) in enumerate(fleet):
     home = index % routers + 1
     order = [home] + [k for k in range(1, routers + 1) if k != home]
     if not ("all" in failover or id_ in failover):
@@ -250,8 +256,12 @@ for index, (id_, speed, guard, kind) in enumerate(fleet):
             f"      PERIMETER_HEALTH_HOST: {name(home)}",
             f'      PERIMETER_AGENT_ID: "{id_}"',
             f'      PERIMETER_MAX_SPEED: "{speed}"',
-            f'      PERIMETER_GUARD: "{guard}"',
-            "    volumes:",
+            f'      PERIMETER_GUARD: "{guard}"']
+    if accel != "-":
+        out += [f'      PERIMETER_MAX_ACCEL: "{accel}"']
+    if float(position_error) > 0:
+        out += [f'      PERIMETER_POSITION_ERROR: "{position_error}"']
+    out += ["    volumes:",
             "      - ${PERIMETER_SECRETS:-./secrets}/ca.pem:/etc/perimeter/certs/ca.pem:ro",
             f"      - ${{PERIMETER_SECRETS:-./secrets}}/zenoh/client-{id_}.json5:/etc/perimeter/zenoh/client.json5:ro",
             "    # SIGTERM: the agent announces that it leaves and the coordinator re-plans at once.",

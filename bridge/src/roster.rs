@@ -304,12 +304,15 @@ impl Roster {
     /// Whether `point` on `side` was on a stretch alarmed at run time `time` against
     /// `intruder`: unguarded, or with no layer following that intruder (outnumbered, or its
     /// layer still switching). (The coordinator's `late` alarms echo the bridge's own
-    /// measurement, which classifies each step at once: `CrossingRecord::late`.)
+    /// measurement, and its agents' own alarms the ones each command the bridge executes
+    /// carries; both classify each step at once, `CrossingRecord::late` and `unguaranteed`,
+    /// where the coordinator's relay lags by a network hop.)
     fn alarmed_at(&self, time: f64, side: usize, point: Vec2, intruder: &str) -> bool {
         let in_force =
             self.alarms.iter().rev().find(|(at, _)| *at <= time).map(|(_, a)| a.as_slice()).unwrap_or(&[]);
         in_force.iter().any(|a| {
             a.reason != AlarmReason::Late
+                && !a.reason.raised_by_agents()
                 && a.applies_to(intruder)
                 && a.side as usize == side
                 && Segment::new(Vec2::from(a.from), Vec2::from(a.to)).distance_to(&point) <= ON_STRETCH

@@ -518,7 +518,16 @@ fn a_miss_by_one_intruder_is_expected_only_under_an_alarm_that_names_it() {
         (2, 1),
         "the bottom crossing was announced: {for_i2}"
     );
-    let for_all = run(Alarm { intruder: None, ..bottom });
+    let for_all = run(Alarm { intruder: None, ..bottom.clone() });
     assert_eq!(for_all.missed_expected, 1, "an alarm naming no intruder is about every one");
     assert!(for_all.crossing_events.iter().all(|c| c.intruder == "i2"));
+    // The coordinator's relay of an agent's own alarm, or its echo of a `late` report, does not
+    // classify: the commands the bridge executed (here: none with an alarm) and its own lateness
+    // measure do, each step at once, as offline.
+    let d1 = DefenderId::new("d1").ok();
+    for reason in [AlarmReason::NotFollowing, AlarmReason::Outside, AlarmReason::Late] {
+        let relayed = run(Alarm { reason, defender: d1.clone(), intruder: None, ..bottom.clone() });
+        assert_eq!(relayed.missed_expected, 0, "{reason}: {relayed}");
+        assert!(relayed.crossing_events.iter().all(|c| c.covered), "{reason}: {relayed}");
+    }
 }

@@ -32,6 +32,8 @@ pub struct Spec {
     pub failover: Vec<String>,
     /// Spare agents `ID:MAX_SPEED:GUARD`, provisioned but not started.
     pub spares: Vec<String>,
+    /// The scenario (default: [`paper`]).
+    pub scenario: Option<PathBuf>,
 }
 
 /// The paper scenario every fleet here runs (the nine robots of Table I).
@@ -52,8 +54,8 @@ pub struct Fleet {
 }
 
 impl Fleet {
-    /// Brings up the paper fleet with `spec` through `deploy/compose-up.sh`, which returns once
-    /// every defender holds an acknowledged lease.
+    /// Brings up the fleet of `spec`'s scenario (the paper's by default) through
+    /// `deploy/compose-up.sh`, which returns once every defender holds an acknowledged lease.
     pub fn up(spec: Spec) -> Fleet {
         static FLEETS: AtomicUsize = AtomicUsize::new(0);
         let image = test_image();
@@ -71,7 +73,7 @@ impl Fleet {
         let mut args: Vec<String> = vec![
             repo_root().join("deploy/compose-up.sh").to_string_lossy().into_owned(),
             "--scenario".into(),
-            paper().to_string_lossy().into_owned(),
+            spec.scenario.clone().unwrap_or_else(paper).to_string_lossy().into_owned(),
             "--secrets".into(),
             fleet.secrets.to_string_lossy().into_owned(),
             "--project".into(),
