@@ -291,8 +291,8 @@ fi
 
 services=(router coordinator)
 for k in $(seq 2 "$routers"); do services+=("router-$k"); done
-while read -r id _ _ kind; do [ "$kind" = spare ] || services+=("$id"); done <<<"$fleet"
-defenders=$(grep -c ' defender$' <<<"$fleet")
+while read -r id _ _ kind _; do [ "$kind" = spare ] || services+=("$id"); done <<<"$fleet"
+defenders=$(grep -c ' defender ' <<<"$fleet")
 
 started=$(date +%s.%N)
 compose up -d --no-build "${services[@]}"

@@ -4,9 +4,10 @@
 //! driver. In lockstep nothing is late, so the bridge publishes no lateness: what it sends the
 //! agents is the world (the intruder's sample and the poses), nothing else.
 //!
-//! On robots the bridge limits to 15 m/s² (the plan says 40) the agents find their robots not
-//! following and raise the alarm, the coordinator holds it on their stretches (`status`), and no
-//! miss goes unannounced; on robots of the declared 40 m/s² nothing is missed or raised.
+//! On robots of the declared 40 m/s² nothing is missed or raised; on robots the bridge limits to
+//! 15 m/s² (the plan says 40) the agents find their robots not following and raise the alarm,
+//! the coordinator holds it on their stretches (`status`, through the secured router's access
+//! control), and no miss goes unannounced.
 //!
 //! Without docker, its daemon or a compose tool the test fails and says so.
 
@@ -42,6 +43,13 @@ fn acceleration_limited_robots_in_containers_are_watched_by_their_own_agents() {
     let env = docker::docker_ok(&["inspect", "--format", "{{json .Config.Env}}", &fleet.container("a1")]);
     assert!(env.contains("PERIMETER_MAX_ACCEL=40.0"), "the agent's container knows its robot: {env}");
 
+    // Robots of the declared 40 m/s² first: a run after the weak one would start with their
+    // alarms still standing (they clear only once the robots follow again, inside their sets).
+    let report = fleet.start_sim(&[&paced("4")[..], &["--robot-accel", "40"]].concat()).report(secs(240));
+    assert!(report["crossings"].as_u64() > Some(0), "the intruder crosses");
+    assert_eq!(report["missed"], 0, "{report}");
+    assert_eq!(report["alarms"], serde_json::json!([]), "robots that follow raise nothing");
+
     let mut weak = fleet.start_sim(&[&paced("6")[..], &["--robot-accel", "15"]].concat());
     weak.wait_started(secs(150));
     let (held, took) = fleet.wait_status("the agents' not_following alarms", Instant::now(), secs(60), |s| {
@@ -60,9 +68,4 @@ fn acceleration_limited_robots_in_containers_are_watched_by_their_own_agents() {
     assert_eq!(report["late"], serde_json::json!([]), "nothing was late: no lateness was published");
     assert_eq!(report["missed_unexpected"], 0, "every miss under an alarm: {report}");
     assert!(reasons(&report).contains(&"not_following"), "{:?}", reasons(&report));
-
-    let report = fleet.start_sim(&[&paced("4")[..], &["--robot-accel", "40"]].concat()).report(secs(240));
-    assert!(report["crossings"].as_u64() > Some(0), "the intruder crosses");
-    assert_eq!(report["missed"], 0, "{report}");
-    assert_eq!(report["alarms"], serde_json::json!([]), "robots that follow raise nothing");
 }

@@ -541,7 +541,12 @@ fn the_router_config_is_quic_and_tls_login_and_default_deny_with_one_policy_per_
     assert_eq!(puts("observer"), Vec::<String>::new());
     assert_eq!(
         puts("d1"),
-        [format!("{p}/agent/d1/announce"), format!("{p}/agent/d1/ack"), format!("{p}/agent/d1/command")]
+        [
+            format!("{p}/agent/d1/announce"),
+            format!("{p}/agent/d1/ack"),
+            format!("{p}/agent/d1/command"),
+            format!("{p}/agent/d1/alarms")
+        ]
     );
     // Zenoh itself accepts every file the scripts write.
     for file in

@@ -194,14 +194,16 @@ fn a_spare_that_joins_is_given_the_alarmed_stretch_and_the_alarm_clears() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "8");
     let (after, _) = lose(&mut run, "d5", "KILL");
-    assert!(!alarms(&after).is_empty(), "d5's stretch is alarmed: {after}");
+    assert!(!unguarded_alarms(&after).is_empty(), "d5's stretch is alarmed: {after}");
     let raised = Instant::now();
     run.fleet.start_agent("d10", 5.5, 0.5, &agent_flags());
     // The spare covers what was unguarded. (The neighbours stretched towards their capacity may
     // stay alarmed as `late`: a stretch near ℓ* tolerates a hold of less than the run's 1 ms
-    // step, and the paper's plan declares no control period.)
+    // step, and the paper's plan declares no control period. And these agents measure ages on
+    // the wall clock, which the paper's law, tolerating none, never admits: each holds its own
+    // `stale_sample` alarm throughout.)
     let cleared = run.wait_status("the spare to cover the alarmed stretch", Duration::from_secs(20), |s| {
-        alarms(s).iter().all(|a| a["reason"] == "late")
+        unguarded_alarms(s).is_empty()
             && s["defenders"]
                 .as_array()
                 .unwrap()
@@ -237,7 +239,9 @@ fn a_restarted_coordinator_learns_the_leases_takes_a_higher_term_and_changes_not
         s["term"] == 2 && ids.iter().all(|id| leased(s, id))
     });
     assert_eq!(epochs(&after), epochs(&before), "nothing changed, so no lease changed");
-    assert!(alarms(&after).is_empty(), "nothing is alarmed: {after}");
+    // Nothing the coordinator decides is alarmed (the agents' own `stale_sample`, from their
+    // wall-clock ages, comes and goes with their reports).
+    assert!(coordinator_alarms(&after).is_empty(), "nothing else is alarmed: {after}");
     run.report();
 }
 
@@ -289,7 +293,9 @@ fn after_a_router_restart_everyone_reconnects_and_stale_agents_degrade_then_reco
             d.len() == 9 && d.iter().all(|d| d["alive"] == true && d["acknowledged"] == true)
         })
     });
-    assert!(alarms(&back).is_empty(), "{back}");
+    // Every stretch held again (the agents' own `stale_sample` stands: their wall-clock ages
+    // are more than the paper's law tolerates).
+    assert!(coordinator_alarms(&back).is_empty(), "{back}");
     wait_log_after(run.fleet.agent("d1"), mark, "recovered", Duration::from_secs(30));
     let report = run.report();
     assert_eq!(report["crossings"], 0);

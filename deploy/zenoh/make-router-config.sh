@@ -7,9 +7,9 @@
 # name is its defender id); this script writes them from the users of the credentials file,
 # which is the single list of who may connect:
 #
-#   coordinator   may put leases, plans and alarms; hears announcements, acks, the intruder,
-#                 poses, the sim's world, drivers' lateness reports, the run clock, the agents'
-#                 and coordinators' liveliness; serves plan,
+#   coordinator   may put leases, plans and alarms; hears announcements, acks, the agents' own
+#                 alarms, the intruder, poses, the sim's world, drivers' lateness reports, the
+#                 run clock, the agents' and coordinators' liveliness; serves plan,
 #                 leases, status; asks the agents' state (and its own status, for health checks)
 #   sim           (the sim bridge) may put the intruder, every pose, its world, every
 #                 lateness report, the run clock and report;
@@ -22,7 +22,7 @@
 #   router        (optional) the other routers of a mesh: everything of the site, both ways
 #                 (each router checks its own clients; routers pass on what they admitted)
 #   any other     an agent whose defender id is the user name: may put only its own announce,
-#   user          ack and command, declare only its own state queryable and liveliness token,
+#   user          ack, command and alarms, declare only its own state queryable and liveliness token,
 #                 and hears only its own lease, its own pose, the intruder and the sim's world
 #
 # Usage: make-router-config.sh --certs DIR [--path-prefix DIR] [--site NAME]
@@ -148,8 +148,8 @@ publishes() {
 # The agent role for defender ID (or "*" for the fleet role), rules named after USER.
 agent_role() {
   local user="$1" id="$2"
-  publishes "$user" "agent/$id/announce agent/$id/ack agent/$id/command" \
-    "agent/*/announce agent/*/ack agent/*/command"
+  publishes "$user" "agent/$id/announce agent/$id/ack agent/$id/command agent/$id/alarms" \
+    "agent/*/announce agent/*/ack agent/*/command agent/*/alarms"
   rule "$user-hear" ingress "declare_subscriber" "lease/$id pose/$id intruder sim/world"
   rule "$user-heard" egress "put" "lease/$id pose/$id intruder sim/world"
   rule "$user-serve" ingress "declare_queryable reply" "agent/$id/state"
@@ -163,8 +163,8 @@ for user in "${users[@]}"; do
   case "$user" in
     coordinator)
       publishes coordinator "lease/* plan alarms"
-      rule coordinator-hear ingress "declare_subscriber" "agent/*/announce agent/*/ack intruder pose/* sim/world lateness/* sim/clock"
-      rule coordinator-heard egress "put" "agent/*/announce agent/*/ack intruder pose/* sim/world lateness/* sim/clock"
+      rule coordinator-hear ingress "declare_subscriber" "agent/*/announce agent/*/ack agent/*/alarms intruder pose/* sim/world lateness/* sim/clock"
+      rule coordinator-heard egress "put" "agent/*/announce agent/*/ack agent/*/alarms intruder pose/* sim/world lateness/* sim/clock"
       rule coordinator-serve ingress "declare_queryable reply" "plan lease/* status"
       rule coordinator-asked egress "query" "plan lease/* status"
       rule coordinator-ask ingress "query" "agent/*/state status"

@@ -59,7 +59,8 @@ pub use proc::{assert_refused, cli, plan, run, run_program, tool_works, Output, 
 pub use report::{assert_misses_announced_late, command_latency, latency_summary};
 pub use router::{Router, RouterKind};
 pub use status::{
-    alarms, bridge_changed, defender, epochs, leased, status, unguarded_alarms, wait_all_leased, wait_status,
+    alarms, bridge_changed, coordinator_alarms, defender, epochs, leased, status, unguarded_alarms,
+    wait_all_leased, wait_status,
 };
 pub use temp::TempDir;
 

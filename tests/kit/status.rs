@@ -92,6 +92,20 @@ pub fn alarms(status: &Value) -> Vec<Value> {
     status["alarms"].as_array().cloned().unwrap_or_default()
 }
 
+/// The reasons an agent raises about itself (docs/design.md, "The agents watch their own
+/// guarantee").
+pub const AGENTS_OWN: [&str; 4] = ["outside", "stale_sample", "stale_pose", "not_following"];
+
+/// The status's alarms but the agents' own: what the coordinator decides from the roster, the
+/// leases, the tracks and the drivers' lateness (`unguarded`, `late`, `switching`,
+/// `outnumbered`).
+pub fn coordinator_alarms(status: &Value) -> Vec<Value> {
+    alarms(status)
+        .into_iter()
+        .filter(|a| !AGENTS_OWN.contains(&a["reason"].as_str().unwrap_or_default()))
+        .collect()
+}
+
 /// The status's alarms with reason `unguarded`: stretches no live defender holds a lease for
 /// (a `late` alarm is a guarded stretch whose loop is outside its law's tolerance).
 pub fn unguarded_alarms(status: &Value) -> Vec<Value> {

@@ -140,8 +140,18 @@ impl VelocityEstimate {
     /// The pose taken at `at` (run clock, s), `along` the stretch (m), each pose within
     /// `pose_error` (m) of the truth. Returns the follow check of the interval since the last
     /// pose (`None` for the first pose, or one not newer than the last).
+    ///
+    /// A pose older than the last is a new run of its source (a driver or a simulated world
+    /// restarted, its clock from zero again): the estimate starts again from it, at rest, as a
+    /// driver starts its robot, without the setpoints of the old run. A robot that was in fact
+    /// moving fails the next check.
     pub fn pose(&mut self, at: f64, along: f64, pose_error: f64) -> Option<FollowCheck> {
         let (t1, x1) = match self.last_pose {
+            Some((t1, _)) if at < t1 => {
+                *self = Self::new(Some(self.max_accel).filter(|a| a.is_finite()), self.top_speed, self.delay);
+                self.last_pose = Some((at, along));
+                return None;
+            }
             None => {
                 self.last_pose = Some((at, along));
                 return None;
@@ -264,6 +274,28 @@ mod tests {
             assert!(check.followed, "step {k}: {check:?}");
             assert!((est.bounds().low - v).abs() < 1e-9 && (est.bounds().high - v).abs() < 1e-9);
         }
+    }
+
+    /// A world restarted (its clock from zero again, its robot at rest where it starts): the
+    /// estimate starts again, and the next check passes for a robot at rest and fails for one
+    /// that moves.
+    #[test]
+    fn a_pose_older_than_the_last_starts_the_estimate_again() {
+        let (a, dt) = (40.0, 0.001);
+        let mut est = VelocityEstimate::new(Some(a), 5.5, 0.0);
+        est.pose(0.0, 0.0, 0.0);
+        for k in 0..100 {
+            est.command(k as f64 * dt, 5.0);
+            est.pose((k + 1) as f64 * dt, 0.0, 0.0);
+        }
+        assert!(est.bounds().high > 0.0, "it was told to move: {:?}", est.bounds());
+        assert_eq!(est.pose(0.0, 1.0, 0.0), None, "a new run: no check across it");
+        assert_eq!(est.bounds(), VelocityBounds::AT_REST);
+        est.command(0.0, 0.0);
+        assert!(est.pose(dt, 1.0, 0.0).is_some_and(|c| c.followed), "at rest, as it started");
+        let mut moving = est.clone();
+        moving.command(dt, 0.0);
+        assert!(moving.pose(2.0 * dt, 1.01, 0.0).is_some_and(|c| !c.followed), "10 m/s is not rest");
     }
 
     #[test]
