@@ -11,9 +11,12 @@
 //!
 //! Without docker, its daemon or a compose tool the test fails and says so.
 
+// The container support of tests/containers.rs, of which this test uses a part.
 #[path = "containers/docker.rs"]
+#[allow(dead_code)]
 mod docker;
 #[path = "containers/fleet.rs"]
+#[allow(dead_code)]
 mod fleet;
 mod kit;
 
