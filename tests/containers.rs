@@ -28,8 +28,8 @@ use std::time::{Duration, Instant, SystemTime};
 use fleet::*;
 use kit::logs::{log_times, logged_at, ms_between, tail};
 use kit::{
-    alarms, bridge_changed, defender, defenders_of, epochs, leased, lockstep, offline_report, secs,
-    unguarded_alarms,
+    alarms, bridge_changed, coordinator_alarms, defender, defenders_of, epochs, leased, lockstep,
+    offline_report, secs, unguarded_alarms,
 };
 use serde_json::Value;
 
@@ -137,12 +137,23 @@ fn the_secured_paper_fleet_runs_in_containers_to_the_offline_report_and_in_real_
     }
     // A loop that ran late near the end of the real-time run is still alarmed `late` just after
     // it; the coordinator lets such an alarm go once the bridge's lateness reports have stopped.
-    // Any other alarm is a fault.
-    let unexpected: Vec<Value> = alarms(&status).into_iter().filter(|a| a["reason"] != "late").collect();
+    // Any other alarm of its own is a fault. The agents, whose world has stopped, say so on every
+    // stretch: no sample and no pose for longer than their leases tolerate.
+    let unexpected: Vec<Value> =
+        coordinator_alarms(&status).into_iter().filter(|a| a["reason"] != "late").collect();
     assert!(unexpected.is_empty(), "nothing but lateness is alarmed: {status}");
-    fleet.wait_status("every alarm gone once the run is over", Instant::now(), secs(30), |s| {
-        alarms(s).is_empty()
-    });
+    let (after, _) = fleet.wait_status(
+        "the coordinator's alarms gone once the run is over",
+        Instant::now(),
+        secs(30),
+        |s| coordinator_alarms(s).is_empty(),
+    );
+    let stopped = alarms(&after);
+    for (id, _, _) in &defenders {
+        let has =
+            |reason: &str| stopped.iter().any(|a| a["defender"] == id.as_str() && a["reason"] == reason);
+        assert!(has("stale_sample") && has("stale_pose"), "{id}: its world stopped: {after}");
+    }
 }
 
 /// What a lost agent looked like: the status before the fault and once the agent was out of

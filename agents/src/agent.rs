@@ -154,6 +154,9 @@ pub struct Agent {
     last_barriers: Option<Barriers>,
     ages: SampleAges,
     counters: AgentCounters,
+    /// The local time of the first look at the clock under the lease held: silence counts
+    /// from there until a first sample or pose arrives.
+    watched_since: Option<f64>,
     /// The newest sample was older on arrival than the lease's latency budget.
     budget_exceeded: bool,
     over_budget_samples: u64,
@@ -181,6 +184,7 @@ impl Agent {
             last_barriers: None,
             ages: SampleAges::default(),
             counters: AgentCounters::default(),
+            watched_since: None,
             budget_exceeded: false,
             over_budget_samples: 0,
             first: IntruderId::first(),
@@ -305,6 +309,7 @@ impl Agent {
                 };
                 // What was watched was the old stretch's guarantee.
                 self.monitors.reset(0.0);
+                self.watched_since = None;
                 self.held = Some(*held);
                 if *self.follows() != before {
                     // The last sample is of the intruder it no longer follows: it is not
@@ -379,6 +384,9 @@ impl Agent {
     }
 
     fn on_tick(&mut self, now: f64) -> Vec<AgentAction> {
+        if self.held.is_some() {
+            self.watched_since.get_or_insert(now);
+        }
         let since_sample = self.since_last_sample(now);
         let stale = match since_sample {
             Some(elapsed) => elapsed > self.config.stale_after,
@@ -402,11 +410,13 @@ impl Agent {
         self.command(tick, elapsed.max(0.0), now)
     }
 
-    /// What a look at the clock finds: samples or poses that stopped for longer than a
-    /// command may act (the lease's tolerated age plus its hold).
+    /// What a look at the clock finds: samples or poses that stopped, or never came since the
+    /// lease was first watched, for longer than a command may act (the lease's tolerated age
+    /// plus its hold). A defender that never heard its tracker guarantees nothing either.
     fn silence(&self, since_sample: Option<f64>, now: f64) -> Findings {
         let Some(limit) = self.tolerated_silence() else { return Findings::default() };
-        let stopped = |elapsed: Option<f64>| elapsed.is_some_and(|e| e > limit).then_some(true);
+        let watched = self.watched_since.map(|at| now - at);
+        let stopped = |elapsed: Option<f64>| elapsed.or(watched).is_some_and(|e| e > limit).then_some(true);
         Findings {
             stale_sample: stopped(since_sample),
             stale_pose: stopped(self.pose_age(now)),

@@ -225,6 +225,27 @@ fn poses_that_stop_raise_stale_pose_on_a_tick() {
     assert!(alarms.raised.iter().any(|r| r.reason == AlarmReason::StalePose));
 }
 
+/// A tracker and a driver that never start: the agent holds a lease and has heard nothing, so
+/// it guarantees nothing; its first look at the clock starts the silence, and past the
+/// tolerance both alarms stand, until the world's first pose and sample clear them.
+#[test]
+fn a_world_never_heard_raises_stale_sample_and_stale_pose_once_the_tolerance_passes() {
+    let mut a = accel_agent(AgeClock::Source);
+    let silence = {
+        let t = a.held().and_then(|h| h.law).map(|l| l.tolerance()).expect("a law");
+        t.age + t.hold
+    };
+    a.handle(AgentEvent::Tick { now: 100.0 });
+    assert!(a.raised().is_empty(), "the silence starts at the first look: {:?}", a.raised());
+    let actions = a.handle(AgentEvent::Tick { now: 100.0 + 2.0 * silence });
+    assert!(a.raised().contains(Monitor::StaleSample) && a.raised().contains(Monitor::StalePose));
+    let alarms = published(&actions).expect("published at once");
+    assert_eq!(alarms.raised.len(), 2, "{alarms:?}");
+    let (command, _) = tick(&mut a, 0, 0.001, 1.55, [1.55, 9.0]);
+    assert!(command.alarms.is_empty(), "a first fresh pose and sample, inside its set: {command:?}");
+    assert!(a.raised().is_empty());
+}
+
 #[test]
 fn a_state_the_data_put_outside_the_safe_set_raises_outside() {
     let mut a = accel_agent(AgeClock::Source);
