@@ -341,7 +341,9 @@ fn a_spare_container_started_during_a_run_joins_without_lease_churn_and_fills_a_
         epochs(s).into_iter().filter(|(d, _, _)| d != "d10").collect()
     };
     assert_eq!(nine(&joined), nine(&before), "a spare joining changes no lease");
-    assert!(alarms(&joined).is_empty(), "{joined}");
+    // (The agents' own alarms say whether their data flow, which is not this test's matter: a
+    // bridge that just connected may take a moment before its first world reaches them.)
+    assert!(coordinator_alarms(&joined).is_empty(), "{joined}");
     // Then it is there when needed: d5 is killed, and the spare takes what d4 and d6 cannot.
     let loss = lose(&fleet, "d5", "kill", agent_lease() * 3 + secs(10));
     assert!(nine(&loss.after).iter().all(|(d, _, _)| d != "d5"));

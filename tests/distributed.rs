@@ -51,11 +51,29 @@ fn status_shows_the_roster_the_leases_and_the_coverage() {
         assert_eq!(epoch[0], 1);
     }
     assert_eq!(status["uncovered"].as_array().map(Vec::len), Some(0), "the paper fleet covers everything");
+    // No tracker and no driver run: each agent, which has heard nothing since its lease, says
+    // so on its stretch, and the table does not call the perimeter guarded.
+    let silent = |s: &Value| {
+        s["defenders"].as_array().is_some_and(|d| {
+            d.iter().all(|d| {
+                d["raised"].as_array().is_some_and(|r| r.iter().any(|a| a["reason"] == "stale_sample"))
+            })
+        })
+    };
+    let endpoint = fleet.endpoint();
+    wait_status(
+        "every agent's stale_sample",
+        Duration::from_secs(20),
+        Duration::from_millis(100),
+        || status(endpoint),
+        silent,
+    );
     let mut table = args(&["status"]);
     table.extend(client_flags(fleet.endpoint()));
     let out = run(&table, Duration::from_secs(20));
     assert_eq!(out.code, Some(0), "{}", out.stderr_tail());
-    assert!(out.stdout.contains("d7") && out.stdout.contains("every stretch is covered"), "{}", out.stdout);
+    assert!(out.stdout.contains("d7") && out.stdout.contains("alarm (stale_sample (d7))"), "{}", out.stdout);
+    assert!(!out.stdout.contains("every stretch is covered"), "{}", out.stdout);
 }
 
 #[test]
