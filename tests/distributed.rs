@@ -65,7 +65,7 @@ fn status_shows_the_roster_the_leases_and_the_coverage() {
         "every agent's stale_sample",
         Duration::from_secs(20),
         Duration::from_millis(100),
-        || status(endpoint),
+        || kit::status(endpoint),
         silent,
     );
     let mut table = args(&["status"]);
