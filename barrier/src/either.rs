@@ -65,6 +65,7 @@ impl Law {
     /// What the barriers `barriers` on the agent's data say of the TRUE state:
     /// `(outside, certified)`. Outside: below `-ρ`, so the truth is below 0 (the premises
     /// holding). Certified: at least `ρ`, so the truth is at least 0.
+    #[inline]
     pub fn judge(&self, barriers: &Barriers) -> (bool, bool) {
         let (least, rho) = (barriers.min(), self.tightening());
         (least < -rho - BARRIER_SLACK, least >= rho - BARRIER_SLACK)
@@ -78,6 +79,7 @@ impl Law {
 
     /// What this law's guarantee tolerates of a sampled, delayed loop: see [`tolerance`] and
     /// [`Law::loop_tolerance`].
+    #[inline]
     pub fn tolerance(&self) -> Tolerance {
         self.loop_tolerance()
     }
@@ -100,6 +102,7 @@ impl Law {
 
     /// [`Law::command`] given the paper's barriers (59)/(60) of [`Law::nominal`] on the pose and
     /// the sample, for a caller that has them.
+    #[inline]
     pub fn command_on(&self, paper: Barriers, velocity: VelocityBounds) -> (f64, Barriers) {
         let barriers = match self {
             Law::Accel(law) => law.with_velocity(paper, velocity),
@@ -139,12 +142,14 @@ impl Tolerance {
 
     /// Whether a sample `age` old when a command is computed from it is older than the
     /// tolerance admits (the `stale_sample` monitor's test).
+    #[inline]
     pub fn sample_is_stale(&self, age: f64) -> bool {
         age > self.age + SLACK
     }
 
     /// The longest a sample or a pose may be missing: the age the tolerance admits plus the
     /// longest a command may act.
+    #[inline]
     pub fn silence(&self) -> f64 {
         self.age + self.hold + SLACK
     }

@@ -39,6 +39,7 @@ impl Segment {
     }
 
     /// Arc length of the projection of `p` onto the line, measured from `x_L`.
+    #[inline]
     pub fn along(&self, p: &Vec2) -> f64 {
         (p - self.left).dot(&self.unit())
     }

@@ -161,7 +161,14 @@ pub struct Monitors {
 
 impl Monitors {
     /// Takes what one look found at `time`; returns what was raised or cleared.
+    #[inline]
     pub fn observe(&mut self, time: f64, findings: &Findings) -> Vec<Transition> {
+        let broken = [findings.outside, findings.stale_sample, findings.stale_pose, findings.not_following];
+        if self.states.iter().all(|s| *s == State::Clear) && !broken.contains(&Some(true)) {
+            // Nothing raised and nothing to raise: the common look, every tick of every
+            // defender, changes nothing.
+            return Vec::new();
+        }
         let mut changes = Vec::new();
         for (monitor, state) in Monitor::ALL.into_iter().zip(&mut self.states) {
             let finding = findings.of(monitor);
@@ -197,15 +204,14 @@ impl Monitors {
     }
 
     /// The monitors raised now.
+    #[inline]
     pub fn raised(&self) -> Raised {
-        Raised::of(
-            &Monitor::ALL
-                .into_iter()
-                .zip(&self.states)
-                .filter(|(_, s)| matches!(s, State::Raised { .. }))
-                .map(|(m, _)| m)
-                .collect::<Vec<_>>(),
-        )
+        let bits = Monitor::ALL
+            .into_iter()
+            .zip(&self.states)
+            .filter(|(_, s)| matches!(s, State::Raised { .. }))
+            .fold(0, |bits, (m, _)| bits | m.bit());
+        Raised(bits)
     }
 
     /// Since when `monitor` is raised, if it is.

@@ -42,6 +42,7 @@ impl Onboard {
         Self { law, estimate, following: None }
     }
 
+    #[inline]
     pub fn law(&self) -> &Law {
         &self.law
     }
@@ -64,12 +65,14 @@ impl Onboard {
 
     /// What the defender knows of its velocity when a command answering its newest pose takes
     /// effect.
+    #[inline]
     pub fn velocity(&self) -> VelocityBounds {
         self.estimate.bounds_at_effect()
     }
 
     /// The pose taken at `time` (run clock, s) at `position`, within `pose_error` (m) of the
     /// truth: the follow check since the previous pose (`None`: the first, or not newer).
+    #[inline]
     pub fn pose(&mut self, time: f64, position: &Vec2, pose_error: f64) -> Option<FollowCheck> {
         let along = self.law.nominal().segment().along(position);
         let check = self.estimate.pose(time, along, pose_error);
@@ -88,6 +91,7 @@ impl Onboard {
     /// [`Onboard::command`] given the paper's barriers (59)/(60) of the law (at its speed) on
     /// that pose and sample, `paper`, computed by the caller: equal to the last bit to
     /// `command` with the barriers it would compute.
+    #[inline]
     pub fn command_with(&mut self, pose_time: f64, paper: Barriers) -> Decision {
         let (u, barriers) = self.law.command_on(paper, self.velocity());
         let (outside, certified) = self.law.judge(&barriers);

@@ -21,7 +21,7 @@ bin=${1:-$root/target/release/perimeter}
 [ -x "$bin" ] || { echo "no perimeter binary at $bin (cargo build --release)" >&2; exit 1; }
 python3 -c 'import zenoh' 2>/dev/null || { echo "python3 cannot import zenoh (pip install eclipse-zenoh==1.10.2)" >&2; exit 1; }
 work=$(mktemp -d)
-cleanup() { jobs -p | xargs -r kill -9 2>/dev/null || true; wait 2>/dev/null || true; rm -rf "$work"; }
+cleanup() { jobs -p | xargs -r kill -9 2>/dev/null || true; wait 2>/dev/null || true; [ -n "${KEEP_LOGS:-}" ] || rm -rf "$work"; }
 trap cleanup EXIT
 
 # The scenarios the rows need beyond the project's own, written into $work.
@@ -52,7 +52,7 @@ row() {
   endpoint=tcp/127.0.0.1:$port
   local flags=(--connect "$endpoint" --no-multicast-scouting)
   local pids=()
-  "$bin" router --listen "$endpoint" --no-multicast-scouting 2>"$work/router.log" &
+  "$bin" router --listen "$endpoint" --no-multicast-scouting >"$work/router.log" 2>&1 &
   pids+=($!)
   for _ in $(seq 100); do (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null && break; sleep 0.1; done
   "$bin" coordinator "$scenario" "${flags[@]}" 2>"$work/coordinator.log" &
@@ -73,7 +73,8 @@ for d in s["defender"]:
     print(" ".join(flags))
 PY
 )
-  "$bin" plan "$scenario" --json >"$work/plan.json" || true
+  # Exit 3 (infeasible) still prints the plan the coordinator runs.
+  "$bin" plan "$scenario" --json >"$work/plan.json" || [ $? -eq 3 ] || { echo "| $label | the scenario does not plan |"; return; }
   python3 "$root/examples/python/world.py" --connect "$endpoint" --scenario "$scenario" \
     --plan "$work/plan.json" --duration 10 "$@" 2>>"$work/world.log" | tail -n 1 | python3 -c '
 import json, sys

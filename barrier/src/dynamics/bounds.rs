@@ -23,6 +23,11 @@ pub const MIN_CRUISE_SHARE: f64 = 1e-3;
 /// `max_accel = INFINITY` it is the paper's (2): the setpoint at once.
 #[inline]
 pub fn actuate(velocity: f64, setpoint: f64, max_accel: f64, dt: f64) -> (f64, f64) {
+    if max_accel == f64::INFINITY {
+        // What the general case gives with no time to reach the setpoint, without its
+        // arithmetic: every pose of every paper defender comes through here.
+        return (setpoint * dt, setpoint);
+    }
     let gap = setpoint - velocity;
     let reach = gap.abs() / max_accel;
     if reach >= dt {

@@ -120,6 +120,7 @@ impl VelocityEstimate {
 
     /// The velocity when a command answering the last pose takes effect, up to `d` later: the
     /// bounds widened by `a d`.
+    #[inline]
     pub fn bounds_at_effect(&self) -> VelocityBounds {
         if self.delay == 0.0 {
             return self.bounds;
@@ -128,6 +129,7 @@ impl VelocityEstimate {
     }
 
     /// A setpoint sent in answer to the pose taken at `at` (run clock, s).
+    #[inline]
     pub fn command(&mut self, at: f64, setpoint: f64) {
         match self.setpoints.back_mut() {
             // A newer answer to the same pose replaces the older one when it cannot matter:
@@ -145,6 +147,7 @@ impl VelocityEstimate {
     /// restarted, its clock from zero again): the estimate starts again from it, at rest, as a
     /// driver starts its robot, without the setpoints of the old run. A robot that was in fact
     /// moving fails the next check.
+    #[inline]
     pub fn pose(&mut self, at: f64, along: f64, pose_error: f64) -> Option<FollowCheck> {
         let (t1, x1) = match self.last_pose {
             Some((t1, _)) if at < t1 => {
@@ -168,14 +171,17 @@ impl VelocityEstimate {
         let achieved = (along - x1) / span;
         let slack = 2.0 * pose_error / span + FOLLOW_SLACK;
         let followed = expected.low - slack <= achieved && achieved <= expected.high + slack;
-        let measured =
-            VelocityBounds::exact(achieved).widened(0.5 * self.max_accel * span + slack, self.top_speed);
-        self.bounds = match (followed, self.max_accel.is_finite()) {
-            (true, true) => intersect(end, measured).unwrap_or(measured),
-            (true, false) => end,
-            (false, true) => measured,
+        self.bounds = if self.max_accel.is_finite() {
+            let measured =
+                VelocityBounds::exact(achieved).widened(0.5 * self.max_accel * span + slack, self.top_speed);
+            if followed {
+                intersect(end, measured).unwrap_or(measured)
+            } else {
+                measured
+            }
+        } else {
             // An instant robot's velocity is its setpoint: nothing to re-synchronise.
-            (false, false) => end,
+            end
         };
         self.prune(at);
         Some(FollowCheck { achieved, expected, followed })
@@ -183,26 +189,42 @@ impl VelocityEstimate {
 
     /// Runs the two actuators from `t1` to `t2`: the distances they cover and where their
     /// velocities end.
+    ///
+    /// The pieces end where a setpoint may take effect: at the time `c` of the pose it answers
+    /// and at `c + d`. Both are in order along the setpoints, so the next cut is the smaller of
+    /// two heads (no list is built: this runs for every defender at every pose).
     fn propagate(&self, t1: f64, t2: f64) -> (VelocityBounds, VelocityBounds) {
-        let mut cuts: Vec<f64> = self
-            .setpoints
-            .iter()
-            .flat_map(|&(c, _)| [c, c + self.delay])
-            .filter(|&t| t1 < t && t < t2)
-            .collect();
-        cuts.sort_by(f64::total_cmp);
-        cuts.dedup();
-        cuts.push(t2);
+        if let Some(&(c, u)) = self.setpoints.back().filter(|_| self.delay == 0.0) {
+            if c <= t1 {
+                // Without delay the newest setpoint, answering a pose no later than `t1`, is
+                // the only one in effect: one piece (what the loop below computes then).
+                let (dl, vl) = actuate(self.bounds.low, u, self.max_accel, t2 - t1);
+                let (dh, vh) = actuate(self.bounds.high, u, self.max_accel, t2 - t1);
+                return (VelocityBounds { low: dl, high: dh }, VelocityBounds { low: vl, high: vh });
+            }
+        }
+        let cut = |k: usize, shift: f64| self.setpoints.get(k).map(|&(c, _)| c + shift);
+        let (mut answered, mut delayed) = (0, 0);
         let (mut t, mut velocity, mut moved) = (t1, self.bounds, VelocityBounds::AT_REST);
-        for end in cuts {
+        loop {
+            while cut(answered, 0.0).is_some_and(|c| c <= t) {
+                answered += 1;
+            }
+            while cut(delayed, self.delay).is_some_and(|c| c <= t) {
+                delayed += 1;
+            }
+            let next =
+                [cut(answered, 0.0), cut(delayed, self.delay)].into_iter().flatten().fold(t2, f64::min);
             let (smallest, largest) = self.possible_setpoints(t);
-            let (dl, vl) = actuate(velocity.low, smallest, self.max_accel, end - t);
-            let (dh, vh) = actuate(velocity.high, largest, self.max_accel, end - t);
+            let (dl, vl) = actuate(velocity.low, smallest, self.max_accel, next - t);
+            let (dh, vh) = actuate(velocity.high, largest, self.max_accel, next - t);
             moved = VelocityBounds { low: moved.low + dl, high: moved.high + dh };
             velocity = VelocityBounds { low: vl, high: vh };
-            t = end;
+            if next >= t2 {
+                return (moved, velocity);
+            }
+            t = next;
         }
-        (moved, velocity)
     }
 
     /// The smallest and largest setpoint possibly in effect from `t` on (until the next cut):
@@ -218,8 +240,10 @@ impl VelocityEstimate {
 
     /// Drops the setpoints that can no longer be in effect after `at`.
     fn prune(&mut self, at: f64) {
-        let surely = self.setpoints.iter().rposition(|&(c, _)| c <= at - self.delay).unwrap_or(0);
-        self.setpoints.drain(..surely);
+        // The setpoints are in order: keep the newest one surely in effect and the later ones.
+        while self.setpoints.get(1).is_some_and(|&(c, _)| c <= at - self.delay) {
+            self.setpoints.pop_front();
+        }
     }
 }
 
