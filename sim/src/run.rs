@@ -104,7 +104,7 @@ pub fn run_offline_against(
 ) -> Result<Outcome, SimError> {
     let sim = Simulation::with_intruders(polygon, plan, intruders, settings.dt)?
         .with_robot_accel(settings.robot_accel);
-    run(sim, Crew::new(plan), settings, progress)
+    run(sim, Crew::new(plan, settings.robot_accel), settings, progress)
 }
 
 fn run(
@@ -213,6 +213,31 @@ mod tests {
         assert_eq!(calls.len(), 100);
         assert_eq!(calls.last(), Some(&(5_000, 5_000)));
         assert_eq!(outcome.trace.len(), 5_000 / outcome.trace.stride() as usize);
+    }
+
+    /// The crew skips the velocity estimate of robots that follow by construction (module
+    /// documentation of `crate::aboard`): the report, alarms included, is the full crew's, for
+    /// the paper's fleet and for a defender that starts outside its safe set (whose `outside`
+    /// alarm the shortcut must raise the same).
+    #[test]
+    fn the_shortcut_of_robots_that_follow_gives_the_full_crews_report() {
+        use crate::testing::{paper_intruder, paper_plan, paper_polygon};
+        let settings = RunSettings::new(3.0, 1e-3).unwrap();
+        let both = |polygon: &barrier::Polygon, plan: &Plan, motion: &MotionSpec| {
+            let world =
+                || Simulation::new(polygon, plan, IntruderMotion::new(motion).unwrap(), 1e-3).unwrap();
+            let short = run(world(), Crew::new(plan, None), settings, &mut |_, _| {}).unwrap().report;
+            let full = run(world(), Crew::estimating(plan), settings, &mut |_, _| {}).unwrap().report;
+            assert_eq!(short, full);
+            short
+        };
+        let paper = both(&paper_polygon(), &paper_plan(), &paper_intruder());
+        assert!(paper.crossings > 0 && paper.alarms.is_empty(), "{paper}");
+        let far = bottom_plan(0.5);
+        let dash =
+            MotionSpec::Waypoints { points: vec![v(3.9, -3.0), v(3.9, 2.0)], speed: 10.0, repeat: false };
+        let late = both(&square(), &far, &dash);
+        assert!(late.missed > 0 && !late.alarms.is_empty() && late.missed_unexpected == 0, "{late}");
     }
 
     /// Fig. 2 for 10 s at the contract's default step: the paper's claims, checked by the
