@@ -77,11 +77,15 @@ impl Law {
         self.budget().map(Budget::latency)
     }
 
-    /// What this law's guarantee tolerates of a sampled, delayed loop: see [`tolerance`] and
-    /// [`Law::loop_tolerance`].
+    /// What this law's guarantee tolerates of a sampled, delayed loop: [`tolerance`], but a
+    /// hold of `1/(2γ)` for the acceleration-limited law without a budget ((D8) of
+    /// robust-control.md section 14).
     #[inline]
     pub fn tolerance(&self) -> Tolerance {
-        self.loop_tolerance()
+        match self {
+            Law::Accel(law) => Tolerance { age: law.budget().map_or(0.0, Budget::latency), hold: law.hold() },
+            Law::Nominal(_) | Law::Robust(_) => tolerance(self.nominal(), self.budget()),
+        }
     }
 
     /// The barriers the law keeps non-negative, on the pose `x_d`, the velocity `velocity`
@@ -167,17 +171,6 @@ pub fn tolerance(nominal: &GuardLaw, budget: Option<&Budget>) -> Tolerance {
     match budget {
         Some(budget) => Tolerance { age: budget.latency(), hold: budget.period() },
         None => Tolerance { age: 0.0, hold: bounds::max_period(nominal.gamma()) },
-    }
-}
-
-impl Law {
-    /// What this law's guarantee tolerates: [`tolerance`], but a hold of `1/(2γ)` for the
-    /// acceleration-limited law without a budget ((D8) of robust-control.md section 14).
-    pub fn loop_tolerance(&self) -> Tolerance {
-        match self {
-            Law::Accel(law) => Tolerance { age: law.budget().map_or(0.0, Budget::latency), hold: law.hold() },
-            Law::Nominal(_) | Law::Robust(_) => tolerance(self.nominal(), self.budget()),
-        }
     }
 }
 

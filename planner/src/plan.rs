@@ -192,11 +192,10 @@ impl Assignment {
     }
 
     /// What this assignment's law tolerates of a sampled, delayed loop
-    /// (`barrier::either::tolerance`, and for the acceleration-limited law
-    /// `barrier::Law::loop_tolerance`): what its lease carries, and what a driver checks.
+    /// (`barrier::Law::tolerance`): what its lease carries, and what a driver checks.
     pub fn tolerance(&self) -> barrier::Tolerance {
         match self.accel {
-            Some(law) => Law::Accel(law).loop_tolerance(),
+            Some(law) => Law::Accel(law).tolerance(),
             None => barrier::either::tolerance(&self.law, self.budget.as_ref()),
         }
     }

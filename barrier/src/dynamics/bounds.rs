@@ -74,15 +74,6 @@ pub fn accel_barriers(
     }
 }
 
-/// The derivative bounds of (D3), (D4) of robust-control.md section 13, for an intruder of
-/// speed at most `v_A` and a defender at `v` accelerating at `acceleration`:
-/// `dh_L^a/dt >= -(1 + v/v_c)(1 + v̇/a)` and `dh_R^a/dt >= -(1 - v/v_c)(1 - v̇/a)`.
-/// Returned as the pair of right-hand sides.
-pub fn accel_barrier_rates(velocity: f64, acceleration: f64, cruise: f64, max_accel: f64) -> (f64, f64) {
-    let (ahead_l, ahead_r) = (1.0 + velocity / cruise, 1.0 - velocity / cruise);
-    (-ahead_l * (1.0 + acceleration / max_accel), -ahead_r * (1.0 - acceleration / max_accel))
-}
-
 /// The least sum of the barriers (D3), (D5) of robust-control.md section 14:
 /// `m_a = (23) - 2 v_c / a`, with (23) at the cruise speed. The velocity terms add up to
 /// `(v_c^2 + v^2) / (a v_c)`, at most `2 v_c / a` for `|v| <= v_c`.
@@ -95,13 +86,6 @@ pub fn accel_min_barrier_sum(
     max_accel: f64,
 ) -> f64 {
     equations::min_barrier_sum(length, s, cruise, v_a, epsilon) - 2.0 * cruise / max_accel
-}
-
-/// The tightening of the acceleration-limited law, (D6) of robust-control.md section 14:
-/// `ρ = τ + e / v_c + e_A / v_A`, (R1) at the cruise speed with the tracker's position error
-/// `e_A` (the arrival times (4) are `1/v_A`-Lipschitz in the intruder's position).
-pub fn accel_tightening(latency: f64, pose_error: f64, intruder_error: f64, cruise: f64, v_a: f64) -> f64 {
-    robust::tightening(latency, pose_error, cruise) + intruder_error / v_a
 }
 
 /// The acceleration-limited law, (D7) of robust-control.md section 14: the setpoint

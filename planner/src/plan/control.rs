@@ -140,17 +140,7 @@ pub(crate) fn bind(
 pub(crate) fn max_latency(law: &GuardLaw, accel: Option<&AccelGuardLaw>, control: Option<&Budget>) -> f64 {
     let (d, lim) = (law.defender(), law.limits());
     match accel {
-        Some(limited) => {
-            let tolerance = accel::accel_tolerance(
-                law.length(),
-                d.s(),
-                d.v_d(),
-                lim.v_a(),
-                lim.epsilon(),
-                limited.max_accel(),
-            );
-            tolerance - fixed_budget(control, d.v_d()) + control.map_or(0.0, Budget::latency)
-        }
+        Some(limited) => limited.slack() + control.map_or(0.0, Budget::latency),
         None => {
             bounds::max_latency(law.length(), d.s(), d.v_d(), lim.v_a(), lim.epsilon(), period(control), 0.0)
                 - control.map_or(0.0, |b| b.tightening(d.v_d()) - b.latency())
