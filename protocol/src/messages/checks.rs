@@ -54,6 +54,20 @@ pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<(), Invali
     }
 }
 
+/// Two optional fields that come together or not at all: both values when both are given,
+/// `None` when neither is, [`InvalidMessage::Unpaired`] naming the one given alone.
+pub(crate) fn paired(
+    (field, value): (&'static str, Option<f64>),
+    (other, other_value): (&'static str, Option<f64>),
+) -> Result<Option<(f64, f64)>, InvalidMessage> {
+    match (value, other_value) {
+        (Some(a), Some(b)) => Ok(Some((a, b))),
+        (None, None) => Ok(None),
+        (Some(_), None) => Err(InvalidMessage::Unpaired { field, missing: other }),
+        (None, Some(_)) => Err(InvalidMessage::Unpaired { field: other, missing: field }),
+    }
+}
+
 pub(crate) fn point(field: &'static str, p: &[f64; 2]) -> Result<(), InvalidMessage> {
     finite(field, p[0])?;
     finite(field, p[1])?;

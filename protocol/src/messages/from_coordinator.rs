@@ -5,7 +5,7 @@ use std::fmt;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use super::checks::{finite, non_negative, optional_point, point, positive, InvalidMessage};
+use super::checks::{finite, non_negative, optional_point, paired, point, positive, InvalidMessage};
 use crate::names::{DefenderId, IntruderId};
 
 /// The version of a lease, ordered by `(term, seq)`: a receiver ignores anything older than
@@ -134,38 +134,19 @@ impl Grant {
         optional_point("Grant.position", &self.position)?;
         self.tolerance.validate("Grant.tolerance")?;
         non_negative("Grant.position_error", self.position_error)?;
-        match (self.max_accel, self.cruise_speed) {
-            (None, None) => {}
-            (Some(accel), Some(cruise)) => {
-                positive("Grant.max_accel", accel)?;
-                positive("Grant.cruise_speed", cruise)?;
-            }
-            (Some(_), None) => {
-                return Err(InvalidMessage::Unpaired {
-                    field: "Grant.max_accel",
-                    missing: "Grant.cruise_speed",
-                })
-            }
-            (None, Some(_)) => {
-                return Err(InvalidMessage::Unpaired {
-                    field: "Grant.cruise_speed",
-                    missing: "Grant.max_accel",
-                })
-            }
+        if let Some((accel, cruise)) =
+            paired(("Grant.max_accel", self.max_accel), ("Grant.cruise_speed", self.cruise_speed))?
+        {
+            positive("Grant.max_accel", accel)?;
+            positive("Grant.cruise_speed", cruise)?;
         }
-        match (self.period, self.latency_budget) {
-            (None, None) => Ok(()),
-            (Some(period), Some(latency)) => {
-                positive("Grant.period", period)?;
-                non_negative("Grant.latency_budget", latency)
-            }
-            (Some(_), None) => {
-                Err(InvalidMessage::Unpaired { field: "Grant.period", missing: "Grant.latency_budget" })
-            }
-            (None, Some(_)) => {
-                Err(InvalidMessage::Unpaired { field: "Grant.latency_budget", missing: "Grant.period" })
-            }
+        if let Some((period, latency)) =
+            paired(("Grant.period", self.period), ("Grant.latency_budget", self.latency_budget))?
+        {
+            positive("Grant.period", period)?;
+            non_negative("Grant.latency_budget", latency)?;
         }
+        Ok(())
     }
 
     /// The timing budget `(period, latency_budget)`, when the grant has one.
