@@ -124,8 +124,13 @@ pub enum AgentAction {
     Announce(Announce),
     Ack(LeaseAck),
     Command(Command),
-    /// Its own alarms: published on its `alarms` key.
-    Alarms(AgentAlarms),
+    /// Its own alarms, published on its `alarms` key, with the monitors `raised` and `cleared`
+    /// since its last publication (each change, to be logged once).
+    Alarms {
+        alarms: AgentAlarms,
+        raised: Raised,
+        cleared: Raised,
+    },
 }
 
 /// Counters of things the agent refused or ignored, for its status.
@@ -471,14 +476,17 @@ impl Agent {
         if !(changed || due) {
             return Vec::new();
         }
-        self.alarms_sent = Some((self.monitors.raised(), now));
+        let (before, in_force) =
+            (self.alarms_sent.map_or(Raised::default(), |(sent, _)| sent), self.raised());
+        self.alarms_sent = Some((in_force, now));
         let epoch = self.held.as_ref().map(HeldLease::epoch);
-        vec![AgentAction::Alarms(AgentAlarms {
-            defender: self.config.id.clone(),
-            time,
-            epoch,
-            raised: self.raised_alarms(),
-        })]
+        let alarms =
+            AgentAlarms { defender: self.config.id.clone(), time, epoch, raised: self.raised_alarms() };
+        vec![AgentAction::Alarms {
+            alarms,
+            raised: in_force.without(before),
+            cleared: before.without(in_force),
+        }]
     }
 
     /// How long ago the newest sample arrived, on the age clock: on the wall clock, local time

@@ -83,19 +83,14 @@ impl Raised {
         Self(monitors.iter().fold(0, |bits, m| bits | m.bit()))
     }
 
-    /// The set whose bits are `bits` (bit `k` for [`Monitor::ALL`]`[k]`), or `None` when a
-    /// bit names no monitor.
-    pub fn from_bits(bits: u8) -> Option<Self> {
-        (bits >> Monitor::ALL.len() == 0).then_some(Self(bits))
-    }
-
-    pub fn bits(self) -> u8 {
-        self.0
-    }
-
     /// The monitors in either set.
     pub fn union(self, other: Raised) -> Raised {
         Raised(self.0 | other.0)
+    }
+
+    /// The monitors in this set and not in `other`.
+    pub fn without(self, other: Raised) -> Raised {
+        Raised(self.0 & !other.0)
     }
 
     pub fn contains(self, monitor: Monitor) -> bool {
@@ -274,11 +269,12 @@ mod tests {
     }
 
     #[test]
-    fn raised_sets_round_trip_through_their_bits() {
-        let set = Raised::of(&[Monitor::Outside, Monitor::NotFollowing]);
-        assert_eq!(Raised::from_bits(set.bits()), Some(set));
+    fn raised_sets_list_their_monitors_in_order() {
+        let set = Raised::of(&[Monitor::NotFollowing, Monitor::Outside]);
         assert_eq!(set.iter().collect::<Vec<_>>(), vec![Monitor::Outside, Monitor::NotFollowing]);
-        assert_eq!(Raised::from_bits(0x10), None);
+        let stale = Raised::of(&[Monitor::StalePose, Monitor::Outside]);
+        assert_eq!(set.without(stale), Raised::of(&[Monitor::NotFollowing]));
+        assert_eq!(stale.without(set), Raised::of(&[Monitor::StalePose]));
         assert_eq!(Monitor::StalePose.to_string(), "stale_pose");
     }
 }

@@ -14,13 +14,14 @@
 //! and go out on its `alarms` key; each change is logged once, at `warn` when one is raised and
 //! at `info` when it clears.
 
-use std::cell::RefCell;
 use std::time::{Duration, Instant};
 
+use agents::alarms::monitor_of;
 use agents::{AgeClock, Agent, AgentAction, AgentConfig, AgentEvent};
 use anyhow::{anyhow, bail};
+use barrier::Raised;
 use protocol::codec::json::command_json;
-use protocol::messages::{AgentAlarms, AlarmReason, Command, Grant, IntruderSample, Lease, Pose, World};
+use protocol::messages::{AgentAlarms, Command, Grant, IntruderSample, Lease, Pose, World};
 use protocol::{encode, keys, DefenderId, IntruderId, Site};
 use zenoh::config::WhatAmI;
 use zenoh::Session;
@@ -189,7 +190,7 @@ async fn serve(
         .await
         .map_err(|err| anyhow!("cannot declare liveliness: {err}"))?;
     let commands = publisher(session, keys::agent_command(site, &id)).await?;
-    let out = Outbox { session, site, commands, encoding, raised: RefCell::new(Vec::new()) };
+    let out = Outbox { session, site, commands, encoding };
     let mut agent = Agent::new(config);
     let stop = shutdown::install();
     tracing::info!(defender = %id, command_encoding = ?encoding, "agent up");
@@ -308,8 +309,6 @@ struct Outbox<'a> {
     site: &'a Site,
     commands: Publisher<Command>,
     encoding: CommandEncoding,
-    /// The alarms last published, to log each change once.
-    raised: RefCell<Vec<AlarmReason>>,
 }
 
 impl Outbox<'_> {
@@ -338,25 +337,13 @@ impl Outbox<'_> {
                     put(session, &keys::agent_ack(site, &ack.defender), &ack).await?
                 }
                 AgentAction::Command(c) => self.command(&c, agent).await?,
-                AgentAction::Alarms(alarms) => {
-                    self.log_changes(&alarms);
+                AgentAction::Alarms { alarms, raised, cleared } => {
+                    log_changes(&alarms, raised, cleared);
                     put(session, &keys::agent_alarms(site, &alarms.defender), &alarms).await?
                 }
             }
         }
         Ok(())
-    }
-
-    /// Logs each alarm raised and each one cleared since the last publication, once.
-    fn log_changes(&self, alarms: &AgentAlarms) {
-        let now: Vec<AlarmReason> = alarms.raised.iter().map(|r| r.reason).collect();
-        let before = self.raised.replace(now.clone());
-        for alarm in alarms.raised.iter().filter(|r| !before.contains(&r.reason)) {
-            tracing::warn!(defender = %alarms.defender, reason = %alarm.reason, since = alarm.since, "alarm raised");
-        }
-        for reason in before.iter().filter(|r| !now.contains(r)) {
-            tracing::info!(defender = %alarms.defender, reason = %reason, time = alarms.time, "alarm cleared");
-        }
     }
 
     async fn command(&self, command: &Command, agent: &Agent) -> anyhow::Result<()> {
@@ -366,6 +353,17 @@ impl Outbox<'_> {
                 self.commands.put_json(command_json(command, grant_of(command, agent))).await
             }
         }
+    }
+}
+
+/// Logs each of the agent's alarms raised and each one cleared since its last publication,
+/// once: at `warn` when raised, at `info` when cleared.
+fn log_changes(alarms: &AgentAlarms, raised: Raised, cleared: Raised) {
+    for alarm in alarms.raised.iter().filter(|r| monitor_of(r.reason).is_some_and(|m| raised.contains(m))) {
+        tracing::warn!(defender = %alarms.defender, reason = %alarm.reason, since = alarm.since, "alarm raised");
+    }
+    for monitor in cleared.iter() {
+        tracing::info!(defender = %alarms.defender, reason = %monitor, time = alarms.time, "alarm cleared");
     }
 }
 

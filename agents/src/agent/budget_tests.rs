@@ -143,7 +143,9 @@ fn stale_data_and_the_alarm_both_end_with_a_sample_within_the_budget() {
     let mut a = robust_agent(3.0);
     answer(&mut a, 1, [3.0, 5.0], 2.0 * TAU, 0.0);
     let actions = a.handle(AgentEvent::Tick { now: 1.5 });
-    assert!(matches!(actions.as_slice(), [AgentAction::Command(c), AgentAction::Alarms(_)] if c.degraded));
+    assert!(
+        matches!(actions.as_slice(), [AgentAction::Command(c), AgentAction::Alarms { .. }] if c.degraded)
+    );
     assert!(a.degraded() && a.budget_exceeded());
     let c = answer(&mut a, 2, [3.0, 5.0], 0.001, 1.6);
     assert!(!c.degraded && !a.degraded() && !a.budget_exceeded());

@@ -80,7 +80,7 @@ fn tick(a: &mut Agent, k: u64, dt: f64, x: f64, x_a: [f64; 2]) -> (Command, Vec<
 
 fn published(actions: &[AgentAction]) -> Option<&AgentAlarms> {
     actions.iter().find_map(|action| match action {
-        AgentAction::Alarms(alarms) => Some(alarms),
+        AgentAction::Alarms { alarms, .. } => Some(alarms),
         _ => None,
     })
 }
@@ -168,6 +168,7 @@ fn every_change_is_published_at_once_and_the_alarms_again_every_half_second() {
     let mut a = accel_agent(AgeClock::Source);
     let (dt, mut x, mut v) = (0.001, 1.55, 0.0);
     let mut publications = Vec::new();
+    let mut before = Raised::default();
     for k in 0..1200u64 {
         let time = k as f64 * dt;
         let x_a = [(1.55 + 6.0 * time).min(3.05), 0.8];
@@ -176,6 +177,17 @@ fn every_change_is_published_at_once_and_the_alarms_again_every_half_second() {
             assert_eq!(alarms.epoch, Some(Epoch { term: 1, seq: 1 }));
             let reasons: Vec<AlarmReason> = alarms.raised.iter().map(|r| r.reason).collect();
             assert_eq!(reasons, command.alarms, "the command carries what is published");
+            let now = crate::alarms::raised_of(&reasons);
+            let changes = actions.iter().find_map(|action| match action {
+                AgentAction::Alarms { raised, cleared, .. } => Some((*raised, *cleared)),
+                _ => None,
+            });
+            assert_eq!(
+                changes,
+                Some((now.without(before), before.without(now))),
+                "the changes since the last"
+            );
+            before = now;
             publications.push((time, reasons));
         }
         let (dx, v1) = actuate(v, command.u, 5.0, dt);
