@@ -101,10 +101,10 @@ impl Bridge {
     }
 
     /// What simulated defender `i` holds, if it guards or is silent under a lease.
-    fn held_lease(&self, i: usize) -> Option<HeldLease> {
+    fn held_lease(&self, i: usize) -> Option<WatchedLease> {
         let (lease, silent) = self.roster.lease_of(i)?;
         let grant = lease.grant.as_ref()?;
-        Some(HeldLease {
+        Some(WatchedLease {
             id: lease.defender.clone(),
             silent,
             tolerance: tolerance_of(&grant.tolerance),
@@ -118,7 +118,7 @@ impl Bridge {
 }
 
 /// A defender's lease as its lateness needs it.
-struct HeldLease {
+struct WatchedLease {
     id: DefenderId,
     /// Its token is gone and it stayed silent: it executes nothing.
     silent: bool,

@@ -291,8 +291,8 @@ impl Bridge {
     /// alarms) to the world.
     fn fleet_event(&mut self, event: Event, now: Now) {
         match event {
-            Event::Lease(lease) => self.roster.on_lease(lease),
-            Event::Ack(ack) => self.roster.on_ack(&ack, &mut self.sim),
+            Event::Lease(lease) => self.roster.on_lease(lease, now.mono),
+            Event::Ack(ack) => self.roster.on_ack(ack, now.mono, &mut self.sim),
             Event::Liveliness { defender, alive } => {
                 self.roster.on_liveliness(&defender, alive, now.mono, &mut self.sim)
             }

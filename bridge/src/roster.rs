@@ -12,7 +12,8 @@ use std::collections::HashMap;
 
 use barrier::{Segment, Vec2};
 use protocol::messages::{Alarm, AlarmReason, Alarms, Lease, LeaseAck};
-use protocol::DefenderId;
+use protocol::site::SiteState;
+use protocol::{DefenderId, Msg};
 use serde::Serialize;
 use sim::oracle::ON_STRETCH;
 use sim::report::Report;
@@ -80,10 +81,8 @@ impl Presence {
 /// The fleet as the bridge simulates it.
 #[derive(Default)]
 pub struct Roster {
-    /// The newest lease seen for each defender.
-    offered: HashMap<DefenderId, Lease>,
-    /// The lease each defender accepted last.
-    held: HashMap<DefenderId, Lease>,
+    /// The leases offered and held, under the site's one epoch rule.
+    site: SiteState,
     /// Simulation index of each defender ever deployed.
     index: HashMap<DefenderId, usize>,
     /// Whether each simulated defender guards now (by index).
@@ -100,7 +99,7 @@ impl Roster {
         Self {
             index: ids.iter().cloned().enumerate().map(|(i, id)| (id, i)).collect(),
             presence: vec![Presence::Guarding; ids.len()],
-            held: held.into_iter().map(|l| (l.defender.clone(), l)).collect(),
+            site: SiteState::holding(held),
             alarms: vec![(0.0, alarms)],
             ..Self::default()
         }
@@ -137,28 +136,22 @@ impl Roster {
             return None;
         }
         let (id, _) = self.index.iter().find(|(_, &j)| j == i)?;
-        self.held.get(id).map(|lease| (lease, silent))
+        self.site.held_lease(id).map(|lease| (lease, silent))
     }
 
-    pub fn on_lease(&mut self, lease: Lease) {
-        if self.offered.get(&lease.defender).is_none_or(|l| lease.epoch > l.epoch) {
-            self.offered.insert(lease.defender.clone(), lease);
-        }
+    /// A lease offered at `now`.
+    pub fn on_lease(&mut self, lease: Lease, now: f64) {
+        self.site.apply(&Msg::Lease(lease), now);
     }
 
-    /// An accepted lease takes effect in the world.
-    pub fn on_ack(&mut self, ack: &LeaseAck, sim: &mut Simulation) {
-        if !ack.accepted {
-            return;
+    /// An acknowledgement at `now`: the lease it accepts, if the site now holds it, takes
+    /// effect in the world.
+    pub fn on_ack(&mut self, ack: LeaseAck, now: f64, sim: &mut Simulation) {
+        for id in self.site.apply(&Msg::LeaseAck(ack), now).held {
+            if let Some(lease) = self.site.held_lease(&id).cloned() {
+                self.apply(&id, &lease, sim);
+            }
         }
-        let Some(lease) = self.offered.get(&ack.defender).filter(|l| l.epoch == ack.epoch).cloned() else {
-            return;
-        };
-        if self.held.get(&ack.defender).is_some_and(|h| h.epoch >= lease.epoch) {
-            return;
-        }
-        self.held.insert(ack.defender.clone(), lease.clone());
-        self.apply(&ack.defender, &lease, sim);
     }
 
     fn apply(&mut self, id: &DefenderId, lease: &Lease, sim: &mut Simulation) {
@@ -207,7 +200,7 @@ impl Roster {
             (false, Presence::Guarding) => self.presence[i] = Presence::Suspect { silent_since: now },
             (true, Presence::Suspect { .. }) => self.presence[i] = Presence::Guarding,
             (true, Presence::Silent { .. } | Presence::Stopped { .. }) => {
-                if let Some(lease) = self.held.get(id).filter(|l| l.grant.is_some()).cloned() {
+                if let Some(lease) = self.site.held_lease(id).filter(|l| l.grant.is_some()).cloned() {
                     self.apply(id, &lease, sim);
                     self.log(sim.time(), id, ChangeKind::Returned);
                 }

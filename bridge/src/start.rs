@@ -5,7 +5,7 @@
 //! module decides from the answers.)
 
 use barrier::{Segment, Vec2};
-use planner::{Assignment, Plan, Scenario, Stretch};
+use planner::{Assignment, Plan, Scenario, Uncovered};
 use protocol::messages::{AgentState, Alarm, Lease, PlanAnnouncement};
 
 /// What the run starts from: the plan the held leases make, the leases, and the alarms in
@@ -82,7 +82,7 @@ fn plan_of(scenario: &Scenario, announced: &PlanAnnouncement, leases: &[Lease]) 
     let uncovered = announced
         .uncovered
         .iter()
-        .map(|s| Stretch {
+        .map(|s| Uncovered {
             layer: 0,
             side: s.side as usize,
             segment: Segment::new(Vec2::from(s.from), Vec2::from(s.to)),

@@ -110,7 +110,7 @@ fn with_every_lease_held_nothing_is_alarmed_and_a_third_track_is_outnumbered_eve
     // i3 falls silent while the others go on: its alarm clears.
     c.handle(intruder("i1", [3.0, 30.0]), 0.9);
     c.handle(intruder("i2", [3.0, -24.0]), 0.9);
-    let actions = c.handle(CoordinatorEvent::Tick { run_time: 1.2 }, 0.1 + layers::TRACK_EXPIRES);
+    let actions = c.handle(CoordinatorEvent::Clock { run_time: 1.2 }, 0.1 + layers::TRACK_EXPIRES);
     assert_eq!(alarms(&actions).map(|a| a.alarms.len()), Some(0), "i3's track vanished");
 }
 

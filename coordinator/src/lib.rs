@@ -40,7 +40,7 @@ use std::collections::BTreeMap;
 use barrier::{DefenderParams, Vec2, VelocityBounds};
 use protocol::messages::{
     AgentAlarms, AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck,
-    PlanAnnouncement,
+    PlanAnnouncement, World,
 };
 use protocol::{DefenderId, IntruderId};
 
@@ -93,6 +93,9 @@ pub enum CoordinatorEvent {
     Intruder { intruder: IntruderId, position: [f64; 2] },
     /// A defender's latest position: it is deployed on its side.
     Pose { defender: DefenderId, position: [f64; 2] },
+    /// A sim bridge's world: every track's sample and every defender's pose of one tick, each
+    /// taken as its own [`CoordinatorEvent::Intruder`] or [`CoordinatorEvent::Pose`].
+    World(World),
     /// A defender's driver (or the sim bridge) reports how old the information behind what
     /// it executes is: while `late`, its stretch is alarmed as `late`.
     Lateness(Lateness),
@@ -101,8 +104,11 @@ pub enum CoordinatorEvent {
     AgentAlarms(AgentAlarms),
     /// This coordinator is now in charge, having learnt the agents' states.
     TakeCharge,
-    /// The run clock (the sim bridge's, or the coordinator's own), in seconds.
-    Tick { run_time: f64 },
+    /// The sim bridge's run clock, in seconds: from then on the coordinator's run time.
+    Clock { run_time: f64 },
+    /// Time passed: pending switches are retried and vanished tokens checked against their
+    /// grace. Without a sim clock the run time is the coordinator's own clock.
+    Tick,
 }
 
 /// What the coordinator asks the network layer to publish, or to ask.
@@ -132,7 +138,12 @@ pub struct Coordinator {
     /// The alarms last published, and when (the coordinator's clock).
     published_alarms: Vec<Alarm>,
     alarms_sent_at: f64,
+    /// The run time (the sim's clock when one was heard, else the coordinator's own).
     now: f64,
+    /// The sim bridge's run clock, once heard.
+    run_clock: Option<f64>,
+    /// The plan as last announced, for the plan queryable.
+    announced: Option<PlanAnnouncement>,
     /// Stretches of deployed defenders lost since the last plan: their neighbours may take
     /// them over.
     released: Vec<Released>,
@@ -162,6 +173,8 @@ impl Coordinator {
             published_alarms: Vec::new(),
             alarms_sent_at: f64::NEG_INFINITY,
             now: 0.0,
+            run_clock: None,
+            announced: None,
             released: Vec::new(),
         }
     }
@@ -180,12 +193,26 @@ impl Coordinator {
         self.plan.as_ref()
     }
 
+    /// The plan as last announced (what the plan queryable serves).
+    pub fn announced(&self) -> Option<&PlanAnnouncement> {
+        self.announced.as_ref()
+    }
+
+    /// The leases in force, one per member: the one offered and not yet answered, else the
+    /// one it holds (what the leases queryable serves).
+    pub fn leases(&self) -> Vec<Lease> {
+        let in_force = |m: &Member| m.offer.as_ref().map(|o| &o.lease).or(m.held.as_ref()).cloned();
+        self.members.values().filter_map(in_force).collect()
+    }
+
     /// Handles one event at `now` (the coordinator's monotonic clock, s: the grace of a
     /// vanished token runs on it) and returns what to publish (nothing until in charge).
     pub fn handle(&mut self, event: CoordinatorEvent, now: f64) -> Vec<CoordinatorAction> {
         // Positions move pending switches but never what is held: coverage stays as it was.
-        let mut coverage_may_change =
-            !matches!(event, CoordinatorEvent::Pose { .. } | CoordinatorEvent::Intruder { .. });
+        let mut coverage_may_change = !matches!(
+            event,
+            CoordinatorEvent::Pose { .. } | CoordinatorEvent::Intruder { .. } | CoordinatorEvent::World(_)
+        );
         let lost = self.lose_the_overdue(now);
         coverage_may_change |= lost | self.forget_old_lateness(now);
         let replan = lost
@@ -208,9 +235,14 @@ impl Coordinator {
                     false
                 }
                 CoordinatorEvent::Pose { defender, position } => {
-                    if let Some(m) = self.members.get_mut(&defender) {
-                        m.deployment = Deployment::Deployed { at: Some(Vec2::from(position)) };
+                    self.deployed_at(&defender, position);
+                    false
+                }
+                CoordinatorEvent::World(world) => {
+                    for sample in world.samples() {
+                        self.layers.observe(sample.intruder.clone(), Vec2::from(sample.position), now);
                     }
+                    world.poses.iter().for_each(|p| self.deployed_at(&p.defender, p.position));
                     false
                 }
                 CoordinatorEvent::Lateness(report) => {
@@ -226,8 +258,13 @@ impl Coordinator {
                     false
                 }
                 CoordinatorEvent::TakeCharge => self.take_charge(),
-                CoordinatorEvent::Tick { run_time } => {
+                CoordinatorEvent::Clock { run_time } => {
+                    self.run_clock = Some(run_time);
                     self.now = run_time;
+                    false
+                }
+                CoordinatorEvent::Tick => {
+                    self.now = self.run_clock.unwrap_or(now);
                     false
                 }
             };
@@ -246,6 +283,13 @@ impl Coordinator {
             actions.extend(self.update_alarms(now));
         }
         actions
+    }
+
+    /// A pose of `defender` at `position`: it is deployed there.
+    fn deployed_at(&mut self, defender: &DefenderId, position: [f64; 2]) {
+        if let Some(m) = self.members.get_mut(defender) {
+            m.deployment = Deployment::Deployed { at: Some(Vec2::from(position)) };
+        }
     }
 
     /// An [`CoordinatorAction::AskState`] for every member whose token is present and whose
@@ -428,6 +472,7 @@ impl Coordinator {
         tracing::info!(epoch = %self.epoch(), feasible = plan.feasible, uncovered = plan.uncovered.len(), "re-planned");
         let announcement = announcement(self.epoch(), &plan, &self.layers);
         self.plan = Some(plan);
+        self.announced = Some(announcement.clone());
         vec![CoordinatorAction::Plan(announcement)]
     }
 
@@ -456,7 +501,9 @@ impl Coordinator {
         let Some(plan) = self.plan.as_ref().filter(|_| switched) else { return Vec::new() };
         self.seq += 1;
         tracing::info!(epoch = %self.epoch(), "layers switched");
-        vec![CoordinatorAction::Plan(announcement(self.epoch(), plan, &self.layers))]
+        let announcement = announcement(self.epoch(), plan, &self.layers);
+        self.announced = Some(announcement.clone());
+        vec![CoordinatorAction::Plan(announcement)]
     }
 
     /// The plan for the current roster: deployed defenders stay on their sides.

@@ -2,8 +2,8 @@
 //! shows, the plan as announced, and the lease terms of an assignment.
 
 use protocol::messages::{
-    DefenderStatus, Epoch, Grant, LayerFollowing, Lease, LeaseSummary, PlanAnnouncement, PlannedStretch,
-    StatusReport, StretchMsg, Tolerance,
+    AgentState, DefenderStatus, Epoch, Grant, LayerFollowing, Lease, LeaseSummary, PlanAnnouncement,
+    PlannedStretch, StatusReport, StretchMsg, Tolerance,
 };
 use protocol::{DefenderId, IntruderId};
 
@@ -14,6 +14,25 @@ use planner::plan::{Assignment, Plan};
 use crate::Coordinator;
 
 impl Coordinator {
+    /// The status completed with what the agents say of themselves (`states`, the answers to
+    /// a state query: barrier values, degraded, sample ages, the budget alarm), and the count of
+    /// undecodable messages the coordinator dropped.
+    pub fn status_with(&self, states: &[AgentState], dropped: u64) -> StatusReport {
+        let mut status = self.status();
+        for d in &mut status.defenders {
+            if let Some(s) = states.iter().find(|s| s.defender == d.defender) {
+                d.degraded = s.degraded;
+                d.h = s.h;
+                d.sample_age = Some(s.sample_age_p50);
+                d.sample_age_max = Some(s.sample_age_max);
+                d.budget_exceeded = Some(s.budget_exceeded);
+                d.over_budget_samples = Some(s.over_budget_samples);
+            }
+        }
+        status.dropped = dropped;
+        status
+    }
+
     /// The roster, leases, pending switches, alarms and coverage as `perimeter status` shows
     /// them.
     pub fn status(&self) -> StatusReport {

@@ -136,12 +136,12 @@ fn an_agent_alive_but_unannounced_is_asked_for_its_state_until_it_answers() {
         actions.iter().filter(|a| matches!(a, CoordinatorAction::AskState(d) if *d == id("d1"))).count()
     };
     assert_eq!(asks(&c.handle(CoordinatorEvent::AgentAlive(id("d1")), 10.0)), 1, "asked at once");
-    assert_eq!(asks(&c.handle(CoordinatorEvent::Tick { run_time: 0.1 }, 10.5)), 0, "not again too soon");
-    assert_eq!(asks(&c.handle(CoordinatorEvent::Tick { run_time: 0.2 }, 10.0 + ASK_AGAIN_AFTER)), 1);
+    assert_eq!(asks(&c.handle(CoordinatorEvent::Clock { run_time: 0.1 }, 10.5)), 0, "not again too soon");
+    assert_eq!(asks(&c.handle(CoordinatorEvent::Clock { run_time: 0.2 }, 10.0 + ASK_AGAIN_AFTER)), 1);
     // Its answer (or announcement) makes it plannable, and nobody asks any more.
     let actions = c.handle(announce("d1", 10.0), 11.2);
     assert_eq!(leases(&actions).len(), 1);
-    assert_eq!(asks(&c.handle(CoordinatorEvent::Tick { run_time: 0.3 }, 20.0)), 0);
+    assert_eq!(asks(&c.handle(CoordinatorEvent::Clock { run_time: 0.3 }, 20.0)), 0);
 }
 
 #[test]
@@ -178,7 +178,7 @@ fn only_an_ack_of_the_lease_offered_counts() {
 #[test]
 fn an_accepted_lease_clears_the_alarms_it_covers() {
     let mut c = in_charge();
-    c.handle(CoordinatorEvent::Tick { run_time: 0.5 }, 0.0);
+    c.handle(CoordinatorEvent::Clock { run_time: 0.5 }, 0.0);
     c.handle(CoordinatorEvent::AgentAlive(id("d1")), 0.0);
     let lease = leases(&c.handle(announce("d1", 10.0), 0.0))[0].clone();
     assert_eq!(c.status().alarms.len(), 4, "nothing is held yet: every side is alarmed");
@@ -226,13 +226,13 @@ fn deployed_trio() -> (Coordinator, Vec<Lease>) {
 /// coordinator then publishes.
 fn lose(c: &mut Coordinator, name: &str, run_time: f64) -> Vec<CoordinatorAction> {
     c.handle(CoordinatorEvent::AgentVanished(id(name)), 100.0);
-    c.handle(CoordinatorEvent::Tick { run_time }, 100.0 + GONE_GRACE)
+    c.handle(CoordinatorEvent::Clock { run_time }, 100.0 + GONE_GRACE)
 }
 
 #[test]
 fn a_lost_defender_is_taken_over_by_its_neighbours_as_far_as_they_can() {
     let (mut c, _) = deployed_trio();
-    c.handle(CoordinatorEvent::Tick { run_time: 3.0 }, 0.0);
+    c.handle(CoordinatorEvent::Clock { run_time: 3.0 }, 0.0);
     let actions = lose(&mut c, "b", 3.0);
     let issued = leases(&actions);
     let a = issued.iter().find(|l| l.defender == id("a")).expect("a stretches right");
@@ -264,7 +264,7 @@ fn a_switch_waits_until_it_is_safe_and_is_reported_pending() {
     let actions = lose(&mut c, "b", 0.0);
     assert!(leases(&actions).iter().all(|l| l.defender != id("a")), "a's switch is not safe yet");
     assert!(c.status().pending.iter().any(|p| p.defender == id("a")));
-    assert!(leases(&c.handle(CoordinatorEvent::Tick { run_time: 1.0 }, 0.0))
+    assert!(leases(&c.handle(CoordinatorEvent::Clock { run_time: 1.0 }, 0.0))
         .iter()
         .all(|l| l.defender != id("a")));
     // The intruder moves away: the switch goes out at once.
@@ -382,7 +382,7 @@ fn a_vanished_token_alarms_the_stretch_at_once_and_a_returning_one_changes_nothi
         |c: &Coordinator| c.status().alarms.iter().any(|s| s.side == 0 && s.from[0] < 2.5 && s.to[0] > 1.5);
     assert!(!b_alarmed(&c), "b holds its stretch: {:?}", c.status().alarms);
     let b_lease = status_of(&c, "b").lease;
-    c.handle(CoordinatorEvent::Tick { run_time: 2.0 }, 0.0);
+    c.handle(CoordinatorEvent::Clock { run_time: 2.0 }, 0.0);
     let actions = c.handle(CoordinatorEvent::AgentVanished(id("b")), 0.0);
     assert!(leases(&actions).is_empty(), "no re-plan before the loss is decided");
     let alarm = alarms(&actions).and_then(|a| a.alarms.iter().find(|s| s.side == 0)).expect("b's stretch");
@@ -400,10 +400,10 @@ fn a_vanished_token_alarms_the_stretch_at_once_and_a_returning_one_changes_nothi
 fn a_vanished_defender_that_stays_away_for_the_grace_is_replanned_as_lost() {
     let (mut c, _) = deployed_trio();
     c.handle(CoordinatorEvent::AgentVanished(id("b")), 10.0);
-    let within = c.handle(CoordinatorEvent::Tick { run_time: 1.0 }, 10.0 + 0.9 * GONE_GRACE);
+    let within = c.handle(CoordinatorEvent::Clock { run_time: 1.0 }, 10.0 + 0.9 * GONE_GRACE);
     assert!(leases(&within).is_empty(), "within the grace b keeps its place in the plan");
     assert!(status_of(&c, "b").lease.is_some());
-    let issued = leases(&c.handle(CoordinatorEvent::Tick { run_time: 1.1 }, 10.0 + GONE_GRACE));
+    let issued = leases(&c.handle(CoordinatorEvent::Clock { run_time: 1.1 }, 10.0 + GONE_GRACE));
     assert!(issued.iter().any(|l| l.defender == id("a")) && issued.iter().any(|l| l.defender == id("c")));
     assert!(c.status().defenders.iter().all(|d| d.defender != id("b")), "b has left the roster");
 }
@@ -492,9 +492,9 @@ fn a_lateness_report_no_driver_repeats_is_forgotten() {
     let (mut c, _) = deployed_trio();
     c.handle(late("b", true, 1.0), 10.0);
     assert_eq!(status_of(&c, "b").late, Some(true));
-    let still = c.handle(CoordinatorEvent::Tick { run_time: 2.0 }, 10.0 + 0.9 * LATENESS_EXPIRES);
+    let still = c.handle(CoordinatorEvent::Clock { run_time: 2.0 }, 10.0 + 0.9 * LATENESS_EXPIRES);
     assert!(alarms(&still).is_none_or(|a| a.alarms.iter().any(|x| x.reason == AlarmReason::Late)));
-    let forgotten = c.handle(CoordinatorEvent::Tick { run_time: 3.0 }, 10.0 + LATENESS_EXPIRES);
+    let forgotten = c.handle(CoordinatorEvent::Clock { run_time: 3.0 }, 10.0 + LATENESS_EXPIRES);
     let published = alarms(&forgotten).expect("the late alarm went");
     assert!(published.alarms.iter().all(|a| a.reason != AlarmReason::Late));
     assert_eq!(status_of(&c, "b").late, None);

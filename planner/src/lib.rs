@@ -15,7 +15,7 @@
 pub mod plan;
 pub mod scenario;
 
-pub use plan::{Assignment, Plan, PlanError, Stretch};
+pub use plan::{Assignment, Plan, PlanError, Uncovered};
 pub use scenario::{
     DefenderSpec, Layering, MotionSpec, PincerEnd, Placement, Scenario, ScenarioError, SimSettings,
     TrackPoint,

@@ -12,7 +12,7 @@
 //!    the plan carries an upper bound on the optimum next to the margin reached. Defenders
 //!    left over then join the weakest gap whose margin they raise; the others are unused.
 //! 3. **Gaps no set can cover** get best effort ([`build`]) and are reported as uncovered
-//!    [`Stretch`]es with the length a further defender would have to hold.
+//!    [`Uncovered`] stretches with the length a further defender would have to hold.
 //! 4. **Initial positions and detection.** A given position is kept; otherwise the position
 //!    maximises `min(h_L, h_R)` against the intruder's initial position (the midpoint when
 //!    it is unknown). Each assignment records whether its barriers are non-negative at
@@ -39,6 +39,7 @@
 //!    are reported for `Δt -> 0`, where (R15) is `δ_max(ℓ) = (23)/2` (R14): the sum
 //!    `τ + Δt` the subsegment tolerates, from which the period of a deployment is subtracted.
 
+mod allocate;
 mod build;
 mod control;
 mod exact;
@@ -55,19 +56,16 @@ use barrier::robust::Budget;
 use barrier::{AccelGuardLaw, GuardLaw, IntruderLimits, Law, Polygon, Segment, Vec2};
 
 use crate::{DefenderSpec, Layering, Scenario};
-use model::{Allocation, Candidate, Problem};
+use model::{Candidate, Problem};
 
 /// Fleets of at most this many defenders to place are planned by the exact search. Its
 /// cost grows like `(gaps + 1)^n` before pruning, so the limit keeps it to a fraction of a
 /// second (`examples/exact_cost.rs`, docs/performance.md); [`NODE_BUDGET`] caps the rest.
 pub const EXACT_LIMIT: usize = 12;
 
-/// The exact search gives up after this many nodes (about 0.7 s in release), and the
-/// heuristic's answer stands, with its bound.
+/// The exact search gives up after this many nodes (its cost is in docs/performance.md), and
+/// the heuristic's answer stands, with its bound.
 pub const NODE_BUDGET: u64 = 2_000_000;
-
-/// How many of the weakest gaps a leftover defender is offered to.
-const FILL_SCAN: usize = 64;
 
 /// The planner's answer.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,7 +74,7 @@ pub struct Plan {
     pub limits: IntruderLimits,
     /// In layer order, then side order, then along the side.
     pub assignments: Vec<Assignment>,
-    pub uncovered: Vec<Stretch>,
+    pub uncovered: Vec<Uncovered>,
     pub unused: Vec<String>,
     /// The intruders' initial positions the detection check used (the first intruder's
     /// first); empty when unknown.
@@ -228,7 +226,7 @@ impl Plan {
 
 /// A stretch of a side that no defender of a layer covers with the guarantee.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Stretch {
+pub struct Uncovered {
     pub layer: usize,
     pub side: usize,
     pub segment: Segment,
@@ -386,7 +384,7 @@ fn plan_once(request: &Request) -> Result<Plan, PlanError> {
     let gap_layers: Vec<usize> = gaps.iter().map(|g| g.layer).collect();
     let spares = if partial { Spares::Partial } else { Spares::Margins };
     let (mut allocation, search) =
-        layers::better(&problem, allocate(&problem, spares), &gap_layers, layers, spares);
+        layers::better(&problem, allocate::allocate(&problem, spares), &gap_layers, layers, spares);
     let floor = partial::floor(cover_margin.unwrap_or_else(|| allocation.min_margin(&problem)));
     let search = if partial {
         partial::trim(&problem, &mut allocation, floor);
@@ -466,73 +464,6 @@ enum Spares {
 /// The size of the polygon's coordinates, for the rounding guard.
 fn polygon_scale(polygon: &Polygon) -> f64 {
     polygon.vertices().iter().map(|v| v.abs().max()).fold(1.0, f64::max)
-}
-
-/// Runs the search suited to the problem's size and, for [`Spares::Margins`], offers the
-/// leftovers around.
-fn allocate(problem: &Problem, spares: Spares) -> (Allocation, Option<Search>) {
-    if problem.lengths.is_empty() {
-        let pool = (0..problem.candidates.len()).collect();
-        return (Allocation { loads: Vec::new(), pool }, None);
-    }
-    let bound = heuristic::upper_bound(problem);
-    let mut allocation = heuristic::solve(problem, bound);
-    let mut method = Method::Heuristic { exact_gave_up: false };
-    let mut exhaustive = false;
-    if problem.candidates.len() <= EXACT_LIMIT {
-        let outcome = exact::search(problem, allocation.min_margin(problem), NODE_BUDGET);
-        if let Some(better) = outcome.better {
-            allocation = better;
-        }
-        exhaustive = outcome.complete;
-        method = if exhaustive {
-            Method::Exact { nodes: outcome.nodes }
-        } else {
-            Method::Heuristic { exact_gave_up: true }
-        };
-    }
-    // Filling never lowers a margin, and cannot beat the optimum.
-    if spares == Spares::Margins {
-        fill(problem, &mut allocation);
-    }
-    let reached = allocation.min_margin(problem);
-    let bound = if exhaustive { reached.max(0.0) } else { bound };
-    let search = Search {
-        method,
-        gaps: problem.lengths.len(),
-        candidates: problem.candidates.len(),
-        margin: Some(reached).filter(|&m| m > 0.0),
-        bound: Some(bound).filter(|b| b.is_finite()),
-    };
-    (allocation, Some(search))
-}
-
-/// Offers each pool candidate (largest capacity first) to the weakest gaps, and puts it on
-/// the first whose margin it raises.
-fn fill(problem: &Problem, allocation: &mut Allocation) {
-    let Problem { lengths, candidates } = *problem;
-    let margin = |loads: &[model::Load], j: usize| loads[j].margin(lengths[j], candidates);
-    let mut ranked: Vec<usize> = (0..lengths.len()).collect();
-    ranked.sort_by(|&a, &b| margin(&allocation.loads, a).total_cmp(&margin(&allocation.loads, b)));
-    let mut pool = std::mem::take(&mut allocation.pool);
-    pool.sort_by(|&a, &b| candidates[b].capacity.total_cmp(&candidates[a].capacity));
-    for index in pool {
-        let loads = &allocation.loads;
-        let target = ranked.iter().take(FILL_SCAN).position(|&j| {
-            let now = margin(loads, j);
-            loads[j].margin_after(lengths[j], candidates, None, Some(index)).is_some_and(|after| after > now)
-        });
-        match target {
-            Some(at) => {
-                let j = ranked.remove(at);
-                allocation.loads[j].add(index, &candidates[index]);
-                let after = margin(&allocation.loads, j);
-                let to = ranked.partition_point(|&k| margin(&allocation.loads, k) < after);
-                ranked.insert(to, j);
-            }
-            None => allocation.pool.push(index),
-        }
-    }
 }
 
 /// Where an assignment goes: its layer and side, the position the scenario gives (if any),

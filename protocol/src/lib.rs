@@ -23,9 +23,10 @@ pub mod keys;
 pub mod messages;
 mod names;
 pub mod qos;
+pub mod site;
 
 pub use codec::{
-    decode, decode_payload, encode, DecodeError, DropCounter, Encoding, Message, MessageKind, Received,
-    PROTOCOL_VERSION,
+    decode, decode_any, decode_payload, encode, DecodeError, DropCounter, Encoding, Message, MessageKind,
+    Msg, Received, PROTOCOL_VERSION,
 };
 pub use names::{CoordinatorName, DefenderId, IntruderId, KeyError, Site, FIRST_INTRUDER, MAX_NAME_LEN};

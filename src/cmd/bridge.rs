@@ -36,8 +36,12 @@ use crate::Exit;
 pub struct Args {
     /// The scenario file (polygon, intruder motion, `[sim]` settings).
     pub scenario: PathBuf,
-    /// Tick by tick: wait for every leased defender's command for each tick (deterministic).
-    /// Without it the bridge runs in real time with a zero-order hold of the latest commands.
+    /// How the bridge keeps time: `lockstep`, tick by tick, waiting for every leased defender's
+    /// command for each tick (deterministic); `realtime` (the default), on the wall clock with a
+    /// zero-order hold of the latest commands.
+    #[arg(long, value_enum, conflicts_with = "lockstep")]
+    pub mode: Option<ClockMode>,
+    /// The same as `--mode lockstep` (the contract's older spelling).
     #[arg(long)]
     pub lockstep: bool,
     /// Simulated seconds (default: the scenario's `[sim] duration`).
@@ -96,7 +100,19 @@ pub struct Args {
 /// Real time: the default period, s.
 const DEFAULT_PERIOD: f64 = 0.004;
 
+/// How a sim bridge keeps time, as `sim --mode` and `demo --mode` name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClockMode {
+    Lockstep,
+    Realtime,
+}
+
 impl Args {
+    /// Whether the bridge runs in lockstep (`--mode lockstep`, or `--lockstep`).
+    fn lockstep(&self) -> bool {
+        self.lockstep || self.mode == Some(ClockMode::Lockstep)
+    }
+
     /// The bridge's settings from the flags and the scenario's `[sim]` section.
     fn settings(&self, scenario: &Scenario) -> anyhow::Result<Settings> {
         let duration = self.duration.unwrap_or(scenario.sim.duration);
@@ -120,11 +136,12 @@ impl Args {
             bail!("--period {period} is shorter than the integration step dt = {dt}");
         }
         let links = self.links.links(self.seed)?;
-        let control_period = if self.lockstep { self.control_period.unwrap_or(dt) } else { period };
+        let lockstep = self.lockstep();
+        let control_period = if lockstep { self.control_period.unwrap_or(dt) } else { period };
         let control =
             ControlSettings::new(dt, control_period, LawSpec::Nominal, links).map_err(period_error)?;
         Ok(Settings {
-            mode: if self.lockstep { Mode::Lockstep } else { Mode::Realtime },
+            mode: if lockstep { Mode::Lockstep } else { Mode::Realtime },
             duration: run.duration(),
             steps: run.steps(),
             dt,
@@ -142,11 +159,11 @@ impl Args {
     /// The real-time period: --period or --control-period (one of them, or both equal).
     fn period(&self, dt: f64) -> anyhow::Result<f64> {
         match (self.period, self.control_period) {
-            (Some(p), Some(c)) if p != c && !self.lockstep => {
+            (Some(p), Some(c)) if p != c && !self.lockstep() => {
                 bail!("--period {p} and --control-period {c} disagree: in real time they are the same")
             }
             (Some(p), _) => Ok(p),
-            (None, Some(c)) if !self.lockstep => Ok(c),
+            (None, Some(c)) if !self.lockstep() => Ok(c),
             _ => Ok(DEFAULT_PERIOD.max(dt)),
         }
     }

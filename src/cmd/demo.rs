@@ -16,6 +16,7 @@ use protocol::messages::SimClock;
 use tokio::io::AsyncReadExt;
 use zenoh::config::WhatAmI;
 
+use super::bridge::ClockMode;
 use crate::net::{shutdown, Inbox, NetArgs};
 use crate::supervise::{wait_for_port, Supervisor};
 use crate::Exit;
@@ -36,7 +37,11 @@ const GRACE: Duration = Duration::from_secs(2);
 pub struct Args {
     /// The scenario file (default: the paper's Fig. 2 scenario, built in).
     pub scenario: Option<PathBuf>,
-    /// Run the bridge in real time instead of lockstep.
+    /// How the bridge keeps time: `lockstep` (the default), tick by tick through Zenoh, or
+    /// `realtime`, on the wall clock.
+    #[arg(long, value_enum, conflicts_with = "realtime")]
+    pub mode: Option<ClockMode>,
+    /// The same as `--mode realtime` (the contract's older spelling).
     #[arg(long)]
     pub realtime: bool,
     /// Simulated seconds (default: the scenario's).
@@ -140,9 +145,8 @@ async fn run_children(
         children.spawn(&format!("agent-{}", d.id), &exe, &[agent, client.clone()].concat(), logs, false)?;
     }
     let mut bridge = strings(&["sim", &scenario_arg, "--plots", &args.out.to_string_lossy()]);
-    if !args.realtime {
-        bridge.push("--lockstep".into());
-    }
+    let realtime = args.realtime || args.mode == Some(ClockMode::Realtime);
+    bridge.extend(strings(&["--mode", if realtime { "realtime" } else { "lockstep" }]));
     if args.json {
         bridge.push("--json".into());
     }

@@ -21,12 +21,7 @@
 use std::path::Path;
 
 use anyhow::{anyhow, bail};
-use protocol::codec::HEADER_LEN;
-use protocol::messages::{
-    AgentAlarms, AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck,
-    PlanAnnouncement, Pose, SimClock, SimReportMsg, StatusReport, World,
-};
-use protocol::{decode, DecodeError, MessageKind};
+use protocol::MessageKind;
 
 /// The message encoding of the protocol's frames.
 pub const POSTCARD: &str = "postcard";
@@ -79,85 +74,6 @@ impl Origin {
 /// The schema name of a message kind: `perimeter.` and the type's name.
 pub fn schema_name(kind: MessageKind) -> String {
     format!("perimeter.{kind:?}")
-}
-
-/// A decoded frame of any kind.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Msg {
-    IntruderSample(IntruderSample),
-    Pose(Pose),
-    Announce(Announce),
-    Lease(Lease),
-    LeaseAck(LeaseAck),
-    Command(Command),
-    AgentState(AgentState),
-    Plan(PlanAnnouncement),
-    Alarms(Alarms),
-    Status(StatusReport),
-    Clock(SimClock),
-    Report(SimReportMsg),
-    Lateness(Lateness),
-    World(World),
-    AgentAlarms(AgentAlarms),
-}
-
-/// The message in `frame`, whatever its kind (its header says which), through protocol's one
-/// `decode`.
-pub fn decode_any(frame: &[u8]) -> Result<Msg, DecodeError> {
-    let byte = frame.get(HEADER_LEN - 1).copied().ok_or(DecodeError::Truncated(frame.len()))?;
-    let Some(kind) = MessageKind::from_byte(byte) else {
-        // Decoding as any type names the unknown kind in its error.
-        return decode::<SimClock>(frame).map(Msg::Clock);
-    };
-    Ok(match kind {
-        MessageKind::IntruderSample => Msg::IntruderSample(decode(frame)?),
-        MessageKind::Pose => Msg::Pose(decode(frame)?),
-        MessageKind::Announce => Msg::Announce(decode(frame)?),
-        MessageKind::Lease => Msg::Lease(decode(frame)?),
-        MessageKind::LeaseAck => Msg::LeaseAck(decode(frame)?),
-        MessageKind::Command => Msg::Command(decode(frame)?),
-        MessageKind::AgentState => Msg::AgentState(decode(frame)?),
-        MessageKind::PlanAnnouncement => Msg::Plan(decode(frame)?),
-        MessageKind::Alarms => Msg::Alarms(decode(frame)?),
-        MessageKind::StatusReport => Msg::Status(decode(frame)?),
-        MessageKind::SimClock => Msg::Clock(decode(frame)?),
-        MessageKind::SimReport => Msg::Report(decode(frame)?),
-        MessageKind::Lateness => Msg::Lateness(decode(frame)?),
-        MessageKind::World => Msg::World(decode(frame)?),
-        MessageKind::AgentAlarms => Msg::AgentAlarms(decode(frame)?),
-    })
-}
-
-impl Msg {
-    /// The kind of the message.
-    pub fn kind(&self) -> MessageKind {
-        match self {
-            Msg::IntruderSample(_) => MessageKind::IntruderSample,
-            Msg::Pose(_) => MessageKind::Pose,
-            Msg::Announce(_) => MessageKind::Announce,
-            Msg::Lease(_) => MessageKind::Lease,
-            Msg::LeaseAck(_) => MessageKind::LeaseAck,
-            Msg::Command(_) => MessageKind::Command,
-            Msg::AgentState(_) => MessageKind::AgentState,
-            Msg::Plan(_) => MessageKind::PlanAnnouncement,
-            Msg::Alarms(_) => MessageKind::Alarms,
-            Msg::Status(_) => MessageKind::StatusReport,
-            Msg::Clock(_) => MessageKind::SimClock,
-            Msg::Report(_) => MessageKind::SimReport,
-            Msg::Lateness(_) => MessageKind::Lateness,
-            Msg::World(_) => MessageKind::World,
-            Msg::AgentAlarms(_) => MessageKind::AgentAlarms,
-        }
-    }
-
-    /// The publisher's wall-clock stamp, ns since the UNIX epoch, where the message has one.
-    pub fn stamp_ns(&self) -> Option<u64> {
-        match self {
-            Msg::World(w) => Some(w.sample.stamp_ns),
-            Msg::IntruderSample(s) => Some(s.stamp_ns),
-            _ => None,
-        }
-    }
 }
 
 /// One message of a recording.
@@ -245,15 +161,9 @@ pub fn channels(path: &Path) -> anyhow::Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::encode;
 
     #[test]
-    fn any_frame_decodes_as_its_own_kind_and_garbage_does_not() {
-        let clock = SimClock { tick: 3, time: 0.003, done: false };
-        assert_eq!(decode_any(&encode(&clock)), Ok(Msg::Clock(clock)));
-        let [low, high] = protocol::PROTOCOL_VERSION.to_le_bytes();
-        assert_eq!(decode_any(&[low, high]), Err(DecodeError::Truncated(2)));
-        assert!(matches!(decode_any(&[low, high, 200, 1]), Err(DecodeError::Kind { found: 200, .. })));
+    fn a_schema_names_its_kind() {
         assert_eq!(schema_name(MessageKind::World), "perimeter.World");
     }
 

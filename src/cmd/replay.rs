@@ -26,10 +26,11 @@ use zenoh::liveliness::LivelinessToken;
 use zenoh::query::Query;
 use zenoh::Session;
 
-use crate::cmd::recording::{self, decode_any, Entry, Msg, Origin};
+use crate::cmd::recording::{self, Entry, Origin};
 use crate::net::wire::put;
 use crate::net::NetArgs;
 use crate::Exit;
+use protocol::{decode_any, Msg};
 
 #[derive(clap::Args)]
 pub struct Args {

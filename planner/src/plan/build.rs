@@ -10,7 +10,7 @@ use barrier::{Polygon, Segment};
 
 use super::explicit::Gap;
 use super::model::{split, Candidate, Load};
-use super::Stretch;
+use super::Uncovered;
 
 /// The share of its capacity a defender holds on a gap that cannot be covered: 1% below
 /// `ℓ*`, so that it keeps a small margin against rounding and late detection.
@@ -30,7 +30,7 @@ pub(crate) fn lay_out(
     gap: &Gap,
     load: &Load,
     candidates: &[Candidate],
-) -> (Vec<Piece>, Option<Stretch>) {
+) -> (Vec<Piece>, Option<Uncovered>) {
     let length = gap.length();
     let edge = polygon.side(gap.side);
     let at = |along: f64| if along >= edge.length() { edge.right } else { edge.point_at(along) };
@@ -48,7 +48,7 @@ pub(crate) fn lay_out(
         }
         let rest = Segment::new(at(reached), at(gap.to));
         let shortfall = gap.to - reached;
-        return (pieces, Some(Stretch { layer: gap.layer, side: gap.side, segment: rest, shortfall }));
+        return (pieces, Some(Uncovered { layer: gap.layer, side: gap.side, segment: rest, shortfall }));
     }
     let lengths = split(length, &members.iter().map(|&m| candidates[m]).collect::<Vec<_>>());
     let last = most_slack(&members, &lengths, candidates);

@@ -7,7 +7,7 @@
 use barrier::robust::bounds;
 use serde::{Deserialize, Serialize};
 
-use super::{Assignment, Method, Plan, Search, Stretch};
+use super::{Assignment, Method, Plan, Search, Uncovered};
 
 /// The whole report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -285,8 +285,8 @@ impl AssignmentReport {
     }
 }
 
-impl From<&Stretch> for StretchReport {
-    fn from(s: &Stretch) -> Self {
+impl From<&Uncovered> for StretchReport {
+    fn from(s: &Uncovered) -> Self {
         Self {
             layer: s.layer,
             side: s.side,

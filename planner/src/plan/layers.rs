@@ -4,8 +4,9 @@
 //! single-layer plan of one copy, which the joint search over all layers' gaps does not find
 //! by itself. The better of the two allocations is kept, so this never makes a plan worse.
 
+use super::allocate::{allocate, fill};
 use super::model::{Allocation, Candidate, Load, Problem};
-use super::{allocate, fill, heuristic, Method, Search, Spares};
+use super::{heuristic, Method, Search, Spares};
 
 /// The better of `joint` (the joint search's allocation, with its `search`) and the dealt
 /// one, for gaps in the layers `gap_layers` (one per gap) of a `layers`-layer plan, the

@@ -2,6 +2,7 @@ use barrier::{DefenderParams, Polygon, Segment, Vec2};
 
 use super::*;
 use crate::{Placement, Scenario};
+use model::Allocation;
 
 const PAPER: &str = include_str!("../../../scenarios/paper.toml");
 const PAPER_AUTO: &str = include_str!("../../../scenarios/paper-auto.toml");

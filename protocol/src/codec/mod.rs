@@ -33,6 +33,7 @@
 //! sample's encoding; both end in the same `validate()`. The JSON forms are not versioned by
 //! [`PROTOCOL_VERSION`]: their fields are named, and unknown fields are refused.
 
+mod any;
 mod drop_counter;
 pub mod json;
 mod payload;
@@ -45,6 +46,7 @@ use crate::messages::{
     PlanAnnouncement, Pose, SimClock, SimReportMsg, StatusReport, World,
 };
 use crate::DefenderId;
+pub use any::{decode_any, Msg};
 pub use drop_counter::DropCounter;
 pub use payload::{decode_payload, Encoding, Received, FRAME_ENCODING};
 

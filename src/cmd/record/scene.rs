@@ -4,14 +4,12 @@
 //! the recording's time, and a `foxglove.Log` at each change of the alarms. Plain state, no I/O:
 //! the writer feeds it every decoded message and writes what it returns.
 
-use std::collections::BTreeMap;
-
 use barrier::Vec2;
+use protocol::messages::{Alarm, PlanAnnouncement};
+use protocol::site::{DefenderSite, SiteState};
+use protocol::Msg;
 use serde_json::{json, Value};
 use sim::rejudge::perimeter_of;
-
-use crate::cmd::recording::Msg;
-use protocol::messages::{Alarm, Grant, PlanAnnouncement};
 
 /// The least time between two scene updates, ns of log time (20 Hz).
 pub const SCENE_EVERY_NS: u64 = 50_000_000;
@@ -19,23 +17,12 @@ pub const SCENE_EVERY_NS: u64 = 50_000_000;
 /// The frame every entity is drawn in.
 const FRAME: &str = "perimeter";
 
-/// One defender as drawn.
-#[derive(Debug, Clone, Default, PartialEq)]
-struct Drawn {
-    stretch: Option<([f64; 2], [f64; 2])>,
-    guard: Option<f64>,
-    position: Option<[f64; 2]>,
-}
-
-/// The site as the scene shows it.
+/// The site as the scene shows it: the one fold of the messages ([`SiteState`]), and the
+/// perimeter its plan tiles.
 #[derive(Debug, Default)]
 pub struct Scene {
+    site: SiteState,
     perimeter: Vec<[f64; 2]>,
-    uncovered: Vec<([f64; 2], [f64; 2])>,
-    defenders: BTreeMap<String, Drawn>,
-    /// Where each track was last seen, by intruder id.
-    intruders: BTreeMap<String, [f64; 2]>,
-    alarms: Vec<Alarm>,
     changed: bool,
     last_update: Option<u64>,
 }
@@ -43,38 +30,14 @@ pub struct Scene {
 impl Scene {
     /// Folds one message in; returns the `foxglove.Log` to write when it changes the alarms.
     pub fn feed(&mut self, msg: &Msg, log_time: u64) -> Option<Value> {
-        match msg {
-            Msg::Plan(plan) => self.plan(plan),
-            Msg::Lease(lease) => {
-                self.lease(lease.defender.as_str(), lease.grant.as_ref());
-            }
-            Msg::AgentState(state) => {
-                let grant = state.lease.as_ref().and_then(|l| l.grant.as_ref());
-                self.lease(state.defender.as_str(), grant);
-                self.defender(state.defender.as_str()).guard = Some(state.guard);
-            }
-            Msg::Announce(a) => self.defender(a.defender.as_str()).guard = Some(a.guard),
-            Msg::World(world) => {
-                for sample in world.samples() {
-                    self.intruders.insert(sample.intruder.to_string(), sample.position);
-                }
-                for pose in &world.poses {
-                    self.defender(pose.defender.as_str()).position = Some(pose.position);
-                }
-            }
-            Msg::Pose(pose) => self.defender(pose.defender.as_str()).position = Some(pose.position),
-            Msg::IntruderSample(sample) => {
-                self.intruders.insert(sample.intruder.to_string(), sample.position);
-            }
-            Msg::Alarms(alarms) if alarms.alarms != self.alarms => {
-                self.alarms.clone_from(&alarms.alarms);
-                self.changed = true;
-                return Some(log(&self.alarms, log_time));
-            }
-            _ => return None,
-        }
+        let applied = self.site.apply(msg, log_time as f64 * 1e-9);
         self.changed = true;
-        None
+        if applied.plan {
+            if let Some(plan) = self.site.plan() {
+                self.perimeter = perimeter(plan);
+            }
+        }
+        applied.alarms.then(|| log(self.alarms(), log_time))
     }
 
     /// The scene update due at `log_time`, if anything changed since the last one and that
@@ -89,33 +52,18 @@ impl Scene {
         Some(self.update(log_time))
     }
 
-    fn defender(&mut self, id: &str) -> &mut Drawn {
-        self.defenders.entry(id.to_string()).or_default()
+    fn alarms(&self) -> &[Alarm] {
+        self.site.alarms().map_or(&[], |(_, alarms)| alarms)
     }
 
-    fn plan(&mut self, plan: &PlanAnnouncement) {
-        let stretch = |from: [f64; 2], to: [f64; 2]| (from, to);
-        for a in &plan.assignments {
-            self.defender(a.defender.as_str()).stretch = Some(stretch(a.from, a.to));
+    /// The stretch a defender is drawn on: the one it holds, else the plan's (none once a
+    /// lease took its stretch away).
+    fn stretch_of(&self, id: &protocol::DefenderId, d: &DefenderSite) -> Option<([f64; 2], [f64; 2])> {
+        if let Some(held) = &d.held {
+            return held.stretch().map(|s| (s.from, s.to));
         }
-        self.uncovered = plan.uncovered.iter().map(|u| stretch(u.from, u.to)).collect();
-        let all: Vec<(usize, Vec2, Vec2)> = plan
-            .assignments
-            .iter()
-            .map(|a| (a.side as usize, Vec2::from(a.from), Vec2::from(a.to)))
-            .chain(plan.uncovered.iter().map(|u| (u.side as usize, Vec2::from(u.from), Vec2::from(u.to))))
-            .collect();
-        if let Ok(polygon) = perimeter_of(&all) {
-            self.perimeter = polygon.vertices().iter().map(|v| [v.x, v.y]).collect();
-        }
-    }
-
-    fn lease(&mut self, id: &str, grant: Option<&Grant>) {
-        let drawn = self.defender(id);
-        drawn.stretch = grant.map(|g| (g.from, g.to));
-        if let Some(g) = grant {
-            drawn.guard = Some(g.guard);
-        }
+        let planned = self.site.plan()?.assignments.iter().find(|a| &a.defender == id)?;
+        Some((planned.from, planned.to))
     }
 
     /// The whole scene as one entity that replaces the previous one.
@@ -124,29 +72,30 @@ impl Scene {
         if !self.perimeter.is_empty() {
             lines.push(line(1, &self.perimeter, 0.04, GREY));
         }
-        for (from, to) in &self.uncovered {
-            lines.push(line(0, &[*from, *to], 0.12, RED));
+        for u in self.site.plan().map_or(&[][..], |p| p.uncovered.as_slice()) {
+            lines.push(line(0, &[u.from, u.to], 0.12, RED));
         }
-        for a in &self.alarms {
+        for a in self.alarms() {
             lines.push(line(0, &[a.from, a.to], 0.2, ORANGE));
         }
         let mut spheres = Vec::new();
         let mut texts = Vec::new();
-        for (i, (id, d)) in self.defenders.iter().enumerate() {
+        for (i, (id, d)) in self.site.defenders().enumerate() {
             let color = palette(i);
-            if let Some((from, to)) = d.stretch {
+            let stretch = self.stretch_of(id, d);
+            if let Some((from, to)) = stretch {
                 lines.push(line(0, &[from, to], 0.08, color));
             }
-            let Some(p) = d.position else { continue };
+            let Some(p) = d.pose.as_ref().map(|p| p.position) else { continue };
             spheres.push(sphere(p, 0.2, color));
             texts.push(json!({ "pose": pose([p[0], p[1] + 0.4]), "billboard": true, "font_size": 14.0,
                                "scale_invariant": true, "color": color, "text": id }));
-            if let Some(bar) = guard_bar(p, d) {
+            if let Some(bar) = stretch.zip(d.guard).and_then(|(stretch, s)| guard_bar(p, stretch, s)) {
                 lines.push(line(0, &bar, 0.1, color));
             }
         }
-        for &p in self.intruders.values() {
-            spheres.push(sphere(p, 0.35, RED));
+        for (_, sample) in self.site.tracks() {
+            spheres.push(sphere(sample.position, 0.35, RED));
         }
         json!({ "deletions": [], "entities": [ {
             "timestamp": time(log_time), "frame_id": FRAME, "id": "site", "lifetime": { "sec": 0, "nsec": 0 },
@@ -155,9 +104,21 @@ impl Scene {
     }
 }
 
-/// The guard span `x_D ± s l̂` of a defender on its stretch.
-fn guard_bar(p: [f64; 2], d: &Drawn) -> Option<[[f64; 2]; 2]> {
-    let ((from, to), s) = (d.stretch?, d.guard?);
+/// The perimeter that the stretches of `plan`, assigned or not, tile.
+fn perimeter(plan: &PlanAnnouncement) -> Vec<[f64; 2]> {
+    let all: Vec<(usize, Vec2, Vec2)> = plan
+        .assignments
+        .iter()
+        .map(|a| (a.side, a.from, a.to))
+        .chain(plan.uncovered.iter().map(|u| (u.side, u.from, u.to)))
+        .map(|(side, from, to)| (side as usize, Vec2::from(from), Vec2::from(to)))
+        .collect();
+    perimeter_of(&all)
+        .map_or_else(|_| Vec::new(), |polygon| polygon.vertices().iter().map(|v| [v.x, v.y]).collect())
+}
+
+/// The guard span `x_D ± s l̂` of a defender at `p` on its stretch.
+fn guard_bar(p: [f64; 2], (from, to): ([f64; 2], [f64; 2]), s: f64) -> Option<[[f64; 2]; 2]> {
     let dir = Vec2::from(to) - Vec2::from(from);
     let unit = dir.try_normalize(1e-12)?;
     Some([[p[0] - unit.x * s, p[1] - unit.y * s], [p[0] + unit.x * s, p[1] + unit.y * s]])

@@ -13,13 +13,13 @@ use std::sync::Arc;
 
 use anyhow::anyhow;
 use mcap::records::MessageHeader;
-use protocol::MessageKind;
+use protocol::{decode_any, MessageKind};
 use serde_json::Value;
 
 use super::scene::Scene;
 use crate::cmd::recording::{
-    decode_any, schema_name, Origin, JSON, JSONSCHEMA, LIVELINESS, LIVELINESS_JSON_SCHEMA, LOG_JSON_SCHEMA,
-    LOG_SCHEMA, LOG_TOPIC, ORIGIN, POSTCARD, SCENE_JSON_SCHEMA, SCENE_SCHEMA, SCENE_TOPIC, UNDECODABLE,
+    schema_name, Origin, JSON, JSONSCHEMA, LIVELINESS, LIVELINESS_JSON_SCHEMA, LOG_JSON_SCHEMA, LOG_SCHEMA,
+    LOG_TOPIC, ORIGIN, POSTCARD, SCENE_JSON_SCHEMA, SCENE_SCHEMA, SCENE_TOPIC, UNDECODABLE,
 };
 
 /// What the writer is handed.

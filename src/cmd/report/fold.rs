@@ -1,7 +1,7 @@
 //! A recording folded into the judge of `sim::rejudge`: which plan and leases the run started
-//! from, every `World` as an observed step with each defender's command for it and whether its
-//! executor measured it late, the alarms on the run's clock, the lateness episodes, and where
-//! the run ended. Plain Rust over decoded messages; `report` reads the file.
+//! from (a lease is held when the site's one fold, `protocol::site`, says so), every `World`
+//! as an observed step with each defender's command for it and whether its executor measured
+//! it late, the alarms on the run's clock, the lateness episodes, and where the run ended. Plain Rust over decoded messages; `report` reads the file.
 //!
 //! Run time of an event that carries none (an alarm set) is the time of the newest `World`
 //! received before it, as the sim bridge files an alarm set at its world's time when it
@@ -11,11 +11,14 @@ use std::collections::{BTreeMap, HashMap};
 
 use agents::alarms::raised_of;
 use barrier::{Raised, Segment, Tolerance, Vec2};
-use protocol::messages::{Alarm, AlarmReason, Grant, Lateness, Lease, PlanAnnouncement, World};
+use protocol::messages::{Alarm, AlarmReason, Grant, Lateness, PlanAnnouncement, World};
+use protocol::site::SiteState;
+use protocol::DefenderId;
 use sim::lateness::LateEpisode;
 use sim::rejudge::{perimeter_of, DefenderAt, Judge, Judged, Observed};
 
-use crate::cmd::recording::{decode_any, Entry, Msg};
+use crate::cmd::recording::Entry;
+use protocol::{decode_any, Msg};
 
 /// Why a recording cannot be judged.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -65,50 +68,17 @@ fn decoded(entries: &[Entry]) -> (Vec<(u64, Msg)>, u64) {
     (frames, undecodable)
 }
 
-/// The leases the defenders hold, as they change: a lease counts once acknowledged, or once an
-/// agent's state says it holds it.
-#[derive(Default)]
-struct Leases {
-    offered: HashMap<String, Lease>,
-    held: HashMap<String, Lease>,
-}
-
-impl Leases {
-    /// Folds `msg` in; returns the defender whose held lease it changed.
-    fn feed(&mut self, msg: &Msg) -> Option<String> {
-        let lease = match msg {
-            Msg::Lease(lease) => {
-                let id = lease.defender.to_string();
-                if self.offered.get(&id).is_none_or(|l| lease.epoch > l.epoch) {
-                    self.offered.insert(id, lease.clone());
-                }
-                return None;
-            }
-            Msg::LeaseAck(ack) if ack.accepted => {
-                self.offered.get(ack.defender.as_str()).filter(|l| l.epoch == ack.epoch)?.clone()
-            }
-            Msg::AgentState(state) => state.lease.clone()?,
-            _ => return None,
-        };
-        let id = lease.defender.to_string();
-        if self.held.get(&id).is_some_and(|h| h.epoch >= lease.epoch) {
-            return None;
-        }
-        self.held.insert(id.clone(), lease);
-        Some(id)
-    }
-
-    fn grant(&self, id: &str) -> Option<&Grant> {
-        self.held.get(id)?.grant.as_ref()
-    }
+/// The grant of the lease `id` holds, when the site knows the whole lease.
+fn grant<'a>(site: &'a SiteState, id: &DefenderId) -> Option<&'a Grant> {
+    site.held_lease(id)?.grant.as_ref()
 }
 
 /// Gives `judge` the law of `id`'s held lease.
-fn hold(judge: &mut Judge, leases: &Leases, id: &str) -> Result<(), FoldError> {
-    let Some(grant) = leases.grant(id) else { return Ok(()) };
+fn hold(judge: &mut Judge, site: &SiteState, id: &DefenderId) -> Result<(), FoldError> {
+    let Some(grant) = grant(site, id) else { return Ok(()) };
     let law = agents::lease::law_of(grant, &agents::Robot::granted(grant))
         .map_err(|reason| FoldError::Lease { defender: id.to_string(), reason })?;
-    judge.hold(id, grant.side as usize, *law.nominal());
+    judge.hold(id.as_str(), grant.side as usize, *law.nominal());
     Ok(())
 }
 
@@ -125,12 +95,12 @@ pub fn fold(entries: &[Entry]) -> Result<Folded, FoldError> {
     let start = frames.iter().position(|(_, m)| matches!(m, Msg::World(_))).unwrap_or(0);
     let plan = plan_before(&frames, start).ok_or(FoldError::NoPlan)?;
     let mut judge = Judge::new(perimeter_of(&stretches(plan))?, dt);
-    let mut leases = Leases::default();
-    for (_, msg) in &frames[..start] {
-        leases.feed(msg);
+    let mut site = SiteState::default();
+    for (log_time, msg) in &frames[..start] {
+        site.apply(msg, seconds(*log_time));
     }
     for a in &plan.assignments {
-        hold(&mut judge, &leases, a.defender.as_str())?;
+        hold(&mut judge, &site, &a.defender)?;
     }
     judge.alarms(0.0, unguarded(status_alarms_before(&frames, start)));
     let commands = commands_of(&frames);
@@ -138,7 +108,7 @@ pub fn fold(entries: &[Entry]) -> Result<Folded, FoldError> {
     let mut run_time = first.sample.time;
     let mut missing_commands = 0;
     let mut end = None;
-    for (_, msg) in &frames[start..] {
+    for (log_time, msg) in &frames[start..] {
         match msg {
             Msg::World(world) => {
                 run_time = world.sample.time;
@@ -149,15 +119,15 @@ pub fn fold(entries: &[Entry]) -> Result<Folded, FoldError> {
             Msg::Alarms(alarms) => judge.alarms(run_time, unguarded(&alarms.alarms)),
             Msg::Clock(clock) if clock.done => end = Some(clock.tick),
             other => {
-                if let Some(id) = leases.feed(other) {
-                    hold(&mut judge, &leases, &id)?;
+                for id in site.apply(other, seconds(*log_time)).held {
+                    hold(&mut judge, &site, &id)?;
                 }
             }
         }
     }
     let duration = end.map_or(run_time + dt, |tick| tick as f64 * dt);
     let mut judged = judge.finish(duration, end);
-    judged.report.late = late.episodes(&leases);
+    judged.report.late = late.episodes(&site);
     Ok(Folded {
         judged,
         lockstep: first.sample.lockstep,
@@ -165,6 +135,11 @@ pub fn fold(entries: &[Entry]) -> Result<Folded, FoldError> {
         undecodable,
         missing_commands,
     })
+}
+
+/// A log time, ns, in seconds.
+fn seconds(log_time: u64) -> f64 {
+    log_time as f64 * 1e-9
 }
 
 /// The integration step: the time of tick 1 when it was observed (exactly `dt`), else the
@@ -274,13 +249,13 @@ impl Late {
 
     /// The episodes the reports show. The worst age and hold are the worst *reported* (each
     /// change and every 0.5 s), not the worst of every step, which only the executor saw.
-    fn episodes(&self, leases: &Leases) -> Vec<LateEpisode> {
+    fn episodes(&self, site: &SiteState) -> Vec<LateEpisode> {
         let mut episodes = Vec::new();
         for (id, list) in &self.reports {
             let mut open: Option<LateEpisode> = None;
             for l in list {
                 match (&mut open, l.late) {
-                    (None, true) => open = Some(episode(id, l, leases.grant(id))),
+                    (None, true) => open = Some(episode(id, l, grant(site, &l.defender))),
                     (Some(e), true) => worsen(e, l),
                     (Some(_), false) => {
                         if let Some(mut e) = open.take() {

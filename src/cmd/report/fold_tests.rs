@@ -1,7 +1,7 @@
 use super::*;
 use crate::cmd::recording::{schema_name, Origin, POSTCARD};
-use protocol::messages::{Command, Epoch, IntruderSample, LeaseAck, Pose, SimClock};
-use protocol::{encode, DefenderId, IntruderId, Message};
+use protocol::messages::{Command, Epoch, IntruderSample, Lease, LeaseAck, Pose, SimClock};
+use protocol::{encode, IntruderId, Message};
 use sim::motion::IntruderMotion;
 use sim::world::Simulation;
 
@@ -168,7 +168,7 @@ fn a_late_report_makes_its_stretchs_miss_expected_and_an_episode() {
     let late = Late::of(&frames);
     assert!(!late.at("d1", 0.05) && late.at("d1", 0.1) && late.at("d1", 0.59) && !late.at("d1", 0.6));
     assert!(!late.at("d2", 0.3));
-    let episodes = late.episodes(&Leases::default());
+    let episodes = late.episodes(&protocol::site::SiteState::default());
     assert_eq!(episodes.len(), 1);
     assert_eq!((episodes[0].from, episodes[0].to, episodes[0].worst_age), (0.1, Some(0.55), Some(0.002)));
 }

@@ -10,9 +10,10 @@ use std::time::Duration;
 
 use protocol::keys;
 use protocol::messages::{
-    Alarms, Command, IntruderSample, Lateness, Lease, PlanAnnouncement, Pose, SimClock, StatusReport, World,
+    Alarms, Command, IntruderSample, Lateness, Lease, LeaseAck, PlanAnnouncement, Pose, SimClock,
+    StatusReport, World,
 };
-use protocol::Site;
+use protocol::{Msg, Site};
 use zenoh::pubsub::Subscriber;
 use zenoh::Session;
 
@@ -32,27 +33,28 @@ pub async fn listen(
     inbox: &Inbox<ViewEvent>,
 ) -> anyhow::Result<Vec<Subscriber<()>>> {
     Ok(vec![
-        inbox.subscribe(session, keys::sim_world(site), |w: World| Some(ViewEvent::World(w))).await?,
+        inbox.subscribe(session, keys::sim_world(site), |w: World| heard(Msg::World(w))).await?,
         inbox
-            .subscribe(session, keys::intruder(site), |s: IntruderSample| Some(ViewEvent::Intruder(s)))
+            .subscribe(session, keys::intruder(site), |s: IntruderSample| heard(Msg::IntruderSample(s)))
             .await?,
-        inbox.subscribe(session, keys::poses(site), |p: Pose| Some(ViewEvent::Pose(p))).await?,
-        inbox.subscribe(session, keys::leases(site), |l: Lease| Some(ViewEvent::Lease(l))).await?,
-        inbox
-            .subscribe(session, keys::agent_commands(site), |c: Command| Some(ViewEvent::Command(c)))
-            .await?,
-        inbox
-            .subscribe(session, keys::lateness_all(site), |l: Lateness| Some(ViewEvent::Lateness(l)))
-            .await?,
-        inbox.subscribe(session, keys::alarms(site), |a: Alarms| Some(ViewEvent::Alarms(a))).await?,
-        inbox.subscribe(session, keys::plan(site), |p: PlanAnnouncement| Some(ViewEvent::Plan(p))).await?,
-        inbox.subscribe(session, keys::sim_clock(site), |c: SimClock| Some(ViewEvent::Clock(c))).await?,
+        inbox.subscribe(session, keys::poses(site), |p: Pose| heard(Msg::Pose(p))).await?,
+        inbox.subscribe(session, keys::leases(site), |l: Lease| heard(Msg::Lease(l))).await?,
+        inbox.subscribe(session, keys::agent_acks(site), |a: LeaseAck| heard(Msg::LeaseAck(a))).await?,
+        inbox.subscribe(session, keys::agent_commands(site), |c: Command| heard(Msg::Command(c))).await?,
+        inbox.subscribe(session, keys::lateness_all(site), |l: Lateness| heard(Msg::Lateness(l))).await?,
+        inbox.subscribe(session, keys::alarms(site), |a: Alarms| heard(Msg::Alarms(a))).await?,
+        inbox.subscribe(session, keys::plan(site), |p: PlanAnnouncement| heard(Msg::Plan(p))).await?,
+        inbox.subscribe(session, keys::sim_clock(site), |c: SimClock| heard(Msg::Clock(c))).await?,
         inbox
             .liveliness(session, keys::alive_agents(site), |alive, key| {
                 keys::defender_of(key).map(|id| ViewEvent::Alive(id, alive))
             })
             .await?,
     ])
+}
+
+fn heard(msg: Msg) -> Option<ViewEvent> {
+    Some(ViewEvent::Heard(msg))
 }
 
 /// Asks the coordinator for its plan, its leases and its status, and again every [`ASK_EVERY`],
@@ -68,12 +70,12 @@ pub async fn keep_asking(session: Session, site: Site, inbox: Inbox<ViewEvent>) 
 
 async fn ask(session: &Session, site: &Site, inbox: &Inbox<ViewEvent>) -> anyhow::Result<()> {
     let plans = query_all::<PlanAnnouncement>(session, &keys::plan(site), QUERY_TIMEOUT).await?;
-    plans.into_iter().for_each(|plan| inbox.push(ViewEvent::Plan(plan)));
+    plans.into_iter().for_each(|plan| inbox.push(ViewEvent::Heard(Msg::Plan(plan))));
     let leases = query_all::<Lease>(session, &keys::leases(site), QUERY_TIMEOUT).await?;
-    leases.into_iter().for_each(|lease| inbox.push(ViewEvent::Lease(lease)));
+    leases.into_iter().for_each(|lease| inbox.push(ViewEvent::Heard(Msg::Lease(lease))));
     let statuses = query_all::<StatusReport>(session, &keys::status(site), QUERY_TIMEOUT).await?;
     if let Some(status) = statuses.into_iter().max_by_key(|s| (s.term, s.seq)) {
-        inbox.push(ViewEvent::Status(status));
+        inbox.push(ViewEvent::Heard(Msg::Status(status)));
     }
     Ok(())
 }

@@ -79,6 +79,7 @@ async fn serve(
     let (latest, watched) = watch::channel(to_json(&state, &inbox)?);
     let mut server = tokio::spawn(http::serve(listener, watched));
     let stop = shutdown::install();
+    let started = std::time::Instant::now();
     println!("view: http://{address}/");
     tracing::info!(%address, %site, "view up");
     let mut publish = tokio::time::interval(Duration::from_millis(1000 / PUBLISH_HZ));
@@ -86,7 +87,7 @@ async fn serve(
     tokio::pin!(stop);
     let outcome = loop {
         tokio::select! {
-            Some(event) = events.recv() => state.apply(event),
+            Some(event) = events.recv() => state.apply(event, started.elapsed().as_secs_f64()),
             _ = publish.tick() => {
                 if state.take_changed() {
                     latest.send_replace(to_json(&state, &inbox)?);

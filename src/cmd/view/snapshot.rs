@@ -8,6 +8,7 @@
 use std::collections::BTreeMap;
 
 use protocol::messages::{Alarm, AlarmReason, Epoch};
+use protocol::site::HeldStretch;
 use serde::Serialize;
 
 /// The whole view at one instant.
@@ -48,6 +49,12 @@ pub struct LeaseView {
     pub to: [f64; 2],
     /// The guard half-length `s` the lease was planned for (`null`: learnt from the status only).
     pub guard: Option<f64>,
+}
+
+impl From<HeldStretch> for LeaseView {
+    fn from(s: HeldStretch) -> Self {
+        Self { epoch: s.epoch, side: s.side, from: s.from, to: s.to, guard: s.guard }
+    }
 }
 
 /// One defender.
