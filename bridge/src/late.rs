@@ -11,9 +11,10 @@
 
 use barrier::Tolerance;
 use barrier::{Segment, Vec2};
+use judge::LateEpisode;
+use links::lateness::{Held, InEffect, Transition, Watch};
 use protocol::messages::{Lateness, Tolerance as WireTolerance};
 use protocol::DefenderId;
-use sim::lateness::{Held, InEffect, LateEpisode, Transition, Watch};
 
 use crate::{Action, Bridge};
 

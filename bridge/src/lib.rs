@@ -36,14 +36,13 @@ pub mod start;
 pub mod stats;
 
 use barrier::Polygon;
+use judge::oracle::Standing;
+use links::Links;
 use protocol::messages::{Alarms, Command, IntruderSample, Lateness, Lease, LeaseAck, Pose, SimClock, World};
 use protocol::{DefenderId, IntruderId};
-use sim::control::Links;
-use sim::motion::IntruderMotion;
-use sim::oracle::Standing;
-use sim::report::Report;
-use sim::trace::Trace;
-use sim::world::{SimError, Simulation};
+use world::motion::IntruderMotion;
+use world::simulation::{SimError, Simulation};
+use world::trace::Trace;
 
 use network::EmulatedNetwork;
 use roster::Roster;
@@ -131,7 +130,7 @@ pub enum Action {
 /// What a bridge run produces: the run's report and trace, as the offline simulator's, and
 /// what the bridge adds about its clock and network.
 pub struct Outcome {
-    pub run: sim::run::Outcome,
+    pub run: world::run::Outcome,
     pub stats: BridgeStats,
 }
 
@@ -244,10 +243,10 @@ impl Bridge {
         let lockstep = self.settings.mode == Mode::Lockstep;
         let end = if lockstep { self.sim.time() } else { stats.wall_time };
         stats.network = Some(self.network.report(self.settings.control_period, end, lockstep));
-        let mut report = Report::from_simulation(&self.sim, self.settings.duration);
+        let mut report = self.sim.report(self.settings.duration);
         report.late = self.late.episodes();
         let report = self.roster.finish(report);
-        Outcome { run: sim::run::Outcome { report, trace: self.trace }, stats }
+        Outcome { run: world::run::Outcome { report, trace: self.trace }, stats }
     }
 
     fn start(&mut self, now: Now, out: &mut Vec<Action>) -> Result<(), BridgeError> {

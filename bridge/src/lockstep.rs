@@ -10,8 +10,8 @@
 
 use agents::alarms::raised_of;
 use barrier::Raised;
+use links::Setpoint;
 use protocol::messages::{Command, IntruderSample};
-use sim::control::ends::Setpoint;
 
 use crate::{Action, Bridge, BridgeError, Now, Sighting};
 

@@ -2,7 +2,7 @@
 //! `--loss` on the intruder samples, `--command-latency`, `--command-jitter`,
 //! `--command-loss` on each defender's commands, on top of whatever the real network adds.
 //!
-//! The model is the offline simulator's ([`sim::control::ends`]), with one difference: the
+//! The model is the offline simulator's ([`links::control::ends`]), with one difference: the
 //! tracker's samples go out on one key to every agent, so they cross one link (seeded as the
 //! offline run seeds defender 0's), where the offline run gives each defender its own. Each
 //! defender's commands cross their own link, seeded as offline. So with a fixed sample delay
@@ -14,11 +14,10 @@
 
 use crate::Sighting;
 use barrier::Vec2;
+use judge::report::control::{LinkReport, Observed};
+use links::impair::LinkCounts;
+use links::{Actuator, Links, SampleFeed, Setpoint, Stamped};
 use serde::Serialize;
-use sim::control::ends::{link_seed, Actuator, SampleFeed, Setpoint, Stamped};
-use sim::control::Links;
-use sim::impair::LinkCounts;
-use sim::report::control::{LinkReport, Observed};
 
 /// The samples of one instant as they cross the emulated link.
 #[derive(Debug, Clone)]
@@ -59,7 +58,7 @@ impl EmulatedNetwork {
     /// The links, with `initial` as the samples every agent starts from.
     pub fn new(links: Links, initial: Sighting) -> Self {
         Self {
-            samples: SampleFeed::new(links.samples, link_seed(links.seed, 0, 0), InFlight(initial)),
+            samples: links.sample_feed(0, InFlight(initial)),
             links,
             actuators: Vec::new(),
             observed: Observed::default(),
@@ -100,7 +99,7 @@ impl EmulatedNetwork {
 
     /// The command defender `i`'s actuator holds: its sample's time, since when it acts (on
     /// the links' clock) and its own-position error then.
-    pub fn in_effect(&self, i: usize) -> Option<sim::lateness::InEffect> {
+    pub fn in_effect(&self, i: usize) -> Option<links::lateness::InEffect> {
         self.actuators.get(i).and_then(Actuator::in_effect)
     }
 
@@ -118,8 +117,8 @@ impl EmulatedNetwork {
 
     fn actuator(&mut self, i: usize) -> &mut Actuator {
         while self.actuators.len() <= i {
-            let seed = link_seed(self.links.seed, self.actuators.len(), 1);
-            self.actuators.push(Actuator::new(self.links.commands, seed));
+            let actuator = self.links.actuator(self.actuators.len());
+            self.actuators.push(actuator);
         }
         &mut self.actuators[i]
     }
@@ -133,8 +132,8 @@ impl EmulatedNetwork {
         let commands = self.actuators.iter().map(Actuator::counts).fold(LinkCounts::default(), |a, b| a + b);
         NetworkReport {
             control_period,
-            samples: LinkReport::new(&self.links.samples, self.samples.counts()),
-            commands: LinkReport::new(&self.links.commands, commands),
+            samples: self.links.samples.report(self.samples.counts()),
+            commands: self.links.commands.report(commands),
             seed: self.links.seed,
             observed: simulated_time.then_some(observed),
         }

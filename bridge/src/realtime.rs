@@ -17,8 +17,8 @@ use std::collections::{HashMap, VecDeque};
 
 use barrier::Vec2;
 
+use links::Setpoint;
 use protocol::messages::Command;
-use sim::control::ends::Setpoint;
 
 use crate::stats::Answers;
 use crate::{set, Action, Bridge, BridgeError, Now};

@@ -11,13 +11,13 @@
 use std::collections::HashMap;
 
 use barrier::{Segment, Vec2};
+use judge::oracle::ON_STRETCH;
+use judge::report::Report;
+use judge::stats::DefenderStats;
 use protocol::messages::{Alarm, AlarmReason, Alarms, Lease, LeaseAck};
 use protocol::DefenderId;
 use serde::Serialize;
-use sim::oracle::ON_STRETCH;
-use sim::report::Report;
-use sim::stats::DefenderStats;
-use sim::world::Simulation;
+use world::simulation::Simulation;
 
 /// How long a defender whose liveliness token disappeared may stay silent before it counts
 /// as lost, s. A token also disappears when this bridge's own link to the router flaps; a

@@ -1,12 +1,12 @@
 //! The bridge driven by hand, without a network: lockstep waits and retries, membership
 //! changes, the classification of misses, and the real-time hold and watchdog.
 
+use links::Links;
 use planner::{MotionSpec, Plan};
 use protocol::messages::{Alarm, AlarmReason, Alarms, Command, Epoch, Lease, LeaseAck};
 use protocol::{DefenderId, IntruderId};
-use sim::control::Links;
-use sim::motion::IntruderMotion;
-use sim::testing::{assignment, bottom_plan, plan, square, v};
+use world::motion::IntruderMotion;
+use world::testing::{assignment, bottom_plan, plan, square, v};
 
 use super::*;
 use crate::roster::{ChangeKind, SILENCE_GRACE};
@@ -344,7 +344,7 @@ fn on_time_lockstep_is_never_late() {
 fn a_late_loop_raises_late_at_once_and_every_miss_on_it_is_expected() {
     let lone = plan(vec![assignment("d1", 0, v(0.0, 0.0), v(4.0, 0.0), (8.5, 0.5), v(0.0, 0.0))]);
     let mut s = settings(Mode::Lockstep, 0.7);
-    s.links.commands = sim::impair::Impairment::new(0.03, 0.0, 0.0).expect("a 30 ms link");
+    s.links.commands = links::impair::Impairment::new(0.03, 0.0, 0.0).expect("a 30 ms link");
     let mut b = bridge(lone.clone(), crossing_at(3.9), s);
     let first = handle(&mut b, Event::Start, 0.0);
     assert!(lateness_reports(&first).is_empty(), "the first tick is asked before any step");
@@ -429,9 +429,7 @@ fn tolerant_bridge() -> Bridge {
 
 /// Runs [`tolerant_bridge`] with a first command `u` in time, then the answer to tick 8 a
 /// period late; the lateness reports of the period it takes effect in, and every episode.
-fn a_period_late_after_moving_at(
-    u: f64,
-) -> (Vec<protocol::messages::Lateness>, Vec<sim::lateness::LateEpisode>) {
+fn a_period_late_after_moving_at(u: f64) -> (Vec<protocol::messages::Lateness>, Vec<judge::LateEpisode>) {
     let mut b = tolerant_bridge();
     handle(&mut b, Event::Start, 0.0);
     handle(&mut b, Event::Command(command("d1", 4, u)), 0.003);

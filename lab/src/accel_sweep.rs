@@ -17,14 +17,14 @@
 
 use std::fmt;
 
+use judge::report::Report;
 use planner::plan::json::{FleetReport, PlanReport};
 use planner::plan::{plan, plan_layers, PlanError, Request};
 use planner::{DefenderSpec, MotionSpec, Plan, Scenario};
 use serde::{Deserialize, Serialize};
-use sim::motion::{IntruderMotion, MotionError};
-use sim::report::Report;
-use sim::run::{run_offline_against, RunSettings};
-use sim::world::SimError;
+use world::motion::{IntruderMotion, MotionError};
+use world::run::{run_offline_against, RunSettings};
+use world::simulation::SimError;
 
 use crate::layer_sweep::copied_fleet;
 

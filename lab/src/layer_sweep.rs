@@ -15,9 +15,9 @@ use std::fmt;
 use planner::plan::{plan_layers, PlanError, Request};
 use planner::{DefenderSpec, Layering, MotionSpec, Scenario};
 use serde::{Deserialize, Serialize};
-use sim::motion::{IntruderMotion, MotionError};
-use sim::run::{run_offline_against, RunSettings};
-use sim::world::SimError;
+use world::motion::{IntruderMotion, MotionError};
+use world::run::{run_offline_against, RunSettings};
+use world::simulation::SimError;
 
 /// Why the sweep cannot be run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -3,7 +3,7 @@
 //!
 //! For each period `Δt` the fleet tolerates intruder samples up to `τ_max = min δ_max(ℓ) - Δt`
 //! old (R15); the sweep shows what that bound means in practice. Each point is two
-//! [`sim::control::run_controlled`] runs with the same links (the latency and jitter on the intruder
+//! [`links::control::run_controlled`] runs with the same links (the latency and jitter on the intruder
 //! samples, perfect commands): the nominal law, and the robust law with the budget those
 //! links need ([`default_budget`]). The robust law is refused, not run, where the budget
 //! exceeds some subsegment's tolerance: beyond `τ_max` it does not exist (the planner would
@@ -20,14 +20,15 @@ use barrier::Polygon;
 use planner::{MotionSpec, Plan};
 use serde::{Deserialize, Serialize};
 
-use sim::control::{
-    default_budget, fleet_max_latency, run_controlled_against, ControlError, ControlSettings, LawKind,
-    LawSpec, Links,
+use judge::report::control::LawKind;
+use judge::report::{IntruderReport, Report};
+use links::control::{
+    default_budget, fleet_max_latency, run_controlled_against, ControlError, ControlSettings, LawSpec,
 };
-use sim::impair::{ImpairError, Impairment};
-use sim::motion::{IntruderMotion, MotionError};
-use sim::report::{IntruderReport, Report};
-use sim::run::RunSettings;
+use links::impair::{ImpairError, Impairment};
+use links::Links;
+use world::motion::{IntruderMotion, MotionError};
+use world::run::RunSettings;
 
 /// Why a sweep cannot be run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -346,7 +347,7 @@ impl fmt::Display for SweepReport {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sim::testing::{bottom_plan, square, v};
+    use world::testing::{bottom_plan, square, v};
 
     fn settings(latencies: Vec<f64>) -> SweepSettings {
         SweepSettings {

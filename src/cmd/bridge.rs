@@ -20,11 +20,11 @@ use std::time::Duration;
 use anyhow::{anyhow, bail, Context};
 use bridge::stats::Mode;
 use bridge::Settings;
+use links::control::{ControlSettings, LawSpec};
 use planner::Scenario;
 use protocol::keys;
 use protocol::messages::{SimClock, SimReportMsg};
-use sim::control::{ControlSettings, LawSpec};
-use sim::run::RunSettings;
+use world::run::RunSettings;
 use zenoh::config::WhatAmI;
 
 use super::simulate::options::{self, period_error, seconds, LinkArgs, MotionChoice};

@@ -19,9 +19,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
+use links::control::run_controlled_against;
 use planner::Scenario;
-use sim::control::run_controlled_against;
-use sim::run::{run_offline_against, Outcome};
+use world::run::{run_offline_against, Outcome};
 
 use self::options::{ControlArgs, MotionChoice};
 use crate::Exit;

@@ -20,8 +20,8 @@ use anyhow::{anyhow, bail, Context};
 use lab::accel_sweep::{sweep_accels, AccelSweepSettings};
 use lab::layer_sweep::{sweep_layers, LayerSweepSettings};
 use lab::sweep::{sweep_against, SweepError, SweepSettings};
+use links::control::ControlError;
 use planner::Scenario;
-use sim::control::ControlError;
 
 use super::simulate::options::{self, seconds, times, MotionChoice, Times};
 use super::simulate::Progress;

@@ -21,7 +21,7 @@ use planner::Plan;
 use plotters::prelude::*;
 
 use crate::sweep::SweepReport;
-use sim::trace::Trace;
+use world::trace::Trace;
 
 /// The file names written into the plot directory.
 pub const FILES: [&str; 3] = ["perimeter.svg", "barriers.svg", "controls.svg"];
@@ -104,9 +104,9 @@ fn padded(lo: f64, hi: f64, fraction: f64) -> std::ops::Range<f64> {
 mod tests {
     use super::*;
     use planner::MotionSpec;
-    use sim::motion::IntruderMotion;
-    use sim::run::{run_offline, RunSettings};
-    use sim::testing::{assignment, plan, square, v};
+    use world::motion::IntruderMotion;
+    use world::run::{run_offline, RunSettings};
+    use world::testing::{assignment, plan, square, v};
 
     #[test]
     fn writes_three_svg_files() {

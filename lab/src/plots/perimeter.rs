@@ -11,7 +11,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{colour, padded, DrawResult};
-use sim::trace::Trace;
+use world::trace::Trace;
 
 /// The plotting area's width in pixels; its height follows from the data's aspect.
 const PLOT_WIDTH: u32 = 900;
@@ -258,9 +258,9 @@ fn outward_normal(polygon: &Polygon, p: &Vec2, l_hat: &Vec2) -> Vec2 {
 mod tests {
     use super::*;
     use planner::MotionSpec;
-    use sim::motion::IntruderMotion;
-    use sim::run::{run_offline, RunSettings};
-    use sim::testing::{assignment, plan, square, v};
+    use world::motion::IntruderMotion;
+    use world::run::{run_offline, RunSettings};
+    use world::testing::{assignment, plan, square, v};
 
     /// The `x` of the `<text>` element whose content is the line starting with `label`.
     fn text_x(svg: &str, label: &str) -> Option<i64> {

@@ -6,7 +6,7 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use super::{colour, padded, DrawResult};
-use sim::trace::{DefenderTrace, Trace};
+use world::trace::{DefenderTrace, Trace};
 
 const TITLE_STYLE: (&str, u32) = ("sans-serif", 24);
 const LABEL_STYLE: (&str, u32) = ("sans-serif", 16);

@@ -10,7 +10,7 @@ use plotters::prelude::*;
 
 use super::{padded, DrawResult};
 use crate::sweep::{SweepReport, SweepRow};
-use sim::control::LawKind;
+use judge::report::control::LawKind;
 
 const TITLE_STYLE: (&str, u32) = ("sans-serif", 24);
 const LABEL_STYLE: (&str, u32) = ("sans-serif", 16);

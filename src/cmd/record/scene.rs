@@ -7,8 +7,8 @@
 use std::collections::BTreeMap;
 
 use barrier::Vec2;
+use judge::rejudge::perimeter_of;
 use serde_json::{json, Value};
-use sim::rejudge::perimeter_of;
 
 use crate::cmd::recording::Msg;
 use protocol::messages::{Alarm, Grant, PlanAnnouncement};

@@ -11,9 +11,9 @@ use std::collections::{BTreeMap, HashMap};
 
 use agents::alarms::raised_of;
 use barrier::{Raised, Segment, Tolerance, Vec2};
+use judge::rejudge::{perimeter_of, DefenderAt, Judge, Judged, Observed};
+use judge::LateEpisode;
 use protocol::messages::{Alarm, AlarmReason, Grant, Lateness, Lease, PlanAnnouncement, World};
-use sim::lateness::LateEpisode;
-use sim::rejudge::{perimeter_of, DefenderAt, Judge, Judged, Observed};
 
 use crate::cmd::recording::{decode_any, Entry, Msg};
 
@@ -25,7 +25,7 @@ pub enum FoldError {
     #[error("the recording holds no plan (record with the coordinator up: the recorder asks for it)")]
     NoPlan,
     #[error("{0}")]
-    Perimeter(#[from] sim::rejudge::PerimeterError),
+    Perimeter(#[from] judge::rejudge::PerimeterError),
     #[error("the step of the run cannot be read from the recorded worlds (a single world at tick 0)")]
     NoStep,
     #[error("the lease of {defender} cannot be judged: {reason}")]

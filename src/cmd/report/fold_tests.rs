@@ -2,8 +2,8 @@ use super::*;
 use crate::cmd::recording::{schema_name, Origin, POSTCARD};
 use protocol::messages::{Command, Epoch, IntruderSample, LeaseAck, Pose, SimClock};
 use protocol::{encode, DefenderId, IntruderId, Message};
-use sim::motion::IntruderMotion;
-use sim::world::Simulation;
+use world::motion::IntruderMotion;
+use world::simulation::Simulation;
 
 const STEPS: u64 = 1500;
 const DT: f64 = 1e-3;
@@ -104,7 +104,7 @@ fn command(defender: &str, tick: u64, u: f64) -> Command {
 #[test]
 fn a_recorded_lockstep_run_is_judged_as_the_simulator_judged_it() {
     let (sim, tape) = recorded_paper_run();
-    let expected = sim::report::Report::from_simulation(&sim, STEPS as f64 * DT);
+    let expected = sim.report(STEPS as f64 * DT);
     let folded = fold(&tape.entries).expect("the recording folds");
     let report = &folded.judged.report;
     assert!(folded.lockstep && folded.first_tick == 0 && folded.missing_commands == 0);

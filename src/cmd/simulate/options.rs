@@ -3,12 +3,13 @@
 
 use anyhow::{anyhow, bail, Context};
 use barrier::robust::Budget;
+use links::control::{default_budget, ControlError, ControlSettings, LawSpec};
+use links::impair::Impairment;
+use links::Links;
 use planner::{MotionSpec, Scenario};
-use sim::control::{default_budget, ControlError, ControlSettings, LawSpec, Links};
-use sim::impair::Impairment;
-use sim::motion::IntruderMotion;
-use sim::run::RunSettings;
-use sim::world::SimError;
+use world::motion::IntruderMotion;
+use world::run::RunSettings;
+use world::simulation::SimError;
 
 /// A time: seconds as a bare number (`0.004`), or a number with a unit (`4ms`, `4 ms`,
 /// `500us`, `1s`).
