@@ -9,7 +9,8 @@
 //!
 //! # Layout
 //! - [`oracle`]: crossings of the perimeter and whether each was intercepted.
-//! - [`stats`]: what a run is judged by, accumulated step by step.
+//! - [`stats`]: what a run is judged by, accumulated step by step; [`referee`]: one step
+//!   judged, the one place both the simulator and the re-judge judge their steps.
 //! - [`alarms`]: the episodes of the alarms defenders raise over their own guarantee;
 //!   [`late`]: the episodes a defender was late (measured by `links::lateness`).
 //! - [`report`]: the report of the interface contract (JSON and text), with its `control`
@@ -19,6 +20,7 @@
 pub mod alarms;
 pub mod late;
 pub mod oracle;
+pub mod referee;
 pub mod rejudge;
 pub mod report;
 pub mod stats;

@@ -1,8 +1,8 @@
 //! A run judged again from what was observed of it: the intruder's and the defenders'
 //! positions at each observed step, the control each defender was sent and the law each one
-//! held. `perimeter report` rebuilds a recorded run's report with it, with the same oracle
-//! ([`crate::oracle`]) and statistics ([`crate::stats`]) as the simulator, so that a lockstep
-//! recording, which observes every step, gives the simulator's numbers.
+//! held. `perimeter report` rebuilds a recorded run's report with it, judging each step where
+//! the simulator judges its own ([`crate::referee`]), so that a lockstep recording, which
+//! observes every step, gives the simulator's numbers.
 //!
 //! What an observation cannot give is said, not guessed: a lockstep bridge publishes the state
 //! after its last step too, but when the observations stop short of the run's end (a recorder
@@ -19,7 +19,8 @@
 use barrier::{Barriers, GuardLaw, Polygon, Raised, Segment, Vec2};
 use planner::scenario::FIRST_INTRUDER;
 
-use crate::oracle::{Guard, Oracle, Standing, ON_STRETCH};
+use crate::oracle::{Guard, Standing, ON_STRETCH};
+use crate::referee::{Referee, Step};
 use crate::report::{CrossingRecord, Names, Report};
 use crate::stats::{DefenderStats, Statistics};
 
@@ -64,9 +65,9 @@ struct Tracked {
 pub struct Judge {
     polygon: Polygon,
     dt: f64,
-    oracle: Oracle,
+    /// Judges every step; its statistics start at the first observed step.
+    referee: Referee,
     tracked: Vec<Tracked>,
-    stats: Option<Statistics>,
     crossings: Vec<CrossingRecord>,
     /// The step observed last, judged when the next one arrives.
     pending: Option<Observed>,
@@ -136,13 +137,12 @@ fn side_ends(stretches: &[(usize, Vec2, Vec2)], k: usize) -> Option<(Vec2, Vec2)
 impl Judge {
     /// A judge for a run on `polygon` integrated with step `dt`.
     pub fn new(polygon: Polygon, dt: f64) -> Self {
-        let oracle = Oracle::new(&polygon, Vec::new());
+        let referee = Referee::new(&polygon, Vec::new(), 1, &[]);
         Self {
             polygon,
             dt,
-            oracle,
+            referee,
             tracked: Vec::new(),
-            stats: None,
             crossings: Vec::new(),
             pending: None,
             alarms: Vec::new(),
@@ -192,7 +192,7 @@ impl Judge {
             Some(last) => self.judge_step(last, None),
             None => {}
         }
-        let stats = self.stats.take().unwrap_or_else(|| Statistics::new(&[]));
+        let stats = self.referee.statistics().clone();
         let end = end.unwrap_or_else(|| last.as_ref().map_or(0, |l| l.tick + 1));
         let unjudged_steps = end.saturating_sub(last.map_or(0, |l| l.tick));
         let mut report = self.report(&stats, duration);
@@ -204,9 +204,7 @@ impl Judge {
     fn final_state(&mut self, last: &Observed) {
         self.place(last);
         let barriers = self.barriers(last);
-        if let Some(stats) = self.stats.as_mut() {
-            stats.record_state(&barriers);
-        }
+        self.referee.statistics_mut().record_state(&barriers);
     }
 
     /// The first step: the initial state's statistics.
@@ -219,7 +217,7 @@ impl Judge {
                 d.min_h = f64::INFINITY;
             }
         }
-        self.stats = Some(stats);
+        *self.referee.statistics_mut() = stats;
     }
 
     /// Judges the step from `from` to `to` (`None`: not observed; only the state and
@@ -241,17 +239,25 @@ impl Judge {
             .map(|(t, &g)| (if g { t.u } else { 0.0 }, t.law.defender().v_d()))
             .collect();
         let n = self.tracked.len();
-        let stats = self.stats.get_or_insert_with(|| Statistics::new(&[]));
+        let stats = self.referee.statistics_mut();
         while stats.defenders.len() < n {
             stats.defenders.push(DefenderStats { min_h: f64::INFINITY, max_u_ratio: 0.0, interceptions: 0 });
         }
-        stats.record_tick(&barriers, controls);
-        let Some(to) = to else { return };
-        let dt = self.dt * (to.tick - from.tick) as f64;
-        stats.record_intruder_step(&(to.intruder - from.intruder), dt);
-        let guards = self.guards(&guarding);
-        self.oracle.set_guards(guards);
         let before: Vec<Vec2> = self.tracked.iter().map(|t| t.position).collect();
+        let Some(to) = to else {
+            let step = Step {
+                time: from.time,
+                dt: self.dt,
+                barriers: &barriers,
+                intruders: None,
+                defenders: (&before, &before),
+                standing: &[],
+            };
+            self.referee.judge(step, controls);
+            return;
+        };
+        let dt = self.dt * (to.tick - from.tick) as f64;
+        self.referee.set_guards(self.guards(&guarding));
         let after: Vec<Vec2> = self
             .tracked
             .iter()
@@ -267,19 +273,19 @@ impl Judge {
                     .map_or_else(Standing::default, |d| Standing { late: d.late, raised: d.raised })
             })
             .collect();
-        let step = self.oracle.observe_with(
-            from.time,
+        let step = Step {
+            time: from.time,
             dt,
-            (&from.intruder, &to.intruder),
-            (&before, &after),
-            &standing,
-        );
-        let stats = self.stats.get_or_insert_with(|| Statistics::new(&[]));
-        stats.record_crossings(&step);
-        if !step.is_empty() {
+            barriers: &barriers,
+            intruders: Some((&[from.intruder], &[to.intruder])),
+            defenders: (&before, &after),
+            standing: &standing,
+        };
+        let crossings = self.referee.judge(step, controls);
+        if !crossings.is_empty() {
             let ids: Vec<&str> = self.tracked.iter().map(|t| t.id.as_str()).collect();
             let names = Names { defenders: &ids, intruders: &[FIRST_INTRUDER] };
-            self.crossings.extend(step.iter().map(|c| CrossingRecord::new(c, &names)));
+            self.crossings.extend(crossings.iter().map(|c| CrossingRecord::new(c, &names)));
         }
     }
 

@@ -20,7 +20,7 @@
 //! which the defenders' own monitors must then notice.
 
 use barrier::dynamics::bounds::{accel_barriers, actuate};
-use barrier::{Barriers, GuardLaw, Law, Polygon, Segment, Vec2, VelocityBounds};
+use barrier::{Barriers, GuardLaw, Law, Polygon, Vec2, VelocityBounds};
 use planner::scenario::FIRST_INTRUDER;
 use planner::Plan;
 
@@ -29,7 +29,8 @@ use crate::motion::IntruderMotion;
 use arrivals::Arrivals;
 pub(crate) use arrivals::Ends;
 use judge::alarms::{AlarmEpisode, AlarmLog};
-use judge::oracle::{Crossing, Guard, Oracle, Standing, ON_STRETCH};
+use judge::oracle::{Crossing, Guard, Standing};
+use judge::referee::{Referee, Step};
 use judge::report::{CrossingRecord, Names, Report};
 use judge::stats::Statistics;
 
@@ -135,13 +136,11 @@ impl Drive {
     }
 }
 
-/// One intruder of a run: its id, its motion, and the oracle that judges its crossings (an
-/// oracle remembers which side of each line its intruder was last on).
+/// One intruder of a run: its id and its motion.
 #[derive(Debug, Clone)]
 struct Track {
     id: String,
     motion: IntruderMotion,
-    oracle: Oracle,
 }
 
 /// The world, one control period `dt` at a time.
@@ -160,18 +159,14 @@ pub struct Simulation {
     /// Where each intruder is now, in the order of `intruders` (read once per defender and step,
     /// so kept at hand).
     intruders_at: Vec<Vec2>,
-    /// How many intruders have a layer of their own (the first ones); the others are
-    /// outnumbered, but for the next one on the stretches of a partial layer.
-    guarded: usize,
-    /// The stretches of the plan's partial layer ([`Plan::beyond`]), which intruder `guarded`
-    /// follows: its crossings there are guaranteed.
-    partial: Vec<Segment>,
+    /// Where each intruder was at the start of the step being taken (reused from step to step).
+    intruders_from: Vec<Vec2>,
     /// The perimeter and the subsegments, as an adversarial intruder sees them.
     field: Field,
     dt: f64,
     tick: u64,
-    stats: Statistics,
-    crossings: Vec<Crossing>,
+    /// The judge of every step: the oracles, the statistics, the crossings.
+    referee: Referee,
     /// What moving each defender takes, kept in step with its law.
     drives: Vec<Drive>,
     /// The defenders' positions at the start and at the end of the step being taken (reused
@@ -221,9 +216,7 @@ impl Simulation {
             .map(|a| Guard { side: a.side, stretch: *a.law.segment(), s: a.law.defender().s() })
             .collect();
         let field = Field::new(polygon, field_guards(&guards, &defenders));
-        let oracle = Oracle::new(polygon, guards);
-        let intruders: Vec<Track> =
-            intruders.into_iter().map(|(id, motion)| Track { id, motion, oracle: oracle.clone() }).collect();
+        let intruders: Vec<Track> = intruders.into_iter().map(|(id, motion)| Track { id, motion }).collect();
         let intruders_at: Vec<Vec2> = intruders.iter().map(|t| t.motion.position()).collect();
         let paper: Vec<Barriers> = defenders
             .iter()
@@ -231,7 +224,9 @@ impl Simulation {
             .map(|(d, &j)| d.law.barriers(&d.position, &intruders_at[j]))
             .collect();
         let barriers: Vec<Barriers> = defenders.iter().zip(&paper).map(|(d, b)| d.law_barriers(*b)).collect();
-        let stats = Statistics::with_intruders(&barriers, count);
+        let partial = plan.beyond().into_iter().map(|(_, segment)| segment).collect();
+        let referee =
+            Referee::new(polygon, guards, count, &barriers).with_layers(plan.layers.min(count), partial);
         let drives = defenders.iter().map(|d| Drive::of(d, None)).collect();
         let positions: Vec<Vec2> = defenders.iter().map(|d| d.position).collect();
         let arrivals = Arrivals::new(&defenders, &follows);
@@ -241,14 +236,12 @@ impl Simulation {
             barriers,
             intruders,
             follows,
+            intruders_from: intruders_at.clone(),
             intruders_at,
-            guarded: plan.layers.min(count),
-            partial: plan.beyond().into_iter().map(|(_, segment)| segment).collect(),
             field,
             dt,
             tick: 0,
-            stats,
-            crossings: Vec::new(),
+            referee,
             drives,
             before: positions.clone(),
             after: positions,
@@ -311,7 +304,7 @@ impl Simulation {
 
     /// Every crossing so far, in time order.
     pub fn crossings(&self) -> &[Crossing] {
-        &self.crossings
+        self.referee.crossings()
     }
 
     /// Each defender's paper barriers `h_L` (59), `h_R` (60) now, of its law at its law's
@@ -328,7 +321,7 @@ impl Simulation {
     }
 
     pub fn statistics(&self) -> &Statistics {
-        &self.stats
+        self.referee.statistics()
     }
 
     /// The current state: positions and each defender's barriers `h_L` (59), `h_R` (60).
@@ -434,8 +427,6 @@ impl Simulation {
     ) -> Result<Vec<Crossing>, SimError> {
         self.check_controls(controls)?;
         self.log_alarms(standing);
-        let speeds = self.drives.iter().map(|drive| drive.v_d);
-        self.stats.record_tick(&self.barriers, controls.iter().copied().zip(speeds));
         let moves = self.defenders.iter_mut().zip(&self.drives).zip(controls);
         for (((d, drive), &u), (before, after)) in moves.zip(self.before.iter_mut().zip(&mut self.after)) {
             *before = d.position;
@@ -449,37 +440,27 @@ impl Simulation {
             }
             *after = d.position;
         }
-        let t0 = self.time();
         let view = View { field: &self.field, defenders: &self.before };
-        let mut step = Vec::new();
+        self.intruders_from.clone_from(&self.intruders_at);
         for (j, track) in self.intruders.iter_mut().enumerate() {
-            let x_a0 = self.intruders_at[j];
-            let x_a1 = match &given {
+            self.intruders_at[j] = match &given {
                 Some(ahead) => ahead.intruders_at[j],
                 None => {
                     track.motion.advance_watching(self.dt, &view);
                     track.motion.position()
                 }
             };
-            self.intruders_at[j] = x_a1;
-            self.stats.record_intruder_step(&(x_a1 - x_a0), self.dt);
-            let crossings =
-                track.oracle.observe_with(t0, self.dt, (&x_a0, &x_a1), (&self.before, &self.after), standing);
-            let guarded = |c: &Crossing| {
-                j < self.guarded
-                    || j == self.guarded && self.partial.iter().any(|s| s.distance_to(&c.point) <= ON_STRETCH)
-            };
-            step.extend(crossings.into_iter().map(|c| Crossing {
-                intruder: j,
-                outnumbered: !guarded(&c),
-                ..c
-            }));
         }
-        if self.intruders.len() > 1 {
-            step.sort_by(|a, b| a.time.total_cmp(&b.time));
-        }
-        self.stats.record_crossings(&step);
-        self.crossings.extend_from_slice(&step);
+        let step = Step {
+            time: self.time(),
+            dt: self.dt,
+            barriers: &self.barriers,
+            intruders: Some((&self.intruders_from, &self.intruders_at)),
+            defenders: (&self.before, &self.after),
+            standing,
+        };
+        let speeds = self.drives.iter().map(|drive| drive.v_d);
+        let step = self.referee.judge(step, controls.iter().copied().zip(speeds));
         self.tick += 1;
         match given {
             Some(ahead) => {
@@ -517,16 +498,14 @@ impl Simulation {
         let ids: Vec<&str> = self.defenders.iter().map(|d| d.id.as_str()).collect();
         let intruders = self.intruder_ids();
         let named = Names { defenders: &ids, intruders: &intruders };
-        let crossings = self.crossings.iter().map(|c| CrossingRecord::new(c, &named)).collect();
+        let crossings = self.crossings().iter().map(|c| CrossingRecord::new(c, &named)).collect();
         let report = Report::from_statistics(&self.final_statistics(), &named, crossings, self.dt, duration);
         Report { alarms: self.alarm_episodes(), ..report }
     }
 
     /// The statistics including the current (last) state, for the final report.
     pub fn final_statistics(&self) -> Statistics {
-        let mut stats = self.stats.clone();
-        stats.record_state(&self.barriers);
-        stats
+        self.referee.final_statistics(&self.barriers)
     }
 
     /// Replaces the oracle's guards when the assignments change during a run (`membership`),
@@ -534,9 +513,7 @@ impl Simulation {
     /// with them.
     fn set_guards(&mut self, guards: Vec<Guard>) {
         self.field.set_guards(field_guards(&guards, &self.defenders));
-        for track in &mut self.intruders {
-            track.oracle.set_guards(guards.clone());
-        }
+        self.referee.set_guards(guards);
         self.drives = self.defenders.iter().map(|d| Drive::of(d, self.robot_accel)).collect();
         self.arrivals = Arrivals::new(&self.defenders, &self.follows);
         self.before = self.defenders.iter().map(|d| d.position).collect();

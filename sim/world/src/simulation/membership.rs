@@ -12,7 +12,7 @@ use judge::stats::DefenderStats;
 impl Simulation {
     /// The oracles' guards (every intruder's oracle has the same).
     fn guards(&self) -> &[Guard] {
-        self.intruders[0].oracle.guards()
+        self.referee.guards()
     }
 
     /// The index of the defender called `id`.
@@ -31,7 +31,7 @@ impl Simulation {
         self.paper.push(paper);
         self.follows.push(0);
         self.barriers.push(barriers);
-        self.stats.defenders.push(DefenderStats {
+        self.referee.statistics_mut().defenders.push(DefenderStats {
             min_h: barriers.min(),
             max_u_ratio: 0.0,
             interceptions: 0,
@@ -66,13 +66,13 @@ impl Simulation {
         let mut guards = self.guards().to_vec();
         guards[index] = Guard::unassigned(defender.law.defender().s(), defender.position);
         self.set_guards(guards);
-        self.stats.defenders.get(index).copied()
+        self.referee.statistics().defenders.get(index).copied()
     }
 
     /// Puts back the statistics of defender `index` as they were when it was retired, so that
     /// its record covers only the time it guarded.
     pub fn restore_stats(&mut self, index: usize, stats: DefenderStats) {
-        if let Some(s) = self.stats.defenders.get_mut(index) {
+        if let Some(s) = self.referee.statistics_mut().defenders.get_mut(index) {
             *s = stats;
         }
     }
