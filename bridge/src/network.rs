@@ -14,7 +14,7 @@
 
 use crate::Sighting;
 use barrier::Vec2;
-use judge::report::control::{LinkReport, Observed};
+use judge::report::control::{LinkReport, WorstTiming};
 use links::impair::LinkCounts;
 use links::{Actuator, Links, SampleFeed, Setpoint, Stamped};
 use serde::Serialize;
@@ -35,7 +35,7 @@ pub struct EmulatedNetwork {
     samples: SampleFeed<InFlight>,
     /// One actuator per simulated defender, by simulation index.
     actuators: Vec<Actuator>,
-    observed: Observed,
+    observed: WorstTiming,
 }
 
 /// What the emulated network did, for the bridge's report.
@@ -51,7 +51,7 @@ pub struct NetworkReport {
     /// Lockstep only (in simulated time): the largest age of the sample behind a command when
     /// it took effect, and the longest a command was held. `null` in real time, where the
     /// agents measure the ages (see `perimeter status`).
-    pub observed: Option<Observed>,
+    pub observed: Option<WorstTiming>,
 }
 
 impl EmulatedNetwork {
@@ -61,7 +61,7 @@ impl EmulatedNetwork {
             samples: links.sample_feed(0, InFlight(initial)),
             links,
             actuators: Vec::new(),
-            observed: Observed::default(),
+            observed: WorstTiming::default(),
         }
     }
 

@@ -20,10 +20,10 @@ use barrier::Polygon;
 use planner::{MotionSpec, Plan};
 use serde::{Deserialize, Serialize};
 
-use judge::report::control::LawKind;
+use judge::report::control::LawName;
 use judge::report::{IntruderReport, Report};
 use links::control::{
-    default_budget, fleet_max_latency, run_controlled_against, ControlError, ControlSettings, LawSpec,
+    default_budget, fleet_max_latency, run_controlled_against, ControlError, ControlSettings, LoopLaw,
 };
 use links::impair::{ImpairError, Impairment};
 use links::Links;
@@ -73,7 +73,7 @@ pub struct PeriodTolerance {
 pub struct SweepRow {
     pub period: f64,
     pub latency: f64,
-    pub law: LawKind,
+    pub law: LawName,
     /// Why the law was not run (the robust law over its budget), `null` when it was.
     pub refused: Option<String>,
     pub crossings: usize,
@@ -158,9 +158,9 @@ pub fn sweep_against(
                     .map_err(|e| SweepError::Impair(latency, e))?;
             let links = Links { samples, commands: Impairment::NONE, seed: settings.seed };
             let point = Point { polygon, plan, intruders, settings, period, latency, links };
-            rows.push(point.row(LawKind::Nominal)?);
+            rows.push(point.row(LawName::Nominal)?);
             progress(rows.len(), total);
-            rows.push(point.row(LawKind::Robust)?);
+            rows.push(point.row(LawName::Robust)?);
             progress(rows.len(), total);
         }
     }
@@ -215,13 +215,13 @@ struct Point<'a> {
 }
 
 impl Point<'_> {
-    fn row(&self, law: LawKind) -> Result<SweepRow, SweepError> {
+    fn row(&self, law: LawName) -> Result<SweepRow, SweepError> {
         let (period, latency) = (self.period, self.latency);
         let in_point = |source| SweepError::Run { period, latency, source };
         let dt = self.settings.run.dt();
         let controller = match law {
-            LawKind::Nominal => LawSpec::Nominal,
-            LawKind::Robust => LawSpec::Robust(default_budget(dt, period, &self.links).map_err(in_point)?),
+            LawName::Nominal => LoopLaw::Nominal,
+            LawName::Robust => LoopLaw::Robust(default_budget(dt, period, &self.links).map_err(in_point)?),
         };
         let control = ControlSettings::new(dt, period, controller, self.links).map_err(in_point)?;
         let intruders = motions(self.intruders)?;
@@ -237,7 +237,7 @@ impl Point<'_> {
 }
 
 impl SweepRow {
-    fn ran(period: f64, latency: f64, law: LawKind, report: &Report) -> Self {
+    fn ran(period: f64, latency: f64, law: LawName, report: &Report) -> Self {
         let least = report.defenders.iter().min_by(|a, b| a.min_h.total_cmp(&b.min_h));
         Self {
             period,
@@ -255,7 +255,7 @@ impl SweepRow {
         }
     }
 
-    fn refused(period: f64, latency: f64, law: LawKind, why: &ControlError) -> Self {
+    fn refused(period: f64, latency: f64, law: LawName, why: &ControlError) -> Self {
         Self {
             period,
             latency,
@@ -332,8 +332,8 @@ impl fmt::Display for SweepReport {
                 "{:>10} {:>12} | {} | {}",
                 ms(pair[0].period),
                 ms(pair[0].latency),
-                cells(find(LawKind::Nominal)),
-                cells(find(LawKind::Robust))
+                cells(find(LawName::Nominal)),
+                cells(find(LawName::Robust))
             );
             writeln!(f, "{}", line.trim_end())?;
         }
@@ -370,15 +370,15 @@ mod tests {
         let report =
             sweep(&square(), &bottom_plan(2.0), &crossing(), &settings(vec![0.0, 0.03]), &mut |_, _| {})
                 .unwrap();
-        let laws: Vec<(f64, LawKind, bool)> =
+        let laws: Vec<(f64, LawName, bool)> =
             report.rows.iter().map(|r| (r.latency, r.law, r.refused.is_some())).collect();
         assert_eq!(
             laws,
             vec![
-                (0.0, LawKind::Nominal, false),
-                (0.0, LawKind::Robust, false),
-                (0.03, LawKind::Nominal, false),
-                (0.03, LawKind::Robust, true)
+                (0.0, LawName::Nominal, false),
+                (0.0, LawName::Robust, false),
+                (0.03, LawName::Nominal, false),
+                (0.03, LawName::Robust, true)
             ]
         );
         let tolerance = report.tolerances[0].max_latency.unwrap();

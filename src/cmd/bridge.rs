@@ -20,7 +20,7 @@ use std::time::Duration;
 use anyhow::{anyhow, bail, Context};
 use bridge::stats::Mode;
 use bridge::Settings;
-use links::control::{ControlSettings, LawSpec};
+use links::control::{ControlSettings, LoopLaw};
 use planner::Scenario;
 use protocol::keys;
 use protocol::messages::{SimClock, SimReportMsg};
@@ -122,7 +122,7 @@ impl Args {
         let links = self.links.links(self.seed)?;
         let control_period = if self.lockstep { self.control_period.unwrap_or(dt) } else { period };
         let control =
-            ControlSettings::new(dt, control_period, LawSpec::Nominal, links).map_err(period_error)?;
+            ControlSettings::new(dt, control_period, LoopLaw::Nominal, links).map_err(period_error)?;
         Ok(Settings {
             mode: if self.lockstep { Mode::Lockstep } else { Mode::Realtime },
             duration: run.duration(),

@@ -10,7 +10,7 @@ use plotters::prelude::*;
 
 use super::{padded, DrawResult};
 use crate::sweep::{SweepReport, SweepRow};
-use judge::report::control::LawKind;
+use judge::report::control::LawName;
 
 const TITLE_STYLE: (&str, u32) = ("sans-serif", 24);
 const LABEL_STYLE: (&str, u32) = ("sans-serif", 16);
@@ -19,12 +19,12 @@ const AXIS_STYLE: (&str, u32) = ("sans-serif", 18);
 const LEGEND_WIDTH: u32 = 250;
 
 /// Reds for the paper's law and blues for the robust one, darker for longer periods.
-fn law_colour(law: LawKind, period_index: usize) -> RGBColor {
+fn law_colour(law: LawName, period_index: usize) -> RGBColor {
     const NOMINAL: [RGBColor; 3] = [RGBColor(214, 39, 40), RGBColor(255, 127, 14), RGBColor(140, 86, 75)];
     const ROBUST: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(23, 190, 207), RGBColor(44, 160, 44)];
     match law {
-        LawKind::Nominal => NOMINAL[period_index % NOMINAL.len()],
-        LawKind::Robust => ROBUST[period_index % ROBUST.len()],
+        LawName::Nominal => NOMINAL[period_index % NOMINAL.len()],
+        LawName::Robust => ROBUST[period_index % ROBUST.len()],
     }
 }
 
@@ -33,7 +33,7 @@ fn ms(seconds: f64) -> f64 {
 }
 
 /// The rows of one law at one period that were run, in latency order.
-fn series(report: &SweepReport, law: LawKind, period: f64) -> Vec<&SweepRow> {
+fn series(report: &SweepReport, law: LawName, period: f64) -> Vec<&SweepRow> {
     let mut rows: Vec<&SweepRow> =
         report.rows.iter().filter(|r| r.law == law && r.period == period && r.refused.is_none()).collect();
     rows.sort_by(|a, b| a.latency.total_cmp(&b.latency));
@@ -96,12 +96,12 @@ fn draw_panel(
         if let Some(tau) = t.max_latency.filter(|tau| *tau >= 0.0) {
             let x = ms(tau);
             let line = [(x, y_range.start), (x, y_range.end)];
-            let style = law_colour(LawKind::Robust, j).stroke_width(1);
+            let style = law_colour(LawName::Robust, j).stroke_width(1);
             chart.draw_series(DashedLineSeries::new(line, 6, 4, style))?;
         }
     }
     for (j, t) in report.tolerances.iter().enumerate() {
-        for law in [LawKind::Nominal, LawKind::Robust] {
+        for law in [LawName::Nominal, LawName::Robust] {
             let colour = law_colour(law, j);
             let points: Vec<(f64, f64)> = series(report, law, t.period)
                 .iter()
@@ -127,7 +127,7 @@ fn draw_legend(root: &Panel, report: &SweepReport) -> DrawResult {
     let mut y = 60;
     for (j, t) in report.tolerances.iter().enumerate() {
         let period = format!("{:.3} ms", ms(t.period));
-        for (law, name) in [(LawKind::Nominal, "paper's law"), (LawKind::Robust, "robust law")] {
+        for (law, name) in [(LawName::Nominal, "paper's law"), (LawName::Robust, "robust law")] {
             let style = law_colour(law, j).stroke_width(3);
             if j == 0 {
                 root.draw(&PathElement::new([(x, y), (x + 25, y)], style))?;
@@ -139,7 +139,7 @@ fn draw_legend(root: &Panel, report: &SweepReport) -> DrawResult {
             y += 26;
         }
         if let Some(tau) = t.max_latency {
-            let style = law_colour(LawKind::Robust, j).stroke_width(1);
+            let style = law_colour(LawName::Robust, j).stroke_width(1);
             root.draw(&DashedPathElement::new([(x, y), (x + 25, y)], 6, 4, style))?;
             root.draw(&text(format!("τ_max = {:.3} ms", ms(tau)), y))?;
             y += 26;

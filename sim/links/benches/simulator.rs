@@ -10,7 +10,7 @@ use std::hint::black_box;
 use barrier::Vec2;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use judge::oracle::{Guard, Oracle};
-use links::control::{default_budget, run_controlled, ControlSettings, LawSpec};
+use links::control::{default_budget, run_controlled, ControlSettings, LoopLaw};
 use links::impair::Impairment;
 use links::Links;
 use planner::{Plan, Scenario};
@@ -108,7 +108,7 @@ fn adversary_and_control(c: &mut Criterion) {
         seed: 0,
     };
     let budget = default_budget(1e-4, 1e-3, &links).expect("a valid budget");
-    let control = ControlSettings::new(1e-4, 1e-3, LawSpec::Robust(budget), links).expect("valid settings");
+    let control = ControlSettings::new(1e-4, 1e-3, LoopLaw::Robust(budget), links).expect("valid settings");
     let settings = RunSettings::new(STEPS as f64 * 1e-4, 1e-4).expect("valid settings");
     group.throughput(Throughput::Elements(STEPS));
     group.bench_function("controlled_robust_steps", |b| {

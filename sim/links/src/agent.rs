@@ -5,12 +5,12 @@
 use barrier::{AccelGuardLaw, Barriers, DefenderParams, Law, RobustGuardLaw, Vec2};
 use planner::{Assignment, Plan};
 
-use crate::control::{fleet_max_latency, ControlError, ControlSettings, LawSpec};
+use crate::control::{fleet_max_latency, ControlError, ControlSettings, LoopLaw};
 use crate::ends::{Actuator, SampleFeed, Setpoint, Stamped};
 use crate::impair::LinkCounts;
 use crate::lateness::{Held, Watch};
 use judge::oracle::Standing;
-use judge::report::control::{BudgetReport, ControlReport, Observed, Tolerance};
+use judge::report::control::{BudgetReport, ControlReport, TolerableLatency, WorstTiming};
 use judge::LateEpisode;
 use world::aboard::Aboard;
 use world::simulation::{Defender, Simulation};
@@ -44,7 +44,7 @@ struct Agent {
 #[derive(Debug)]
 pub(crate) struct Agents {
     agents: Vec<Agent>,
-    observed: Observed,
+    observed: WorstTiming,
 }
 
 impl Agents {
@@ -78,7 +78,7 @@ impl Agents {
                 })
             })
             .collect::<Result<Vec<_>, ControlError>>()?;
-        Ok(Self { agents, observed: Observed::default() })
+        Ok(Self { agents, observed: WorstTiming::default() })
     }
 
     /// The tracker's sample of this tick goes into every sample link.
@@ -143,17 +143,17 @@ impl Agents {
         };
         let links = control.links();
         let budget = match control.law() {
-            LawSpec::Robust(budget) => Some(BudgetReport::new(budget, &self.robust_laws(plan), &observed)),
-            LawSpec::Nominal => None,
+            LoopLaw::Robust(budget) => Some(BudgetReport::new(budget, &self.robust_laws(plan), &observed)),
+            LoopLaw::Nominal => None,
         };
         ControlReport {
-            law: control.law().kind(),
+            law: control.law().name(),
             control_period: control.period(),
             samples: links.samples.report(sum(|a| a.samples.counts())),
             commands: links.commands.report(sum(|a| a.actuator.counts())),
             seed: links.seed,
             tolerance: fleet_max_latency(plan, control.period())
-                .map(|(max_latency, bottleneck)| Tolerance { max_latency, bottleneck }),
+                .map(|(max_latency, bottleneck)| TolerableLatency { max_latency, bottleneck }),
             budget,
             observed,
         }
@@ -174,11 +174,11 @@ impl Agents {
 
 /// The law of one defender: its assignment's, or the robust law on the same subsegment (for
 /// an acceleration-limited defender, its law with the budget, at the same cruise speed).
-fn law(defender: &Defender, assignment: &Assignment, spec: &LawSpec) -> Result<Law, ControlError> {
+fn law(defender: &Defender, assignment: &Assignment, spec: &LoopLaw) -> Result<Law, ControlError> {
     let nominal = defender.law;
     let budget = match spec {
-        LawSpec::Nominal => return Ok(assignment.agent_law()),
-        LawSpec::Robust(budget) => *budget,
+        LoopLaw::Nominal => return Ok(assignment.agent_law()),
+        LoopLaw::Robust(budget) => *budget,
     };
     let fails = |reason: String| ControlError::Robust { defender: defender.id.clone(), reason };
     match assignment.accel {

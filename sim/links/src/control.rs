@@ -37,13 +37,13 @@
 //! holds the previous one longer), and command jitter above the period reorders commands
 //! (the older one is then never applied and a hold can last longer than `Δt`); neither is in
 //! the default budget. The report gives the largest age and hold the run actually saw
-//! ([`judge::report::control::Observed`]), so a run outside its budget shows it.
+//! ([`judge::report::control::WorstTiming`]), so a run outside its budget shows it.
 
 use barrier::robust::{bounds, Budget, RobustError};
 use barrier::Polygon;
 use planner::Plan;
 
-use judge::report::control::LawKind;
+use judge::report::control::LawName;
 use world::motion::IntruderMotion;
 use world::run::{Outcome, RunSettings};
 use world::simulation::{SimError, Simulation};
@@ -57,19 +57,22 @@ const WHOLE_STEPS: f64 = 1e-6;
 /// Slack (in steps) when rounding a delay up to the tick grid.
 const GRID_SLACK: f64 = 1e-9;
 
-/// Which law the agents run, with what it is built for: the robust law needs a timing
-/// budget.
+/// The law every agent of a controlled loop builds on its stretch: the paper's, or the robust
+/// law for a timing budget. (Each defender's built law, on its subsegment, is a `barrier::Law`;
+/// the report names this one by its [`LawName`].)
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum LawSpec {
+pub enum LoopLaw {
+    /// The paper's law (48)/(67), saturated, with the gain (63).
     Nominal,
+    /// The robust law of robust-control.md, built for this budget.
     Robust(Budget),
 }
 
-impl LawSpec {
-    pub fn kind(&self) -> LawKind {
+impl LoopLaw {
+    pub fn name(&self) -> LawName {
         match self {
-            LawSpec::Nominal => LawKind::Nominal,
-            LawSpec::Robust(_) => LawKind::Robust,
+            LoopLaw::Nominal => LawName::Nominal,
+            LoopLaw::Robust(_) => LawName::Robust,
         }
     }
 }
@@ -94,13 +97,13 @@ pub enum ControlError {
 pub struct ControlSettings {
     period: f64,
     steps_per_command: u64,
-    law: LawSpec,
+    law: LoopLaw,
     links: Links,
 }
 
 impl ControlSettings {
     /// `period` must be a whole number (at least 1) of integration steps `dt`.
-    pub fn new(dt: f64, period: f64, law: LawSpec, links: Links) -> Result<Self, ControlError> {
+    pub fn new(dt: f64, period: f64, law: LoopLaw, links: Links) -> Result<Self, ControlError> {
         Ok(Self { period, steps_per_command: whole_steps(period, dt)?, law, links })
     }
 
@@ -113,7 +116,7 @@ impl ControlSettings {
         self.steps_per_command
     }
 
-    pub fn law(&self) -> &LawSpec {
+    pub fn law(&self) -> &LoopLaw {
         &self.law
     }
 

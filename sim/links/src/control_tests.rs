@@ -29,20 +29,20 @@ fn controlled(intruder: IntruderMotion, settings: RunSettings, control: ControlS
 #[test]
 fn perfect_links_at_every_step_are_the_offline_run() {
     let settings = RunSettings::new(0.5, 1e-4).unwrap();
-    let control = ControlSettings::new(1e-4, 1e-4, LawSpec::Nominal, Links::PERFECT).unwrap();
+    let control = ControlSettings::new(1e-4, 1e-4, LoopLaw::Nominal, Links::PERFECT).unwrap();
     let mut ours = controlled(crossing_intruder(), settings, control);
     let theirs =
         run_offline(&square(), &bottom_plan(2.0), crossing_intruder(), settings, &mut |_, _| {}).unwrap();
     let section = ours.report.control.take().expect("a controlled run reports its control");
     assert_eq!(ours.report, theirs.report);
     assert_eq!(ours.trace, theirs.trace);
-    assert_eq!((section.law, section.samples.sent, section.samples.lost), (LawKind::Nominal, 5_000, 0));
+    assert_eq!((section.law, section.samples.sent, section.samples.lost), (LawName::Nominal, 5_000, 0));
     assert_eq!(section.observed.max_sample_age, 0.0);
 }
 
 #[test]
 fn the_period_is_a_whole_number_of_steps() {
-    let make = |period| ControlSettings::new(1e-4, period, LawSpec::Nominal, Links::PERFECT);
+    let make = |period| ControlSettings::new(1e-4, period, LoopLaw::Nominal, Links::PERFECT);
     assert_eq!(make(1e-3).unwrap().steps_per_command(), 10);
     assert_eq!(make(1.5e-4), Err(ControlError::PeriodNotWholeSteps { period: 1.5e-4, dt: 1e-4 }));
     assert!(matches!(make(5e-5), Err(ControlError::PeriodNotWholeSteps { .. })));
@@ -68,7 +68,7 @@ fn the_default_budget_rounds_each_links_delay_up_to_the_grid() {
 #[test]
 fn the_run_sees_the_age_and_hold_the_links_make() {
     let settings = RunSettings::new(1.0, 1e-3).unwrap();
-    let control = ControlSettings::new(1e-3, 0.05, LawSpec::Nominal, links(0.02, 0.003)).unwrap();
+    let control = ControlSettings::new(1e-3, 0.05, LoopLaw::Nominal, links(0.02, 0.003)).unwrap();
     let section = controlled(still_intruder(), settings, control).report.control.unwrap();
     assert!((section.observed.max_sample_age - 0.023).abs() < 1e-9, "{:?}", section.observed);
     assert!((section.observed.max_hold - 0.05).abs() < 1e-9, "{:?}", section.observed);
@@ -84,7 +84,7 @@ fn a_command_takes_effect_after_its_link_delay() {
     // nothing moves it before the first command arrives 5 steps in.
     let near_the_end = IntruderMotion::new(&MotionSpec::Still { position: v(4.2, -0.3) }).unwrap();
     let settings = RunSettings::new(0.01, 1e-3).unwrap();
-    let control = ControlSettings::new(1e-3, 1e-3, LawSpec::Nominal, links(0.0, 0.005)).unwrap();
+    let control = ControlSettings::new(1e-3, 1e-3, LoopLaw::Nominal, links(0.0, 0.005)).unwrap();
     let trace = controlled(near_the_end, settings, control).trace;
     let u = &trace.defenders[0].u;
     assert!(u[..5].iter().all(|&u| u == 0.0) && u[5] == 8.5, "{u:?}");
@@ -94,7 +94,7 @@ fn a_command_takes_effect_after_its_link_delay() {
 fn the_robust_law_is_refused_over_its_budget_naming_the_defender() {
     // δ_max of the 4-long bottom side (v_D = 8.5, s = 0.5) is about 23.4 ms.
     let over = Budget::new(0.03, 1e-3).unwrap();
-    let control = ControlSettings::new(1e-3, 1e-3, LawSpec::Robust(over), Links::PERFECT).unwrap();
+    let control = ControlSettings::new(1e-3, 1e-3, LoopLaw::Robust(over), Links::PERFECT).unwrap();
     let settings = RunSettings::new(0.1, 1e-3).unwrap();
     let err =
         run_controlled(&square(), &bottom_plan(2.0), still_intruder(), settings, &control, &mut |_, _| {})
@@ -109,7 +109,7 @@ fn the_robust_law_is_refused_over_its_budget_naming_the_defender() {
 #[test]
 fn a_robust_run_reports_its_budget_and_the_fleets_tolerance() {
     let budget = Budget::new(0.005, 1e-3).unwrap();
-    let control = ControlSettings::new(1e-3, 1e-3, LawSpec::Robust(budget), links(0.005, 0.0)).unwrap();
+    let control = ControlSettings::new(1e-3, 1e-3, LoopLaw::Robust(budget), links(0.005, 0.0)).unwrap();
     let report = controlled(crossing_intruder(), RunSettings::new(0.5, 1e-3).unwrap(), control).report;
     assert_eq!((report.crossings, report.missed), (1, 0), "{report}");
     let section = report.control.as_ref().unwrap();
@@ -130,7 +130,7 @@ fn loss_breaks_the_budget_and_the_report_says_so() {
     let lossy =
         Links { samples: Impairment::new(0.005, 0.0, 0.5).unwrap(), commands: Impairment::NONE, seed: 3 };
     let budget = default_budget(1e-3, 1e-3, &lossy).unwrap();
-    let control = ControlSettings::new(1e-3, 1e-3, LawSpec::Robust(budget), lossy).unwrap();
+    let control = ControlSettings::new(1e-3, 1e-3, LoopLaw::Robust(budget), lossy).unwrap();
     let report = controlled(crossing_intruder(), RunSettings::new(0.5, 1e-3).unwrap(), control).report;
     let section = report.control.as_ref().unwrap();
     assert!(section.observed.max_sample_age > budget.latency(), "{:?}", section.observed);

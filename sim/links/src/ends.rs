@@ -10,7 +10,7 @@
 
 use barrier::{Raised, Vec2};
 
-use judge::report::control::Observed;
+use judge::report::control::WorstTiming;
 
 use crate::impair::{Impairment, Link, LinkCounts};
 use crate::lateness::InEffect;
@@ -140,7 +140,7 @@ impl Actuator {
     /// The control held over the step from `now`, with the defender at `position`; what took
     /// effect is recorded in `observed` (the age of its sample, and how long the command it
     /// replaced was held).
-    pub fn actuate(&mut self, now: f64, position: Vec2, observed: &mut Observed) -> f64 {
+    pub fn actuate(&mut self, now: f64, position: Vec2, observed: &mut WorstTiming) -> f64 {
         for setpoint in self.link.deliver(now) {
             let newer = self.applied.is_none_or(|(held, ..)| setpoint.computed_at > held.computed_at);
             if newer {
@@ -172,7 +172,7 @@ impl Actuator {
     }
 
     /// Records in `observed` how long the last command was held when the run ended at `end`.
-    pub fn finish(&self, end: f64, observed: &mut Observed) {
+    pub fn finish(&self, end: f64, observed: &mut WorstTiming) {
         if let Some((_, since, _)) = self.applied {
             observed.max_hold = observed.max_hold.max(end - since);
         }
@@ -225,7 +225,7 @@ mod tests {
     fn an_actuator_holds_the_newest_command_and_records_age_and_hold() {
         let delay = Impairment::new(0.001, 0.0, 0.0).unwrap();
         let mut actuator = Actuator::new(delay, 0);
-        let mut observed = Observed::default();
+        let mut observed = WorstTiming::default();
         let here = Vec2::zeros();
         assert_eq!(actuator.actuate(0.0, here, &mut observed), 0.0, "still before the first command");
         actuator.send(
@@ -266,7 +266,7 @@ mod tests {
     fn an_actuator_measures_how_far_the_defender_moved_from_the_pose_a_command_used() {
         let delay = Impairment::new(0.002, 0.0, 0.0).unwrap();
         let mut actuator = Actuator::new(delay, 0);
-        let mut observed = Observed::default();
+        let mut observed = WorstTiming::default();
         let computed_from = Vec2::new(1.0, 0.0);
         actuator.send(
             0.0,

@@ -15,7 +15,7 @@
 
 use judge::report::Report;
 use links::control::{
-    default_budget, fleet_max_latency, run_controlled, ControlError, ControlSettings, LawSpec,
+    default_budget, fleet_max_latency, run_controlled, ControlError, ControlSettings, LoopLaw,
 };
 use links::impair::Impairment;
 use links::Links;
@@ -51,15 +51,15 @@ fn links(latency: f64) -> Links {
     }
 }
 
-fn run(scenario: &Scenario, plan: &Plan, law: LawSpec, latency: f64) -> Result<Report, ControlError> {
+fn run(scenario: &Scenario, plan: &Plan, law: LoopLaw, latency: f64) -> Result<Report, ControlError> {
     let control = ControlSettings::new(DT, PERIOD, law, links(latency))?;
     let settings = RunSettings::new(DURATION, DT)?;
     Ok(run_controlled(&scenario.polygon, plan, adversary(scenario, 0), settings, &control, &mut |_, _| {})?
         .report)
 }
 
-fn robust(latency: f64) -> LawSpec {
-    LawSpec::Robust(default_budget(DT, PERIOD, &links(latency)).expect("a valid budget"))
+fn robust(latency: f64) -> LoopLaw {
+    LoopLaw::Robust(default_budget(DT, PERIOD, &links(latency)).expect("a valid budget"))
 }
 
 fn min_h(report: &Report) -> f64 {
@@ -101,13 +101,13 @@ fn the_robust_law_stops_the_adversary_just_inside_the_fleets_tolerance() {
 #[test]
 fn the_papers_law_holds_without_latency_and_is_beaten_with_it() {
     let (scenario, plan) = paper();
-    let on_time = run(&scenario, &plan, LawSpec::Nominal, 0.0).expect("a valid run");
+    let on_time = run(&scenario, &plan, LoopLaw::Nominal, 0.0).expect("a valid run");
     assert!(on_time.crossings >= 10 && on_time.missed == 0, "{on_time}");
     assert!(on_time.late.is_empty(), "a 1 ms hold is within every defender's 1/γ: {on_time}");
-    let late = run(&scenario, &plan, LawSpec::Nominal, 0.02).expect("a valid run");
+    let late = run(&scenario, &plan, LoopLaw::Nominal, 0.02).expect("a valid run");
     assert!(late.missed > 0 && late.missed == late.crossings, "{late}");
     assert!(min_h(&late) < -0.019, "the guard lags by the latency: {late}");
-    let barely = run(&scenario, &plan, LawSpec::Nominal, 0.001).expect("a valid run");
+    let barely = run(&scenario, &plan, LoopLaw::Nominal, 0.001).expect("a valid run");
     assert!(barely.missed > 0, "a millisecond is enough for the adversary: {barely}");
     for report in [&late, &barely] {
         assert_eq!(report.missed_unexpected, 0, "every miss was on a late stretch: {report}");
@@ -133,7 +133,7 @@ fn the_adversary_goes_through_a_side_nobody_holds() {
     scenario.defenders.retain(|d| d.id != "d1");
     let plan = planner::plan::plan(&scenario).expect("the rest still plans");
     assert_eq!(plan.uncovered.len(), 1, "robot 1's side is left open");
-    let report = run(&scenario, &plan, LawSpec::Nominal, 0.0).expect("a valid run");
+    let report = run(&scenario, &plan, LoopLaw::Nominal, 0.0).expect("a valid run");
     assert!(report.missed_expected > 0, "{report}");
     assert_eq!(report.missed_unexpected, 0, "the rest of the fleet holds: {report}");
     assert!(report.crossing_events.iter().filter(|c| !c.covered).all(|c| c.side == 0), "{report}");
@@ -142,7 +142,7 @@ fn the_adversary_goes_through_a_side_nobody_holds() {
 #[test]
 fn the_adversary_is_reproducible() {
     let (scenario, plan) = paper();
-    let control = ControlSettings::new(DT, PERIOD, LawSpec::Nominal, links(0.002)).expect("valid settings");
+    let control = ControlSettings::new(DT, PERIOD, LoopLaw::Nominal, links(0.002)).expect("valid settings");
     let settings = RunSettings::new(1.0, DT).expect("valid settings");
     let once = |seed| {
         run_controlled(

@@ -3,7 +3,7 @@
 //! `tests/errata.rs`, which drives the world by hand), and the links' counts.
 
 use judge::report::Report;
-use links::control::{run_controlled, ControlError, ControlSettings, LawSpec};
+use links::control::{run_controlled, ControlError, ControlSettings, LoopLaw};
 use links::impair::Impairment;
 use links::Links;
 use planner::{Plan, Scenario};
@@ -17,7 +17,7 @@ fn paper() -> (Scenario, Plan) {
     (scenario, plan)
 }
 
-fn run(dt: f64, period: f64, law: LawSpec, samples: Impairment) -> Result<Report, ControlError> {
+fn run(dt: f64, period: f64, law: LoopLaw, samples: Impairment) -> Result<Report, ControlError> {
     let (scenario, plan) = paper();
     let motion = scenario.motion.as_ref().expect("the paper's scenario has a motion");
     let intruder = IntruderMotion::new(motion).expect("the paper's motion is valid");
@@ -37,7 +37,7 @@ fn delay(latency: f64) -> Impairment {
 
 #[test]
 fn a_ten_millisecond_hold_dips_to_about_minus_three_milliseconds() {
-    let report = run(1e-4, 0.01, LawSpec::Nominal, Impairment::NONE).expect("a valid run");
+    let report = run(1e-4, 0.01, LoopLaw::Nominal, Impairment::NONE).expect("a valid run");
     assert!((min_h(&report) + 0.003).abs() < 1e-3, "paper-notes 7 says about -0.003: {report}");
     assert_eq!((report.crossings, report.missed), (14, 0), "{report}");
     // A 10 ms hold is over robot 1's 1/γ = 5.78 ms (and robot 7's 17.15 ms is the only one
@@ -48,7 +48,7 @@ fn a_ten_millisecond_hold_dips_to_about_minus_three_milliseconds() {
 
 #[test]
 fn fifty_milliseconds_with_twenty_of_delay_misses_four_of_fourteen() {
-    let report = run(1e-3, 0.05, LawSpec::Nominal, delay(0.02)).expect("a valid run");
+    let report = run(1e-3, 0.05, LoopLaw::Nominal, delay(0.02)).expect("a valid run");
     assert_eq!((report.crossings, report.missed), (14, 4), "{report}");
     assert_eq!(report.missed_unexpected, 0, "every defender was late, every miss announced: {report}");
     let observed = report.control.as_ref().expect("a controlled run").observed;
@@ -59,7 +59,7 @@ fn fifty_milliseconds_with_twenty_of_delay_misses_four_of_fourteen() {
 fn the_robust_law_has_no_gain_for_a_ten_millisecond_period() {
     // δ_max = 5.78 ms for robot 1: a 10 ms period alone exceeds it.
     let budget = barrier::robust::Budget::new(0.0, 0.01).expect("a valid budget");
-    let err = run(1e-4, 0.01, LawSpec::Robust(budget), Impairment::NONE).expect_err("over budget");
+    let err = run(1e-4, 0.01, LoopLaw::Robust(budget), Impairment::NONE).expect_err("over budget");
     assert!(err.to_string().starts_with("defender d1: the robust law cannot be used"), "{err}");
 }
 
@@ -67,7 +67,7 @@ fn the_robust_law_has_no_gain_for_a_ten_millisecond_period() {
 fn jitter_reorders_and_loss_drops_about_as_configured() {
     // 2 ms of jitter on samples sent every 1 ms: some overtake; 10 % are lost.
     let samples = Impairment::new(0.001, 0.002, 0.1).expect("valid impairments");
-    let report = run(1e-3, 1e-3, LawSpec::Nominal, samples).expect("a valid run");
+    let report = run(1e-3, 1e-3, LoopLaw::Nominal, samples).expect("a valid run");
     let link = report.control.as_ref().expect("a controlled run").samples;
     assert_eq!(link.sent, 9 * 10_000);
     let rate = link.lost as f64 / link.sent as f64;

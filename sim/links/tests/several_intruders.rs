@@ -177,14 +177,14 @@ fn a_pincer_gets_through_one_layer_and_not_two() {
 /// charge of it.
 #[test]
 fn the_control_loop_follows_each_layers_intruder() {
-    use links::control::{run_controlled_against, ControlSettings, LawSpec};
+    use links::control::{run_controlled_against, ControlSettings, LoopLaw};
     use links::impair::Impairment;
     use links::Links;
     let (scenario, plan) = scenario(TWO_INTRUDERS, "paper-two-intruders.toml");
     let dt = 1e-3;
     let controlled = |duration: f64, period: f64, links: Links| {
         let settings = RunSettings::new(duration, dt).expect("valid settings");
-        let control = ControlSettings::new(dt, period, LawSpec::Nominal, links).expect("valid settings");
+        let control = ControlSettings::new(dt, period, LoopLaw::Nominal, links).expect("valid settings");
         run_controlled_against(
             &scenario.polygon,
             &plan,

@@ -3,7 +3,7 @@
 
 use anyhow::{anyhow, bail, Context};
 use barrier::robust::Budget;
-use links::control::{default_budget, ControlError, ControlSettings, LawSpec};
+use links::control::{default_budget, ControlError, ControlSettings, LoopLaw};
 use links::impair::Impairment;
 use links::Links;
 use planner::{MotionSpec, Scenario};
@@ -234,9 +234,9 @@ impl ControlArgs {
                 if self.budget_latency.is_some() || self.budget_period.is_some() {
                     bail!("--budget-latency and --budget-period are for --law robust");
                 }
-                LawSpec::Nominal
+                LoopLaw::Nominal
             }
-            LawChoice::Robust => LawSpec::Robust(self.budget(dt, period, &links)?),
+            LawChoice::Robust => LoopLaw::Robust(self.budget(dt, period, &links)?),
         };
         ControlSettings::new(dt, period, controller, links).map_err(period_error)
     }

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 /// The `control` section of a report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControlReport {
-    pub law: LawKind,
+    pub law: LawName,
     /// Time between commands, s.
     pub control_period: f64,
     /// The intruder samples' link (tracker to agent), summed over the defenders.
@@ -21,27 +21,28 @@ pub struct ControlReport {
     /// The seed of the links' impairments.
     pub seed: u64,
     /// The fleet's largest tolerable latency at this period, (R15); `null` without defenders.
-    pub tolerance: Option<Tolerance>,
+    pub tolerance: Option<TolerableLatency>,
     /// The robust law's budget; `null` for the nominal law.
     pub budget: Option<BudgetReport>,
-    pub observed: Observed,
+    pub observed: WorstTiming,
 }
 
-/// Which law the agents of a controlled run ran.
+/// Which law the agents of a controlled run ran, by name (`law` in the JSON; the control
+/// loop's `LoopLaw` is that law with what it is built for).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum LawKind {
+pub enum LawName {
     /// The paper's law (48)/(67), saturated, with the gain (63).
     Nominal,
     /// The robust law of robust-control.md: tightened barriers, gain in the window (R4)-(R5).
     Robust,
 }
 
-impl fmt::Display for LawKind {
+impl fmt::Display for LawName {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
-            LawKind::Nominal => "nominal",
-            LawKind::Robust => "robust",
+            LawName::Nominal => "nominal",
+            LawName::Robust => "robust",
         })
     }
 }
@@ -58,9 +59,11 @@ pub struct LinkReport {
     pub reordered: u64,
 }
 
-/// The least (R15) `τ_max = δ_max(ℓ) - Δt` over the fleet, and whose it is.
+/// The fleet's largest tolerable latency at the run's period (`tolerance` in the JSON): the
+/// least (R15) `τ_max = δ_max(ℓ) - Δt` over the fleet, and whose it is. (Not a law's
+/// tolerance, `barrier::Tolerance`, which bounds a command's age and hold.)
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Tolerance {
+pub struct TolerableLatency {
     /// s; negative when the period alone exceeds some subsegment's tolerance.
     pub max_latency: f64,
     pub bottleneck: String,
@@ -87,7 +90,7 @@ pub struct BudgetReport {
 const OBSERVED_SLACK: f64 = 1e-9;
 
 impl BudgetReport {
-    pub fn new(budget: &Budget, laws: &[(&str, RobustGuardLaw)], observed: &Observed) -> Self {
+    pub fn new(budget: &Budget, laws: &[(&str, RobustGuardLaw)], observed: &WorstTiming) -> Self {
         let (slack, bottleneck) = laws
             .iter()
             .map(|(id, law)| (law.slack(), id.to_string()))
@@ -99,9 +102,9 @@ impl BudgetReport {
     }
 }
 
-/// What the run saw, to compare with the budget.
+/// The worst timing the run saw (`observed` in the JSON), to compare with the budget.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Observed {
+pub struct WorstTiming {
     /// The largest age of the sample behind a command when that command took effect, s.
     pub max_sample_age: f64,
     /// The longest a command was held before a newer one took effect (or the run ended), s.
