@@ -1,11 +1,11 @@
 //! `perimeter simulate`: the offline, deterministic simulation of a scenario's plan, the law
-//! (67) and the intruder's motion, judged by the interception oracle (`sim` crate).
+//! (67) and the intruder's motion, judged by the interception oracle (`judge` crate).
 //!
 //! An infeasible plan is simulated all the same (that is how one sees what goes wrong), with
 //! a warning on stderr; an invalid scenario or flag is a one-line error and exit 1.
 //!
 //! With any of the control flags ([`options::ControlArgs`]) the agents command at their own
-//! period over impaired links, with the paper's law or the robust one (`sim::control`), and
+//! period over impaired links, with the paper's law or the robust one (`links::control`), and
 //! the report gains a `control` section; without them it is the contract's run.
 //!
 //! Every intruder of the scenario runs (`[[intruder.extra]]`, docs/multi-intruder.md), each
