@@ -20,11 +20,11 @@ use std::time::Duration;
 use anyhow::{anyhow, bail, Context};
 use bridge::stats::Mode;
 use bridge::Settings;
+use links::control::{ControlSettings, LoopLaw};
 use planner::Scenario;
 use protocol::keys;
 use protocol::messages::{SimClock, SimReportMsg};
-use sim::control::{ControlSettings, LawSpec};
-use sim::run::RunSettings;
+use world::run::RunSettings;
 use zenoh::config::WhatAmI;
 
 use super::simulate::options::{self, period_error, seconds, LinkArgs, MotionChoice};
@@ -139,7 +139,7 @@ impl Args {
         let lockstep = self.lockstep();
         let control_period = if lockstep { self.control_period.unwrap_or(dt) } else { period };
         let control =
-            ControlSettings::new(dt, control_period, LawSpec::Nominal, links).map_err(period_error)?;
+            ControlSettings::new(dt, control_period, LoopLaw::Nominal, links).map_err(period_error)?;
         Ok(Settings {
             mode: if lockstep { Mode::Lockstep } else { Mode::Realtime },
             duration: run.duration(),

@@ -5,11 +5,11 @@
 //! the writer feeds it every decoded message and writes what it returns.
 
 use barrier::Vec2;
+use judge::rejudge::perimeter_of;
 use protocol::messages::{Alarm, PlanAnnouncement};
 use protocol::site::{DefenderSite, SiteState};
 use protocol::Msg;
 use serde_json::{json, Value};
-use sim::rejudge::perimeter_of;
 
 /// The least time between two scene updates, ns of log time (20 Hz).
 pub const SCENE_EVERY_NS: u64 = 50_000_000;

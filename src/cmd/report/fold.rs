@@ -1,4 +1,4 @@
-//! A recording folded into the judge of `sim::rejudge`: which plan and leases the run started
+//! A recording folded into the judge of `judge::rejudge`: which plan and leases the run started
 //! from (a lease is held when the site's one fold, `protocol::site`, says so), every `World`
 //! as an observed step with each defender's command for it and whether its executor measured
 //! it late, the alarms on the run's clock, the lateness episodes, and where the run ended. Plain Rust over decoded messages; `report` reads the file.
@@ -11,11 +11,11 @@ use std::collections::{BTreeMap, HashMap};
 
 use agents::alarms::raised_of;
 use barrier::{Raised, Segment, Tolerance, Vec2};
+use judge::rejudge::{perimeter_of, DefenderAt, Judge, Judged, Observed};
+use judge::LateEpisode;
 use protocol::messages::{Alarm, AlarmReason, Grant, Lateness, PlanAnnouncement, World};
 use protocol::site::SiteState;
 use protocol::DefenderId;
-use sim::lateness::LateEpisode;
-use sim::rejudge::{perimeter_of, DefenderAt, Judge, Judged, Observed};
 
 use crate::cmd::recording::Entry;
 use protocol::{decode_any, Msg};
@@ -28,7 +28,7 @@ pub enum FoldError {
     #[error("the recording holds no plan (record with the coordinator up: the recorder asks for it)")]
     NoPlan,
     #[error("{0}")]
-    Perimeter(#[from] sim::rejudge::PerimeterError),
+    Perimeter(#[from] judge::rejudge::PerimeterError),
     #[error("the step of the run cannot be read from the recorded worlds (a single world at tick 0)")]
     NoStep,
     #[error("the lease of {defender} cannot be judged: {reason}")]

@@ -3,12 +3,13 @@
 
 use anyhow::{anyhow, bail, Context};
 use barrier::robust::Budget;
+use links::control::{default_budget, ControlError, ControlSettings, LoopLaw};
+use links::impair::Impairment;
+use links::Links;
 use planner::{MotionSpec, Scenario};
-use sim::control::{default_budget, ControlError, ControlSettings, LawSpec, Links};
-use sim::impair::Impairment;
-use sim::motion::IntruderMotion;
-use sim::run::RunSettings;
-use sim::world::SimError;
+use world::motion::IntruderMotion;
+use world::run::RunSettings;
+use world::simulation::SimError;
 
 /// A time: seconds as a bare number (`0.004`), or a number with a unit (`4ms`, `4 ms`,
 /// `500us`, `1s`).
@@ -233,9 +234,9 @@ impl ControlArgs {
                 if self.budget_latency.is_some() || self.budget_period.is_some() {
                     bail!("--budget-latency and --budget-period are for --law robust");
                 }
-                LawSpec::Nominal
+                LoopLaw::Nominal
             }
-            LawChoice::Robust => LawSpec::Robust(self.budget(dt, period, &links)?),
+            LawChoice::Robust => LoopLaw::Robust(self.budget(dt, period, &links)?),
         };
         ControlSettings::new(dt, period, controller, links).map_err(period_error)
     }
