@@ -32,7 +32,8 @@
 #                    which compose reads by itself; a .env that this script did not write is
 #                    never overwritten)
 #   --timeout S      how long to wait for the fleet (default 180)
-#   --down           stop and remove the project's containers and network instead
+#   --down           stop and remove the project's containers, network and volumes instead
+#                    (with the same --project and --secrets as it was brought up with)
 #
 # Works with `docker compose` (v2) or `docker-compose` (1.29, Debian 12's); needs python3 (3.11,
 # for tomllib) and openssl.
@@ -103,7 +104,12 @@ compose() { "${compose_tool[@]}" --project-name "$project" -f "$here/compose.yam
 
 if [ "$down" = true ]; then
   [ -f "$override" ] || die "$override is missing: nothing was brought up with --secrets $secrets"
-  compose --profile spares down --remove-orphans --timeout 5
+  # Every service, the spares' and the tools' too, so that none of their containers is left.
+  # deploy/.env sets COMPOSE_IGNORE_ORPHANS for the commands given compose.yaml alone, and
+  # docker-compose 1.29 refuses it together with --remove-orphans; in both tools the environment
+  # overrides the .env file.
+  export COMPOSE_IGNORE_ORPHANS=false
+  compose --profile spares --profile tools down --remove-orphans --volumes --timeout 5
   exit 0
 fi
 
