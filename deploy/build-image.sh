@@ -9,8 +9,10 @@
 # Usage: deploy/build-image.sh [--tag TAG] [--binary FILE]
 #   --tag TAG      the image's name (default: $PERIMETER_IMAGE, else perimeter:dev, the image
 #                  deploy/compose.yaml runs)
-#   --binary FILE  package this binary as it is (default: `cargo build --release --bin perimeter`,
-#                  which does nothing when the binary is current, then target/release/perimeter)
+#   --binary FILE  package this binary as it is (default: target/release/perimeter, built first
+#                  by `cargo build --release --workspace --bin perimeter --examples`, which does
+#                  nothing when it is current, also right after the README's `cargo test
+#                  --release --workspace`: see below)
 #
 # Prints the image's size at the end. The binary must be linked for this machine's C library:
 # its libraries are copied from here.
@@ -38,7 +40,13 @@ docker info >/dev/null 2>&1 || die "cannot reach the Docker daemon (is it runnin
 if [ -z "$binary" ]; then
   binary="$root/target/release/perimeter"
   if command -v cargo >/dev/null; then
-    (cd "$root" && cargo build --release --bin perimeter) || die "cargo build --release --bin perimeter failed"
+    # The features of the dependencies as `cargo test --release --workspace` resolves them, so
+    # that what the tests built is reused (and the tests find it current afterwards): those of
+    # every member (--workspace), and those their dev-dependencies enable (sim's `fixtures`, the
+    # regex features of criterion and proptest), which cargo adds only when it builds a target
+    # that needs the dev-dependencies: tests, benches or, cheapest, the examples.
+    build=(cargo build --release --workspace --bin perimeter --examples)
+    (cd "$root" && "${build[@]}") || die "${build[*]} failed"
   elif [ ! -x "$binary" ]; then
     die "$binary is missing and cargo is not installed to build it"
   fi
