@@ -143,7 +143,7 @@ pub fn reap_leftovers() {
     }
 }
 
-/// Removes every container (paused ones too) and network of compose project `project`.
+/// Removes every container (paused ones too), network and volume of compose project `project`.
 pub fn remove_project(project: &str) {
     let filter = format!("label=com.docker.compose.project={project}");
     let ids = |args: &[&str]| -> Vec<String> {
@@ -164,5 +164,8 @@ pub fn remove_project(project: &str) {
     }
     for network in ids(&["network", "ls", "-q", "--filter", &filter]) {
         let _ = docker(&["network", "rm", &network], Duration::from_secs(60));
+    }
+    for volume in ids(&["volume", "ls", "-q", "--filter", &filter]) {
+        let _ = docker(&["volume", "rm", "--force", &volume], Duration::from_secs(60));
     }
 }
