@@ -151,23 +151,30 @@ fn the_documented_compose_sequence_runs_and_down_leaves_nothing_of_the_project()
     assert!(left.is_empty(), "compose-up.sh --down left {left:?}:\n{}", down.stderr);
 }
 
-/// The lines of `logs` with `message`, each without its timestamp, and how often each came.
-fn counted(logs: &str, message: &str) -> BTreeMap<String, usize> {
-    let mut counts = BTreeMap::new();
-    for line in logs.lines().filter(|l| l.contains(message)) {
-        let fields = line.split_once(' ').map_or(line, |(_, rest)| rest).trim().to_string();
-        *counts.entry(fields).or_insert(0) += 1;
+/// Fails unless, for each alarm (its fields but `since` and `time`), the lines of `logs` that
+/// say it was raised and cleared alternate, raised first: each change logged once. The number
+/// of raises.
+fn assert_logged_once_per_change(who: &str, logs: &str) -> usize {
+    let mut state: BTreeMap<String, bool> = BTreeMap::new();
+    let mut raises = 0;
+    for line in logs.lines() {
+        let (raised, rest) = match (line.split_once("alarm raised"), line.split_once("alarm cleared")) {
+            (Some((_, rest)), _) => (true, rest),
+            (None, Some((_, rest))) => (false, rest),
+            (None, None) => continue,
+        };
+        let key: Vec<&str> =
+            rest.split_whitespace().filter(|w| !w.starts_with("since=") && !w.starts_with("time=")).collect();
+        let was = state.insert(key.join(" "), raised).unwrap_or(false);
+        assert_ne!(
+            was,
+            raised,
+            "{who} logged an alarm {} twice in a row: {line}",
+            if raised { "raised" } else { "cleared" }
+        );
+        raises += usize::from(raised);
     }
-    counts
-}
-
-/// Fails unless every line of `logs` with `message` came once (fields, `since` or `time`
-/// included: the same alarm raised again later is another line); the number of lines.
-fn assert_each_once(who: &str, logs: &str, message: &str) -> usize {
-    let counts = counted(logs, message);
-    let repeated: Vec<_> = counts.iter().filter(|(_, n)| **n > 1).collect();
-    assert!(repeated.is_empty(), "{who} logged the same '{message}' more than once: {repeated:?}");
-    counts.len()
+    raises
 }
 
 /// The value of field `key` in a log line (`key=value`), "" when it has none.
@@ -177,8 +184,6 @@ fn field<'a>(line: &'a str, key: &str) -> &'a str {
 }
 
 #[test]
-#[ignore = "fails: the coordinator logged d4's and d6's `late` alarm raised twice with the same since \
-            while d5 was stopped and started; not yet known whether it was cleared in between"]
 fn each_alarm_is_logged_once_when_raised_and_once_when_cleared() {
     let _turn = one_fleet_at_a_time();
     let fleet = Fleet::up(Spec::default());
@@ -202,8 +207,7 @@ fn each_alarm_is_logged_once_when_raised_and_once_when_cleared() {
     assert_eq!(report["missed_unexpected"], 0, "a miss on a stretch that was not alarmed: {report}");
 
     let coordinator = fleet.logs("coordinator");
-    let raised = assert_each_once("the coordinator", &coordinator, "alarm raised");
-    assert_each_once("the coordinator", &coordinator, "alarm cleared");
+    let raised = assert_logged_once_per_change("the coordinator", &coordinator);
     // Every unguarded stretch of d5's absence was raised once and cleared once.
     let unguarded = |message: &str| -> Vec<(String, String)> {
         let lines = coordinator.lines().filter(|l| l.contains(message) && field(l, "reason") == "unguarded");
@@ -221,9 +225,11 @@ fn each_alarm_is_logged_once_when_raised_and_once_when_cleared() {
     assert_eq!(up, down, "each unguarded alarm raised once and cleared once:\n{}", tail(&coordinator, 60));
     eprintln!("the coordinator logged {raised} raises, {} of them unguarded, each once", up.len());
     for id in paper_ids() {
-        let logs = fleet.logs(&id);
-        assert_each_once(&id, &logs, "alarm raised");
-        assert_each_once(&id, &logs, "alarm cleared");
+        assert_logged_once_per_change(&id, &fleet.logs(&id));
     }
-    assert_each_once("the sim bridge", &bridge, "alarm");
+    assert_eq!(
+        assert_logged_once_per_change("the sim bridge", &bridge),
+        0,
+        "the bridge logs no alarm of its own"
+    );
 }

@@ -124,6 +124,8 @@ fn log_changes(before: &[Alarm], now: &[Alarm], time: f64) {
     for a in before.iter().filter(|b| !now.iter().any(|a| same(a, b))) {
         tracing::info!(
             side = a.side,
+            from = ?a.from,
+            to = ?a.to,
             reason = %a.reason,
             defender = ?a.defender.as_ref().map(|d| d.as_str()),
             intruder = ?name(a),
