@@ -5,8 +5,15 @@
 //! `docker pause`, `docker network disconnect`, a spare container started during a run, router
 //! and coordinator containers restarted, a router of a mesh stopped.
 //!
-//! Every test asserts on the bridge's report (`missed_unexpected == 0`), on `perimeter status
-//! --json` (roster, leases, alarms) and on the coordinator's log (when it noticed). The faults
+//! What each test asserts: the first, a run without a fault, that a lockstep run through the
+//! containers misses nothing and gives the offline report's outcome, and what a real-time run
+//! and the status after it say (its misses are printed, not judged: see below). Every test of a
+//! fault asserts on `perimeter status --json` (roster, leases, alarms) and on the
+//! coordinator's log (when it noticed), and all but one on the bridge's report: no crossing
+//! missed off an alarm (`missed_unexpected == 0`). The exception,
+//! `after_the_router_container_restarts_everyone_reconnects_and_the_gap_was_alarmed`, asserts
+//! that the run went on to its end and prints its misses; the same restart's report is judged
+//! by `after_a_router_restart_the_bridge_simulates_every_defender_again`. The faults
 //! are injected into a lockstep run paced to the wall clock, as in `tests/faults.rs`: every
 //! tick waits for every live defender's command, so what is judged is the runtime's handling of
 //! the fault rather than the scheduling noise of two shared cores.
@@ -114,9 +121,9 @@ fn the_secured_paper_fleet_runs_in_containers_to_the_offline_report_and_in_real_
     lockstep::assert_same_outcome("lockstep through containers vs offline", &exact, &offline);
 
     // What the user runs: the sim bridge in real time, then the status. Real time through the
-    // containers is measured, not judged here: on two shared cores the containers' loop is about
-    // twice as slow as the processes' and misses under load (docs/performance.md, "Containers");
-    // tests/realtime.rs judges real time with local processes.
+    // containers is measured, not judged here: on two shared cores the containers' loop is
+    // slower than the processes' and misses under load (docs/performance.md, "Containers", has
+    // the figures); tests/realtime.rs judges real time with local processes.
     let out = fleet.compose(&["run", "--rm", "-T", "sim", "--json"], secs(240));
     assert_eq!(out.code, Some(0), "compose run --rm sim --json: {}", tail(&out.stderr, 40));
     let report: Value =

@@ -315,7 +315,8 @@ fn the_adversary_is_announced_under_the_nominal_law_and_held_by_the_robust_one(d
     let dir = TempDir::new("netem-adversary");
     let nominal = dir.write("nominal.toml", &slow_paper(None));
     // The budget covers a sample's trip (5 ms), the command's trip back (5 ms), the wait for
-    // the bridge's next period (up to 4 ms) and the processes' own time (about 1 ms here).
+    // the bridge's next period (up to 4 ms) and the processes' own time (docs/performance.md,
+    // "Latency on real links", measures it).
     let robust = dir.write("robust.toml", &slow_paper(Some(20.0 * MS)));
     let attack = |path: &Path, law: &str| {
         let run = measure(path, delayer, delay, ATTACK_RUN, &["--motion", "adversarial"]);

@@ -70,9 +70,10 @@ fn a_passive_watcher_does_not_delay_the_loop() {
     watched_run_keeps_the_loop("one passive watcher", "10", |endpoint| vec![watcher(endpoint, "passive")]);
 }
 
-/// Hung for a minute: a router on one Zenoh worker stalled every link for about 10 s from
-/// about 12 s into such a run (its agents' liveliness lapsed and 11 crossings were missed,
-/// each under an alarm), which a 10 s run never showed (`src/net/threads.rs`).
+/// Hung for a minute: a router on one Zenoh worker stalled every link partway into such a run
+/// (its agents' liveliness lapsed and crossings were missed, each under an alarm), which a
+/// 10 s run never showed (`src/net/threads.rs`; the figures: docs/performance.md, "A watcher
+/// hung for a minute").
 #[test]
 fn a_hung_watcher_does_not_delay_the_loop() {
     watched_run_keeps_the_loop("one hung watcher", "60", |endpoint| {

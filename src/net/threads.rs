@@ -7,8 +7,8 @@
 //! one each) beside the process's own tokio workers, and nine agent processes on two cores
 //! spend more time switching between those threads than computing. Handing every Zenoh
 //! runtime over to one `app` worker is what `ZENOH_RUNTIME` (Zenoh's own RON setting) is for;
-//! docs/performance.md measures the difference (the raw baseline and the project's loop both
-//! get faster by about half).
+//! docs/performance.md ("Threads") measures the difference, for the raw baseline and the
+//! project's loop alike.
 //!
 //! A user who sets `ZENOH_RUNTIME` keeps their setting: `ZENOH_RUNTIME='()'` is Zenoh's
 //! default layout.
@@ -28,9 +28,9 @@
 //! A router forwards on the thread that reads a link, towards subscribers that may stop
 //! reading (a hung dashboard), and the same synchronous waits apply there, on the thread that
 //! serves every other link when there is one worker. With a watcher stopped by SIGSTOP, a
-//! router on one worker stalled the paper fleet's every link for about 10 s, from about 12 s
-//! into a minute's run; on Zenoh's default threads it did not (docs/performance.md, "A watcher
-//! hung for a minute"). So `perimeter router` keeps Zenoh's default threads.
+//! router on one worker stalled every link of the paper fleet for seconds during a minute's
+//! run; on Zenoh's default threads it did not (docs/performance.md, "A watcher hung for a
+//! minute", has the figures). So `perimeter router` keeps Zenoh's default threads.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
