@@ -1,11 +1,12 @@
 //! The distributed loop against raw Zenoh with the same shape, in the same run, through the
 //! same `perimeter router`:
 //!
-//! - **baseline**: one publisher sends one message the size of a `World` (the intruder sample
-//!   and nine poses, what the bridge sends each tick), nine echo processes (raw Zenoh, no
-//!   project code: this bench binary started again with `PERIMETER_BENCH_ECHO`) each answer
-//!   with a command-sized message, one collector waits for the nine; the same payload sizes,
-//!   QoS and client configuration as the project's loop; then the same round peer to peer,
+//! - **baseline** (`raw_zenoh`): one publisher sends one message the size of a `World` (the
+//!   intruder sample and nine poses, what the bridge sends each tick), nine echo processes (raw
+//!   Zenoh, no project code: this bench binary started again) each answer with a command-sized
+//!   message, one collector waits for the nine; the same payload sizes, QoS and client
+//!   configuration as the project's loop. A round counts when it completes: one whose answers
+//!   were dropped is asked again and not timed (the count is printed); then the same round peer to peer,
 //!   every echo connected straight to the collector, without the router; then the routed
 //!   round again, paced at each real-time period (one round a period, on the bridge's kind of
 //!   timer), since processes that idle between rounds wake more slowly than busy ones;
@@ -23,23 +24,21 @@
 
 #[path = "../tests/kit/mod.rs"]
 mod kit;
+#[path = "raw_zenoh/mod.rs"]
+mod raw_zenoh;
 /// The thread layout of the project's processes, which the baseline's processes share (the
 /// bench uses the clients' part of it).
 #[path = "../src/net/threads.rs"]
 #[allow(dead_code)]
 mod threads;
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use kit::{args, client_config, client_flags, has_python_zenoh, here, run, scenario, watcher, Crew, Proc};
+use kit::{args, client_flags, has_python_zenoh, here, run, scenario, watcher, Crew};
 use kit::{Router, RouterKind};
-use protocol::messages::{Command as AgentCommand, Epoch, IntruderSample, Pose, Tolerance, World};
-use protocol::{encode, DefenderId, IntruderId};
+use raw_zenoh::{baseline, runtime, Rounds, Topology};
 use serde_json::Value;
-use zenoh::qos::{CongestionControl, Priority};
-use zenoh::Session;
 
-const ECHO_ENV: &str = "PERIMETER_BENCH_ECHO";
 const AGENTS: usize = 9;
 /// The real-time periods measured, s, as `perimeter sim --period` takes them.
 const PERIODS: [&str; 2] = ["0.004", "0.002"];
@@ -53,16 +52,9 @@ fn main() {
     // The same threads as a `perimeter` process (`ZENOH_RUNTIME='()'` measures Zenoh's default
     // layout, for the baseline and the fleet alike).
     threads::zenoh_runtime(None);
-    match std::env::var(ECHO_ENV) {
-        Ok(spec) => echo(&spec),
-        Err(_) => bench(),
+    if !raw_zenoh::serve_echo_if_asked() {
+        bench();
     }
-}
-
-/// A runtime with a `perimeter` process's workers.
-fn runtime() -> tokio::runtime::Runtime {
-    let mut builder = tokio::runtime::Builder::new_multi_thread();
-    builder.worker_threads(threads::TOKIO_WORKERS).enable_all().build().expect("a runtime")
 }
 
 fn env_or(name: &str, default: f64) -> f64 {
@@ -74,23 +66,26 @@ fn bench() {
     let endpoint = router.endpoint.clone();
     let runtime = runtime();
     let rounds = env_or("BENCH_ROUNDS", 3000.0) as usize;
-    let base = runtime.block_on(baseline(Topology::Router, &endpoint, rounds, None));
-    let (b50, b99) = percentiles(base.clone());
+    let base = runtime.block_on(baseline(Topology::Router, &[&endpoint], AGENTS, rounds, None));
+    let (b50, b99) = percentiles(base.times.clone());
     println!(
-        "baseline (raw zenoh, 1 out, 9 echo processes, 9 back): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s",
+        "baseline (raw zenoh, 1 out, 9 echo processes, 9 back): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s{}",
         b50 * 1e6,
         b99 * 1e6,
-        1.0 / b50
+        1.0 / b50,
+        re_asked(&base)
     );
     // The same round without the router: the floor that peer links could bring the loop to.
     let peer_endpoint = format!("tcp/127.0.0.1:{}", kit::free_port());
-    let (p50, p99) = percentiles(runtime.block_on(baseline(Topology::Peer, &peer_endpoint, rounds, None)));
+    let peer = runtime.block_on(baseline(Topology::Peer, &[&peer_endpoint], AGENTS, rounds, None));
+    let (p50, p99) = percentiles(peer.times.clone());
     println!(
-        "baseline peer to peer (no router): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s ({:.2}x the routed round's median)",
+        "baseline peer to peer (no router): p50 {:.0} us, p99 {:.0} us, {:.0} rounds/s ({:.2}x the routed round's median){}",
         p50 * 1e6,
         p99 * 1e6,
         1.0 / p50,
-        p50 / b50
+        p50 / b50,
+        re_asked(&peer)
     );
 
     // The same round on the real-time loop's schedule: one round a period, the processes idle
@@ -101,13 +96,14 @@ fn bench() {
         .map(|&period| {
             let seconds: f64 = period.parse().expect("a period");
             let every = Some(Duration::from_secs_f64(seconds));
-            let round =
-                percentiles(runtime.block_on(baseline(Topology::Router, &endpoint, paced_rounds, every)));
+            let measured = runtime.block_on(baseline(Topology::Router, &[&endpoint], AGENTS, paced_rounds, every));
+            let round = percentiles(measured.times.clone());
             println!(
-                "baseline, one round every {:.0} ms: p50 {:.0} us, p99 {:.0} us",
+                "baseline, one round every {:.0} ms: p50 {:.0} us, p99 {:.0} us{}",
                 seconds * 1e3,
                 round.0 * 1e6,
-                round.1 * 1e6
+                round.1 * 1e6,
+                re_asked(&measured)
             );
             (period, round)
         })
@@ -152,8 +148,8 @@ fn over_unix_socket(runtime: &tokio::runtime::Runtime, rounds: usize, tcp_endpoi
     kit::wait_unix_socket(&socket, Duration::from_secs(20));
     let (mut unix, mut tcp) = (Vec::new(), Vec::new());
     for _ in 0..2 {
-        unix.extend(runtime.block_on(baseline(Topology::Router, &endpoint, rounds / 2, None)));
-        tcp.extend(runtime.block_on(baseline(Topology::Router, tcp_endpoint, rounds / 2, None)));
+        unix.extend(runtime.block_on(baseline(Topology::Router, &[&endpoint], AGENTS, rounds / 2, None)).times);
+        tcp.extend(runtime.block_on(baseline(Topology::Router, &[tcp_endpoint], AGENTS, rounds / 2, None)).times);
     }
     let ((b50, b99), (tcp_round, _)) = (percentiles(unix), percentiles(tcp));
     println!(
@@ -203,6 +199,14 @@ fn print_realtime(label: &str, r: &RealTime, (b50, b99): (f64, f64), (q50, q99):
     );
 }
 
+/// What a baseline line says of its re-asked rounds (nothing when there were none).
+fn re_asked(rounds: &Rounds) -> String {
+    match rounds.re_asked {
+        0 => String::new(),
+        k => format!(" ({k} rounds asked again after a dropped answer, not timed)"),
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -211,157 +215,6 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn percentiles(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(f64::total_cmp);
     (v[v.len() / 2], v[(v.len() * 99) / 100])
-}
-
-/// A client session with the project's client configuration (as `NetArgs` builds it).
-async fn client(endpoint: &str) -> Session {
-    zenoh::open(client_config(endpoint)).await.expect("a client session")
-}
-
-/// How the baseline's processes reach each other.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Topology {
-    /// Every process a client of the router, as the project's processes are.
-    Router,
-    /// The collector a peer listening on the endpoint, every echo a peer connected to it: one
-    /// hop each way, no router (what peer links beside the router would give the loop at best).
-    Peer,
-}
-
-impl Topology {
-    /// How an echo's spec names it.
-    fn name(self) -> &'static str {
-        match self {
-            Topology::Router => "router",
-            Topology::Peer => "peer",
-        }
-    }
-}
-
-/// A session of the baseline: a client of the router, or a peer (`listen`ing on the endpoint,
-/// the collector, or connected to it, an echo).
-async fn session(topology: Topology, endpoint: &str, listen: bool) -> Session {
-    if topology == Topology::Router {
-        return client(endpoint).await;
-    }
-    let mut config = zenoh::Config::default();
-    let side = if listen { "listen/endpoints" } else { "connect/endpoints" };
-    for (key, value) in [
-        ("mode", "\"peer\"".to_string()),
-        (side, format!("[{endpoint:?}]")),
-        ("scouting/multicast/enabled", "false".into()),
-    ] {
-        config.insert_json5(key, &value).unwrap_or_else(|e| panic!("{key} = {value}: {e}"));
-    }
-    zenoh::open(config).await.expect("a peer session")
-}
-
-/// The loop's QoS (`protocol::qos`): the loop's lane, batched, dropped under congestion.
-async fn put(session: &Session, key: String, payload: Vec<u8>) {
-    session
-        .put(key, payload)
-        .priority(Priority::RealTime)
-        .express(false)
-        .congestion_control(CongestionControl::Drop)
-        .await
-        .expect("a put");
-}
-
-/// The payload sizes of the project's loop messages: the bridge's world (a sample and nine
-/// poses) and an agent's command.
-fn sizes() -> (usize, usize) {
-    let id = DefenderId::new("d1").expect("an id");
-    let sample = IntruderSample {
-        tick: 123_456,
-        time: 12.3456,
-        position: [1.0, 2.0],
-        velocity: Some([3.0, 4.0]),
-        stamp_ns: 1 << 60,
-        lockstep: true,
-        intruder: IntruderId::first(),
-    };
-    let pose = Pose { defender: id.clone(), tick: 123_456, time: 12.3456, position: [1.0, 2.0] };
-    let world = World { sample, poses: vec![pose; AGENTS], others: Vec::new() };
-    let command = AgentCommand {
-        defender: id,
-        tick: 123_456,
-        pose_tick: 123_456,
-        u: 1.0,
-        h_l: 0.1,
-        h_r: 0.2,
-        epoch: Some(Epoch { term: 1, seq: 1 }),
-        degraded: false,
-        sample_age: 0.001,
-        sample_time: 12.3456,
-        sample_stamp_ns: 1 << 60,
-        tolerance: Some(Tolerance { age: 0.0, hold: 0.005 }),
-        alarms: Vec::new(),
-    };
-    (encode(&world).len(), encode(&command).len())
-}
-
-/// An echo process: answers every `bench/world` with a command-sized `bench/command/{i}`.
-/// `spec` is `peer|router,ENDPOINT,INDEX`.
-fn echo(spec: &str) {
-    let (topology, rest) = spec.split_once(',').expect("TOPOLOGY,ENDPOINT,INDEX");
-    let topology = if topology == Topology::Peer.name() { Topology::Peer } else { Topology::Router };
-    let (endpoint, index) = rest.rsplit_once(',').expect("ENDPOINT,INDEX");
-    let index: usize = index.parse().expect("an index");
-    let runtime = runtime();
-    runtime.block_on(async {
-        let session = session(topology, endpoint, false).await;
-        let (_, command_len) = sizes();
-        let worlds = session.declare_subscriber("bench/world").await.expect("a subscriber");
-        let _token =
-            session.liveliness().declare_token(format!("bench/echo/{index}")).await.expect("a token");
-        while worlds.recv_async().await.is_ok() {
-            put(&session, format!("bench/command/{index}"), vec![7u8; command_len]).await;
-        }
-    });
-}
-
-/// The baseline's round times, s: back to back, or one round every `period` (`Some`), each
-/// started by the timer the real-time bridge waits on (`tokio::time::sleep_until` on a fixed
-/// schedule), so that the processes idle between rounds as the real-time loop's do.
-async fn baseline(topology: Topology, endpoint: &str, rounds: usize, period: Option<Duration>) -> Vec<f64> {
-    let me = std::env::current_exe().expect("the bench binary");
-    let me = me.to_string_lossy();
-    let collector = session(topology, endpoint, true).await;
-    let _echoes: Vec<Proc> = (0..AGENTS)
-        .map(|i| {
-            let spec = format!("{},{endpoint},{i}", topology.name());
-            Proc::spawn_env(&format!("echo-{i}"), &me, &[], &[(ECHO_ENV, Some(spec.as_str()))])
-        })
-        .collect();
-    let commands = collector.declare_subscriber("bench/command/*").await.expect("a subscriber");
-    let tokens =
-        collector.liveliness().declare_subscriber("bench/echo/*").history(true).await.expect("tokens");
-    let deadline = Instant::now() + Duration::from_secs(30);
-    for _ in 0..AGENTS {
-        let left = deadline.saturating_duration_since(Instant::now());
-        tokio::time::timeout(left, tokens.recv_async()).await.expect("every echo is up").expect("a token");
-    }
-    let (world_len, _) = sizes();
-    let mut times = Vec::with_capacity(rounds);
-    let schedule = tokio::time::Instant::now();
-    for round in 0..rounds + 200 {
-        if let Some(period) = period {
-            tokio::time::sleep_until(schedule + period * (round as u32 + 1)).await;
-        }
-        let started = Instant::now();
-        put(&collector, "bench/world".into(), vec![2u8; world_len]).await;
-        for _ in 0..AGENTS {
-            // A round whose answers were dropped is not measured: ask again.
-            if tokio::time::timeout(Duration::from_secs(1), commands.recv_async()).await.is_err() {
-                break;
-            }
-        }
-        if round >= 200 {
-            times.push(started.elapsed().as_secs_f64());
-        }
-        while let Ok(Some(_)) = commands.try_recv() {}
-    }
-    times
 }
 
 /// `perimeter sim SCENARIO ARGS --json` against the fleet, its report. A run of `seconds` must

@@ -1,26 +1,41 @@
 //! The offline simulator against a plain reference, in the same run: `perimeter simulate
-//! scenarios/paper.toml --json` (the paper's 10 s at dt 1e-4, 100,000 steps; start-up, planning
-//! and the report included) against `benches/reference/simulate.py`, the same run written
-//! plainly in Python (the same law, a fixed-step RK4 intruder, a simple oracle), runs of the
-//! two interleaved so that both see the same load.
+//! scenarios/paper.toml --json` (the paper's 10 s at dt 1e-4, 100,000 steps) against
+//! `benches/reference/simulate.py`, the same run written plainly in Python (the same law, a
+//! fixed-step RK4 intruder, a simple oracle), runs of the two interleaved so that both see the
+//! same load.
 //!
-//! It prints each one's median wall time and their ratio, and checks that both found the same
-//! crossings. Run with `cargo bench --bench offline` (`BENCH_RUNS`, default 15 runs of the
-//! simulator; the reference runs a third as often, at least three times).
+//! First it checks that the two computed the same run, on everything the reference computes:
+//! the same crossings, each of the same side by the same defender (or missed) at the same time
+//! and point, and each defender's interceptions, least barrier value and largest `|u| / v_D`.
+//! Times, points and values agree to [`AGREE`], not exactly: the simulator's intruder steps RK4
+//! with step doubling, the reference's plain RK4, and the two sum in different orders.
+//!
+//! Then it prints each one's median wall time and their ratio. The ratio is of two whole
+//! processes' wall times: the simulator's includes its start-up, reading and planning the
+//! scenario and writing the report; the reference's its start-up (the Python interpreter),
+//! reading the scenario and the plan `perimeter plan` made for it beforehand, and the run.
+//! Run with `cargo bench --bench offline` (`BENCH_RUNS`, default 15 runs of the simulator; the
+//! reference runs a third as often, at least three times).
 
-use std::path::{Path, PathBuf};
+#[path = "../tests/kit/mod.rs"]
+mod kit;
+
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
 use serde_json::Value;
 
+/// How far the simulator's and the reference's times (s), points (m) and values may differ.
+const AGREE: f64 = 1e-6;
+
 fn main() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let scenario = root.join("scenarios/paper.toml");
-    let reference = root.join("benches/reference/simulate.py");
+    let scenario = kit::scenario("paper.toml");
+    let reference = kit::repo_root().join("benches/reference/simulate.py");
     let runs: usize = std::env::var("BENCH_RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(15).max(1);
 
-    let plan_file = std::env::temp_dir().join(format!("perimeter-offline-bench-{}.json", std::process::id()));
+    let plan_dir = kit::TempDir::new("offline-bench");
+    let plan_file = plan_dir.join("plan.json");
     let plan = output(perimeter(&["plan", path(&scenario), "--json"]));
     std::fs::write(&plan_file, &plan).expect("the plan is written to the temporary directory");
 
@@ -32,10 +47,12 @@ fn main() {
     };
     let report: Value = serde_json::from_slice(&output(simulate())).expect("simulate --json prints JSON");
     let found: Value = serde_json::from_slice(&output(python())).expect("the reference prints JSON");
-    for field in ["crossings", "intercepted"] {
-        assert_eq!(report[field], found[field], "the two runs disagree on {field}");
-    }
-    println!("both: {} crossings, {} intercepted", report["crossings"], report["intercepted"]);
+    assert_same_run(&report, &found);
+    println!(
+        "both: {} crossings, {} intercepted; every crossing, interception and defender's least h and \
+         largest |u|/v_D agree to {AGREE:e}",
+        report["crossings"], report["intercepted"]
+    );
 
     let (mut ours, mut theirs) = (Vec::new(), Vec::new());
     for k in 0..runs {
@@ -44,15 +61,49 @@ fn main() {
             theirs.push(timed(python()));
         }
     }
-    let _ = std::fs::remove_file(&plan_file);
     let (ours, theirs) = (median(ours), median(theirs));
-    println!("perimeter simulate: median {:.1} ms of {runs} runs", ours * 1e3);
-    println!("python reference:   median {:.0} ms of {} runs", theirs * 1e3, runs.div_ceil(3));
-    println!("ratio: {:.0}x", theirs / ours);
+    println!("perimeter simulate (whole process): median {:.1} ms of {runs} runs", ours * 1e3);
+    println!("python reference (whole process):   median {:.0} ms of {} runs", theirs * 1e3, runs.div_ceil(3));
+    println!("ratio of the medians: {:.0}x", theirs / ours);
+}
+
+/// The simulator's report and the reference's agree on everything the reference computes.
+fn assert_same_run(report: &Value, found: &Value) {
+    for field in ["crossings", "intercepted"] {
+        assert_eq!(report[field], found[field], "the two runs disagree on {field}");
+    }
+    let number = |v: &Value, what: &str| v.as_f64().unwrap_or_else(|| panic!("{what}: a number, not {v}"));
+    let close = |a: &Value, b: &Value, what: &str| {
+        let (a, b) = (number(a, what), number(b, what));
+        assert!((a - b).abs() <= AGREE, "{what}: {a} against the reference's {b}");
+    };
+    let events = |v: &Value| v["crossing_events"].as_array().cloned().expect("crossing_events");
+    let (ours, theirs) = (events(report), events(found));
+    assert_eq!(ours.len(), theirs.len(), "not the same number of crossing events");
+    for (k, (a, b)) in ours.iter().zip(&theirs).enumerate() {
+        let what = format!("crossing {k}");
+        assert_eq!(a["side"], b["side"], "{what}: side");
+        assert_eq!(a["defender"], b["defender"], "{what}: who intercepted it");
+        close(&a["time"], &b["time"], &format!("{what}: time"));
+        for i in 0..2 {
+            close(&a["point"][i], &b["point"][i], &format!("{what}: point"));
+        }
+    }
+    let defenders = |v: &Value| v["defenders"].as_array().cloned().expect("defenders");
+    let (ours, theirs) = (defenders(report), defenders(found));
+    assert_eq!(ours.len(), theirs.len(), "not the same defenders");
+    for b in &theirs {
+        let id = &b["id"];
+        let a = ours.iter().find(|a| &a["defender"] == id).unwrap_or_else(|| panic!("{id} in the report"));
+        assert_eq!(a["interceptions"], b["interceptions"], "{id}: interceptions");
+        for field in ["min_h", "max_u_ratio"] {
+            close(&a[field], &b[field], &format!("{id}: {field}"));
+        }
+    }
 }
 
 fn perimeter(args: &[&str]) -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_perimeter"));
+    let mut command = Command::new(kit::bin());
     command.args(args);
     command
 }

@@ -1,6 +1,10 @@
 //! What N defenders cost on one machine: generated rings (`kit::ring_scenario`) of 9, 27 and
 //! 81 sides, one agent process per side, through one `perimeter router`. For each N:
 //!
+//! - first, the baseline of the same N in the same run (`raw_zenoh`): raw Zenoh of the loop's
+//!   shape, one publisher, N echo processes answering, through the same routers, back to back
+//!   and paced at the ring's 20 ms period; the loop's figures below are also given as ratios
+//!   to it (a lockstep tick to the round's median, real time to the paced round's p50 and p99);
 //! - lockstep ticks per second (`perimeter sim --lockstep`, 2 s of run time at dt 1 ms);
 //! - real time at the ring's 20 ms period for 10 s: sample-to-all-commands p50 and p99, missed
 //!   crossings, and the router's CPU (its `/proc` user + system time over the run's wall time);
@@ -20,6 +24,12 @@
 
 #[path = "../tests/kit/mod.rs"]
 mod kit;
+#[path = "raw_zenoh/mod.rs"]
+mod raw_zenoh;
+/// The thread layout of the project's processes, which the baseline's processes share.
+#[path = "../src/net/threads.rs"]
+#[allow(dead_code)]
+mod threads;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -27,11 +37,23 @@ use std::time::{Duration, Instant};
 use kit::{args, client_flags, defenders_of, free_port, here, ring_scenario, run, wait_all_leased};
 use kit::{Crew, Member, Router, RouterKind, TempDir};
 use plotters::prelude::*;
+use raw_zenoh::{baseline, Topology};
 use serde_json::Value;
+
+/// The ring's real-time period, s (`kit::ring_scenario`'s).
+const PERIOD: f64 = 0.02;
+
+/// Rounds of the baseline: back to back, and paced at [`PERIOD`].
+const ROUNDS: usize = 1000;
+const PACED_ROUNDS: usize = 250;
 
 struct Row {
     n: usize,
     routers: usize,
+    /// The raw round of the same N: back to back (median), and paced (p50, p99), ms.
+    round_ms: f64,
+    paced_p50_ms: f64,
+    paced_p99_ms: f64,
     ticks_per_s: f64,
     p50_ms: f64,
     p99_ms: f64,
@@ -50,9 +72,13 @@ fn main() {
     if std::env::var_os("RUST_LOG").is_none() {
         std::env::set_var("RUST_LOG", "warn");
     }
+    threads::zenoh_runtime(None);
+    if raw_zenoh::serve_echo_if_asked() {
+        return;
+    }
     let (sizes, routers) = (numbers("SCALE_SIZES", "9,27,81"), numbers("SCALE_ROUTERS", "1"));
-    println!("| N | routers | lockstep ticks/s | real time 20 ms p50 / p99 (ms) | missed / crossings | router CPU | agent RSS median / max (MB) | agent PSS / anonymous, median (MB) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| N | routers | raw round (ms): back to back / paced 20 ms p50 / p99 | lockstep ticks/s (tick / raw round) | real time 20 ms p50 / p99 (ms) (/ paced raw round) | missed / crossings | router CPU | agent RSS median / max (MB) | agent PSS / anonymous, median (MB) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let rows: Vec<Row> = sizes.iter().flat_map(|&n| routers.iter().map(move |&r| measure(n, r))).collect();
     let dir = std::env::var_os("SCALE_SVG_DIR").map_or_else(|| PathBuf::from("target"), PathBuf::from);
     let svg = dir.join("scale.svg");
@@ -87,6 +113,23 @@ fn measure(n: usize, routers: usize) -> Row {
     let first = &mesh[0];
     let endpoints: Vec<&str> = mesh.iter().map(|r| r.endpoint.as_str()).collect();
     let ids: Vec<String> = defenders_of(&ring).into_iter().map(|(id, _, _)| id).collect();
+    // The baseline first, on the same routers, its echoes spread over them as the agents are.
+    let runtime = raw_zenoh::runtime();
+    let percentiles = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2] * 1e3, v[(v.len() * 99) / 100] * 1e3)
+    };
+    let back_to_back = runtime.block_on(baseline(Topology::Router, &endpoints, n, ROUNDS, None));
+    let every = Some(Duration::from_secs_f64(PERIOD));
+    let paced = runtime.block_on(baseline(Topology::Router, &endpoints, n, PACED_ROUNDS, every));
+    if back_to_back.re_asked + paced.re_asked > 0 {
+        println!(
+            "N = {n}: {} baseline rounds asked again after a dropped answer (not timed)",
+            back_to_back.re_asked + paced.re_asked
+        );
+    }
+    let (round_ms, _) = percentiles(back_to_back.times);
+    let (paced_p50_ms, paced_p99_ms) = percentiles(paced.times);
     let endpoint_of = |member: Member| match member {
         Member::Agent(id) => endpoints[ids.iter().position(|i| i == id).unwrap_or(0) % endpoints.len()],
         Member::Coordinator => endpoints[0],
@@ -104,7 +147,7 @@ fn measure(n: usize, routers: usize) -> Row {
         / lockstep["bridge"]["wall_time"].as_f64().expect("wall time");
     let routers_cpu = || mesh.iter().map(|r| cpu_seconds(r.proc.pid())).sum::<f64>();
     let (cpu_before, wall_before) = (routers_cpu(), Instant::now());
-    let realtime = sim(&["--period", "0.02", "--duration", "10"]);
+    let realtime = sim(&["--period", &PERIOD.to_string(), "--duration", "10"]);
     let router_cpu = (routers_cpu() - cpu_before) / wall_before.elapsed().as_secs_f64();
     let latency = &realtime["bridge"]["command_latency"];
     let agents_mb = |file: &str, field: &str| -> Vec<f64> {
@@ -117,6 +160,9 @@ fn measure(n: usize, routers: usize) -> Row {
     let row = Row {
         n,
         routers,
+        round_ms,
+        paced_p50_ms,
+        paced_p99_ms,
         ticks_per_s,
         p50_ms: latency["p50"].as_f64().unwrap_or(f64::NAN) * 1e3,
         p99_ms: latency["p99"].as_f64().unwrap_or(f64::NAN) * 1e3,
@@ -130,12 +176,18 @@ fn measure(n: usize, routers: usize) -> Row {
         anon_median_mb: anon[anon.len() / 2],
     };
     println!(
-        "| {} | {} | {:.0} | {:.1} / {:.1} | {} ({} unannounced) / {} | {:.0} % | {:.1} / {:.1} | {:.1} / {:.1} |",
+        "| {} | {} | {:.2} / {:.2} / {:.2} | {:.0} ({:.2}x) | {:.1} / {:.1} ({:.2}x / {:.2}x) | {} ({} unannounced) / {} | {:.0} % | {:.1} / {:.1} | {:.1} / {:.1} |",
         row.n,
         row.routers,
+        row.round_ms,
+        row.paced_p50_ms,
+        row.paced_p99_ms,
         row.ticks_per_s,
+        1e3 / row.ticks_per_s / row.round_ms,
         row.p50_ms,
         row.p99_ms,
+        row.p50_ms / row.paced_p50_ms,
+        row.p99_ms / row.paced_p99_ms,
         row.missed,
         row.unannounced,
         row.crossings,

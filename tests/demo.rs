@@ -1,6 +1,7 @@
-//! `perimeter demo`: the README's main command. It runs the whole system from the built-in
-//! paper scenario and leaves no process behind: not after a normal run, not after Ctrl-C, and
-//! not even when it is killed outright.
+//! `perimeter demo`: the README's main command. Run as the README runs it (the built-in paper
+//! scenario, 10 s in 10,000 lockstep ticks of 1 ms), it gives the whole report of the offline
+//! simulator's run of the same scenario at the same step; and it leaves no process behind: not
+//! after a normal run, not after Ctrl-C, and not even when it is killed outright.
 
 mod kit;
 
@@ -46,25 +47,32 @@ fn wait_all_gone(timeout: Duration, what: &str, needle: &str) {
     });
 }
 
-/// The demo with its defaults, but for the duration.
-fn start_demo(out: &std::path::Path, duration: &str) -> Proc {
-    let a = args(&["demo", "--duration", duration, "--out", &out.to_string_lossy(), "--json"]);
+/// The demo with its defaults (`extra` added), its output in `out`, the report as JSON.
+fn start_demo(out: &std::path::Path, extra: &[&str]) -> Proc {
+    let mut a = args(&["demo", "--out", &out.to_string_lossy(), "--json"]);
+    a.extend(args(extra));
     Proc::spawn("demo", bin(), &a)
 }
 
 #[test]
-fn demo_runs_the_paper_scenario_and_leaves_no_process() {
+fn the_readmes_demo_gives_the_offline_report_writes_its_plots_and_leaves_no_process() {
     let out = TempDir::new("demo");
-    let mut demo = start_demo(out.path(), "1");
+    let mut demo = start_demo(out.path(), &[]);
     let endpoint = demo_endpoint(&mut demo, Duration::from_secs(30));
-    let (code, stdout) = demo.wait_exit(Duration::from_secs(180));
+    let (code, stdout) = demo.wait_exit(Duration::from_secs(300));
     assert_eq!(code, Some(0), "the demo failed: {}", demo.stderr_tail());
     let report: serde_json::Value =
         serde_json::from_str(&stdout).expect("the demo prints the report as JSON");
     assert_eq!(report["defenders"].as_array().map(Vec::len), Some(9));
     assert_eq!(report["dt"], 0.001, "the built-in scenario runs at the demo's step");
+    assert_eq!(report["duration"], 10.0, "the paper's 10 s");
+    assert_eq!(report["steps"], 10_000, "10,000 ticks");
+    assert_eq!(report["bridge"]["mode"], "lockstep", "{}", report["bridge"]);
     assert!(report["crossings"].as_u64().unwrap() > 0);
     assert_eq!(report["missed"], 0);
+    // The built-in scenario is scenarios/paper.toml; the demo's step is 1 ms.
+    let offline = offline_report(&scenario("paper.toml"), &["--dt", "0.001"]);
+    lockstep::assert_same_report(&report, &offline);
     for plot in ["perimeter.svg", "barriers.svg", "controls.svg"] {
         assert!(out.join(plot).metadata().is_ok_and(|m| m.len() > 0), "{plot} was not written");
     }
@@ -75,7 +83,7 @@ fn demo_runs_the_paper_scenario_and_leaves_no_process() {
 /// Starts a long demo and waits until its router, coordinator, nine agents and bridge run.
 fn running_demo() -> (Proc, String, TempDir) {
     let out = TempDir::new("demo-stop");
-    let mut demo = start_demo(out.path(), "600");
+    let mut demo = start_demo(out.path(), &["--duration", "600"]);
     let endpoint = demo_endpoint(&mut demo, Duration::from_secs(30));
     let needle = format!("127.0.0.1:{}", endpoint.rsplit(':').next().unwrap());
     poll("12 child processes", Duration::from_secs(60), ms(50), || {

@@ -20,6 +20,13 @@ use serde_json::Value;
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
+/// The agents' liveliness lease, ms (`transport/link/tx/lease` of [`agent_flags`]).
+const LEASE_MS: f64 = 1000.0;
+
+/// The coordinator's grace of a vanished token, ms: a member is lost, and re-planned, once its
+/// token has stayed away this long (docs/design.md, "Leases, terms and re-planning").
+const GRACE_MS: f64 = coordinator::GONE_GRACE * 1e3;
+
 /// The agents' liveliness lease (ms) and staleness bound: short, so a hang is noticed within
 /// a second. The trade-off: a lease this short declares an agent lost after a 1 s stall of
 /// its process or link, and costs a keep-alive every 250 ms. The agents age their data on the
@@ -104,10 +111,18 @@ fn stamp(line: &str) -> SystemTime {
     logged_at(line).unwrap_or_else(|| panic!("a timestamped line: {line}"))
 }
 
+/// What the coordinator saw of a lost agent: the status once it was out of the roster, and the
+/// milliseconds from the signal to the coordinator's log lines that saw its token vanish and
+/// that dropped it from the roster.
+struct Loss {
+    after: Value,
+    vanished_ms: f64,
+    left_ms: f64,
+}
+
 /// Kills (or stops) `id`, waits for the coordinator to drop it and for the neighbours'
-/// leases; prints the measured times. Returns the status then, and the milliseconds from the
-/// signal to the coordinator's log line that dropped it.
-fn lose(run: &mut Run, id: &str, signal: &str) -> (Value, f64) {
+/// leases; prints the measured times.
+fn lose(run: &mut Run, id: &str, signal: &str) -> Loss {
     let before = status(&run.endpoint()).expect("status before");
     let sent = SystemTime::now();
     run.fleet.agent(id).signal(signal);
@@ -130,14 +145,24 @@ fn lose(run: &mut Run, id: &str, signal: &str) -> (Value, f64) {
             epochs(&before).into_iter().find(|(x, _, _)| *x == d).map(|(_, t, s)| (t, s)).unwrap_or((0, 0));
         assert!((term, seq) >= old, "{d}'s epoch went back: {old:?} -> {:?}", (term, seq));
     }
-    (after, ms_between(sent, gone))
+    Loss { after, vanished_ms: ms_between(sent, seen), left_ms: ms_between(sent, gone) }
 }
 
 #[test]
-fn a_killed_agent_is_detected_at_once_and_its_stretch_replanned_or_alarmed() {
+fn a_killed_agent_is_detected_before_its_lease_lost_after_the_grace_and_replanned_or_alarmed() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "6");
-    let (after, _) = lose(&mut run, "d5", "KILL");
+    let Loss { after, vanished_ms, left_ms } = lose(&mut run, "d5", "KILL");
+    // Over TCP a killed process's socket closes with it: the router drops its token without
+    // waiting for the liveliness lease to run out.
+    assert!(vanished_ms < LEASE_MS, "a {LEASE_MS} ms lease, but the kill was noticed after {vanished_ms:.0} ms");
+    // The coordinator loses a member once its token has stayed away for the grace, not before
+    // (both times from the coordinator's log, to the log's resolution).
+    assert!(
+        left_ms - vanished_ms >= GRACE_MS - 1.0,
+        "out of the roster {:.0} ms after its token vanished, within the {GRACE_MS} ms grace",
+        left_ms - vanished_ms
+    );
     // d4 and d6 stretch over d5's 2 m as far as 0.99 l* allows; the rest of it is alarmed.
     let alarm = alarms(&after).into_iter().find(|a| a["side"] == 2);
     let alarm = alarm.unwrap_or_else(|| panic!("part of d5's stretch is alarmed: {after}"));
@@ -166,9 +191,16 @@ fn a_hung_agent_is_detected_within_its_liveliness_lease() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "6");
     // Timed by the coordinator's log, not by the test's clock: the status queries around the
-    // loss take most of a second each on a loaded machine.
-    let (_, gone) = lose(&mut run, "d5", "STOP");
-    assert!(gone < 3000.0, "a 1 s lease, but out of the roster {gone:.0} ms after SIGSTOP");
+    // loss take most of a second each on a loaded machine. The router declares a silent link
+    // gone after the lease; the margin is one keep-alive interval (a quarter of the lease) and
+    // the log's own delay.
+    let loss = lose(&mut run, "d5", "STOP");
+    let bound = LEASE_MS * 1.25 + 500.0;
+    assert!(
+        loss.vanished_ms <= bound,
+        "a {LEASE_MS} ms lease, but the hang was noticed after {:.0} ms",
+        loss.vanished_ms
+    );
     run.report();
 }
 
@@ -176,7 +208,14 @@ fn a_hung_agent_is_detected_within_its_liveliness_lease() {
 fn an_agent_stopped_with_sigterm_leaves_cleanly_and_at_once() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "5");
-    lose(&mut run, "d2", "TERM");
+    let loss = lose(&mut run, "d2", "TERM");
+    // At once: it leaves by its own announcement, not once its token has stayed away for the
+    // grace (both times from the coordinator's log).
+    assert!(
+        loss.left_ms - loss.vanished_ms < GRACE_MS,
+        "out of the roster {:.0} ms after its token vanished: by the grace, not by its leaving",
+        loss.left_ms - loss.vanished_ms
+    );
     let (code, _) = run.fleet.agent("d2").wait_exit(Duration::from_secs(5));
     assert_eq!(code, Some(0), "SIGTERM exits 0");
     wait_log(run.fleet.agent("d2"), "agent left", Duration::from_secs(1));
@@ -193,7 +232,7 @@ fn an_agent_stopped_with_sigterm_leaves_cleanly_and_at_once() {
 fn a_spare_that_joins_is_given_the_alarmed_stretch_and_the_alarm_clears() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "8");
-    let (after, _) = lose(&mut run, "d5", "KILL");
+    let Loss { after, .. } = lose(&mut run, "d5", "KILL");
     assert!(!unguarded_alarms(&after).is_empty(), "d5's stretch is alarmed: {after}");
     let raised = Instant::now();
     run.fleet.start_agent("d10", 5.5, 0.5, &agent_flags());

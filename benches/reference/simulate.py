@@ -6,8 +6,10 @@ It runs what the Rust simulator runs, written as directly as Python allows and w
 but the standard library: the Lissajous intruder at constant speed (fixed-step RK4 on its
 parameter), every defender under the saturated law (67) with its barriers (59) and (60), and
 an oracle that finds each perimeter crossing and asks whether a defender of the crossed
-stretch had its guard over the crossing point. It prints one JSON line with the crossings
-and how many were intercepted, so a run can be checked against the Rust report.
+stretch had its guard over the crossing point. It prints one JSON line with the crossings,
+how many were intercepted, each crossing (time, point, side, the defender that intercepted
+it) and each defender's interceptions, least barrier value and largest |u| / v_D, so that a
+run can be checked against the Rust report (benches/offline.rs says to what precision).
 
 Usage: simulate.py SCENARIO.toml PLAN.json   (PLAN.json from `perimeter plan SCENARIO --json`)
 """
@@ -47,14 +49,15 @@ def arrival(x_a, p, v_a, eps):
 
 
 def control(d, x_a, v_a, eps):
-    """The law (67) on the barriers (59) and (60), saturated at the defender's top speed."""
+    """The law (67) on the barriers (59) and (60), saturated at the defender's top speed;
+    returns it with the barriers' values."""
     (l_x, l_y), (r_x, r_y), (u_x, u_y) = d["left"], d["right"], d["unit"]
     x, y = d["position"]
     s, v_d, gamma = d["s"], d["v_d"], d["gamma"]
     h_l = arrival(x_a, (l_x, l_y), v_a, eps) - ((x - u_x * s - l_x) * u_x + (y - u_y * s - l_y) * u_y) / v_d
     h_r = arrival(x_a, (r_x, r_y), v_a, eps) - ((r_x - x - u_x * s) * u_x + (r_y - y - u_y * s) * u_y) / v_d
     u = max(v_d * (1 - gamma * h_r), 0.0) + min(0.0, -v_d * (1 - gamma * h_l))
-    return min(max(u, -v_d), v_d)
+    return min(max(u, -v_d), v_d), h_l, h_r
 
 
 def crossing(p0, p1, a, b):
@@ -94,6 +97,7 @@ def main():
         length = math.hypot(r_x - l_x, r_y - l_y)
         robot = robots[a["defender"]]
         defenders.append({
+            "id": a["defender"], "interceptions": 0, "min_h": math.inf, "max_u_ratio": 0.0,
             "side": a["side"], "left": (l_x, l_y), "right": (r_x, r_y),
             "unit": ((r_x - l_x) / length, (r_y - l_y) / length),
             "position": tuple(a["position"]), "gamma": a["gamma"],
@@ -106,8 +110,14 @@ def main():
     theta = scenario["intruder"]["motion"]["theta0"]
     x_a = point(theta)
     crossings = intercepted = 0
-    for _ in range(round(duration / dt)):
-        controls = [control(d, x_a, v_a, eps) for d in defenders]
+    events = []
+    for k_step in range(round(duration / dt)):
+        controls = []
+        for d in defenders:
+            u, h_l, h_r = control(d, x_a, v_a, eps)
+            d["min_h"] = min(d["min_h"], h_l, h_r)
+            d["max_u_ratio"] = max(d["max_u_ratio"], abs(u) / d["v_d"])
+            controls.append(u)
         before = [d["position"] for d in defenders]
         for d, u in zip(defenders, controls):
             x, y = d["position"]
@@ -120,15 +130,26 @@ def main():
                 continue
             f, p = hit
             crossings += 1
+            by = None
             for d, p0 in zip(defenders, before):
                 if d["side"] != k or not on_stretch(p, d):
                     continue
                 x_d = (p0[0] + f * (d["position"][0] - p0[0]), p0[1] + f * (d["position"][1] - p0[1]))
                 if math.hypot(p[0] - x_d[0], p[1] - x_d[1]) <= d["s"] + 1e-9:
                     intercepted += 1
+                    d["interceptions"] += 1
+                    by = d["id"]
                     break
+            events.append({"time": (k_step + f) * dt, "point": list(p), "side": k, "defender": by})
         x_a = x_next
-    print(json.dumps({"crossings": crossings, "intercepted": intercepted}))
+    print(json.dumps({
+        "crossings": crossings,
+        "intercepted": intercepted,
+        "crossing_events": events,
+        "defenders": [
+            {key: d[key] for key in ("id", "interceptions", "min_h", "max_u_ratio")} for d in defenders
+        ],
+    }))
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 //! The offline simulator against the distributed runtime: the same scenario and flags run by
 //! `perimeter simulate` and by a fleet of processes under a lockstep `perimeter sim`, and the
-//! comparison of their reports.
+//! comparison of their reports: the whole report, floats exactly ([`assert_same_report`]), or
+//! the outcome only ([`assert_same_outcome`]).
 
 use std::path::Path;
 use std::time::Duration;
@@ -23,19 +24,60 @@ pub fn distributed_report(kind: RouterKind, scenario: &Path, flags: &[&str]) -> 
     report
 }
 
-/// Same crossings, same interceptions, and every defender's `min_h` and `max_u_ratio` equal
-/// to the offline run to 1e-9, the same alarm episodes of the agents' monitors; no lockstep tick timed out and nothing was undecodable.
+/// The fields of a distributed run's report that the offline report has not, by definition,
+/// each with the reason; everything else must be equal.
+pub const ONLY_DISTRIBUTED: [(&str, &str); 1] = [(
+    "bridge",
+    "the sim bridge's own account of the run: its mode, wall time, command latency, tick timeouts, \
+     dropped messages and fleet changes; an offline run has no bridge",
+)];
+
+/// The whole report equal to the offline run's, every field but [`ONLY_DISTRIBUTED`], floats
+/// exactly (JSON numbers read back exactly as written: serde_json's `float_roundtrip`); and
+/// in the bridge's account, no lockstep tick timed out and nothing was undecodable.
 pub fn assert_same_report(distributed: &Value, offline: &Value) {
-    assert_same_outcome("lockstep vs offline", distributed, offline);
-    assert_eq!(distributed["missed_unexpected"], offline["missed_unexpected"]);
-    assert_eq!(distributed["crossing_events"], offline["crossing_events"]);
-    assert_eq!(distributed["alarms"], offline["alarms"], "the agents' own alarms, episode by episode");
+    let mut shared = distributed.clone();
+    let fields = shared.as_object_mut().expect("a report is a JSON object");
+    for (field, _why) in ONLY_DISTRIBUTED {
+        assert!(fields.remove(field).is_some(), "the distributed report has its {field}");
+    }
+    let differences = differences(&shared, offline, "");
+    assert!(
+        differences.is_empty(),
+        "lockstep vs offline: {} fields differ:\n{}\nbridge {}",
+        differences.len(),
+        differences.iter().take(20).cloned().collect::<Vec<_>>().join("\n"),
+        distributed["bridge"]
+    );
     assert_eq!(distributed["bridge"]["tick_timeouts"], 0, "no tick may time out in lockstep");
     assert_eq!(distributed["bridge"]["dropped"], 0);
 }
 
-/// Same crossings, interceptions and misses, and each defender (matched by id) with the same
-/// interceptions and `min_h`, `max_u_ratio` within 1e-9; `what` names the comparison.
+/// Where `a` and `b` differ, as JSON paths with both values; empty when they are equal.
+pub fn differences(a: &Value, b: &Value, at: &str) -> Vec<String> {
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            let missing = Value::String("(absent)".into());
+            keys.into_iter()
+                .flat_map(|k| {
+                    let (p, q) = (x.get(k).unwrap_or(&missing), y.get(k).unwrap_or(&missing));
+                    differences(p, q, &format!("{at}.{k}"))
+                })
+                .collect()
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            x.iter().zip(y).enumerate().flat_map(|(i, (p, q))| differences(p, q, &format!("{at}[{i}]"))).collect()
+        }
+        _ if a == b => Vec::new(),
+        _ => vec![format!("{at}: {a} vs {b}")],
+    }
+}
+
+/// The outcome only, for runs that are not the offline run's twin (a secured or containerised
+/// fleet, a run with forgeries): same steps, crossings, interceptions and misses, and each
+/// defender (matched by id) with the same interceptions and `min_h`, `max_u_ratio` within
+/// 1e-9; `what` names the comparison.
 pub fn assert_same_outcome(what: &str, run: &Value, reference: &Value) {
     for field in ["steps", "initially_safe", "crossings", "intercepted", "missed"] {
         assert_eq!(run[field], reference[field], "{what}: field {field} differs; bridge {}", run["bridge"]);
