@@ -19,12 +19,11 @@ mod launch;
 #[path = "deploy_files/systemd.rs"]
 mod systemd;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use kit::secured::run_script;
-use kit::{bin, repo_root, run_program, scenario, tool_works, TempDir};
+use kit::{bin, repo_root, run_program, tool_works, TempDir};
 use launch::{expect_runs, Mount, Secrets};
 use serde_yaml::Value;
 

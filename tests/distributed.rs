@@ -1,8 +1,10 @@
 //! The distributed runtime as separate OS processes: a real router (`zenohd` or
 //! `perimeter router`), the coordinator, one agent process per defender and the sim bridge.
 //!
-//! The lockstep run must give exactly the offline simulator's report; the real-time run must
-//! miss nothing (in `tests/realtime.rs`, alone, since it measures time); and `perimeter status` must show what the coordinator knows.
+//! The lockstep run must give the offline simulator's whole report, every field but the
+//! bridge's own account, floats exactly (`kit::lockstep::assert_same_report`); the real-time
+//! run must miss nothing (in `tests/realtime.rs`, alone, since it measures time); and
+//! `perimeter status` must show what the coordinator knows.
 
 mod kit;
 
@@ -26,14 +28,14 @@ pub fn distributed_report(kind: RouterKind, mode: &[&str]) -> Value {
 }
 
 #[test]
-fn lockstep_matches_offline_through_zenohd() {
+fn lockstep_gives_the_whole_offline_report_through_zenohd() {
     let offline = offline_report();
     assert!(offline["crossings"].as_u64().unwrap() > 0, "the paper run crosses the perimeter");
     assert_same_report(&distributed_report(RouterKind::Zenohd, &["--lockstep"]), &offline);
 }
 
 #[test]
-fn lockstep_matches_offline_through_perimeter_router() {
+fn lockstep_gives_the_whole_offline_report_through_perimeter_router() {
     let offline = offline_report();
     assert_same_report(&distributed_report(RouterKind::Perimeter, &["--lockstep"]), &offline);
 }
