@@ -96,7 +96,8 @@ fn bench() {
         .map(|&period| {
             let seconds: f64 = period.parse().expect("a period");
             let every = Some(Duration::from_secs_f64(seconds));
-            let measured = runtime.block_on(baseline(Topology::Router, &[&endpoint], AGENTS, paced_rounds, every));
+            let measured =
+                runtime.block_on(baseline(Topology::Router, &[&endpoint], AGENTS, paced_rounds, every));
             let round = percentiles(measured.times.clone());
             println!(
                 "baseline, one round every {:.0} ms: p50 {:.0} us, p99 {:.0} us{}",
@@ -148,8 +149,12 @@ fn over_unix_socket(runtime: &tokio::runtime::Runtime, rounds: usize, tcp_endpoi
     kit::wait_unix_socket(&socket, Duration::from_secs(20));
     let (mut unix, mut tcp) = (Vec::new(), Vec::new());
     for _ in 0..2 {
-        unix.extend(runtime.block_on(baseline(Topology::Router, &[&endpoint], AGENTS, rounds / 2, None)).times);
-        tcp.extend(runtime.block_on(baseline(Topology::Router, &[tcp_endpoint], AGENTS, rounds / 2, None)).times);
+        unix.extend(
+            runtime.block_on(baseline(Topology::Router, &[&endpoint], AGENTS, rounds / 2, None)).times,
+        );
+        tcp.extend(
+            runtime.block_on(baseline(Topology::Router, &[tcp_endpoint], AGENTS, rounds / 2, None)).times,
+        );
     }
     let ((b50, b99), (tcp_round, _)) = (percentiles(unix), percentiles(tcp));
     println!(

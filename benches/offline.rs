@@ -63,7 +63,11 @@ fn main() {
     }
     let (ours, theirs) = (median(ours), median(theirs));
     println!("perimeter simulate (whole process): median {:.1} ms of {runs} runs", ours * 1e3);
-    println!("python reference (whole process):   median {:.0} ms of {} runs", theirs * 1e3, runs.div_ceil(3));
+    println!(
+        "python reference (whole process):   median {:.0} ms of {} runs",
+        theirs * 1e3,
+        runs.div_ceil(3)
+    );
     println!("ratio of the medians: {:.0}x", theirs / ours);
 }
 

@@ -11,9 +11,9 @@
 //! install kubectl, since Debian's (`kubernetes-client`) is too old for the kustomization's
 //! `labels`.
 
+mod kit;
 #[path = "deploy_files/kubernetes.rs"]
 mod kubernetes;
-mod kit;
 #[path = "deploy_files/launch.rs"]
 mod launch;
 #[path = "deploy_files/systemd.rs"]
@@ -291,7 +291,10 @@ fn compose_services_start_real_commands_with_the_files_they_mount() {
         checked = true;
     }
     if !checked {
-        not_checked("docker compose config", "neither docker compose nor docker-compose is installed; compose.yaml was parsed only");
+        not_checked(
+            "docker compose config",
+            "neither docker compose nor docker-compose is installed; compose.yaml was parsed only",
+        );
     }
 }
 

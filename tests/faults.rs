@@ -155,7 +155,10 @@ fn a_killed_agent_is_detected_before_its_lease_lost_after_the_grace_and_replanne
     let Loss { after, vanished_ms, left_ms } = lose(&mut run, "d5", "KILL");
     // Over TCP a killed process's socket closes with it: the router drops its token without
     // waiting for the liveliness lease to run out.
-    assert!(vanished_ms < LEASE_MS, "a {LEASE_MS} ms lease, but the kill was noticed after {vanished_ms:.0} ms");
+    assert!(
+        vanished_ms < LEASE_MS,
+        "a {LEASE_MS} ms lease, but the kill was noticed after {vanished_ms:.0} ms"
+    );
     // The coordinator loses a member once its token has stayed away for the grace, not before
     // (both times from the coordinator's log, to the log's resolution).
     assert!(

@@ -137,6 +137,9 @@ fn kubernetes_manifests_are_consistent_and_start_real_commands() {
         let out = Command::new("kubectl").arg("kustomize").arg(deploy("k8s")).output().expect("kubectl runs");
         assert!(out.status.success(), "kubectl kustomize: {}", String::from_utf8_lossy(&out.stderr));
     } else {
-        not_checked("kubectl kustomize deploy/k8s", "kubectl is not installed; the manifests were parsed only");
+        not_checked(
+            "kubectl kustomize deploy/k8s",
+            "kubectl is not installed; the manifests were parsed only",
+        );
     }
 }

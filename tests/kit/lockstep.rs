@@ -32,16 +32,42 @@ pub const ONLY_DISTRIBUTED: [(&str, &str); 1] = [(
      dropped messages and fleet changes; an offline run has no bridge",
 )];
 
-/// The whole report equal to the offline run's, every field but [`ONLY_DISTRIBUTED`], floats
-/// exactly (JSON numbers read back exactly as written: serde_json's `float_roundtrip`); and
-/// in the bridge's account, no lockstep tick timed out and nothing was undecodable.
+/// The fields of the offline report that a distributed run's has not, each with the reason.
+pub const ONLY_OFFLINE: [(&str, &str); 1] = [(
+    "control",
+    "the offline control loop's account of a run with its own period or emulated links (the \
+     law, its budget and tolerance, each link's counts); the bridge gives its own account of its \
+     emulated links in `bridge.network` instead, which counts the samples once a tick, not once \
+     a defender: its commands, period, observed ages and holds and seed are compared below",
+)];
+
+/// What `bridge.network` and the offline `control` both hold, to the same meaning.
+const NETWORK_AS_CONTROL: [&str; 4] = ["commands", "control_period", "observed", "seed"];
+
+/// The whole report equal to the offline run's, every field but [`ONLY_DISTRIBUTED`] and
+/// [`ONLY_OFFLINE`], floats exactly (JSON numbers read back exactly as written: serde_json's
+/// `float_roundtrip`); of the offline `control`, what `bridge.network` also holds; and in the
+/// bridge's account, no lockstep tick timed out and nothing was undecodable.
 pub fn assert_same_report(distributed: &Value, offline: &Value) {
     let mut shared = distributed.clone();
     let fields = shared.as_object_mut().expect("a report is a JSON object");
     for (field, _why) in ONLY_DISTRIBUTED {
         assert!(fields.remove(field).is_some(), "the distributed report has its {field}");
     }
-    let differences = differences(&shared, offline, "");
+    let mut reference = offline.clone();
+    let offline_fields = reference.as_object_mut().expect("a report is a JSON object");
+    for (field, _why) in ONLY_OFFLINE {
+        if let Some(control) = offline_fields.remove(field) {
+            let network = &distributed["bridge"]["network"];
+            for part in NETWORK_AS_CONTROL {
+                assert_eq!(
+                    network[part], control[part],
+                    "bridge.network.{part} vs the offline control.{part}"
+                );
+            }
+        }
+    }
+    let differences = differences(&shared, &reference, "");
     assert!(
         differences.is_empty(),
         "lockstep vs offline: {} fields differ:\n{}\nbridge {}",
@@ -66,9 +92,12 @@ pub fn differences(a: &Value, b: &Value, at: &str) -> Vec<String> {
                 })
                 .collect()
         }
-        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
-            x.iter().zip(y).enumerate().flat_map(|(i, (p, q))| differences(p, q, &format!("{at}[{i}]"))).collect()
-        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .flat_map(|(i, (p, q))| differences(p, q, &format!("{at}[{i}]")))
+            .collect(),
         _ if a == b => Vec::new(),
         _ => vec![format!("{at}: {a} vs {b}")],
     }
