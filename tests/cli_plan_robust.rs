@@ -4,7 +4,7 @@
 
 mod kit;
 
-use kit::{plan, scenario, Output, TempDir};
+use kit::{assert_refused, paper, plan, scenario, TempDir};
 
 /// The paper's scenario with `table` appended, in a file of its own (removed on drop).
 struct Variant {
@@ -15,16 +15,10 @@ struct Variant {
 impl Variant {
     fn paper_with(table: &str) -> Self {
         let dir = TempDir::new("robust");
-        let paper = std::fs::read_to_string(scenario("paper.toml")).expect("read paper.toml");
+        let paper = std::fs::read_to_string(paper()).expect("read paper.toml");
         let path = dir.write("scenario.toml", &format!("{paper}\n{table}\n"));
         Self { _dir: dir, path }
     }
-}
-
-/// Exit 1, one line on stderr starting with `error: ` and containing every part, nothing
-/// on stdout, no panic.
-fn assert_refused(output: &Output, parts: &[&str]) {
-    kit::assert_refused("plan", output, parts);
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -105,6 +99,7 @@ fn the_paper_scenario_reports_its_tolerable_latency_for_a_vanishing_period() {
 fn a_period_the_law_cannot_run_at_is_refused_naming_the_largest_admissible_one() {
     let variant = Variant::paper_with("[control]\nperiod = 0.002\nlatency_budget = 0.004");
     assert_refused(
+        "a 2 ms period",
         &plan(&variant.path, true),
         &[
             "defender d1: subsegment length 6 is not below its robust capacity l* = 5.9753",
@@ -119,6 +114,7 @@ fn a_period_the_law_cannot_run_at_is_refused_naming_the_largest_admissible_one()
 fn a_latency_budget_no_period_can_accommodate_is_refused() {
     let variant = Variant::paper_with("[control]\nperiod = 0.001\nlatency_budget = 0.009");
     assert_refused(
+        "a 9 ms budget",
         &plan(&variant.path, false),
         &["defender d1:", "robust capacity l* = 5.522", "no period is admissible", "delta_max = 5.7824 ms"],
     );
@@ -133,6 +129,6 @@ fn control_errors_are_one_line_naming_the_field() {
         ("[control]\nperiod = 0.001\nlatency_budget = 0.0\ndelay = 1.0", "unknown field `delay`"),
     ] {
         let variant = Variant::paper_with(table);
-        assert_refused(&plan(&variant.path, false), &[expected]);
+        assert_refused(table, &plan(&variant.path, false), &[expected]);
     }
 }

@@ -4,20 +4,12 @@
 
 mod kit;
 
-use kit::{assert_refused, cli, scenario, Output, TempDir};
-
-fn paper() -> String {
-    scenario("paper.toml").display().to_string()
-}
-
-/// A refusal: exit status 1 and a single-line message containing `needle`.
-fn assert_one_line_error(output: &Output, needle: &str) {
-    assert_refused("simulate", output, &[needle]);
-}
+use kit::{assert_refused, cli, paper, scenario, TempDir};
 
 #[test]
 fn the_papers_scenario_is_defended_for_ten_seconds() {
-    let report = cli(&["simulate", &paper(), "--duration", "10", "--json"]).json("simulate");
+    let report =
+        cli(&["simulate", &paper().to_string_lossy(), "--duration", "10", "--json"]).json("simulate");
     assert_eq!(report["steps"], 100_000, "10 s at the scenario's dt = 1e-4");
     assert_eq!(report["initially_safe"], true);
     assert!(report["crossings"].as_u64().unwrap() > 0, "{report}");
@@ -37,7 +29,7 @@ fn the_papers_scenario_is_defended_for_ten_seconds() {
 
 #[test]
 fn the_text_report_lists_every_defender() {
-    let output = cli(&["simulate", &paper(), "--duration", "1"]);
+    let output = cli(&["simulate", &paper().to_string_lossy(), "--duration", "1"]);
     assert!(output.success(), "{}", output.stderr);
     let text = &output.stdout;
     assert!(text.contains("initially safe:     yes"), "{text}");
@@ -50,7 +42,14 @@ fn the_text_report_lists_every_defender() {
 fn plots_writes_the_three_figures() {
     let tmp = TempDir::new("plots");
     let dir = tmp.join("figures");
-    let output = cli(&["simulate", &paper(), "--duration", "2", "--plots", &dir.display().to_string()]);
+    let output = cli(&[
+        "simulate",
+        &paper().to_string_lossy(),
+        "--duration",
+        "2",
+        "--plots",
+        &dir.display().to_string(),
+    ]);
     assert!(output.success(), "{}", output.stderr);
     for name in ["perimeter.svg", "barriers.svg", "controls.svg"] {
         let svg = std::fs::read_to_string(dir.join(name)).expect("the figure exists");
@@ -110,12 +109,12 @@ fn a_scenario_without_motion_is_refused() {
     let text = kit::edited(TOO_LATE, motion, "");
     assert!(!text.contains("motion"));
     let path = dir.write("still.toml", &text);
-    assert_one_line_error(&cli(&["simulate", &path.display().to_string()]), "intruder.motion");
+    assert_refused("simulate", &cli(&["simulate", &path.display().to_string()]), &["intruder.motion"]);
 }
 
 #[test]
 fn bad_durations_and_steps_are_one_line_errors() {
-    let paper = paper();
+    let paper = paper().display().to_string();
     let cases: [(&[&str], &str); 6] = [
         (&["--dt", "0"], "--dt"),
         (&["--dt", "-0.001"], "--dt"),
@@ -127,19 +126,23 @@ fn bad_durations_and_steps_are_one_line_errors() {
     for (flags, needle) in cases {
         let mut args = vec!["simulate", paper.as_str()];
         args.extend_from_slice(flags);
-        assert_one_line_error(&cli(&args), needle);
+        assert_refused("simulate", &cli(&args), &[needle]);
     }
 }
 
 #[test]
 fn a_missing_scenario_file_is_a_one_line_error() {
-    assert_one_line_error(&cli(&["simulate", "/nonexistent/scenario.toml"]), "/nonexistent/scenario.toml");
+    assert_refused(
+        "simulate",
+        &cli(&["simulate", "/nonexistent/scenario.toml"]),
+        &["/nonexistent/scenario.toml"],
+    );
 }
 
 /// The sim bridge checks its emulated links and periods before it connects to anything.
 #[test]
 fn the_bridges_bad_network_flags_are_one_line_errors_before_it_connects() {
-    let paper = paper();
+    let paper = paper().display().to_string();
     let cases: [(&[&str], &str); 5] = [
         (&["--lockstep", "--control-period", "1.5ms"], "--control-period"),
         (&["--loss", "2"], "--loss must be a probability"),
@@ -150,7 +153,7 @@ fn the_bridges_bad_network_flags_are_one_line_errors_before_it_connects() {
     for (flags, needle) in cases {
         let mut args = vec!["sim", paper.as_str(), "--dt", "0.001", "--ready-timeout", "0.1"];
         args.extend_from_slice(flags);
-        assert_one_line_error(&cli(&args), needle);
+        assert_refused("simulate", &cli(&args), &[needle]);
     }
 }
 

@@ -4,25 +4,16 @@
 
 mod kit;
 
-use kit::{assert_misses_announced_late, assert_refused, cli, scenario, Output, TempDir};
-
-fn paper() -> String {
-    scenario("paper.toml").display().to_string()
-}
+use kit::{assert_misses_announced_late, assert_refused, cli, paper, scenario, Output, TempDir};
 
 fn stdout_of(output: &Output) -> String {
     assert!(output.success(), "stderr: {}", output.stderr);
     output.stdout.clone()
 }
 
-/// A refusal: exit status 1 and a single-line message containing `needle`.
-fn assert_one_line_error(output: &Output, needle: &str) {
-    assert_refused("sweep", output, &[needle]);
-}
-
 /// One second of the paper's scenario against the adversary, at a 1 ms control period.
 fn sweep(extra: &[&str]) -> Output {
-    let paper = paper();
+    let paper = paper().display().to_string();
     let mut args =
         vec!["sweep", paper.as_str(), "--motion", "adversarial", "--periods", "1ms", "--duration", "1"];
     args.extend_from_slice(extra);
@@ -83,7 +74,7 @@ fn a_range_of_latencies_and_the_plot() {
 
 #[test]
 fn bad_sweep_flags_are_one_line_errors() {
-    let paper = paper();
+    let paper = paper().display().to_string();
     let cases: [(&[&str], &str); 8] = [
         (&["--periods", "0.15ms"], "--periods: the control period 0.00015 s is not a whole number"),
         (&["--latencies", "1ms,2"], "mixes times with and without units"),
@@ -97,14 +88,14 @@ fn bad_sweep_flags_are_one_line_errors() {
     for (flags, needle) in cases {
         let mut args = vec!["sweep", paper.as_str(), "--duration", "0.1"];
         args.extend_from_slice(flags);
-        assert_one_line_error(&cli(&args), needle);
+        assert_refused("sweep", &cli(&args), &[needle]);
     }
-    assert_one_line_error(&cli(&["sweep", "/nonexistent/s.toml"]), "/nonexistent/s.toml");
+    assert_refused("sweep", &cli(&["sweep", "/nonexistent/s.toml"]), &["/nonexistent/s.toml"]);
 }
 
 /// `simulate` on the paper's scenario with extra flags.
 fn simulate(extra: &[&str]) -> Output {
-    let paper = paper();
+    let paper = paper().display().to_string();
     let mut args = vec!["simulate", paper.as_str(), "--json"];
     args.extend_from_slice(extra);
     cli(&args)
@@ -186,7 +177,7 @@ fn bad_simulate_control_flags_are_one_line_errors() {
     for (flags, needle) in cases {
         let mut extra = vec!["--duration", "0.1"];
         extra.extend_from_slice(flags);
-        assert_one_line_error(&simulate(&extra), needle);
+        assert_refused("sweep", &simulate(&extra), &[needle]);
     }
 }
 
@@ -221,9 +212,9 @@ fn the_sweep_over_intruders_and_fleet_size_guarantees_one_intruder_per_copy() {
 fn a_sweep_over_intruders_refuses_what_it_cannot_run_in_one_line() {
     let file = scenario("sweep-intruders.toml").display().to_string();
     let too_many = cli(&["sweep", &file, "--intruders", "4", "--duration", "0.1"]);
-    assert_one_line_error(&too_many, "--intruders 4: the scenario has 3 intruder(s)");
+    assert_refused("sweep", &too_many, &["--intruders 4: the scenario has 3 intruder(s)"]);
     let zero = cli(&["sweep", &file, "--intruders", "1", "--copies", "0", "--duration", "0.1"]);
-    assert_one_line_error(&zero, "count from 1");
+    assert_refused("sweep", &zero, &["count from 1"]);
     let mixed = cli(&["sweep", &file, "--intruders", "1", "--latencies", "1ms"]);
     assert!(!mixed.success() && mixed.stderr.contains("cannot be used with"), "{}", mixed.stderr);
 }
@@ -260,7 +251,7 @@ fn the_latency_sweep_runs_every_intruder_as_simulate_does() {
 /// misses nothing.
 #[test]
 fn the_sweep_over_acceleration_limits_announces_every_miss_and_refuses_what_no_law_holds() {
-    let paper = paper();
+    let paper = paper().display().to_string();
     let args =
         ["sweep", paper.as_str(), "--accels", "none,40,15", "--duration", "4", "--dt", "0.001", "--json"];
     let report = cli(&args).json("sweep --accels");
@@ -296,7 +287,7 @@ fn the_sweep_over_acceleration_limits_announces_every_miss_and_refuses_what_no_l
 
 #[test]
 fn bad_acceleration_sweeps_are_one_line_errors() {
-    let paper = paper();
+    let paper = paper().display().to_string();
     for (bad, needle) in
         [("0", "\"0\" is not an acceleration limit"), ("fast", "\"fast\" is not"), ("-3", "is not")]
     {
@@ -306,7 +297,7 @@ fn bad_acceleration_sweeps_are_one_line_errors() {
     let mixed = cli(&["sweep", &paper, "--accels", "40", "--latencies", "1ms"]);
     assert!(!mixed.success() && mixed.stderr.contains("cannot be used with"), "{}", mixed.stderr);
     let zero = cli(&["sweep", &paper, "--accels", "40", "--copies", "0", "--duration", "0.1"]);
-    assert_one_line_error(&zero, "--copies counts from 1");
+    assert_refused("sweep", &zero, &["--copies counts from 1"]);
     let alone = cli(&["sweep", &paper, "--copies", "2", "--duration", "0.1"]);
     assert!(!alone.success() && alone.stderr.contains("--intruders"), "{}", alone.stderr);
 }

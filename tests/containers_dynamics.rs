@@ -23,21 +23,7 @@ mod kit;
 use std::time::Instant;
 
 use fleet::*;
-use kit::{alarms, scenario, secs};
-use serde_json::Value;
-
-/// The reasons of the alarm episodes of a run's report.
-fn reasons(report: &Value) -> Vec<&str> {
-    let mut seen: Vec<&str> = report["alarms"]
-        .as_array()
-        .expect("alarm episodes")
-        .iter()
-        .filter_map(|e| e["reason"].as_str())
-        .collect();
-    seen.sort_unstable();
-    seen.dedup();
-    seen
-}
+use kit::{alarms, episode_reasons, scenario, secs};
 
 #[test]
 fn acceleration_limited_robots_in_containers_are_watched_by_their_own_agents() {
@@ -70,5 +56,9 @@ fn acceleration_limited_robots_in_containers_are_watched_by_their_own_agents() {
     let report = weak.report(secs(240));
     assert_eq!(report["late"], serde_json::json!([]), "nothing was late: no lateness was published");
     assert_eq!(report["missed_unexpected"], 0, "every miss under an alarm: {report}");
-    assert!(reasons(&report).contains(&"not_following"), "{:?}", reasons(&report));
+    assert!(
+        episode_reasons(&report).contains(&"not_following".to_string()),
+        "{:?}",
+        episode_reasons(&report)
+    );
 }

@@ -6,15 +6,16 @@ mod kit;
 
 use std::time::Duration;
 
+use kit::client::{self, close};
 use kit::*;
 use protocol::messages::{AgentState, Epoch, Lease};
-use protocol::{encode, keys, DefenderId, Site};
+use protocol::{encode, keys, Site};
 
 /// Payloads that must all be refused: empty, random, a truncated valid frame, a valid frame of
 /// another protocol version, a valid frame with a trailing byte.
 fn bad_payloads() -> Vec<Vec<u8>> {
-    let d1 = DefenderId::new("d1").unwrap();
-    let valid = encode(&Lease { defender: d1, epoch: Epoch { term: 99, seq: 99 }, grant: None });
+    let valid =
+        encode(&Lease { defender: defender_id("d1"), epoch: Epoch { term: 99, seq: 99 }, grant: None });
     let mut wrong_version = valid.clone();
     wrong_version[0] ^= 0x7f;
     let mut trailing = valid.clone();
@@ -32,7 +33,7 @@ fn bad_payloads() -> Vec<Vec<u8>> {
 }
 
 fn every_key(site: &Site) -> Vec<String> {
-    let d1 = DefenderId::new("d1").unwrap();
+    let d1 = defender_id("d1");
     vec![
         keys::intruder(site),
         keys::pose(site, &d1),
@@ -47,43 +48,40 @@ fn every_key(site: &Site) -> Vec<String> {
     ]
 }
 
-/// A test client of the router at `endpoint`.
-async fn client(endpoint: &str) -> zenoh::Session {
-    zenoh::open(client_config(endpoint)).await.expect("the test client connects")
-}
-
+/// Publishes every bad payload on every key from a client of the router at `endpoint`; how
+/// many it sent, once the router has routed them all.
 async fn publish_garbage(endpoint: &str) -> usize {
-    let session = client(endpoint).await;
-    let site = Site::new("default").unwrap();
+    let session = open_client(endpoint).await;
+    let site = default_site();
     let mut sent = 0;
     for key in every_key(&site) {
         for payload in bad_payloads() {
-            session.put(&key, payload).await.expect("put");
+            step(&format!("a bad payload's put on {key}"), session.put(&key, payload)).await;
             sent += 1;
         }
     }
     // A round trip through the router after the puts: every put before it has been routed.
-    let d1 = DefenderId::new("d1").unwrap();
-    let replies = session.get(keys::agent_state(&site, &d1)).timeout(Duration::from_secs(5)).await.unwrap();
-    while replies.recv_async().await.is_ok() {}
-    session.close().await.unwrap();
+    let key = keys::agent_state(&site, &defender_id("d1"));
+    let replies = step("the round trip's query", session.get(&key).timeout(client::QUERY)).await;
+    within("the round trip's replies to end", client::STEP, async {
+        while replies.recv_async().await.is_ok() {}
+    })
+    .await;
+    close(session).await;
     sent
 }
 
-async fn agent_state(endpoint: &str) -> AgentState {
-    let session = client(endpoint).await;
-    let site = Site::new("default").unwrap();
-    let key = keys::agent_state(&site, &DefenderId::new("d1").unwrap());
-    let replies = session.get(&key).timeout(Duration::from_secs(5)).await.unwrap();
-    let reply = replies.recv_async().await.expect("agent d1 answers");
-    let bytes = reply.into_result().expect("a sample").payload().to_bytes().into_owned();
-    session.close().await.unwrap();
-    protocol::decode(&bytes).expect("the agent's state decodes")
+/// Agent d1's own state, asked by a client of the router at `endpoint`.
+async fn d1_state(endpoint: &str) -> AgentState {
+    let session = open_client(endpoint).await;
+    let state = agent_state(&session, &default_site(), &defender_id("d1")).await;
+    close(session).await;
+    state
 }
 
 #[test]
 fn garbage_on_every_key_is_dropped_counted_and_changes_nothing() {
-    let paper = scenario("paper.toml");
+    let paper = paper();
     let mut fleet = Fleet::start(RouterKind::Perimeter, &paper, &[]);
     let endpoint = fleet.endpoint().to_string();
     wait_all_leased(&endpoint, 9, Duration::from_secs(60));
@@ -104,8 +102,8 @@ fn garbage_on_every_key_is_dropped_counted_and_changes_nothing() {
         || status(&endpoint),
         all_degraded,
     );
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
-    let held_before = runtime.block_on(agent_state(&endpoint));
+    let runtime = runtime();
+    let held_before = runtime.block_on(d1_state(&endpoint));
     assert_eq!(held_before.dropped, 0);
     let sent = runtime.block_on(publish_garbage(&endpoint));
     assert_eq!(sent, 50);
@@ -134,7 +132,7 @@ fn garbage_on_every_key_is_dropped_counted_and_changes_nothing() {
     }
     // announce + ack of d1 (5 each) reach the coordinator; its intruder subscription too.
     assert!(after["dropped"].as_u64().unwrap() >= 10, "the coordinator counted its drops: {after}");
-    let held_after = runtime.block_on(agent_state(&endpoint));
+    let held_after = runtime.block_on(d1_state(&endpoint));
     assert_eq!(held_after.lease, held_before.lease, "agent d1's lease changed");
     // lease, pose and intruder: 5 bad payloads each.
     assert!(held_after.dropped >= 15, "agent d1 counted its drops: {}", held_after.dropped);
@@ -145,14 +143,5 @@ fn garbage_on_every_key_is_dropped_counted_and_changes_nothing() {
     assert!(fleet.router.proc.is_running(), "the router died");
 
     // And the system still defends: a short lockstep run matches the offline simulator.
-    let sim = |cmd: &str, extra: &[String]| {
-        let mut a = args(&[cmd, &paper.to_string_lossy(), "--dt", "0.001", "--duration", "1", "--json"]);
-        a.extend_from_slice(extra);
-        run(&a, Duration::from_secs(120)).json(cmd)
-    };
-    let mut flags = client_flags(&endpoint);
-    flags.push("--lockstep".into());
-    let (online, offline) = (sim("sim", &flags), sim("simulate", &[]));
-    assert_eq!(online["crossing_events"], offline["crossing_events"]);
-    assert_eq!(online["defenders"], offline["defenders"]);
+    assert_short_lockstep_run_matches_offline(&endpoint, &paper);
 }

@@ -44,7 +44,7 @@ use kit::hosts::delay_line::DelayLine;
 use kit::hosts::{Forward, Hosts};
 use kit::{
     args, assert_misses_announced_late, client_config, client_flags, defender, defenders_of, leased, poll,
-    scenario, scenario_edited, wait_status, Crew, Member, RouterKind, TempDir, Text,
+    scenario, scenario_edited, take_turn, wait_status, Crew, Member, RouterKind, TempDir, Text,
 };
 use protocol::messages::AgentState;
 use protocol::{keys, Site};
@@ -117,7 +117,7 @@ impl Run {
 /// `scenario` and every defender's agent; once all are leased, the sim bridge in real time for
 /// `seconds` (with `bridge_flags`); then what the fleet measured.
 fn measure(scenario: &Path, delayer: Delayer, delay: Duration, seconds: f64, bridge_flags: &[&str]) -> Run {
-    let _alone = ONE_FLEET.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let _alone = take_turn(&ONE_FLEET);
     let hosts = Hosts::new(&[FLEET]);
     if delayer == Delayer::Netem {
         hosts.require_netem(FLEET);

@@ -14,7 +14,7 @@ mod kit;
 use std::time::{Duration, Instant, SystemTime};
 
 use kit::hosts::{wait_status_since, Hosts};
-use kit::logs::{line_with, logged_at, ms_between, tail};
+use kit::logs::{logged_at, ms_between};
 use kit::secured::*;
 use kit::{args, defender, defenders_of, leased, scenario, Crew, Member, RouterKind};
 use serde_json::Value;
@@ -83,9 +83,8 @@ fn a_cut_link_is_a_lost_defender_and_a_restored_link_brings_it_back() {
     );
     // Timed by the coordinator's log: the status probes above take about a second each, and the
     // one that first sees d1 gone may have started just before it went.
-    let log = crew.coordinator.stderr_text();
-    let left = line_with(&log, &["left the roster", "defender=d1"]).and_then(logged_at);
-    let left = left.unwrap_or_else(|| panic!("the coordinator logged no loss of d1:\n{}", tail(&log, 30)));
+    let line = crew.coordinator.wait_log(&["left the roster", "defender=d1"], Duration::from_secs(5));
+    let left = logged_at(&line).unwrap_or_else(|| panic!("a timestamped line: {line}"));
     let left_ms = ms_between(cut_at, left);
     // The lease, one keep-alive period of slack, and 1.5 s (the bound this test had on the status's
     // time, less the one status round trip it allowed for).

@@ -47,9 +47,9 @@ fn plan_file(dir: &TempDir, scenario: &std::path::Path) -> String {
 /// `status` showed on a stretch, or among a defender's own alarms, while it ran.
 fn run(dir: &TempDir, scenario: &std::path::Path, world_flags: &[&str]) -> (Value, Vec<String>) {
     require_python_zenoh();
-    let _turn = ONE_WORLD.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = take_turn(&ONE_WORLD);
     let plan = plan_file(dir, scenario);
-    let fleet = Fleet::start(RouterKind::Perimeter, scenario, &args(&["--command-encoding", "json"]));
+    let fleet = Fleet::start(RouterKind::Perimeter, scenario, &json_commands());
     let defenders = defenders_of(scenario).len();
     wait_all_leased(fleet.endpoint(), defenders, Duration::from_secs(60));
     let endpoint = fleet.endpoint().to_string();

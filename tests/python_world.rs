@@ -9,26 +9,23 @@ mod kit;
 
 use std::time::Duration;
 
+use kit::client::close;
 use kit::*;
 use protocol::codec::json::{intruder_json, pose_json};
-use protocol::messages::{AgentState, Command, IntruderSample, Pose};
+use protocol::messages::{Command, IntruderSample, Pose};
 use protocol::{decode_payload, keys, DefenderId, Encoding, IntruderId, Received, Site};
 use zenoh::bytes::Encoding as ZenohEncoding;
-
-fn json_flags() -> Vec<String> {
-    args(&["--command-encoding", "json"])
-}
 
 #[test]
 fn a_python_world_is_defended_by_nine_agents_commanding_in_json() {
     require_python_zenoh();
-    let paper = scenario("paper.toml");
-    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
+    let paper = paper();
+    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_commands());
     wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
     let figures = python_world(fleet.endpoint(), &paper, 10.0, &[]);
     println!("world.py figures: {figures}");
 
-    for (id, _, _) in defenders_of(&paper) {
+    for id in paper_ids() {
         let commands = figures["commands"][&id].as_u64().unwrap_or(0);
         assert!(commands > 0, "no JSON command from {id}: {figures}");
     }
@@ -41,19 +38,9 @@ fn a_python_world_is_defended_by_nine_agents_commanding_in_json() {
 /// command in JSON gives the offline simulator's report.
 #[test]
 fn a_lockstep_bridge_executes_json_commands_as_the_offline_simulator() {
-    let paper = scenario("paper.toml");
-    let fleet = Fleet::start(RouterKind::Perimeter, &paper, &json_flags());
+    let fleet = Fleet::start(RouterKind::Perimeter, &paper(), &json_commands());
     wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
-    let sim = |cmd: &str, extra: &[String]| {
-        let mut a = args(&[cmd, &paper.to_string_lossy(), "--dt", "0.001", "--duration", "1", "--json"]);
-        a.extend_from_slice(extra);
-        run(&a, Duration::from_secs(120)).json(cmd)
-    };
-    let mut flags = client_flags(fleet.endpoint());
-    flags.push("--lockstep".into());
-    let (online, offline) = (sim("sim", &flags), sim("simulate", &[]));
-    assert_eq!(online["crossing_events"], offline["crossing_events"]);
-    assert_eq!(online["defenders"], offline["defenders"]);
+    assert_short_lockstep_run_matches_offline(fleet.endpoint(), &paper());
 }
 
 /// Payloads sent as `application/json` on the intruder's key that must all be refused.
@@ -74,13 +61,6 @@ fn bad_json() -> Vec<&'static str> {
     ]
 }
 
-async fn agent_state(session: &zenoh::Session, site: &Site, id: &DefenderId) -> AgentState {
-    let replies = session.get(keys::agent_state(site, id)).timeout(Duration::from_secs(5)).await.unwrap();
-    let reply = replies.recv_async().await.expect("the agent answers");
-    let bytes = reply.into_result().expect("a sample").payload().to_bytes().into_owned();
-    protocol::decode(&bytes).expect("the agent's state decodes")
-}
-
 /// Publishes a good JSON sample at `time` and `d1`'s JSON pose until d1 answers that sample
 /// with a JSON command; that command.
 async fn json_command_answering(
@@ -89,31 +69,30 @@ async fn json_command_answering(
     d1: &DefenderId,
     time: f64,
 ) -> Command {
-    let commands = session.declare_subscriber(keys::agent_command(site, d1)).await.unwrap();
+    let commands =
+        step("the subscription to d1's commands", session.declare_subscriber(keys::agent_command(site, d1)))
+            .await;
     let sample = tracker_sample(IntruderId::first(), time, [-4.0, 6.0]);
     let pose = Pose { defender: d1.clone(), tick: 0, time, position: [-4.5, 2.5981] };
-    let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
-    loop {
-        assert!(
-            tokio::time::Instant::now() < deadline,
-            "d1 sent no JSON command answering the sample at {time}"
-        );
-        let json = ZenohEncoding::APPLICATION_JSON;
-        session
-            .put(keys::pose(site, d1), pose_json(&pose).into_bytes())
-            .encoding(json.clone())
-            .await
-            .unwrap();
-        session.put(keys::intruder(site), intruder_json(&sample).into_bytes()).encoding(json).await.unwrap();
-        while let Ok(Some(got)) =
-            tokio::time::timeout(Duration::from_millis(100), commands.recv_async()).await.map(Result::ok)
-        {
-            let command = json_command(&got);
-            if command.sample_time == time {
-                return command;
+    let what = format!("a JSON command of d1 answering the sample at {time}");
+    within(&what, Duration::from_secs(30), async {
+        loop {
+            let json = ZenohEncoding::APPLICATION_JSON;
+            let put = session.put(keys::pose(site, d1), pose_json(&pose).into_bytes()).encoding(json.clone());
+            step("d1's pose", put).await;
+            let put = session.put(keys::intruder(site), intruder_json(&sample).into_bytes()).encoding(json);
+            step("the intruder's sample", put).await;
+            while let Ok(Some(got)) =
+                tokio::time::timeout(Duration::from_millis(100), commands.recv_async()).await.map(Result::ok)
+            {
+                let command = json_command(&got);
+                if command.sample_time == time {
+                    return command;
+                }
             }
         }
-    }
+    })
+    .await
 }
 
 /// What a tracker sends of `intruder` at `time`: no tick, stamp or velocity (the JSON form's
@@ -133,26 +112,27 @@ fn json_command(got: &zenoh::sample::Sample) -> Command {
 /// The paper's fleet commanding in JSON, every defender leased, with a runtime for the test's
 /// own client, the default site and d1.
 fn json_fleet() -> (Fleet, tokio::runtime::Runtime, Site, DefenderId) {
-    let fleet = Fleet::start(RouterKind::Perimeter, &scenario("paper.toml"), &json_flags());
+    let fleet = Fleet::start(RouterKind::Perimeter, &paper(), &json_commands());
     wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
-    (fleet, runtime, Site::new("default").unwrap(), DefenderId::new("d1").unwrap())
+    (fleet, runtime(), default_site(), defender_id("d1"))
 }
 
 #[test]
 fn bad_json_on_the_intruder_key_is_dropped_counted_and_the_agent_keeps_working() {
     let (fleet, runtime, site, d1) = json_fleet();
     runtime.block_on(async {
-        let session = zenoh::open(client_config(fleet.endpoint())).await.expect("the test client connects");
+        let session = open_client(fleet.endpoint()).await;
         let before = agent_state(&session, &site, &d1).await;
         for payload in bad_json() {
             let put = session.put(keys::intruder(&site), payload).encoding(ZenohEncoding::APPLICATION_JSON);
-            put.await.unwrap();
+            step(&format!("the put of {payload:?}"), put).await;
         }
         // Good JSON, but of an encoding nobody reads, and JSON for a type that has no JSON form.
         let good = r#"{"time": 1.0, "position": [0.0, 0.0]}"#;
-        session.put(keys::intruder(&site), good).encoding(ZenohEncoding::TEXT_PLAIN).await.unwrap();
-        session.put(keys::lease(&site, &d1), "{}").encoding(ZenohEncoding::APPLICATION_JSON).await.unwrap();
+        let put = session.put(keys::intruder(&site), good).encoding(ZenohEncoding::TEXT_PLAIN);
+        step("the put of a text/plain sample", put).await;
+        let put = session.put(keys::lease(&site, &d1), "{}").encoding(ZenohEncoding::APPLICATION_JSON);
+        step("the put of a JSON lease", put).await;
         let refused = bad_json().len() as u64 + 2;
 
         let command = json_command_answering(&session, &site, &d1, 1234.5).await;
@@ -166,7 +146,7 @@ fn bad_json_on_the_intruder_key_is_dropped_counted_and_the_agent_keeps_working()
             after.dropped,
             before.dropped
         );
-        session.close().await.unwrap();
+        close(session).await;
     });
     let status = status(fleet.endpoint()).expect("the coordinator still answers");
     let intruder_payloads = bad_json().len() as u64 + 1;
@@ -183,8 +163,9 @@ fn bad_json_on_the_intruder_key_is_dropped_counted_and_the_agent_keeps_working()
 fn of_two_tracks_on_the_intruder_key_the_agents_answer_the_first_only() {
     let (fleet, runtime, site, d1) = json_fleet();
     runtime.block_on(async {
-        let session = zenoh::open(client_config(fleet.endpoint())).await.expect("the test client connects");
-        let commands = session.declare_subscriber(keys::agent_command(&site, &d1)).await.unwrap();
+        let session = open_client(fleet.endpoint()).await;
+        let subscribe = session.declare_subscriber(keys::agent_command(&site, &d1));
+        let commands = step("the subscription to d1's commands", subscribe).await;
         // i2's samples carry times from 1000 s on, i1's from 0: a command names the time of the
         // sample it answers.
         let second = |time| {
@@ -194,7 +175,8 @@ fn of_two_tracks_on_the_intruder_key_the_agents_answer_the_first_only() {
         for k in 0..20 {
             let time = 1.0 + k as f64 * 0.01;
             let json = ZenohEncoding::APPLICATION_JSON;
-            session.put(keys::intruder(&site), second(1000.0 + time)).encoding(json.clone()).await.unwrap();
+            let put = session.put(keys::intruder(&site), second(1000.0 + time)).encoding(json.clone());
+            step("the second track's sample", put).await;
             let command = json_command_answering(&session, &site, &d1, time).await;
             answered_first += usize::from(command.sample_time == time);
             while let Ok(Some(got)) =
@@ -205,6 +187,6 @@ fn of_two_tracks_on_the_intruder_key_the_agents_answer_the_first_only() {
             }
         }
         assert_eq!(answered_first, 20, "d1 answers every sample of the first track");
-        session.close().await.unwrap();
+        close(session).await;
     });
 }

@@ -15,7 +15,7 @@ static ONE_FLEET: Mutex<()> = Mutex::new(());
 
 #[test]
 fn realtime_misses_no_crossing_and_reports_its_latency() {
-    let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = take_turn(&ONE_FLEET);
     let paper = scenario("paper.toml");
     let fleet = Fleet::start(RouterKind::Perimeter, &paper, &[]);
     let mut a = args(&[
@@ -53,7 +53,7 @@ fn realtime_misses_no_crossing_and_reports_its_latency() {
 /// reorders samples, which the agents must then put back in order.
 #[test]
 fn an_emulated_delay_is_the_age_the_agents_measure() {
-    let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = take_turn(&ONE_FLEET);
     const DELAY: f64 = 0.006;
     let paper = scenario("paper-robust.toml");
     let fleet = Fleet::start(RouterKind::Perimeter, &paper, &[]);
@@ -100,7 +100,7 @@ fn an_emulated_delay_is_the_age_the_agents_measure() {
 /// every stretch while the run goes on, and every miss of the run is expected.
 #[test]
 fn a_late_loop_in_real_time_is_alarmed_in_the_status_and_announces_every_miss() {
-    let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = take_turn(&ONE_FLEET);
     let paper = scenario("paper.toml");
     let fleet = Fleet::start(RouterKind::Perimeter, &paper, &[]);
     let mut a =

@@ -30,19 +30,6 @@ fn both(scenario: &str, flags: &[&str]) -> Value {
     distributed
 }
 
-/// The reasons of the alarm episodes of `report`.
-fn reasons(report: &Value) -> Vec<String> {
-    let mut seen: Vec<String> = report["alarms"]
-        .as_array()
-        .expect("alarm episodes")
-        .iter()
-        .filter_map(|e| e["reason"].as_str().map(str::to_owned))
-        .collect();
-    seen.sort();
-    seen.dedup();
-    seen
-}
-
 #[test]
 fn the_papers_plan_on_limited_robots_misses_only_under_its_agents_alarms() {
     for accel in ["40", "15"] {
@@ -51,7 +38,7 @@ fn the_papers_plan_on_limited_robots_misses_only_under_its_agents_alarms() {
         eprintln!(
             "robots at {accel} m/s^2 under the paper's plan: {missed} of {} crossings missed, alarms {:?}",
             report["crossings"],
-            reasons(&report)
+            episode_reasons(&report)
         );
         assert!(missed > 0, "{accel}: the paper's law cannot be followed: {report}");
         assert_eq!(report["missed_unexpected"], 0, "{accel}: every miss under an alarm");
@@ -72,7 +59,11 @@ fn the_papers_plan_on_limited_robots_misses_only_under_its_agents_alarms() {
                 "{accel}: the miss is announced by the defender's own monitors: {miss}"
             );
         }
-        assert!(reasons(&report).contains(&"not_following".to_string()), "{accel}: {:?}", reasons(&report));
+        assert!(
+            episode_reasons(&report).contains(&"not_following".to_string()),
+            "{accel}: {:?}",
+            episode_reasons(&report)
+        );
     }
 }
 
@@ -92,5 +83,9 @@ fn plans_made_for_the_declared_limits_miss_nothing() {
 fn robots_weaker_than_declared_are_noticed() {
     let report = both("accel-40.toml", &["--robot-accel", "15"]);
     assert_eq!(report["missed_unexpected"], 0, "{report}");
-    assert!(reasons(&report).contains(&"not_following".to_string()), "{:?}", reasons(&report));
+    assert!(
+        episode_reasons(&report).contains(&"not_following".to_string()),
+        "{:?}",
+        episode_reasons(&report)
+    );
 }

@@ -62,7 +62,9 @@ fn status_with(flags: Vec<String>) -> (Option<i32>, String) {
     (out.code, out.stderr_tail())
 }
 
-fn assert_refused(what: &str, (code, stderr): (Option<i32>, String)) {
+/// `perimeter status` was refused its session: exit 1, its last line the error that says so
+/// (the lines before it are the process's log, at the `info` level every test process runs at).
+fn assert_cannot_connect(what: &str, (code, stderr): (Option<i32>, String)) {
     assert_eq!(code, Some(1), "{what}: expected exit 1; stderr:\n{stderr}");
     let last = stderr.lines().last().unwrap_or_default();
     assert!(last.starts_with("error: cannot open a Zenoh session"), "{what}: not a clear refusal: {stderr}");
@@ -75,20 +77,20 @@ fn no_or_wrong_credentials_cannot_connect() {
     let _router = start_secured_router(RouterKind::Zenohd, &pki, "127.0.0.1", port, &[]);
     let endpoint = secured_endpoint("127.0.0.1", port);
 
-    assert_refused("no credentials", status_with(pki.anonymous_args("observer", &endpoint)));
+    assert_cannot_connect("no credentials", status_with(pki.anonymous_args("observer", &endpoint)));
     let wrong = pki.client_args_with_password("observer", "observer", "not-the-password", &endpoint);
-    assert_refused("a wrong password", status_with(wrong));
+    assert_cannot_connect("a wrong password", status_with(wrong));
     let other = pki.client_args_with_password("observer", "observer", &pki.password("d1"), &endpoint);
-    assert_refused("another user's password", status_with(other));
+    assert_cannot_connect("another user's password", status_with(other));
     let unknown = pki.client_args_with_password("observer", "intruder", "whatever", &endpoint);
-    assert_refused("an unknown user", status_with(unknown));
+    assert_cannot_connect("an unknown user", status_with(unknown));
     let mut plain = pki.client_args("observer", "observer", &endpoint);
     plain[3] = format!("tcp/127.0.0.1:{port}");
-    assert_refused("plain TCP to the secured port", status_with(plain));
+    assert_cannot_connect("plain TCP to the secured port", status_with(plain));
     let elsewhere = Pki::new("secure-other-ca", &[]);
     let mut foreign = pki.client_args("observer", "observer", &endpoint);
     foreign[5] = format!("transport/link/tls/root_ca_certificate:{:?}", elsewhere.ca().to_string_lossy());
-    assert_refused("a client that trusts another CA", status_with(foreign));
+    assert_cannot_connect("a client that trusts another CA", status_with(foreign));
 
     // The right credentials get in: the only complaint is that no coordinator runs, both with
     // the template plus flags (over QUIC, and over the router's TLS endpoint) and with the

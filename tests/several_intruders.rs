@@ -19,10 +19,11 @@ mod kit;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use kit::client::{self, close};
 use kit::lockstep::{self, assert_same_report};
 use kit::*;
 use protocol::messages::{Command, IntruderSample, Pose};
-use protocol::{decode, encode, keys, DefenderId, IntruderId, Site};
+use protocol::{decode, encode, keys, IntruderId, Site};
 use serde_json::Value;
 
 const FLAGS: [&str; 4] = ["--dt", "0.001", "--duration", "10"];
@@ -185,7 +186,11 @@ async fn tracker(session: zenoh::Session, site: Site, tracks: Tracks) {
                 lockstep: false,
                 intruder,
             };
-            if session.put(keys::intruder(&site), encode(&sample)).await.is_err() {
+            // An error: the test closed the session, the tracker's end.
+            if within("the tracker's put", client::STEP, session.put(keys::intruder(&site), encode(&sample)))
+                .await
+                .is_err()
+            {
                 return;
             }
         }
@@ -205,13 +210,11 @@ fn alarm_reasons(status: &Value, intruder: &str) -> Vec<String> {
 fn a_track_without_a_layer_is_outnumbered_until_a_vanished_track_frees_one() {
     let fleet = Fleet::start(RouterKind::Perimeter, &scenario("paper.toml"), &[]);
     let before = wait_all_leased(fleet.endpoint(), 9, Duration::from_secs(60));
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
-    let site = Site::new("default").unwrap();
+    let runtime = runtime();
+    let site = default_site();
     let (i1, t7) = (IntruderId::first(), IntruderId::new("t7").unwrap());
     let tracks: Tracks = Arc::new(Mutex::new(vec![(i1, [0.0, 20.0]), (t7.clone(), [0.0, 25.0])]));
-    let session = runtime
-        .block_on(async { zenoh::open(client_config(fleet.endpoint())).await })
-        .expect("the test client connects");
+    let session = runtime.block_on(open_client(fleet.endpoint()));
     runtime.spawn(tracker(session.clone(), site.clone(), tracks.clone()));
 
     let outnumbered = wait_status(
@@ -247,15 +250,16 @@ fn a_track_without_a_layer_is_outnumbered_until_a_vanished_track_frees_one() {
     );
 
     // d1, told where it is, now answers t7's samples under the switched lease.
-    let d1 = DefenderId::new("d1").unwrap();
+    let d1 = defender_id("d1");
     let lease = &defender(&switched, "d1").expect("d1 in the status")["lease"];
     let (from, to) = (&lease["from"], &lease["to"]);
     let mid = |k: usize| (from[k].as_f64().unwrap_or(0.0) + to[k].as_f64().unwrap_or(0.0)) / 2.0;
     let answered = runtime.block_on(async {
-        let commands = session.declare_subscriber(keys::agent_command(&site, &d1)).await.unwrap();
+        let subscribe = session.declare_subscriber(keys::agent_command(&site, &d1));
+        let commands = step("the subscription to d1's commands", subscribe).await;
         let pose = Pose { defender: d1.clone(), tick: 0, time: 0.0, position: [mid(0), mid(1)] };
-        session.put(keys::pose(&site, &d1), encode(&pose)).await.unwrap();
-        tokio::time::timeout(secs(10), async {
+        step("d1's pose", session.put(keys::pose(&site, &d1), encode(&pose))).await;
+        within("a command of d1 under a lease, not degraded", secs(10), async {
             loop {
                 let Ok(got) = commands.recv_async().await else { return None };
                 let command: Command = decode(&got.payload().to_bytes()).ok()?;
@@ -266,7 +270,7 @@ fn a_track_without_a_layer_is_outnumbered_until_a_vanished_track_frees_one() {
         })
         .await
     });
-    let command = answered.ok().flatten().expect("d1 commands under its new lease");
+    let command = answered.expect("d1 commands under its new lease");
     assert_eq!(command.epoch.map(|e| e.seq), Some(seq), "under the switched lease: {command:?}");
-    runtime.block_on(async { session.close().await }).unwrap();
+    runtime.block_on(close(session));
 }

@@ -121,7 +121,7 @@ fn intruder_on_page(browser: &mut Browser, page: &Page) -> Value {
 
 #[test]
 fn the_browser_shows_the_run_live_and_an_agent_killed() {
-    let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = take_turn(&ONE_FLEET);
     let mut fleet = Fleet::start(RouterKind::Perimeter, &scenario("paper.toml"), &[]);
     let mut sim = start_sim(fleet.endpoint(), 90);
     wait_status(
@@ -194,14 +194,6 @@ fn the_browser_shows_the_run_live_and_an_agent_killed() {
     assert!(sim.is_running(), "the run went on: {}", sim.stderr_tail());
 }
 
-/// A real-time run of the paper scenario at the bridge's default period, its report.
-fn realtime_run(endpoint: &str) -> Value {
-    let mut sim = start_sim(endpoint, 10);
-    let (code, out) = sim.wait_exit(Duration::from_secs(120));
-    assert_eq!(code, Some(0), "the sim bridge failed: {}", sim.stderr_tail());
-    serde_json::from_str(&out).unwrap_or_else(|e| panic!("sim printed no JSON ({e}): {out}"))
-}
-
 /// Reads `/events` on another thread until `stop` is set; the number of events read.
 fn read_events(
     url: &str,
@@ -228,13 +220,13 @@ fn read_events(
 /// docs/performance.md measures apart.)
 #[test]
 fn a_view_and_its_event_stream_do_not_delay_the_loop() {
-    let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = take_turn(&ONE_FLEET);
     let fleet = Fleet::start(RouterKind::Perimeter, &scenario("paper.toml"), &[]);
-    let alone = realtime_run(fleet.endpoint());
+    let alone = realtime_run(fleet.endpoint(), &paper(), "10");
     let (_view, url) = start_view(fleet.endpoint());
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let reader = read_events(&url, stop.clone());
-    let watched = realtime_run(fleet.endpoint());
+    let watched = realtime_run(fleet.endpoint(), &paper(), "10");
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let events = reader.join().expect("the event reader");
     for (what, report) in [("no view", &alone), ("view + event stream", &watched)] {

@@ -11,10 +11,8 @@
 mod kit;
 
 use std::sync::Mutex;
-use std::time::Duration;
 
 use kit::*;
-use serde_json::Value;
 
 /// One fleet at a time: each test measures real time on the same cores.
 static ONE_FLEET: Mutex<()> = Mutex::new(());
@@ -25,24 +23,15 @@ const LATENCY_RATIO: f64 = 2.0;
 /// The share of the samples a watched run may leave unanswered by some agent.
 const UNANSWERED_SHARE: f64 = 0.01;
 
-/// A real-time run of `seconds` of the paper scenario at the bridge's default period, its
-/// report.
-fn realtime_run(fleet: &Fleet, seconds: &str) -> Value {
-    let paper = scenario("paper.toml");
-    let mut a = args(&["sim", &paper.to_string_lossy(), "--duration", seconds, "--json"]);
-    a.extend(client_flags(fleet.endpoint()));
-    run(&a, Duration::from_secs(120)).json("the sim bridge")
-}
-
 /// Runs 10 s without watchers, then `seconds` with `attach`'s watchers, and checks that the
 /// second run missed nothing, answered all but [`UNANSWERED_SHARE`] of its samples and kept its
 /// p99 latency within [`LATENCY_RATIO`] of the first.
 fn watched_run_keeps_the_loop(what: &str, seconds: &str, attach: impl FnOnce(&str) -> Vec<Proc>) {
-    let _turn = ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = take_turn(&ONE_FLEET);
     let fleet = Fleet::start(RouterKind::Perimeter, &scenario("paper.toml"), &[]);
-    let alone = realtime_run(&fleet, "10");
+    let alone = realtime_run(fleet.endpoint(), &paper(), "10");
     let watchers = attach(fleet.endpoint());
-    let watched = realtime_run(&fleet, seconds);
+    let watched = realtime_run(fleet.endpoint(), &paper(), seconds);
     eprintln!("{}", latency_summary("no watcher", &alone));
     eprintln!("{}", latency_summary(what, &watched));
     drop(watchers);

@@ -12,6 +12,11 @@ pub fn defenders_of(scenario: &Path) -> Vec<(String, f64, f64)> {
     s.defenders.iter().map(|d| (d.id.clone(), d.params.v_d(), d.params.s())).collect()
 }
 
+/// The ids of the paper scenario's defenders (`d1` to `d9`).
+pub fn paper_ids() -> Vec<String> {
+    defenders_of(&super::paper()).into_iter().map(|(id, _, _)| id).collect()
+}
+
 /// The flags that tell each defender's agent its robot's dynamics and its tracker's accuracy
 /// as `scenario` declares them (`--max-accel`, `--position-error`), by defender id.
 pub fn dynamics_flags(scenario: &Path) -> Vec<(String, Vec<String>)> {
@@ -29,6 +34,12 @@ pub fn dynamics_flags(scenario: &Path) -> Vec<(String, Vec<String>)> {
             (d.id.clone(), flags)
         })
         .collect()
+}
+
+/// The agents' flags to command in JSON (`--command-encoding json`), as programs outside the
+/// project read commands.
+pub fn json_commands() -> Vec<String> {
+    args(&["--command-encoding", "json"])
 }
 
 /// `perimeter agent` for one defender, without network flags.

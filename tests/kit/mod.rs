@@ -7,12 +7,14 @@
 //!   [`repo_root`], [`scenario`]);
 //! - temp dirs, removed on drop ([`TempDir`]);
 //! - child processes that are always killed, and commands run to their end ([`proc`]);
-//! - the one wait of the kit: poll with a deadline ([`poll()`]);
+//! - the one wait of the kit: poll with a deadline ([`poll()`]); its async twin, a deadline
+//!   on every await of the test's own Zenoh client ([`client`]);
 //! - free ports and the client flags every process of a test gets ([`net`]);
 //! - routers, `zenohd` and `perimeter router` ([`router`]);
 //! - the fleet: a coordinator and one agent per defender of a scenario ([`fleet`]);
 //! - `perimeter status --json` and what it says ([`status`]), timestamps of the logs ([`logs`]);
-//! - what a run's report must say of its misses ([`report`]);
+//! - runs of the sim bridge against a running fleet ([`runs`]); what a run's report must say
+//!   of its misses ([`report`]);
 //! - fixtures: scenario variants, the Python watcher, the offline reference run
 //!   ([`fixtures`]).
 //!
@@ -29,6 +31,7 @@
 #![allow(dead_code, unused_imports)] // each test binary uses a different part of the kit
 
 pub mod browser;
+pub mod client;
 pub mod fixtures;
 pub mod fleet;
 pub mod hosts;
@@ -39,25 +42,29 @@ pub mod poll;
 pub mod proc;
 pub mod report;
 pub mod router;
+pub mod runs;
 pub mod secured;
 pub mod status;
 mod temp;
 
 use std::path::PathBuf;
+use std::sync::{Mutex, MutexGuard};
 use std::time::Duration;
 
+pub use client::{agent_state, default_site, defender_id, open_client, runtime, step, within};
 pub use fixtures::{
     edited, has_python_zenoh, offline_report, python_world, require_python_zenoh, ring_scenario,
     scenario_edited, watcher,
 };
-pub use fleet::{agent_args, defenders_of, here, Crew, Fleet, Member};
+pub use fleet::{agent_args, defenders_of, here, json_commands, paper_ids, Crew, Fleet, Member};
 pub use net::{
     client_config, client_flags, free_port, free_udp_and_tcp_port, wait_port, wait_udp_port, wait_unix_socket,
 };
 pub use poll::{poll, try_poll, Text, Timeout};
 pub use proc::{assert_refused, cli, plan, run, run_program, tool_works, Output, Proc};
-pub use report::{assert_misses_announced_late, command_latency, latency_summary};
+pub use report::{assert_misses_announced_late, command_latency, episode_reasons, latency_summary};
 pub use router::{Router, RouterKind};
+pub use runs::{assert_short_lockstep_run_matches_offline, realtime_run};
 pub use status::{
     alarms, bridge_changed, coordinator_alarms, defender, epochs, leased, status, unguarded_alarms,
     wait_all_leased, wait_status,
@@ -77,6 +84,17 @@ pub fn repo_root() -> PathBuf {
 /// A scenario of the repository's `scenarios/` directory.
 pub fn scenario(name: &str) -> PathBuf {
     repo_root().join("scenarios").join(name)
+}
+
+/// The paper's scenario (its Fig. 2: nine defenders of Table I), the one most tests run.
+pub fn paper() -> PathBuf {
+    scenario("paper.toml")
+}
+
+/// Waits for `turn`, the lock of the tests of one file that must not share the cores (each
+/// measures real time), and holds it; a test that failed holding it does not stop the others.
+pub fn take_turn(turn: &'static Mutex<()>) -> MutexGuard<'static, ()> {
+    turn.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 /// Converts string slices to owned arguments.

@@ -9,8 +9,9 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use super::poll::{try_poll, Text};
-use super::{bin, logs::tail, TempDir};
+use super::logs::{line_with, tail};
+use super::poll::{poll, try_poll, Text};
+use super::{bin, TempDir};
 
 /// How many lines of a process's stderr a failure message shows.
 const TAIL_LINES: usize = 30;
@@ -158,6 +159,24 @@ impl Proc {
             .status()
             .expect("kill runs");
         assert!(status.success(), "kill -{signal} {} failed", self.child.id());
+    }
+
+    /// Waits up to `timeout` for a line of the process's log (its stderr) that has every one of
+    /// `needles` (a `key=value` needle as a whole field, other text anywhere: see
+    /// [`has_all`](super::logs::has_all)); that line.
+    pub fn wait_log(&self, needles: &[&str], timeout: Duration) -> String {
+        self.wait_log_after(0, needles, timeout)
+    }
+
+    /// [`Proc::wait_log`] for a line after the first `from` bytes of the log (its length at an
+    /// earlier moment, from [`Proc::stderr_text`]): what the process logged before does not count.
+    pub fn wait_log_after(&self, from: usize, needles: &[&str], timeout: Duration) -> String {
+        let what = format!("{}: a log line with {needles:?}", self.name);
+        poll(&what, timeout, Duration::from_millis(20), || {
+            let log = self.stderr_text();
+            let new = log.get(from..).unwrap_or_default();
+            line_with(new, needles).map(str::to_string).ok_or_else(|| Text(tail(new, TAIL_LINES)))
+        })
     }
 
     /// Everything the process wrote on stderr so far.

@@ -1,5 +1,5 @@
 //! What a run's report (`perimeter simulate --json`, `perimeter sim --json`) must say of its
-//! misses.
+//! misses and its alarms.
 
 use serde_json::Value;
 
@@ -34,4 +34,15 @@ pub fn latency_summary(what: &str, report: &Value) -> String {
         p50 * 1e3,
         p99 * 1e3
     )
+}
+
+/// The reasons of a report's alarm episodes (`alarms`: the agents' own monitors), each once,
+/// sorted.
+pub fn episode_reasons(report: &Value) -> Vec<String> {
+    let episodes = report["alarms"].as_array().unwrap_or_else(|| panic!("no alarm episodes: {report}"));
+    let mut seen: Vec<String> =
+        episodes.iter().filter_map(|e| e["reason"].as_str().map(str::to_owned)).collect();
+    seen.sort();
+    seen.dedup();
+    seen
 }
