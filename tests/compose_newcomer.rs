@@ -27,7 +27,7 @@ mod kit;
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use fleet::*;
@@ -36,10 +36,6 @@ use kit::{defenders_of, free_udp_and_tcp_port, leased, repo_root, run_program, s
 use kit::{Output, TempDir};
 
 static ONE_FLEET: Mutex<()> = Mutex::new(());
-
-fn one_fleet_at_a_time() -> MutexGuard<'static, ()> {
-    ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 /// The commands of the page's "from a checkout" block, without their comments.
 fn documented_sequence() -> Vec<String> {
@@ -100,7 +96,7 @@ fn leftovers(project: &str) -> Vec<String> {
 
 #[test]
 fn the_documented_compose_sequence_runs_and_down_leaves_nothing_of_the_project() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let image = docker::test_image();
     let tool = docker::compose_tool().join(" ");
     let project = Project(format!("ptest{}xnewcomer", std::process::id()));
@@ -185,7 +181,7 @@ fn field<'a>(line: &'a str, key: &str) -> &'a str {
 
 #[test]
 fn each_alarm_is_logged_once_when_raised_and_once_when_cleared() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec::default());
     let mut sim = fleet.start_sim(&paced("12"));
     sim.wait_started(secs(150));
@@ -224,7 +220,7 @@ fn each_alarm_is_logged_once_when_raised_and_once_when_cleared() {
     );
     assert_eq!(up, down, "each unguarded alarm raised once and cleared once:\n{}", tail(&coordinator, 60));
     eprintln!("the coordinator logged {raised} raises, {} of them unguarded, each once", up.len());
-    for id in paper_ids() {
+    for id in kit::paper_ids() {
         assert_logged_once_per_change(&id, &fleet.logs(&id));
     }
     assert_eq!(

@@ -29,22 +29,18 @@ mod fleet;
 mod kit;
 
 use std::collections::BTreeSet;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::Mutex;
 use std::time::{Duration, Instant, SystemTime};
 
 use fleet::*;
 use kit::logs::{log_times, logged_at, ms_between, tail};
 use kit::{
     alarms, bridge_changed, coordinator_alarms, defender, defenders_of, epochs, leased, lockstep,
-    offline_report, secs, unguarded_alarms,
+    offline_report, paper, paper_ids, secs, unguarded_alarms,
 };
 use serde_json::Value;
 
 static ONE_FLEET: Mutex<()> = Mutex::new(());
-
-fn one_fleet_at_a_time() -> MutexGuard<'static, ()> {
-    ONE_FLEET.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 /// `docker inspect` of one container, parsed.
 fn inspect(id: &str) -> Value {
@@ -62,7 +58,7 @@ fn run_sim(fleet: &Fleet, args: &[&str]) -> Value {
 
 #[test]
 fn the_secured_paper_fleet_runs_in_containers_to_the_offline_report_and_in_real_time() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec::default());
     eprintln!("compose up -> every lease acknowledged: {:.1} s", fleet.startup_seconds());
 
@@ -205,7 +201,7 @@ fn epoch_of(status: &Value, id: &str) -> Option<(u64, u64)> {
 
 #[test]
 fn a_killed_agent_container_is_lost_alarmed_and_replanned() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec::default());
     let mut sim = fleet.start_sim(&paced("5"));
     sim.wait_started(secs(150));
@@ -257,7 +253,7 @@ fn a_killed_agent_container_is_lost_alarmed_and_replanned() {
 
 #[test]
 fn a_paused_agent_container_is_detected_within_its_liveliness_lease() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec::default());
     let lease = agent_lease();
     let mut sim = fleet.start_sim(&paced("6"));
@@ -287,7 +283,7 @@ fn a_paused_agent_container_is_detected_within_its_liveliness_lease() {
 
 #[test]
 fn a_disconnected_agent_container_is_lost_and_comes_back_with_a_lease_when_reconnected() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec::default());
     let lease = agent_lease();
     let mut sim = fleet.start_sim(&paced("8"));
@@ -331,7 +327,7 @@ fn a_disconnected_agent_container_is_lost_and_comes_back_with_a_lease_when_recon
 
 #[test]
 fn a_spare_container_started_during_a_run_joins_without_lease_churn_and_fills_a_loss() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec { spares: vec!["d10:5.5:0.5".into()], ..Spec::default() });
     let mut sim = fleet.start_sim(&paced("6"));
     sim.wait_started(secs(150));
@@ -403,7 +399,7 @@ fn restart_the_router(fleet: &Fleet, run: &str) -> Sim {
 
 #[test]
 fn after_the_router_container_restarts_everyone_reconnects_and_the_gap_was_alarmed() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec::default());
     let run = "6";
     let sim = restart_the_router(&fleet, run);
@@ -424,7 +420,7 @@ fn after_the_router_container_restarts_everyone_reconnects_and_the_gap_was_alarm
 /// must be back in its world once they return, and no crossing may be missed off an alarm.
 #[test]
 fn after_a_router_restart_the_bridge_simulates_every_defender_again() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec::default());
     let report = restart_the_router(&fleet, "6").report(secs(240));
     for id in paper_ids() {
@@ -437,7 +433,7 @@ fn after_a_router_restart_the_bridge_simulates_every_defender_again() {
 
 #[test]
 fn a_restarted_coordinator_container_changes_no_lease() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let fleet = Fleet::up(Spec::default());
     let mut sim = fleet.start_sim(&paced("4"));
     sim.wait_started(secs(150));
@@ -509,7 +505,7 @@ fn outcome(r: &Value) -> String {
 
 #[test]
 fn a_mesh_of_three_routers_gives_the_single_router_report_and_survives_one_router_stopped() {
-    let _turn = one_fleet_at_a_time();
+    let _turn = kit::take_turn(&ONE_FLEET);
     let single = {
         let fleet = Fleet::up(Spec::default());
         lockstep_report(&fleet, &[])

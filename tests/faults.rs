@@ -14,7 +14,7 @@ mod kit;
 use std::sync::Mutex;
 use std::time::{Duration, Instant, SystemTime};
 
-use kit::logs::{line_with, logged_at, ms_between, tail};
+use kit::logs::{line_with, logged_at, ms_between};
 use kit::*;
 use serde_json::Value;
 
@@ -59,8 +59,8 @@ impl Run {
         let mut a = args(&["sim", &scenario.to_string_lossy()]);
         a.extend(args(&paced));
         a.extend(client_flags(fleet.endpoint()));
-        let mut sim = Proc::spawn("sim", bin(), &a);
-        wait_log(&mut sim, "starting the run", Duration::from_secs(60));
+        let sim = Proc::spawn("sim", bin(), &a);
+        sim.wait_log(&["starting the run"], Duration::from_secs(60));
         Run { fleet, sim }
     }
 
@@ -80,30 +80,6 @@ impl Run {
         assert_eq!(report["missed_unexpected"], 0, "a miss on a stretch that was not alarmed: {report}");
         report
     }
-}
-
-/// Waits until a process's log has a line with every one of `needles` (separated by ` & `:
-/// `tracing` prints the message, then the fields, and a `key=value` needle is a whole field);
-/// returns that line.
-fn wait_log(p: &mut Proc, needles: &str, timeout: Duration) -> String {
-    wait_log_after(p, 0, needles, timeout)
-}
-
-/// [`wait_log`] for a line after the first `from` bytes of the log (its length at an earlier
-/// moment): what the process logged before that moment does not count.
-fn wait_log_after(p: &mut Proc, from: usize, needles: &str, timeout: Duration) -> String {
-    let parts: Vec<&str> = needles.split(" & ").collect();
-    let what = format!("{}: a log line with {needles:?}", p.name);
-    poll(&what, timeout, ms(20), || {
-        let log = p.stderr_text();
-        let new = log.get(from..).unwrap_or_default();
-        line_with(new, &parts).map(str::to_string).ok_or_else(|| Text(tail(new, 30)))
-    })
-}
-
-/// The paper scenario's defender ids.
-fn paper_ids() -> Vec<String> {
-    defenders_of(&scenario("paper.toml")).into_iter().map(|(id, _, _)| id).collect()
 }
 
 /// The time a line of the log was written.
@@ -129,12 +105,11 @@ fn lose(run: &mut Run, id: &str, signal: &str) -> Loss {
     let after = run.wait_status(&format!("{id} to leave the roster"), Duration::from_secs(10), |s| {
         defender(s, id).is_none()
     });
-    let coordinator = &mut run.fleet.coordinator;
+    let coordinator = &run.fleet.coordinator;
     let wait = Duration::from_secs(5);
-    let (vanished, left) =
-        (format!("token vanished & defender={id}"), format!("left the roster & defender={id}"));
-    let seen = stamp(&wait_log(coordinator, &vanished, wait));
-    let gone = stamp(&wait_log(coordinator, &left, wait));
+    let whose = format!("defender={id}");
+    let seen = stamp(&coordinator.wait_log(&["token vanished", &whose], wait));
+    let gone = stamp(&coordinator.wait_log(&["left the roster", &whose], wait));
     eprintln!(
         "{signal} {id}: detected after {:.1} ms, out of the roster after {:.1} ms",
         ms_between(sent, seen),
@@ -221,7 +196,7 @@ fn an_agent_stopped_with_sigterm_leaves_cleanly_and_at_once() {
     );
     let (code, _) = run.fleet.agent("d2").wait_exit(Duration::from_secs(5));
     assert_eq!(code, Some(0), "SIGTERM exits 0");
-    wait_log(run.fleet.agent("d2"), "agent left", Duration::from_secs(1));
+    run.fleet.agent("d2").wait_log(&["agent left"], Duration::from_secs(1));
     let report = run.report();
     let bridge = &report["bridge"];
     assert!(
@@ -276,7 +251,7 @@ fn a_restarted_coordinator_learns_the_leases_takes_a_higher_term_and_changes_not
     // The new term's first status may come before the coordinator learnt every agent's lease
     // (it asks them for half a second, then learns a late one when its token shows): compare
     // once every defender holds its lease again.
-    let ids = paper_ids();
+    let ids = kit::paper_ids();
     let after = run.wait_status("the new coordinator, every lease learnt", Duration::from_secs(20), |s| {
         s["term"] == 2 && ids.iter().all(|id| leased(s, id))
     });
@@ -291,8 +266,8 @@ fn a_restarted_coordinator_learns_the_leases_takes_a_higher_term_and_changes_not
 fn of_two_coordinators_one_is_in_charge_and_the_other_takes_over_when_it_dies() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "6");
-    let mut second = run.fleet.start_coordinator("coordinator-2");
-    wait_log(&mut second, "standing by", Duration::from_secs(10));
+    let second = run.fleet.start_coordinator("coordinator-2");
+    second.wait_log(&["standing by"], Duration::from_secs(10));
     let before = status(&run.endpoint()).expect("status");
     assert_eq!(before["term"], 1, "the first coordinator is still in charge");
     assert!(
@@ -301,7 +276,7 @@ fn of_two_coordinators_one_is_in_charge_and_the_other_takes_over_when_it_dies() 
         second.stderr_text()
     );
     run.fleet.coordinator.signal("KILL");
-    let ids = paper_ids();
+    let ids = kit::paper_ids();
     let after = run.wait_status("the second coordinator to take over, every lease learnt", secs(20), |s| {
         s["term"] == 2 && ids.iter().all(|id| leased(s, id))
     });
@@ -323,11 +298,11 @@ fn after_a_router_restart_everyone_reconnects_and_stale_agents_degrade_then_reco
     let port = run.fleet.router.port;
     // Every agent logged `degraded` and `recovered` once already, leased before the run's
     // first sample and then given it: only lines written after the router went count.
-    wait_log(run.fleet.agent("d1"), "recovered", Duration::from_secs(10));
+    run.fleet.agent("d1").wait_log(&["recovered"], Duration::from_secs(10));
     let mark = run.fleet.agent("d1").stderr_text().len();
     run.fleet.router.proc.signal("KILL");
     run.fleet.router.proc.wait_exit(Duration::from_secs(5));
-    wait_log_after(run.fleet.agent("d1"), mark, "degraded", Duration::from_secs(10));
+    run.fleet.agent("d1").wait_log_after(mark, &["degraded"], Duration::from_secs(10));
     let mark = run.fleet.agent("d1").stderr_text().len();
     run.fleet.router = Router::start_on(RouterKind::Perimeter, port);
     let back = run.wait_status("everyone to reconnect", Duration::from_secs(30), |s| {
@@ -338,7 +313,7 @@ fn after_a_router_restart_everyone_reconnects_and_stale_agents_degrade_then_reco
     // Every stretch held again (the agents' own `stale_sample` stands: their wall-clock ages
     // are more than the paper's law tolerates).
     assert!(coordinator_alarms(&back).is_empty(), "{back}");
-    wait_log_after(run.fleet.agent("d1"), mark, "recovered", Duration::from_secs(30));
+    run.fleet.agent("d1").wait_log_after(mark, &["recovered"], Duration::from_secs(30));
     let report = run.report();
     assert_eq!(report["crossings"], 0);
     // The bridge lost the defenders with the router, and simulates every one of them again.

@@ -19,6 +19,8 @@
 //! `coordinator`, `agents` and `sim`) and the transport (the binary's Zenoh layer).
 
 pub mod codec;
+#[cfg(test)]
+mod fixtures;
 pub mod keys;
 pub mod messages;
 mod names;

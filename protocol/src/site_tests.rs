@@ -1,7 +1,7 @@
 use proptest::prelude::*;
 
 use super::*;
-use crate::messages::{AlarmReason, Tolerance};
+use crate::messages::AlarmReason;
 
 fn id(name: &str) -> DefenderId {
     DefenderId::new(name).expect("valid id")
@@ -12,25 +12,7 @@ fn epoch(term: u64, seq: u64) -> Epoch {
 }
 
 fn lease(defender: &str, at: Epoch, from_x: f64) -> Lease {
-    let grant = Grant {
-        side: 1,
-        from: [from_x, 0.0],
-        to: [from_x + 1.0, 0.0],
-        intruder_speed: 10.0,
-        epsilon: 0.001,
-        gamma: 100.0,
-        guard: 0.5,
-        max_speed: 7.0,
-        position: None,
-        period: None,
-        latency_budget: None,
-        tolerance: Tolerance { age: 0.0, hold: 0.01 },
-        layer: 0,
-        intruder: IntruderId::first(),
-        max_accel: None,
-        cruise_speed: None,
-        position_error: 0.0,
-    };
+    let grant = crate::fixtures::grant([from_x, 0.0], [from_x + 1.0, 0.0]);
     Lease { defender: id(defender), epoch: at, grant: Some(grant) }
 }
 

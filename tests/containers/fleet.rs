@@ -19,8 +19,7 @@ use crate::docker::{compose_tool, docker, docker_ok, project_name, remove_projec
 use crate::kit::logs::{log_times, tail};
 use crate::kit::status::{query_status, try_wait_status};
 use crate::kit::{
-    args, free_udp_and_tcp_port, ms, poll, repo_root, run_program, scenario, secs, Output, Proc, TempDir,
-    Text,
+    args, free_udp_and_tcp_port, ms, poll, repo_root, run_program, secs, Output, Proc, TempDir, Text,
 };
 
 /// What to bring up besides the scenario's defenders.
@@ -34,11 +33,6 @@ pub struct Spec {
     pub spares: Vec<String>,
     /// The scenario (default: [`paper`]).
     pub scenario: Option<PathBuf>,
-}
-
-/// The paper scenario every fleet here runs (the nine robots of Table I).
-pub fn paper() -> PathBuf {
-    scenario("paper.toml")
 }
 
 /// A running fleet: one compose project of its own.
@@ -73,7 +67,7 @@ impl Fleet {
         let mut args: Vec<String> = vec![
             repo_root().join("deploy/compose-up.sh").to_string_lossy().into_owned(),
             "--scenario".into(),
-            spec.scenario.clone().unwrap_or_else(paper).to_string_lossy().into_owned(),
+            spec.scenario.clone().unwrap_or_else(crate::kit::paper).to_string_lossy().into_owned(),
             "--secrets".into(),
             fleet.secrets.to_string_lossy().into_owned(),
             "--project".into(),
@@ -312,11 +306,6 @@ pub fn agent_lease() -> Duration {
     let text = std::fs::read_to_string(&path).expect("client-agent.json5");
     let config: Value = json5::from_str(&text).expect("client-agent.json5 is JSON5");
     Duration::from_millis(config["transport"]["link"]["tx"]["lease"].as_u64().expect("the agent's lease, ms"))
-}
-
-/// The paper scenario's defender ids.
-pub fn paper_ids() -> Vec<String> {
-    crate::kit::defenders_of(&paper()).into_iter().map(|(id, _, _)| id).collect()
 }
 
 /// The arguments of a paced lockstep run of `duration` simulated seconds: every tick still

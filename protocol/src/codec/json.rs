@@ -273,7 +273,7 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for Object<T> {
 mod tests {
     use super::*;
     use crate::codec::{decode_payload, Encoding};
-    use crate::messages::Grant;
+    use crate::fixtures::grant;
 
     const POSE_KEY: &str = "perimeter/north/pose/d1";
 
@@ -283,28 +283,6 @@ mod tests {
 
     fn decode_as<M: crate::Message>(json: &str, key: &str) -> Result<M, DecodeError> {
         decode_payload::<M>(json.as_bytes(), Encoding::Json, &received(key))
-    }
-
-    fn grant(from: [f64; 2], to: [f64; 2]) -> Grant {
-        Grant {
-            side: 1,
-            from,
-            to,
-            intruder_speed: 10.0,
-            epsilon: 0.001,
-            gamma: 100.0,
-            guard: 0.5,
-            max_speed: 7.0,
-            position: None,
-            period: None,
-            latency_budget: None,
-            tolerance: Tolerance { age: 0.01, hold: 0.01 },
-            layer: 0,
-            intruder: IntruderId::first(),
-            max_accel: None,
-            cruise_speed: None,
-            position_error: 0.0,
-        }
     }
 
     fn command() -> Command {

@@ -392,24 +392,13 @@ mod tests {
 
     /// A valid grant without a timing budget on [0, 6] x {0}.
     fn nominal_grant() -> Grant {
+        let on_side_0 = crate::fixtures::grant([0.0, 0.0], [6.0, 0.0]);
         Grant {
             side: 0,
-            from: [0.0, 0.0],
-            to: [6.0, 0.0],
-            intruder_speed: 10.0,
-            epsilon: 0.001,
             gamma: 561.0,
-            guard: 0.5,
             max_speed: 8.5,
-            position: None,
-            period: None,
-            latency_budget: None,
             tolerance: Tolerance { age: 0.0, hold: 0.0057 },
-            layer: 0,
-            intruder: IntruderId::first(),
-            max_accel: None,
-            cruise_speed: None,
-            position_error: 0.0,
+            ..on_side_0
         }
     }
 
