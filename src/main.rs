@@ -2,7 +2,7 @@
 //!
 //! One module per subcommand under [`cmd`]; the logic lives in the workspace's library
 //! crates (`barrier`, `coordinator`, `agents`, `sim`, `protocol`), and this binary only
-//! parses flags, reads files, runs the network layer and prints.
+//! parses flags, reads files, runs the Zenoh shell and prints.
 
 mod cmd;
 mod net;

@@ -98,8 +98,8 @@ fn the_paper_table_ends_with_a_feasible_verdict() {
     assert!(verdict.starts_with("verdict: feasible: 9 defender(s)"), "{verdict}");
 }
 
-/// Every side of `vertices` is tiled, in order, by the report's subsegments and uncovered
-/// stretches; every subsegment satisfies `2s <= ℓ < ℓ*`; each defender appears once.
+/// Every side of `vertices` is tiled, in order, by the report's stretches and uncovered
+/// stretches; every stretch satisfies `2s <= ℓ < ℓ*`; each defender appears once.
 fn check_cover(report: &Value, vertices: &[[f64; 2]]) {
     let point = |v: &Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()];
     let mut seen = std::collections::HashSet::new();
@@ -179,7 +179,7 @@ fn an_infeasible_fleet_exits_3_and_reports_the_uncovered_stretches() {
 }
 
 #[test]
-fn an_over_capacity_subsegment_is_refused_naming_the_defender_its_length_and_capacity() {
+fn an_over_capacity_stretch_is_refused_naming_the_defender_its_length_and_capacity() {
     let text = replaced(
         "segment = [[3.0, 0.0], [1.0, 0.0]]\nposition = [2.0, 0.0]",
         "segment = [[0.0, 0.0], [6.8, 0.0]]",
@@ -188,7 +188,7 @@ fn an_over_capacity_subsegment_is_refused_naming_the_defender_its_length_and_cap
     assert_invalid(
         "over capacity",
         &text,
-        "defender a: subsegment length 6.8 is not below its capacity l* = 6.6553",
+        "defender a: stretch length 6.8 is not below its capacity l* = 6.6553",
     );
 }
 

@@ -102,7 +102,7 @@ fn a_period_the_law_cannot_run_at_is_refused_naming_the_largest_admissible_one()
         "a 2 ms period",
         &plan(&variant.path, true),
         &[
-            "defender d1: subsegment length 6 is not below its robust capacity l* = 5.9753",
+            "defender d1: stretch length 6 is not below its robust capacity l* = 5.9753",
             "control.period = 0.002 s",
             "(nominal l* = 6.6553)",
             "the largest admissible period is 1.7824 ms",

@@ -34,7 +34,7 @@ pub enum AccelError {
     #[error("cruise speed {cruise} must be positive and at most the top speed {top_speed}")]
     Cruise { cruise: f64, top_speed: f64 },
     #[error(
-        "subsegment length {length} leaves m_a/2 = {tolerance} s at this cruise speed and acceleration, \
+        "stretch length {length} leaves m_a/2 = {tolerance} s at this cruise speed and acceleration, \
          below the budget rho + 2 period = {budget} s (robust-control.md (D9))"
     )]
     BudgetExceeded { length: f64, budget: f64, tolerance: f64 },

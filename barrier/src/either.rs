@@ -1,4 +1,4 @@
-//! The law a defender runs on its subsegment, whichever it is: the paper's (67) ([`GuardLaw`]),
+//! The law a defender runs on its stretch, whichever it is: the paper's (67) ([`GuardLaw`]),
 //! with a timing budget the robust law of docs/robust-control.md (R3) ([`RobustGuardLaw`]),
 //! which tightens the barriers by the budget, or for a robot that cannot change its speed at
 //! once the acceleration-limited law (D7) ([`AccelGuardLaw`]), whose barriers carry the robot's
@@ -12,7 +12,7 @@ use crate::law::{Barriers, GuardLaw};
 use crate::robust::{bounds, Budget, RobustGuardLaw};
 use crate::Vec2;
 
-/// One defender's law on one subsegment.
+/// One defender's law on one stretch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Law {
     Nominal(GuardLaw),
@@ -25,7 +25,7 @@ pub enum Law {
 pub const BARRIER_SLACK: f64 = 1e-9;
 
 impl Law {
-    /// The subsegment, defender, limits and gain (for the robust law, its nominal part; for
+    /// The stretch, defender, limits and gain (for the robust law, its nominal part; for
     /// the acceleration-limited law, the paper's law at its cruise speed).
     pub fn nominal(&self) -> &GuardLaw {
         match self {
@@ -159,7 +159,7 @@ impl Tolerance {
     }
 }
 
-/// The tolerance of the law on `nominal`'s subsegment:
+/// The tolerance of the law on `nominal`'s stretch:
 /// - with a timing budget (the robust law), the budget it was built for: samples up to `τ`
 ///   old, commands held up to `Δt` (R4)-(R6);
 /// - without one (the paper's law, (63) or any larger gain), no latency at all and a hold of

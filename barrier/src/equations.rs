@@ -49,7 +49,7 @@ pub fn h_left(
 }
 
 /// [`h_left`] given the intruder's arrival time `T_A,L` (4) at `x_L`, for a caller that shares
-/// one arrival time between the subsegments that end at `x_L`.
+/// one arrival time between the stretches that end at `x_L`.
 #[inline]
 pub fn h_left_from_arrival(
     t_a_l: f64,
@@ -93,7 +93,7 @@ pub fn h_right_from_arrival(
     t_a_r - defender_time_right(x_d, x_r, l_hat, defender.s(), defender.v_d())
 }
 
-/// The minimum over intruder positions of `h_L + h_R` on a subsegment of length `ℓ`,
+/// The minimum over intruder positions of `h_L + h_R` on a stretch of length `ℓ`,
 /// eq. (23), reached with the intruder at the midpoint (Proposition 4):
 /// `2 ((sqrt((ℓ/2)^2 + ε^2) - ε) / v_A - (ℓ/2 - s) / v_D)`.
 pub fn min_barrier_sum(length: f64, s: f64, v_d: f64, v_a: f64, epsilon: f64) -> f64 {
@@ -110,7 +110,7 @@ pub fn capacity_condition(length: f64, s: f64, v_d: f64, v_a: f64, epsilon: f64)
     (half * half + epsilon * epsilon) / (v_a * v_a) - (half - reduced).powi(2) / (v_d * v_d)
 }
 
-/// The capacity `ℓ*(v_D, s)`, eqs. (25), (30) and (65): the largest subsegment a defender can
+/// The capacity `ℓ*(v_D, s)`, eqs. (25), (30) and (65): the largest stretch a defender can
 /// hold, or `None` when `v_D = v_A`, where (26)/(66) only ask `ℓ >= 2s`.
 pub fn capacity(v_d: f64, s: f64, v_a: f64, epsilon: f64) -> Option<f64> {
     if v_d >= v_a {
@@ -165,7 +165,7 @@ pub fn detection_distance_from(dist: f64, s: f64, v_d: f64, v_a: f64, epsilon: f
     (t * t - epsilon * epsilon).sqrt()
 }
 
-/// The detection distance that suffices for any initial position on the subsegment, eq. (55):
+/// The detection distance that suffices for any initial position on the stretch, eq. (55):
 /// `d_LR = sqrt((v_A / v_D (ℓ - s) + ε)^2 - ε^2)`, which is (53) with `dist = ℓ`.
 pub fn detection_distance(length: f64, s: f64, v_d: f64, v_a: f64, epsilon: f64) -> f64 {
     detection_distance_from(length, s, v_d, v_a, epsilon)

@@ -1,4 +1,4 @@
-//! One defender bound to one subsegment: the validated combination of (64), (63) and the law
+//! One defender bound to one stretch: the validated combination of (64), (63) and the law
 //! (67), evaluated on positions.
 
 use serde::{Deserialize, Serialize};
@@ -27,7 +27,7 @@ impl Barriers {
     }
 }
 
-/// A defender assigned to the subsegment `x_L -> x_R`, with a gain that satisfies (63).
+/// A defender assigned to the stretch `x_L -> x_R`, with a gain that satisfies (63).
 ///
 /// Construction checks every assumption of Proposition 8; after that, evaluation cannot fail.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -85,7 +85,7 @@ impl GuardLaw {
         self.gamma
     }
 
-    /// `ℓ`, the subsegment's length.
+    /// `ℓ`, the stretch's length.
     pub fn length(&self) -> f64 {
         self.segment.length()
     }
@@ -101,7 +101,7 @@ impl GuardLaw {
     }
 
     /// [`GuardLaw::barriers`] given the intruder's smooth arrival times (4) at `x_L` and `x_R`,
-    /// `(T_A,L, T_A,R)`, for a caller that computes each arrival time once for every subsegment
+    /// `(T_A,L, T_A,R)`, for a caller that computes each arrival time once for every stretch
     /// that ends there. Equal to the last bit to `barriers` with the same times.
     #[inline]
     pub fn barriers_from_arrivals(&self, x_d: &Vec2, (t_l, t_r): (f64, f64)) -> Barriers {
@@ -124,7 +124,7 @@ impl GuardLaw {
         equations::clamp_control(self.control_unclamped(barriers), self.defender.v_d())
     }
 
-    /// The detection distance `d_LR` (55) for any initial position on the subsegment.
+    /// The detection distance `d_LR` (55) for any initial position on the stretch.
     pub fn detection_distance(&self) -> f64 {
         let d = &self.defender;
         equations::detection_distance(self.length(), d.s(), d.v_d(), self.limits.v_a(), self.limits.epsilon())
@@ -141,9 +141,9 @@ impl GuardLaw {
         )
     }
 
-    /// The position on the subsegment that maximises `min(h_L, h_R)` against an intruder at
+    /// The position on the stretch that maximises `min(h_L, h_R)` against an intruder at
     /// `x_a`. `h_L` falls and `h_R` rises at rate `1/v_D` as the defender moves right, so the
-    /// best point equalises them (clamped to the subsegment).
+    /// best point equalises them (clamped to the stretch).
     pub fn best_position(&self, x_a: &Vec2) -> Vec2 {
         self.best_position_against(std::slice::from_ref(x_a))
     }
@@ -152,7 +152,7 @@ impl GuardLaw {
     /// at `intruders` (the midpoint when there are none). Every `h_L` falls and every `h_R`
     /// rises at the same rate `1/v_D` as the defender moves right, so the least of each is
     /// `A - p/v_D` and `B + p/v_D` with `A`, `B` the least values at the left end, and the best
-    /// point equalises those two (clamped to the subsegment).
+    /// point equalises those two (clamped to the stretch).
     pub fn best_position_against(&self, intruders: &[Vec2]) -> Vec2 {
         if intruders.is_empty() {
             return self.neutral_position();

@@ -9,7 +9,7 @@
 //! - [`equations`]: one function per numbered equation, on plain numbers and points.
 //! - [`params`]: validated parameters ([`IntruderLimits`], [`DefenderParams`]) and the typed
 //!   [`ParamError`] that explains why a set of parameters cannot be used.
-//! - [`law`]: [`GuardLaw`], one defender bound to one subsegment with its gain: barrier
+//! - [`law`]: [`GuardLaw`], one defender bound to one stretch with its gain: barrier
 //!   values, the clamped control law, detection distances, the best initial position.
 //! - [`robust`]: the latency-robust law ([`RobustGuardLaw`]) and its bounds.
 //! - [`dynamics`]: the acceleration-limited law ([`AccelGuardLaw`]), its bounds, and what a

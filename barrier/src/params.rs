@@ -18,9 +18,9 @@ pub enum ParamError {
     DefenderFaster { v_d: f64, v_a: f64 },
     #[error("guard s = {s} must exceed epsilon * v_D / v_A = {min}")]
     GuardTooSmall { s: f64, min: f64 },
-    #[error("subsegment length {length} is shorter than the defender's span 2s = {min} (64)")]
-    SubsegmentTooShort { length: f64, min: f64 },
-    #[error("subsegment length {length} is not below the capacity l* = {capacity} (64)")]
+    #[error("stretch length {length} is shorter than the defender's span 2s = {min} (64)")]
+    StretchTooShort { length: f64, min: f64 },
+    #[error("stretch length {length} is not below the capacity l* = {capacity} (64)")]
     OverCapacity { length: f64, capacity: f64 },
     #[error("gain gamma = {gamma} is below the bound (63) = {bound}")]
     GainTooSmall { gamma: f64, bound: f64 },
@@ -116,10 +116,10 @@ impl DefenderParams {
 
     /// Checks (64)/(66): `2s <= ℓ < ℓ*`, the lengths this defender can hold.
     pub fn check_length(&self, length: f64, limits: &IntruderLimits) -> Result<(), ParamError> {
-        positive("subsegment length", length)?;
+        positive("stretch length", length)?;
         let min = 2.0 * self.s;
         if length < min {
-            return Err(ParamError::SubsegmentTooShort { length, min });
+            return Err(ParamError::StretchTooShort { length, min });
         }
         match self.capacity(limits) {
             Some(capacity) if length >= capacity => Err(ParamError::OverCapacity { length, capacity }),
@@ -142,7 +142,7 @@ mod tests {
         assert!(matches!(DefenderParams::new(-1.0, 0.5, &lim), Err(ParamError::NonPositive { .. })));
         assert!(matches!(DefenderParams::new(10.0, 0.001, &lim), Err(ParamError::GuardTooSmall { .. })));
         let d = DefenderParams::new(8.5, 0.5, &lim).unwrap();
-        assert!(matches!(d.check_length(0.9, &lim), Err(ParamError::SubsegmentTooShort { .. })));
+        assert!(matches!(d.check_length(0.9, &lim), Err(ParamError::StretchTooShort { .. })));
         assert!(matches!(d.check_length(6.7, &lim), Err(ParamError::OverCapacity { .. })));
         assert!(d.check_length(6.0, &lim).is_ok());
     }

@@ -11,7 +11,7 @@
 //! subtract the tightening `ρ = τ + e / v_D`, apply the law (67) with a gain in the window
 //! `2 / ((23) - 2ρ) <= γ <= 1 / Δt`, and the TRUE barriers never go negative. The window is
 //! non-empty exactly when the budget `ρ + Δt` is at most `δ_max = (23) / 2`, the largest
-//! budget a subsegment tolerates; its inverse is the robust capacity `ℓ*(v_D, s, δ)`.
+//! budget a stretch tolerates; its inverse is the robust capacity `ℓ*(v_D, s, δ)`.
 //!
 //! # Layout
 //! - [`bounds`]: one function per derived equation or condition, on plain numbers (like
@@ -38,7 +38,7 @@ pub enum RobustError {
     Negative { name: &'static str, value: f64 },
     #[error(
         "timing budget latency + pose error / v_D + period = {budget} s exceeds the tolerance \
-         delta_max = (23)/2 = {tolerance} s of this subsegment (robust-control.md section 8)"
+         delta_max = (23)/2 = {tolerance} s of this stretch (robust-control.md section 8)"
     )]
     BudgetExceeded { budget: f64, tolerance: f64 },
     #[error("gain gamma = {gamma} is below the robust bound 2/((23) - 2 rho) = {bound} (robust-control.md section 4)")]

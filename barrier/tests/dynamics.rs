@@ -6,7 +6,7 @@
 //!   that runs straight at full speed anywhere, keeps the true barriers (D3) non-negative over
 //!   the whole hold: the induction step of the theorem of section 14, case by case.
 //! - In closed loop against an adversary that knows the true state, no crossing of the
-//!   subsegment is missed.
+//!   stretch is missed.
 //! - Each part is needed: the paper's law on the same robot, or the law built for twice the
 //!   robot's acceleration, lets the adversary through.
 
@@ -109,7 +109,7 @@ proptest! {
 
 /// The intruder of a closed-loop run: it knows the true state. It comes down to just outside
 /// the line, runs along it at full speed, turning at random (a feint makes the defender
-/// reverse), and dives across the moment its projection is on the subsegment and outside the
+/// reverse), and dives across the moment its projection is on the stretch and outside the
 /// guard; below the line it comes back up, and crosses again.
 struct Adversary {
     state: u64,

@@ -44,7 +44,7 @@ fn point_near(law: &GuardLaw, radius: f64, a: f64, b: f64) -> Vec2 {
     law.segment().midpoint() + Vec2::new(a, b) * radius
 }
 
-/// The defender at fraction `f` of its subsegment.
+/// The defender at fraction `f` of its stretch.
 fn defender_at(law: &GuardLaw, f: f64) -> Vec2 {
     law.segment().point_at(f * law.length())
 }

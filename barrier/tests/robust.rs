@@ -136,7 +136,7 @@ struct Loop<'a> {
 impl Loop<'_> {
     /// Every period, `command(pose estimate, stale sample)` is computed and held; within the
     /// period, exact substeps check the true barriers and whether the intruder crosses the
-    /// subsegment outside the guard (the claim of Proposition 3).
+    /// stretch outside the guard (the claim of Proposition 3).
     fn run(
         &self,
         command: &dyn Fn(&Vec2, &Vec2) -> f64,
@@ -257,7 +257,7 @@ fn arb_case() -> impl Strategy<Value = Case> {
 }
 
 /// The estimated arc position of the defender at the start, inside the tightened set for the
-/// first sample (that interval always meets the subsegment, robust-control.md section 5).
+/// first sample (that interval always meets the stretch, robust-control.md section 5).
 fn certified_start(law: &RobustGuardLaw, sample: &Vec2, f: f64) -> f64 {
     let seg = law.nominal().segment();
     let h = law.tightened_barriers(&seg.left, sample);

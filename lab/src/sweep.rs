@@ -6,7 +6,7 @@
 //! [`links::control::run_controlled`] runs with the same links (the latency and jitter on the intruder
 //! samples, perfect commands): the nominal law, and the robust law with the budget those
 //! links need ([`default_budget`]). The robust law is refused, not run, where the budget
-//! exceeds some subsegment's tolerance: beyond `τ_max` it does not exist (the planner would
+//! exceeds some stretch's tolerance: beyond `τ_max` it does not exist (the planner would
 //! need more defenders). Each run reports the missed crossings and the true `min h` (the
 //! barriers (59)/(60) of the true positions, as the oracle sees them, not the agent's).
 //!

@@ -1,11 +1,11 @@
 //! The planner: fleet + polygon (+ explicit placements) -> which defender guards which
-//! subsegment of which side, with what gain and from where it starts.
+//! stretch of which side, with what gain and from where it starts.
 //!
-//! 1. **Explicit placements** ([`explicit`]) are checked against (64) (a subsegment outside
+//! 1. **Explicit placements** ([`explicit`]) are checked against (64) (a stretch outside
 //!    `[2s, ℓ*)` is an error naming the defender, `ℓ` and `ℓ*`) and against each other
 //!    (overlaps are errors). What they leave uncovered are the *gaps*.
 //! 2. **The other defenders** are allocated to the gaps ([`model`] says what a good
-//!    allocation is): every gap covered exactly by adjacent subsegments, one defender each,
+//!    allocation is): every gap covered exactly by adjacent stretches, one defender each,
 //!    `2s_i <= ℓ_i < ℓ*_i`, the smallest margin `1 - ℓ_i/ℓ*_i` as large as possible.
 //!    Up to [`EXACT_LIMIT`] candidates the search is exact ([`exact`]); above, or if the
 //!    exact search exceeds [`NODE_BUDGET`] nodes, it is the heuristic of [`heuristic`], and
@@ -37,7 +37,7 @@
 //!    defender the law cannot run at the period on is refused, and each assignment reports
 //!    the largest latency it tolerates (R15) at the plan's period. Without one the latencies
 //!    are reported for `Δt -> 0`, where (R15) is `δ_max(ℓ) = (23)/2` (R14): the sum
-//!    `τ + Δt` the subsegment tolerates, from which the period of a deployment is subtracted.
+//!    `τ + Δt` the stretch tolerates, from which the period of a deployment is subtracted.
 
 mod allocate;
 mod build;
@@ -110,14 +110,14 @@ pub struct FleetMember {
     pub any_law_limit: Option<f64>,
 }
 
-/// One defender on one subsegment.
+/// One defender on one stretch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Assignment {
     pub defender: String,
-    /// The layer (`0..layers`) whose cover the subsegment is part of.
+    /// The layer (`0..layers`) whose cover the stretch is part of.
     pub layer: usize,
     pub side: usize,
-    /// The subsegment, the defender's parameters and the gain in use (with a budget, the
+    /// The stretch, the defender's parameters and the gain in use (with a budget, the
     /// lower end of the robust window (R4)-(R5), and the law is `barrier::RobustGuardLaw`
     /// with [`Assignment::budget`]).
     pub law: GuardLaw,
@@ -125,12 +125,12 @@ pub struct Assignment {
     pub position: Vec2,
     /// `ℓ*` (25), `None` when `v_D = v_A`.
     pub capacity: Option<f64>,
-    /// Whether the scenario fixed this subsegment (rather than the planner).
+    /// Whether the scenario fixed this stretch (rather than the planner).
     pub explicit: bool,
     /// Whether both barriers are non-negative at `t = 0` against every intruder's initial
     /// position (the detection condition (53)-(54)); `true` when no position is known.
     pub initially_safe: bool,
-    /// The timing budget this subsegment was planned with (the plan's), `None` for the
+    /// The timing budget this stretch was planned with (the plan's), `None` for the
     /// paper's continuous-time law. The lease carries it to the agent.
     pub budget: Option<Budget>,
     /// For a defender with `max_accel`, the acceleration-limited law it runs
@@ -139,7 +139,7 @@ pub struct Assignment {
     pub accel: Option<AccelGuardLaw>,
     /// `ℓ*_a` (D10) for an acceleration-limited defender, the capacity its margin is against.
     pub accel_capacity: Option<f64>,
-    /// The longest subsegment this defender can guarantee alone under ANY law (D13); `None`:
+    /// The longest stretch this defender can guarantee alone under ANY law (D13); `None`:
     /// the dash gives no bound.
     pub any_law_limit: Option<f64>,
 }
@@ -182,7 +182,7 @@ impl Assignment {
         self.robust_capacity().map_or(1.0, |c| 1.0 - self.law.length() / c)
     }
 
-    /// The largest intruder-sample age this subsegment tolerates, (R15) of robust-control.md
+    /// The largest intruder-sample age this stretch tolerates, (R15) of robust-control.md
     /// with an exact pose, at the budget's period, or as `Δt -> 0` without a budget (then it
     /// is `δ_max(ℓ)` (R14), the sum `τ + Δt` it tolerates). In seconds.
     pub fn max_latency(&self) -> f64 {
@@ -201,7 +201,7 @@ impl Assignment {
 
 impl Plan {
     /// The stretches covered more than `layers` times, where one intruder more is still
-    /// guaranteed: the partial layer's subsegments, adjacent ones joined, in side order then
+    /// guaranteed: the partial layer's stretches, adjacent ones joined, in side order then
     /// along the side. Empty without a partial layer (every layer tiles the perimeter once).
     pub fn beyond(&self) -> Vec<(usize, Segment)> {
         let mut stretches: Vec<(usize, Segment)> = Vec::new();
@@ -232,7 +232,7 @@ pub struct Uncovered {
     pub segment: Segment,
     /// The capacity that would be needed, beyond what is assigned, to cover it: one more
     /// defender with `ℓ* > shortfall` and `2s <= shortfall` would (it is the stretch's
-    /// length, as the defenders already there keep their subsegments).
+    /// length, as the defenders already there keep their stretches).
     pub shortfall: f64,
 }
 
@@ -467,7 +467,7 @@ fn polygon_scale(polygon: &Polygon) -> f64 {
 }
 
 /// Where an assignment goes: its layer and side, the position the scenario gives (if any),
-/// and whether the scenario fixed the subsegment.
+/// and whether the scenario fixed the stretch.
 struct Place {
     layer: usize,
     side: usize,
@@ -475,7 +475,7 @@ struct Place {
     explicit: bool,
 }
 
-/// The assignment of `spec` to the planner's subsegment `segment` at `place`.
+/// The assignment of `spec` to the planner's stretch `segment` at `place`.
 fn planned(
     spec: &DefenderSpec,
     segment: Segment,
@@ -484,7 +484,7 @@ fn planned(
 ) -> Result<Assignment, PlanError> {
     let Request { limits, intruders, control, .. } = *request;
     let law = control::bind(segment, spec, *limits, control.as_ref()).map_err(|e| {
-        PlanError::Invalid(format!("defender {}: internal planner error, invalid subsegment: {e}", spec.id))
+        PlanError::Invalid(format!("defender {}: internal planner error, invalid stretch: {e}", spec.id))
     })?;
     Ok(assignment(spec, place, law, intruders, control))
 }

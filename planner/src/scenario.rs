@@ -186,7 +186,7 @@ impl Scenario {
 pub struct DefenderSpec {
     pub id: String,
     pub params: DefenderParams,
-    /// The explicit subsegment, when the file gives one; otherwise the planner places it.
+    /// The explicit stretch, when the file gives one; otherwise the planner places it.
     pub placement: Option<Placement>,
     /// `max_accel`: how fast (m/s^2) the robot changes its speed along its side; `None`: at
     /// once, the paper's (2). With it the defender runs the acceleration-limited law
@@ -201,7 +201,7 @@ impl DefenderSpec {
     }
 }
 
-/// An explicit subsegment, projected onto its side and oriented like the side (from vertex
+/// An explicit stretch, projected onto its side and oriented like the side (from vertex
 /// `side` towards vertex `side + 1`), so that `l̂` is the side's direction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Placement {
@@ -209,7 +209,7 @@ pub struct Placement {
     pub segment: Segment,
     /// The initial position, projected onto the segment; `None` lets the planner choose it.
     pub position: Option<Vec2>,
-    /// The layer (`0..simultaneous`) the subsegment belongs to; 0 when the file does not say.
+    /// The layer (`0..simultaneous`) the stretch belongs to; 0 when the file does not say.
     pub layer: usize,
 }
 

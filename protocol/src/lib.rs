@@ -16,7 +16,7 @@
 //!   no kind ever blocks its publisher under congestion.
 //!
 //! What this crate does not own: what the messages mean to each service (that is
-//! `coordinator`, `agents` and `sim`) and the transport (the binary's Zenoh layer).
+//! `coordinator`, `agents` and `sim`) and the transport (the binary's Zenoh shell).
 
 pub mod codec;
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! How each kind of message travels: its priority lane, and what the network does with it
 //! under congestion. One table, [`MessageKind::qos`], that the
-//! Zenoh layer applies to every put and query; docs/design.md carries it with the reasons.
+//! Zenoh shell applies to every put and query; docs/design.md carries it with the reasons.
 //!
 //! # No message ever blocks
 //! A router holds one transmission queue per priority towards each subscriber. A message sent

@@ -1,4 +1,4 @@
-//! The thin network layer: opening Zenoh sessions from the command line's flags, decoding what
+//! The thin Zenoh shell: opening Zenoh sessions from the command line's flags, decoding what
 //! arrives into service events ([`inbox`]), encoding what leaves ([`wire`]), and shutdown
 //! signals.
 //!

@@ -122,7 +122,7 @@ pub fn accel_total_budget(tightening: f64, period: f64) -> f64 {
     tightening + 2.0 * period
 }
 
-/// What a subsegment leaves for the budget (D9), (D9) of robust-control.md section 14:
+/// What a stretch leaves for the budget (D9), (D9) of robust-control.md section 14:
 /// `m_a / 2 = δ_max(ℓ; v_c) - v_c / a`: the paper's tolerance (R14) at the cruise speed, less
 /// the acceleration's share `v_c / a`. Negative: not even the continuous law holds it.
 pub fn accel_tolerance(length: f64, s: f64, cruise: f64, v_a: f64, epsilon: f64, max_accel: f64) -> f64 {
@@ -184,7 +184,7 @@ pub fn accel_capacity(
     AccelCapacity { length: at(cruise).map(|l| l.max(0.0)), cruise }
 }
 
-/// The cruise speed that leaves a subsegment the most budget, (D11) of robust-control.md
+/// The cruise speed that leaves a stretch the most budget, (D11) of robust-control.md
 /// section 15: the `v_c` that maximises `δ_max(ℓ; v_c) - e/v_c - v_c/a`, whose derivative
 /// `(ℓ/2 - s + e)/v_c^2 - 1/a` vanishes at `v_c = sqrt(a (ℓ/2 - s + e))`; clamped to
 /// `[v_D MIN_CRUISE_SHARE, v_D]`.
@@ -194,7 +194,7 @@ pub fn cruise_speed_for(length: f64, s: f64, v_d: f64, max_accel: f64, pose_erro
 }
 
 /// The detection distance of the acceleration-limited law, (D12) of robust-control.md
-/// section 16, for a defender that starts at rest anywhere on the subsegment: (55) at the
+/// section 16, for a defender that starts at rest anywhere on the stretch: (55) at the
 /// cruise speed for the guard `s - v_c ρ - v_c^2 / (2a)` (at rest, each lag (D2) is
 /// `v_c / (2a)`).
 pub fn accel_detection_distance(
@@ -210,14 +210,14 @@ pub fn accel_detection_distance(
     equations::detection_distance(length, guard, cruise, v_a, epsilon)
 }
 
-/// The longest subsegment a defender can guarantee ALONE, whatever law it runs, (D13) of
+/// The longest stretch a defender can guarantee ALONE, whatever law it runs, (D13) of
 /// robust-control.md section 17, for a guard `s`, an acceleration `a` (`INFINITY`: instant)
 /// and a top speed `v_D`, against an intruder of speed `v_A`: `2 v_A T_1`, where `T_1` is the
 /// first time the intruder's run `v_A T` outgrows the guard plus the farthest the defender gets
 /// from rest, `s + d(T)` with `d(T) = a T^2 / 2` up to `T = v_D / a` and `v_D T - v_D^2 / (2a)`
 /// after. `None` when the run never outgrows it (`v_D = v_A` with `2 a s >= v_A^2`).
 ///
-/// An intruder waiting just outside the middle of a longer subsegment dashes along it towards
+/// An intruder waiting just outside the middle of a longer stretch dashes along it towards
 /// the end the defender's state favours least and crosses there at `T_1`: whatever the
 /// defender's position and velocity, the two ends' reaches sum to at most `2 (s + d(T))`
 /// (the farthest reach is concave in the start velocity, so the sum is largest from rest).

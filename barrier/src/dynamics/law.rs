@@ -11,7 +11,7 @@ use crate::params::{finite, positive, DefenderParams, IntruderLimits};
 use crate::robust::Budget;
 use crate::{Segment, Vec2};
 
-/// A defender of top speed `v_D` and acceleration `a` bound to a subsegment, running at the
+/// A defender of top speed `v_D` and acceleration `a` bound to a stretch, running at the
 /// cruise speed `v_c <= v_D`.
 ///
 /// Its setpoints go to an actuator (D1) that moves the robot's velocity towards them at rate
@@ -24,7 +24,7 @@ use crate::{Segment, Vec2};
 /// acceleration limit): no latency, and a hold of at most `1/(2γ)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AccelGuardLaw {
-    /// The paper's law at the cruise speed: subsegment, `(v_c, s)`, limits and gain.
+    /// The paper's law at the cruise speed: stretch, `(v_c, s)`, limits and gain.
     cruise: GuardLaw,
     top_speed: f64,
     max_accel: f64,
@@ -79,7 +79,7 @@ impl AccelGuardLaw {
         Ok(Self { cruise: cruise_law, top_speed: defender.v_d(), max_accel, budget, tightening })
     }
 
-    /// The paper's law at the cruise speed: the subsegment, `(v_c, s)`, the limits, the gain.
+    /// The paper's law at the cruise speed: the stretch, `(v_c, s)`, the limits, the gain.
     pub fn cruise_law(&self) -> &GuardLaw {
         &self.cruise
     }
@@ -113,7 +113,7 @@ impl AccelGuardLaw {
         self.cruise.gamma()
     }
 
-    /// What the subsegment leaves of the tolerance after the budget, `m_a/2 - (ρ + 2Δt)`, s.
+    /// What the stretch leaves of the tolerance after the budget, `m_a/2 - (ρ + 2Δt)`, s.
     pub fn slack(&self) -> f64 {
         let (d, lim) = (self.cruise.defender(), self.cruise.limits());
         let tolerance = bounds::accel_tolerance(
@@ -167,7 +167,7 @@ impl AccelGuardLaw {
     }
 
     /// The detection distance (D12): a sample this far from both ends certifies a start at
-    /// rest anywhere on the subsegment.
+    /// rest anywhere on the stretch.
     pub fn detection_distance(&self) -> f64 {
         let (d, lim) = (self.cruise.defender(), self.cruise.limits());
         bounds::accel_detection_distance(

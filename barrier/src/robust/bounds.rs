@@ -87,7 +87,7 @@ pub fn robust_capacity(v_d: f64, s: f64, v_a: f64, epsilon: f64, delta: f64) -> 
     Some((2.0 * half).max(0.0))
 }
 
-/// The largest budget any subsegment of a guard `s` tolerates, (R13) of robust-control.md
+/// The largest budget any stretch of a guard `s` tolerates, (R13) of robust-control.md
 /// section 7: `δ_max(2s) = (sqrt(s^2 + ε^2) - ε) / v_A`. The robust analogue of the paper's
 /// `s > ε v_D / v_A`: the lengths `2s <= ℓ < ℓ*(v_D, s, δ)` of (64) exist exactly when
 /// `δ` is below this.
@@ -96,13 +96,13 @@ pub fn span_tolerance(s: f64, v_d: f64, v_a: f64, epsilon: f64) -> f64 {
 }
 
 /// The inverse problem, (R14) of robust-control.md section 8: the largest budget
-/// `δ = τ + e/v_D + Δt` a subsegment of length `ℓ` tolerates, `δ_max(ℓ) = (23)/2`, which is
+/// `δ = τ + e/v_D + Δt` a stretch of length `ℓ` tolerates, `δ_max(ℓ) = (23)/2`, which is
 /// also `1 / γ` of (63). Negative when `ℓ >= ℓ*` (25): not even the continuous law holds it.
 pub fn budget_tolerance(length: f64, s: f64, v_d: f64, v_a: f64, epsilon: f64) -> f64 {
     equations::min_barrier_sum(length, s, v_d, v_a, epsilon) / 2.0
 }
 
-/// The largest intruder-sample age a subsegment tolerates with control period `Δt` and pose
+/// The largest intruder-sample age a stretch tolerates with control period `Δt` and pose
 /// error `e`, (R15) of robust-control.md section 8: `τ_max = δ_max(ℓ) - Δt - e / v_D`.
 /// Negative means no latency at all is tolerated with that period.
 pub fn max_latency(
@@ -147,17 +147,17 @@ pub fn max_period(gamma: f64) -> f64 {
     1.0 / gamma
 }
 
-/// The largest period any admissible gain allows on a subsegment with tightening `ρ`,
+/// The largest period any admissible gain allows on a stretch with tightening `ρ`,
 /// (R16) of robust-control.md section 8: `1 / γ_min` with `γ_min` from (R4), which equals
 /// `δ_max(ℓ) - ρ`. Non-positive when the tightening alone exceeds the tolerance.
 pub fn max_period_for(length: f64, s: f64, v_d: f64, v_a: f64, epsilon: f64, tightening: f64) -> f64 {
     max_period(robust_gain_lower_bound(length, s, v_d, v_a, epsilon, tightening))
 }
 
-/// The detection distance that puts any defender position of the subsegment in the
+/// The detection distance that puts any defender position of the stretch in the
 /// tightened set, (R17) of robust-control.md section 8: (55) for the effective guard
 /// `s - v_D ρ`. It applies to the SAMPLE: an intruder sampled at least this far from both
-/// endpoints, with any pose estimate on the subsegment, gives `h̃ >= 0`.
+/// endpoints, with any pose estimate on the stretch, gives `h̃ >= 0`.
 pub fn robust_detection_distance(
     length: f64,
     s: f64,
@@ -280,7 +280,7 @@ mod tests {
         assert_eq!(robust_capacity(V_A, s, V_A, EPS, edge + 2.0 * EPS / V_A), Some(0.0));
     }
 
-    /// δ_max inverts the capacity: the subsegment of length ℓ is exactly at capacity with the
+    /// δ_max inverts the capacity: the stretch of length ℓ is exactly at capacity with the
     /// budget δ_max(ℓ). With v_D = v_A, (23) is nearly flat in ℓ (slope ~ ε²/ℓ²), so there the
     /// round trip is checked in the well-conditioned direction, on δ.
     #[test]

@@ -9,7 +9,7 @@ use crate::law::{Barriers, GuardLaw};
 use crate::params::{finite, DefenderParams, IntruderLimits};
 use crate::{Segment, Vec2};
 
-/// A defender bound to a subsegment, for an agent that commands at most every `Δt`, holds the
+/// A defender bound to a stretch, for an agent that commands at most every `Δt`, holds the
 /// command in between, and computes it from an intruder sample at most `τ` old and a pose
 /// estimate at most `e` off (the [`Budget`]).
 ///
@@ -81,7 +81,7 @@ impl RobustGuardLaw {
         self.tightening
     }
 
-    /// `δ_max(ℓ) = (23)/2` (R14): the largest budget this subsegment tolerates.
+    /// `δ_max(ℓ) = (23)/2` (R14): the largest budget this stretch tolerates.
     pub fn max_budget(&self) -> f64 {
         let (d, lim) = (self.nominal.defender(), self.nominal.limits());
         bounds::budget_tolerance(self.nominal.length(), d.s(), d.v_d(), lim.v_a(), lim.epsilon())
@@ -114,7 +114,7 @@ impl RobustGuardLaw {
         self.tightened_barriers(x_d_estimate, x_a_sample).in_safe_set()
     }
 
-    /// The detection distance (R17) for the sample: any pose estimate on the subsegment is
+    /// The detection distance (R17) for the sample: any pose estimate on the stretch is
     /// certified once the sample is at least this far from both endpoints.
     pub fn detection_distance(&self) -> f64 {
         let (d, lim) = (self.nominal.defender(), self.nominal.limits());
@@ -194,7 +194,7 @@ mod tests {
     }
 
     #[test]
-    fn refuses_a_subsegment_over_the_nominal_capacity() {
+    fn refuses_a_stretch_over_the_nominal_capacity() {
         let (seg, d, lim) = parts(6.7);
         let budget = Budget::new(0.0, 1e-4).unwrap();
         assert!(matches!(

@@ -1,9 +1,9 @@
 //! The paper's figures, from a run's plan and trace, as SVG files (no fonts needed: the SVG
 //! backend writes text as `<text>` elements for the viewer to render).
 //!
-//! - `perimeter.svg` (Fig. 2): the polygon, each defender's subsegment in its colour, each
+//! - `perimeter.svg` (Fig. 2): the polygon, each defender's stretch in its colour, each
 //!   defender as a bar of its guard length `2s` at its initial position, the detection
-//!   circles (53)/(54) dashed around each subsegment's endpoints, the intruder's path dotted
+//!   circles (53)/(54) dashed around each stretch's endpoints, the intruder's path dotted
 //!   red with its start as a red circle.
 //! - `barriers.svg` (Fig. 3): `h_L` (solid) and `h_R` (dashed) of every defender over time.
 //! - `controls.svg` (Fig. 4): one panel per defender, `u_i(t)` with its bounds `±v_D` dashed.

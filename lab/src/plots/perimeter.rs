@@ -33,7 +33,7 @@ const LAYER_GAP: f64 = 0.3;
 /// How much further out each further layer's labels are, m.
 const LABEL_GAP: f64 = 0.4;
 
-/// A detection circle: centre (a subsegment's endpoint) and radius (53)/(54).
+/// A detection circle: centre (a stretch's endpoint) and radius (53)/(54).
 struct DetectionCircle {
     centre: Vec2,
     radius: f64,
@@ -195,8 +195,8 @@ fn draw_intruder(chart: &mut Chart, trace: &Trace) -> DrawResult {
 const INTRUDER_COLOURS: [RGBColor; 4] =
     [RED, RGBColor(230, 120, 0), RGBColor(150, 0, 150), RGBColor(120, 60, 0)];
 
-/// A defender's subsegment, its guard bar at the initial position, its detection circles and
-/// its label. Layer `j`'s subsegment and bar are drawn `j` [`LAYER_GAP`]s inside the side,
+/// A defender's stretch, its guard bar at the initial position, its detection circles and
+/// its label. Layer `j`'s stretch and bar are drawn `j` [`LAYER_GAP`]s inside the side,
 /// and its label `j` [`LABEL_GAP`]s further out; the detection circles stay where they are.
 fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour: RGBColor) -> DrawResult {
     let segment = a.law.segment();
@@ -218,7 +218,7 @@ fn draw_assignment(chart: &mut Chart, polygon: &Polygon, a: &Assignment, colour:
     }
     let (left, right) = (segment.left + inside, segment.right + inside);
     chart.draw_series(LineSeries::new([xy(&left), xy(&right)], colour.stroke_width(3)))?;
-    // Ticks across the side at the subsegment's ends show where the side is split.
+    // Ticks across the side at the stretch's ends show where the side is split.
     let normal = Vec2::new(-l_hat.y, l_hat.x) * 0.15;
     for end in [left, right] {
         chart.draw_series(LineSeries::new(

@@ -141,7 +141,7 @@ fn an_explicit_stretch_beyond_the_acceleration_capacity_is_refused_naming_both_b
     let err = plan(&limited(PAPER, 40.0)).expect_err("d1's 6-long side at 40 m/s^2");
     let message = message(err);
     assert!(
-        message.starts_with("defender d1: subsegment length 6 is not below its capacity l*_a = 1.0555"),
+        message.starts_with("defender d1: stretch length 6 is not below its capacity l*_a = 1.0555"),
         "{message}"
     );
     assert!(

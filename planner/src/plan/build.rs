@@ -1,8 +1,8 @@
-//! From an allocation (which candidates on which gap) to subsegments on the sides.
+//! From an allocation (which candidates on which gap) to stretches on the sides.
 //!
 //! A gap whose set can cover it gets the lengths of [`split`], laid end to end from the
 //! gap's start; the member with the most slack goes last and ends exactly at the gap's end,
-//! so the subsegments are adjacent and add up to the gap. A gap whose set cannot cover it
+//! so the stretches are adjacent and add up to the gap. A gap whose set cannot cover it
 //! (best effort) gets each member at [`BEST_EFFORT_FILL`] of its capacity (at least its
 //! span), end to end from the start, and the rest of the gap is reported uncovered.
 
@@ -16,7 +16,7 @@ use super::Uncovered;
 /// `ℓ*`, so that it keeps a small margin against rounding and late detection.
 pub(crate) const BEST_EFFORT_FILL: f64 = 0.99;
 
-/// One planned subsegment: the candidate (index into the candidate list) and its segment.
+/// One planned stretch: the candidate (index into the candidate list) and its segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Piece {
     pub candidate: usize,

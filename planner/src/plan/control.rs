@@ -2,16 +2,16 @@
 //! (`docs/robust-control.md`).
 //!
 //! An agent that commands every `Δt` from intruder samples up to `τ` old keeps the guarantee
-//! on a subsegment only if the budget `δ = τ + Δt` is at most `δ_max(ℓ) = (23)/2` (R6);
+//! on a stretch only if the budget `δ = τ + Δt` is at most `δ_max(ℓ) = (23)/2` (R6);
 //! equivalently `ℓ` must stay below the robust capacity `ℓ*(v_D, s, δ)` (R11), and then the
 //! gain window `2/((23) - 2τ) <= γ <= 1/Δt` (R4)-(R5) is not empty. So with a budget the
-//! planner allocates with the robust capacity, binds each subsegment with
+//! planner allocates with the robust capacity, binds each stretch with
 //! [`RobustGuardLaw::new`] (which checks all of it and picks the lowest admissible gain), and
 //! reports for each assignment the largest latency it tolerates (R15). Without a budget all
 //! of this reduces to the paper's: capacity (25), gain (63), and latencies for `Δt -> 0`.
 //!
 //! A defender with `max_accel` runs the acceleration-limited law instead (sections 13-17): its
-//! capacity is `ℓ*_a` (D10), the best over cruise speeds, and each of its subsegments is bound
+//! capacity is `ℓ*_a` (D10), the best over cruise speeds, and each of its stretches is bound
 //! with [`AccelGuardLaw::new`] at the cruise speed that leaves it the most budget (D11).
 //!
 //! The pose is taken as exact (`e = 0`): the agents run on the pose their driver reports.
@@ -23,7 +23,7 @@ use barrier::{AccelError, AccelGuardLaw, GuardLaw, IntruderLimits, ParamError, S
 use super::{fmt_ms, fmt_num, PlanError};
 use crate::DefenderSpec;
 
-/// The law a plan binds to a subsegment: the paper's (with the robust gain under a budget),
+/// The law a plan binds to a stretch: the paper's (with the robust gain under a budget),
 /// or for an acceleration-limited defender the paper's at its cruise speed, with the
 /// acceleration-limited law it is part of.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,7 +32,7 @@ pub(crate) struct Bound {
     pub accel: Option<AccelGuardLaw>,
 }
 
-/// Why a subsegment cannot be bound.
+/// Why a stretch cannot be bound.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum BindError {
     Robust(RobustError),
@@ -66,7 +66,7 @@ pub(crate) fn accel_capacity(
     Some(accel::accel_capacity(v_d, s, a, limits.v_a(), limits.epsilon(), fixed_budget(control, v_d), 0.0))
 }
 
-/// The longest subsegment `spec` can guarantee alone under any law (D13): the dash bound for
+/// The longest stretch `spec` can guarantee alone under any law (D13): the dash bound for
 /// its acceleration (or instant velocity) and top speed; `None` when there is none.
 pub(crate) fn any_law_limit(spec: &DefenderSpec, limits: &IntruderLimits) -> Option<f64> {
     let (v_d, s) = (spec.params.v_d(), spec.params.s());
@@ -133,7 +133,7 @@ pub(crate) fn bind(
     Ok(Bound { law, accel: None })
 }
 
-/// The largest intruder-sample age the subsegment of `law` (with `accel` when the defender is
+/// The largest intruder-sample age the stretch of `law` (with `accel` when the defender is
 /// acceleration-limited) tolerates at the plan's period (or as `Δt -> 0` without a budget),
 /// with an exact pose: (R15), or for the acceleration-limited law what (D9) leaves,
 /// `m_a / 2 - 2 Δt - e_A / v_A`.
@@ -149,7 +149,7 @@ pub(crate) fn max_latency(law: &GuardLaw, accel: Option<&AccelGuardLaw>, control
 }
 
 /// Refuses a defender the planner is to place that cannot run at the period on any
-/// subsegment: even its shortest, `ℓ = 2s`, needs `δ < δ_max(2s)` (R13) (for an
+/// stretch: even its shortest, `ℓ = 2s`, needs `δ < δ_max(2s)` (R13) (for an
 /// acceleration-limited defender, `τ + e_A/v_A + 2Δt < δ_max(2s)`, (D9) as `v_c -> 0`).
 pub(crate) fn check_span(
     spec: &DefenderSpec,
@@ -165,7 +165,7 @@ pub(crate) fn check_span(
     }
     let largest = tolerance - budget.tightening(v_d);
     Err(PlanError::Invalid(format!(
-        "defender {}: the law cannot run at control.period = {} s with control.latency_budget = {} s on any subsegment, not even its shortest (2s = {}): {}",
+        "defender {}: the law cannot run at control.period = {} s with control.latency_budget = {} s on any stretch, not even its shortest (2s = {}): {}",
         spec.id,
         budget.period(),
         budget.latency(),
@@ -174,7 +174,7 @@ pub(crate) fn check_span(
     )))
 }
 
-/// The message for an explicit subsegment the budget refuses: it names `ℓ`, the robust and
+/// The message for an explicit stretch the budget refuses: it names `ℓ`, the robust and
 /// nominal capacities, the period and the largest admissible period (R16). (Both say the same
 /// thing: `ℓ < ℓ*(δ)` iff `Δt < δ_max(ℓ) - τ`, robust-control.md sections 7-8.)
 pub(crate) fn placement_error(
@@ -188,7 +188,7 @@ pub(crate) fn placement_error(
     let shown = |c: Option<f64>| c.map_or("unbounded".to_string(), fmt_num);
     if let (Some(a), BindError::Accel(_)) = (spec.max_accel, err) {
         return PlanError::Invalid(format!(
-            "defender {id}: subsegment length {} is not below its capacity l*_a = {} at max_accel = {a} m/s^2 \
+            "defender {id}: stretch length {} is not below its capacity l*_a = {} at max_accel = {a} m/s^2 \
              (robust-control.md (D10); with instant velocity l* = {}); no law lets this defender alone hold more \
              than {} (D13): shorten it or add a defender",
             fmt_num(length),
@@ -205,7 +205,7 @@ pub(crate) fn placement_error(
     let tolerance = bounds::budget_tolerance(length, s, v_d, v_a, eps);
     let largest = bounds::max_period_for(length, s, v_d, v_a, eps, budget.tightening(v_d));
     PlanError::Invalid(format!(
-        "defender {id}: subsegment length {} is not below its robust capacity l* = {} for control.latency_budget = {} s and control.period = {} s (nominal l* = {}), so the law cannot run at that period there: {}",
+        "defender {id}: stretch length {} is not below its robust capacity l* = {} for control.latency_budget = {} s and control.period = {} s (nominal l* = {}), so the law cannot run at that period there: {}",
         fmt_num(length),
         shown(capacity(spec, limits, control)),
         budget.latency(),

@@ -24,7 +24,7 @@ impl Gap {
     }
 }
 
-/// A fixed placement, validated: fleet index, layer, side, and the law on its subsegment.
+/// A fixed placement, validated: fleet index, layer, side, and the law on its stretch.
 #[derive(Debug, Clone)]
 pub(crate) struct Fixed {
     pub index: usize,
@@ -121,17 +121,17 @@ fn on_side(
     Ok((side, a.min(b), a.max(b), oriented))
 }
 
-/// The message for a subsegment that (64) refuses, naming the defender, `ℓ` and `ℓ*`.
+/// The message for a stretch that (64) refuses, naming the defender, `ℓ` and `ℓ*`.
 fn length_error(spec: &DefenderSpec, limits: &IntruderLimits, err: &ParamError) -> PlanError {
     let id = &spec.id;
     let message = match *err {
         ParamError::OverCapacity { length, capacity } => format!(
-            "defender {id}: subsegment length {} is not below its capacity l* = {} (64); shorten it or add a defender",
+            "defender {id}: stretch length {} is not below its capacity l* = {} (64); shorten it or add a defender",
             fmt_num(length),
             fmt_num(capacity)
         ),
-        ParamError::SubsegmentTooShort { length, min } => format!(
-            "defender {id}: subsegment length {} is shorter than its span 2s = {} (64)",
+        ParamError::StretchTooShort { length, min } => format!(
+            "defender {id}: stretch length {} is shorter than its span 2s = {} (64)",
             fmt_num(length),
             fmt_num(min)
         ),

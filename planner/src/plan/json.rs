@@ -42,7 +42,7 @@ pub struct PlanReport {
     #[serde(default)]
     pub partial_layer: bool,
     /// Added: the stretches covered more than `layers` times (the partial layer's, adjacent
-    /// subsegments joined), where one intruder more is still guaranteed. Empty without a
+    /// stretches joined), where one intruder more is still guaranteed. Empty without a
     /// partial layer: every layer then tiles the perimeter once.
     #[serde(default)]
     pub beyond: Vec<CoveredReport>,
@@ -106,7 +106,7 @@ pub struct IntruderReport {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AssignmentReport {
     pub defender: String,
-    /// Added: the layer (`0..layers`) whose cover this subsegment is part of; `layers` for the
+    /// Added: the layer (`0..layers`) whose cover this stretch is part of; `layers` for the
     /// partial layer.
     #[serde(default)]
     pub layer: usize,
@@ -128,7 +128,7 @@ pub struct AssignmentReport {
     pub guard: f64,
     /// Added: `1 - ℓ/ℓ*` (1 when unbounded).
     pub margin: f64,
-    /// Added: whether the scenario fixed the subsegment.
+    /// Added: whether the scenario fixed the stretch.
     pub explicit: bool,
     /// Added: both barriers non-negative at `t = 0` (the detection condition (53)-(54)).
     pub initially_safe: bool,
@@ -142,7 +142,7 @@ pub struct AssignmentReport {
     /// Added: the upper end `1/Δt` (R5) of the gain window (`1/(2Δt)` (D8) for an
     /// acceleration-limited defender), `null` without a budget.
     pub gamma_max: Option<f64>,
-    /// Added: the largest intruder-sample age this subsegment tolerates, in seconds, (R15) at
+    /// Added: the largest intruder-sample age this stretch tolerates, in seconds, (R15) at
     /// the plan's period, or as `Δt -> 0` without a budget (then `δ_max(ℓ)` (R14)).
     pub max_latency: f64,
     /// Added: what the law's guarantee tolerates of the loop, in seconds: `age`, the largest age
@@ -158,7 +158,7 @@ pub struct AssignmentReport {
     /// (D11), m/s; `null` without `max_accel`.
     #[serde(default)]
     pub cruise_speed: Option<f64>,
-    /// Added (dynamics): the longest subsegment this defender can guarantee alone under ANY
+    /// Added (dynamics): the longest stretch this defender can guarantee alone under ANY
     /// law (D13); `null` when the dash gives no bound.
     #[serde(default)]
     pub any_law_limit: Option<f64>,

@@ -141,7 +141,7 @@ fn the_two_intruder_scenario_is_the_paper_design_twice_and_safe_against_both_sta
 #[test]
 fn detection_is_checked_against_every_intruders_start() {
     let scenario = Scenario::parse(TWO_INTRUDERS, "paper-two-intruders.toml").unwrap();
-    // A second intruder right above d2's subsegment: inside its detection distance.
+    // A second intruder right above d2's stretch: inside its detection distance.
     let starts = [scenario.intruder_starts()[0], Vec2::new(-1.5, -0.2)];
     let plan = plan_layers(&request(&scenario, &scenario.defenders, &starts, 2)).unwrap();
     assert!(!plan.feasible);

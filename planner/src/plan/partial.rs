@@ -1,8 +1,8 @@
 //! The partial layer (`intruder.partial_layer`, docs/multi-intruder.md): the defenders the `k`
 //! covers do not need, placed as one further layer that covers only part of the perimeter.
 //!
-//! The paper's guarantee is per subsegment: a defender inside its `C_i` intercepts every
-//! crossing of its own subsegment by the intruder it follows, whatever the rest of the
+//! The paper's guarantee is per stretch: a defender inside its `C_i` intercepts every
+//! crossing of its own stretch by the intruder it follows, whatever the rest of the
 //! perimeter holds. So a layer that covers only some stretches still guarantees one intruder
 //! more on those stretches, and the runtime alarms the rest for that intruder as `unguarded`.
 //!
@@ -20,7 +20,7 @@ use super::explicit::Gap;
 use super::heuristic;
 use super::model::{Allocation, Candidate, Problem};
 
-/// A subsegment of the partial layer: the gap (index into the partial layer's gaps) it is on,
+/// A stretch of the partial layer: the gap (index into the partial layer's gaps) it is on,
 /// and the piece.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Placed {
@@ -28,7 +28,7 @@ pub(crate) struct Placed {
     pub piece: Piece,
 }
 
-/// The margin the partial layer's subsegments are planned at: the covers' smallest, or the
+/// The margin the partial layer's stretches are planned at: the covers' smallest, or the
 /// best-effort 1% when the covers have none (no gap to cover, or not covered).
 pub(crate) fn floor(covers_margin: f64) -> f64 {
     if covers_margin.is_finite() && covers_margin > 0.0 {

@@ -45,7 +45,7 @@ fn the_covers_keep_the_cover_margin_and_the_rest_hold_a_partial_layer() {
     ids.sort_unstable();
     ids.dedup();
     assert_eq!(ids.len() + plan.unused.len(), scenario.defenders.len());
-    // The stretches beyond k are the partial layer's subsegments, none overlapping another.
+    // The stretches beyond k are the partial layer's stretches, none overlapping another.
     let beyond = plan.beyond();
     let held: f64 = partial.iter().map(|a| a.law.length()).sum();
     let reported: f64 = beyond.iter().map(|(_, s)| s.length()).sum();

@@ -119,7 +119,7 @@ fn a_placement_over_its_robust_capacity_is_refused_naming_both_capacities_and_th
     // δ = 4 + 2 ms exceeds robot 1's 5.78 ms; the largest period left is 5.7824 - 4 ms.
     let err = message(plan(&paper_with(0.002, 0.004)).unwrap_err());
     for part in [
-        "defender d1: subsegment length 6 is not below its robust capacity l* = 5.9753",
+        "defender d1: stretch length 6 is not below its robust capacity l* = 5.9753",
         "control.latency_budget = 0.004 s and control.period = 0.002 s",
         "(nominal l* = 6.6553)",
         "the law cannot run at that period there: the largest admissible period is 1.7824 ms",
@@ -132,7 +132,7 @@ fn a_placement_over_its_robust_capacity_is_refused_naming_both_capacities_and_th
 fn a_latency_budget_that_alone_exceeds_the_tolerance_leaves_no_period() {
     let err = message(plan(&paper_with(0.001, 0.009)).unwrap_err());
     assert!(
-        err.starts_with("defender d1: subsegment length 6 is not below its robust capacity l* = 5.522"),
+        err.starts_with("defender d1: stretch length 6 is not below its robust capacity l* = 5.522"),
         "{err}"
     );
     assert!(err.contains("no period is admissible, the latency budget 0.009 s alone reaches the tolerance delta_max = 5.7824 ms"), "{err}");
@@ -150,12 +150,12 @@ fn the_robust_capacity_agrees_with_the_refusal() {
 
 #[test]
 fn a_defender_to_place_that_cannot_run_at_the_period_is_refused() {
-    // s = 0.1 tolerates at most T_A(0.1) = 9.9 ms on its shortest subsegment.
+    // s = 0.1 tolerates at most T_A(0.1) = 9.9 ms on its shortest stretch.
     let fleet = [defender("a", 8.5, 1.0), defender("slow", 5.0, 0.1)];
     let control = Some(Budget::new(0.0, 0.0101).unwrap());
     let err = message(plan_fleet_with_control(&square(4.0), &limits(), &fleet, None, control).unwrap_err());
     assert!(
-        err.starts_with("defender slow: the law cannot run at control.period = 0.0101 s with control.latency_budget = 0 s on any subsegment, not even its shortest (2s = 0.2): the largest admissible period is 9.9005 ms"),
+        err.starts_with("defender slow: the law cannot run at control.period = 0.0101 s with control.latency_budget = 0 s on any stretch, not even its shortest (2s = 0.2): the largest admissible period is 9.9005 ms"),
         "{err}"
     );
     let control = Some(Budget::new(0.011, 0.001).unwrap());

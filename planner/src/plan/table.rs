@@ -1,5 +1,5 @@
 //! The plan as a readable table (the default output of `perimeter plan`): the paper's
-//! Table I with the subsegment, margin, gain, detection distance, initial position,
+//! Table I with the stretch, margin, gain, detection distance, initial position,
 //! detection check and tolerable latency of each defender, then what is uncovered, where one
 //! intruder more is still guaranteed (a partial layer's stretches), what is unused, how the
 //! placement was searched, and a one-line verdict that ends with the plan's largest tolerable
@@ -72,7 +72,7 @@ fn control_line(control: Option<&PlannedBudget>) -> String {
             ms(c.period),
             ms(c.latency_budget)
         ),
-        None => "none: the paper's continuous-time law; tau_max is for a period -> 0 (the latency + period a subsegment tolerates)".to_string(),
+        None => "none: the paper's continuous-time law; tau_max is for a period -> 0 (the latency + period a stretch tolerates)".to_string(),
     }
 }
 

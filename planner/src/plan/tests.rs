@@ -114,17 +114,14 @@ fn over_capacity_is_refused_naming_the_defender_its_length_and_capacity() {
     let polygon = square(8.0);
     let fleet = [placed("d1", 8.5, 0.5, 0, Vec2::new(0.0, 0.0), Vec2::new(6.8, 0.0))];
     let err = message(plan_fleet(&polygon, &limits(), &fleet, None).unwrap_err());
-    assert!(
-        err.contains("defender d1: subsegment length 6.8 is not below its capacity l* = 6.6553"),
-        "{err}"
-    );
+    assert!(err.contains("defender d1: stretch length 6.8 is not below its capacity l* = 6.6553"), "{err}");
 }
 
 #[test]
-fn a_subsegment_shorter_than_the_guard_span_is_refused() {
+fn a_stretch_shorter_than_the_guard_span_is_refused() {
     let fleet = [placed("d1", 8.5, 0.5, 0, Vec2::new(0.0, 0.0), Vec2::new(0.8, 0.0))];
     let err = message(plan_fleet(&square(8.0), &limits(), &fleet, None).unwrap_err());
-    assert!(err.contains("defender d1: subsegment length 0.8 is shorter than its span 2s = 1"), "{err}");
+    assert!(err.contains("defender d1: stretch length 0.8 is shorter than its span 2s = 1"), "{err}");
 }
 
 #[test]
@@ -245,7 +242,7 @@ fn a_given_position_too_far_from_the_intruder_makes_the_plan_infeasible() {
     assert!(text.contains("verdict: INFEASIBLE: not initially safe: f0"), "{text}");
 }
 
-/// Why (64) must refuse `ℓ >= ℓ*`: with the intruder at the subsegment's midpoint (on
+/// Why (64) must refuse `ℓ >= ℓ*`: with the intruder at the stretch's midpoint (on
 /// it), a defender with `ℓ > ℓ*` has no position at which both barriers are non-negative,
 /// while one with `ℓ < ℓ*` does.
 #[test]
@@ -257,7 +254,7 @@ fn over_capacity_leaves_an_intruder_position_that_no_defender_position_answers()
         let segment = Segment::new(Vec2::new(0.0, 0.0), Vec2::new(length, 0.0));
         let intruder = segment.midpoint();
         let l_hat = segment.unit();
-        // Scan defender positions densely along the whole line around the subsegment.
+        // Scan defender positions densely along the whole line around the stretch.
         (0..=200_000)
             .map(|k| Vec2::new(-length + 3.0 * length * k as f64 / 200_000.0, 0.0))
             .map(|x_d| {
@@ -402,7 +399,7 @@ mod properties {
         #![proptest_config(ProptestConfig::with_cases(200))]
 
         /// Whatever the polygon and fleet, the plan partitions every side into adjacent
-        /// subsegments within (64) and uncovered stretches, each defender at most once.
+        /// stretches within (64) and uncovered stretches, each defender at most once.
         #[test]
         fn every_plan_is_a_valid_cover(
             points in prop::collection::vec((0.1..0.9f64, 2.0..8.0f64), 3..8),

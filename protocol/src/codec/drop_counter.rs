@@ -1,4 +1,4 @@
-//! Counting the frames a receiver could not decode, so the network layer can log the first
+//! Counting the frames a receiver could not decode, so the Zenoh shell can log the first
 //! failure on each key and only count the rest: one bad publisher must not flood the logs.
 //! Pure bookkeeping, no logging here.
 

@@ -1,6 +1,6 @@
 //! One place that turns a received payload into a message whatever its encoding: the Zenoh
 //! encoding of the sample says which decoder applies, a postcard frame ([`decode`]) or a JSON
-//! form ([`super::json`]), and both end in the message's `validate()`. The network layer
+//! form ([`super::json`]), and both end in the message's `validate()`. The Zenoh shell
 //! hands it the encoding's name, the key and its clock; this module knows no Zenoh.
 
 use super::{decode, json::JSON_ENCODING, DecodeError, Message};

@@ -1,7 +1,7 @@
 //! The interception oracle: the judge of the simulation, independent of the control law.
 //!
 //! The law's guarantee (Proposition 7) is that a defender whose barriers stay non-negative is
-//! under the intruder when the intruder crosses its subsegment. The oracle checks exactly
+//! under the intruder when the intruder crosses its stretch. The oracle checks exactly
 //! that, from positions alone: for each step of the intruder it finds every perimeter
 //! crossing by intersecting the step with each side's line, interpolates every defender
 //! linearly to the crossing instant, and asks whether the guard span of a defender assigned

@@ -136,7 +136,7 @@ fn split_bottom() -> Oracle {
 }
 
 #[test]
-fn a_subsegment_boundary_is_covered_by_either_neighbour() {
+fn a_stretch_boundary_is_covered_by_either_neighbour() {
     let through_boundary = |left: f64, right: f64| {
         let mut oracle = split_bottom();
         step(&mut oracle, v(2.0, -1.0), v(2.0, 1.0), &[v(left, 0.0), v(right, 0.0)])[0].defender

@@ -172,7 +172,7 @@ impl Agents {
     }
 }
 
-/// The law of one defender: its assignment's, or the robust law on the same subsegment (for
+/// The law of one defender: its assignment's, or the robust law on the same stretch (for
 /// an acceleration-limited defender, its law with the budget, at the same cruise speed).
 fn law(defender: &Defender, assignment: &Assignment, spec: &LoopLaw) -> Result<Law, ControlError> {
     let nominal = defender.law;

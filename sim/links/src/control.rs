@@ -58,7 +58,7 @@ const WHOLE_STEPS: f64 = 1e-6;
 const GRID_SLACK: f64 = 1e-9;
 
 /// The law every agent of a controlled loop builds on its stretch: the paper's, or the robust
-/// law for a timing budget. (Each defender's built law, on its subsegment, is a `barrier::Law`;
+/// law for a timing budget. (Each defender's built law, on its stretch, is a `barrier::Law`;
 /// the report names this one by its [`LawName`].)
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LoopLaw {

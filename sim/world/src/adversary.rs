@@ -2,19 +2,19 @@
 //! the defenders are weakest right now.
 //!
 //! The weakness of a perimeter point `p` is its **deficit**: the time the defender covering
-//! it needs to get its guard over it, `max(0, |a_p - a_D| - s) / v_D` along its subsegment
+//! it needs to get its guard over it, `max(0, |a_p - a_D| - s) / v_D` along its stretch
 //! (the least over the defenders covering `p`), minus the time the intruder needs to reach
 //! it, `|x_A - p| / v_A`. A positive deficit is a crossing no defender can be in time for; on
 //! a stretch no defender covers it is infinite. The deficit is the unsmoothed negative of
 //! the paper's barrier (21)/(22) at that point, so the adversary goes for the least `h` of the
 //! fleet: it is the intruder Proposition 3 is about.
 //!
-//! Where the maximum lies, so that a few candidates per subsegment find it exactly: outside
+//! Where the maximum lies, so that a few candidates per stretch find it exactly: outside
 //! the guard span the deficit's slope along the side is `1/v_D - cos(angle)/v_A >= 0` away
-//! from the defender (as `v_D <= v_A`), so each subsegment's largest deficit is at one of its
+//! from the defender (as `v_D <= v_A`), so each stretch's largest deficit is at one of its
 //! ends or, inside the guard span (defender time 0), at the span's point nearest the
 //! intruder. The candidates are those, plus the guard's edges, each kept a micrometre inside
-//! its subsegment so that only that defender covers it (at a shared endpoint the oracle would
+//! its stretch so that only that defender covers it (at a shared endpoint the oracle would
 //! credit either neighbour); on an uncovered stretch, its point nearest the intruder.
 //!
 //! The adversary re-aims every `reaim_every` steps; between re-aims it heads for the point it
@@ -30,14 +30,14 @@ use rand::Rng;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// How far inside its subsegment (m) a candidate point is kept.
+/// How far inside its stretch (m) a candidate point is kept.
 pub const INSET: f64 = 1e-6;
 /// Deficits (s) this close are a tie.
 pub const TIE: f64 = 1e-9;
-/// Gaps between subsegments (m) at most this long are no gap (the oracle's tolerance, twice).
+/// Gaps between stretches (m) at most this long are no gap (the oracle's tolerance, twice).
 const GAP: f64 = 2.0 * judge::oracle::TOLERANCE;
 
-/// One defender's subsegment, as the adversary sees it.
+/// One defender's stretch, as the adversary sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FieldGuard {
     pub side: usize,
@@ -48,7 +48,7 @@ pub struct FieldGuard {
     pub v_d: f64,
 }
 
-/// The perimeter as the adversary sees it: every defender's subsegment and the stretches no
+/// The perimeter as the adversary sees it: every defender's stretch and the stretches no
 /// defender covers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Field {
@@ -70,7 +70,7 @@ pub struct View<'a> {
 /// Which candidate point, stable from one step to the next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Spot {
-    /// Near the subsegment's left or right end.
+    /// Near the stretch's left or right end.
     Left(usize),
     Right(usize),
     /// At the left or right edge of the guard span.

@@ -158,7 +158,7 @@ mod properties {
     use proptest::prelude::*;
 
     proptest! {
-        /// From anywhere, against defenders anywhere on their subsegments, every step is a
+        /// From anywhere, against defenders anywhere on their stretches, every step is a
         /// straight move of exactly `speed · dt`, and the same seed replays the same path.
         #[test]
         fn every_step_is_exactly_its_speed_and_reproducible(

@@ -9,7 +9,7 @@
 //! ([`Simulation::advance_to`]). Each motion is stepped by the same code with the same `dt`,
 //! tick after tick, so every position is the one that stepping it in line gives, to the last bit.
 //!
-//! The intruders' arrival times (4) at the ends of the subsegments, which the barriers of every
+//! The intruders' arrival times (4) at the ends of the stretches, which the barriers of every
 //! defender need, depend on the intruders' positions alone, so this thread computes them too
 //! ([`crate::simulation::Ends`]): the same function on the same positions, the same times. That
 //! evens out the two threads' work: a square root and a division per end and tick leave the
@@ -31,7 +31,7 @@ const CHUNK_TICKS: u64 = 512;
 const CHUNKS_AHEAD: usize = 8;
 
 /// The intruders after each tick of a chunk, tick after tick: their positions and their
-/// arrival times at the ends of the subsegments.
+/// arrival times at the ends of the stretches.
 #[derive(Debug, Default)]
 struct Chunk {
     positions: Vec<Vec2>,
@@ -39,7 +39,7 @@ struct Chunk {
 }
 
 /// The positions of the intruders after each tick, and their arrival times at the ends of the
-/// subsegments from there, coming from the thread that steps them.
+/// stretches from there, coming from the thread that steps them.
 pub(crate) struct Ahead {
     chunks: Receiver<Chunk>,
     chunk: Chunk,

@@ -63,7 +63,7 @@ pub(crate) struct IntrudersAhead<'a> {
     pub(crate) arrival_times: &'a [f64],
 }
 
-/// One assigned defender: its identity, its law (subsegment, parameters, gain: for an
+/// One assigned defender: its identity, its law (stretch, parameters, gain: for an
 /// acceleration-limited defender the paper's law at its cruise speed), the acceleration that
 /// law was planned for, where it is and how fast it moves.
 #[derive(Debug, Clone, PartialEq)]
@@ -161,7 +161,7 @@ pub struct Simulation {
     intruders_at: Vec<Vec2>,
     /// Where each intruder was at the start of the step being taken (reused from step to step).
     intruders_from: Vec<Vec2>,
-    /// The perimeter and the subsegments, as an adversarial intruder sees them.
+    /// The perimeter and the stretches, as an adversarial intruder sees them.
     field: Field,
     dt: f64,
     tick: u64,
@@ -173,7 +173,7 @@ pub struct Simulation {
     /// from step to step).
     before: Vec<Vec2>,
     after: Vec<Vec2>,
-    /// The ends of the subsegments, for the barriers of each step; kept in step with the laws.
+    /// The ends of the stretches, for the barriers of each step; kept in step with the laws.
     arrivals: Arrivals,
     /// The acceleration every robot has, whatever its plan declares (`None`: as declared).
     robot_accel: Option<f64>,
@@ -297,7 +297,7 @@ impl Simulation {
         self.intruders_at[followed]
     }
 
-    /// The perimeter and the subsegments, as the adversary sees them.
+    /// The perimeter and the stretches, as the adversary sees them.
     pub fn field(&self) -> &Field {
         &self.field
     }
@@ -393,7 +393,7 @@ impl Simulation {
         self.step(controls, standing, Some(ahead))
     }
 
-    /// The ends of the subsegments, where the barriers need the intruders' arrival times: what a
+    /// The ends of the stretches, where the barriers need the intruders' arrival times: what a
     /// thread stepping the intruders ahead times them at (unchanged in a run without changes of
     /// assignment).
     pub(crate) fn arrival_ends(&self) -> &Ends {

@@ -30,7 +30,7 @@ pub fn assignment(
 ) -> Assignment {
     let limits = limits();
     let params = DefenderParams::new(v_d, s, &limits).expect("test defender parameters are valid");
-    let law = GuardLaw::new(Segment::new(from, to), params, limits, None).expect("test subsegments are held");
+    let law = GuardLaw::new(Segment::new(from, to), params, limits, None).expect("test stretches are held");
     Assignment {
         defender: id.to_string(),
         layer: 0,
@@ -77,7 +77,7 @@ pub fn paper_polygon() -> Polygon {
 }
 
 /// The paper's assignment of Table I (paper-notes 2), each defender at the midpoint of its
-/// subsegment, as in the caption of Fig. 2.
+/// stretch, as in the caption of Fig. 2.
 pub fn paper_plan() -> Plan {
     let p = paper_polygon();
     let vertex = |k: usize| p.vertices()[k];

@@ -152,7 +152,7 @@ fn a_recording_without_a_world_or_a_plan_is_refused() {
 }
 
 #[test]
-fn a_late_report_makes_its_stretchs_miss_expected_and_an_episode() {
+fn a_late_report_makes_the_misses_on_its_stretch_expected_and_an_episode() {
     let lateness = |time: f64, late: bool, since: f64| Lateness {
         defender: id("d1"),
         time,

@@ -1,5 +1,5 @@
 //! The view's state: every message the view hears, folded into what it shows. Pure (no
-//! network, no clock): the Zenoh layer hands it decoded [`ViewEvent`]s with the time they
+//! network, no clock): the Zenoh shell hands it decoded [`ViewEvent`]s with the time they
 //! arrived, the HTTP layer asks it for a [`Snapshot`]. The site itself is the one fold of
 //! `protocol::site` (so a lease shows once its defender holds it, as everywhere else); the
 //! view adds only what it draws over time, the traces of h and the intruders' trails, on the

@@ -64,7 +64,7 @@ pub struct LinkReport {
 /// tolerance, `barrier::Tolerance`, which bounds a command's age and hold.)
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TolerableLatency {
-    /// s; negative when the period alone exceeds some subsegment's tolerance.
+    /// s; negative when the period alone exceeds some stretch's tolerance.
     pub max_latency: f64,
     pub bottleneck: String,
 }

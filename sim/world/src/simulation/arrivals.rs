@@ -1,8 +1,8 @@
 //! The barriers of every defender, with each intruder arrival time computed once.
 //!
 //! A defender's barriers `h_L` (59) and `h_R` (60) each need the intruder's smooth arrival
-//! time (4) at one end of its subsegment, a square root and a division. The subsegments of a
-//! cover meet end to end, so most ends belong to two of them: a cover of `n` subsegments has
+//! time (4) at one end of its stretch, a square root and a division. The stretches of a
+//! cover meet end to end, so most ends belong to two of them: a cover of `n` stretches has
 //! about `n` ends, not `2n`. [`Arrivals`] keeps each end once per intruder followed there,
 //! computes its arrival time once a step, and hands both of a defender's times to
 //! [`barrier::GuardLaw::barriers_from_arrivals`]. Ends are shared only where their points, the
@@ -17,7 +17,7 @@ use barrier::{Barriers, IntruderLimits, Vec2};
 
 use super::Defender;
 
-/// One end of a subsegment, as the intruder that the defenders there follow reaches it.
+/// One end of a stretch, as the intruder that the defenders there follow reaches it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct End {
     point: Vec2,
@@ -34,7 +34,7 @@ impl End {
     }
 }
 
-/// The distinct ends of the defenders' subsegments and, per defender, which are its own.
+/// The distinct ends of the defenders' stretches and, per defender, which are its own.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Arrivals {
     ends: Ends,
@@ -45,7 +45,7 @@ pub(super) struct Arrivals {
 }
 
 impl Arrivals {
-    /// The ends of `defenders`' subsegments, defender `i` following intruder `follows[i]`.
+    /// The ends of `defenders`' stretches, defender `i` following intruder `follows[i]`.
     pub(super) fn new(defenders: &[Defender], follows: &[usize]) -> Self {
         let mut ends: Vec<End> = Vec::new();
         let mut index_of = |end: End| match ends.iter().position(|e| e.same(&end)) {
@@ -107,7 +107,7 @@ impl Arrivals {
     }
 }
 
-/// The distinct ends of the subsegments, in a fixed order: where the intruders' arrival times
+/// The distinct ends of the stretches, in a fixed order: where the intruders' arrival times
 /// are computed. The times depend on the intruders' positions alone.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Ends(Vec<End>);
@@ -141,13 +141,13 @@ mod tests {
             .collect()
     }
 
-    /// The paper's cover: its nine subsegments meet end to end, so they have about nine ends,
+    /// The paper's cover: its nine stretches meet end to end, so they have about nine ends,
     /// not eighteen, and the shared times give the barriers computed one by one.
     #[test]
     fn the_papers_cover_shares_its_ends_and_keeps_every_barrier_to_the_last_bit() {
         let defenders = paper_defenders();
         let mut arrivals = Arrivals::new(&defenders, &vec![0; defenders.len()]);
-        // Ten: the nine subsegments close the pentagon end to end, and at one corner the two
+        // Ten: the nine stretches close the pentagon end to end, and at one corner the two
         // sides' ends differ in their last bits, so they are not shared.
         assert!(arrivals.len() <= defenders.len() + 1, "{} ends", arrivals.len());
         let mut barriers = vec![Barriers { h_l: 0.0, h_r: 0.0 }; defenders.len()];
