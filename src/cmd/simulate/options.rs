@@ -3,6 +3,7 @@
 
 use anyhow::{anyhow, bail, Context};
 use barrier::robust::Budget;
+use judge::report::control::LawName;
 use links::control::{default_budget, ControlError, ControlSettings, LoopLaw};
 use links::impair::Impairment;
 use links::Links;
@@ -133,15 +134,12 @@ pub fn intruders(scenario: &Scenario, first: &MotionSpec) -> anyhow::Result<Vec<
     Ok(intruders)
 }
 
-/// The law of a controlled run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
-pub enum LawChoice {
-    /// The paper's law (48)/(67) with the gain (63).
-    #[default]
-    Nominal,
-    /// The robust law of docs/robust-control.md, for the budget of --budget-latency and
-    /// --budget-period (by default what the links and the period need).
-    Robust,
+/// `--law`: the paper's law (`nominal`, the default) or the robust law of
+/// docs/robust-control.md for the budget of `--budget-latency` and `--budget-period` (by
+/// default what the links and the period need), by the name the report gives it.
+fn law_name() -> impl clap::builder::TypedValueParser<Value = LawName> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(["nominal", "robust"]).try_map(|name| name.parse::<LawName>())
 }
 
 /// The impairments of the links between the tracker, the agents and the actuators: delay,
@@ -204,9 +202,9 @@ pub struct ControlArgs {
     /// (default: every step). Times take a unit: 1ms, 500us, 0.001.
     #[arg(long, value_name = "TIME", value_parser = seconds, allow_hyphen_values = true)]
     pub control_period: Option<f64>,
-    /// The agents' law.
-    #[arg(long, value_enum)]
-    pub law: Option<LawChoice>,
+    /// The agents' law: `nominal` (the paper's, the default) or `robust`.
+    #[arg(long, value_parser = law_name())]
+    pub law: Option<LawName>,
     #[command(flatten)]
     pub links: LinkArgs,
     /// The robust law's latency budget τ (default: both links' latency + jitter, rounded up
@@ -229,14 +227,14 @@ impl ControlArgs {
     pub fn settings(&self, dt: f64, seed: u64) -> anyhow::Result<ControlSettings> {
         let links = self.links.links(seed)?;
         let period = self.control_period.unwrap_or(dt);
-        let controller = match self.law.unwrap_or_default() {
-            LawChoice::Nominal => {
+        let controller = match self.law.unwrap_or(LawName::Nominal) {
+            LawName::Nominal => {
                 if self.budget_latency.is_some() || self.budget_period.is_some() {
                     bail!("--budget-latency and --budget-period are for --law robust");
                 }
                 LoopLaw::Nominal
             }
-            LawChoice::Robust => LoopLaw::Robust(self.budget(dt, period, &links)?),
+            LawName::Robust => LoopLaw::Robust(self.budget(dt, period, &links)?),
         };
         ControlSettings::new(dt, period, controller, links).map_err(period_error)
     }

@@ -47,6 +47,19 @@ impl fmt::Display for LawName {
     }
 }
 
+impl std::str::FromStr for LawName {
+    type Err = String;
+
+    /// A law by the name [`fmt::Display`] gives it.
+    fn from_str(name: &str) -> Result<Self, String> {
+        match name {
+            "nominal" => Ok(LawName::Nominal),
+            "robust" => Ok(LawName::Robust),
+            other => Err(format!("no law is named {other:?} (nominal or robust)")),
+        }
+    }
+}
+
 /// One link: its settings and its counts (`links::impair` fills it in).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LinkReport {
