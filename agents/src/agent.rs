@@ -27,7 +27,7 @@ use barrier::{Barriers, Law, Monitors, Onboard, Raised, Vec2};
 use protocol::messages::{
     AgentAlarms, AgentState, Announce, Command, IntruderSample, Lease, LeaseAck, Pose, RaisedAlarm,
 };
-use protocol::{DefenderId, IntruderId};
+use protocol::{DefenderId, IntruderId, Now};
 
 use crate::ages::SampleAges;
 use crate::alarms::reason_of;
@@ -102,18 +102,17 @@ pub enum AgentEvent {
     Started,
     /// A lease arrived (possibly not addressed to this agent).
     Lease(Lease),
-    /// An intruder sample arrived at local time `now` (seconds, monotonic); `age` is how old
-    /// it was on arrival, from its timestamp.
-    Intruder { sample: IntruderSample, age: f64, now: f64 },
-    /// This defender's own pose, arrived at local time `now`.
-    Pose { pose: Pose, now: f64 },
+    /// An intruder sample arrived; `age` is how old it was on arrival, from its timestamp.
+    Intruder { sample: IntruderSample, age: f64 },
+    /// This defender's own pose arrived.
+    Pose(Pose),
     /// A sim bridge's world: the samples of every intruder it simulates, with this defender's
     /// pose of the same tick when the world has one (it is handled as that pose, then the
     /// sample of the intruder the agent follows; `age` is that of the samples, which share
     /// their stamp).
-    World { pose: Option<Pose>, samples: Vec<IntruderSample>, age: f64, now: f64 },
-    /// A periodic clock tick at local time `now`: staleness is checked here.
-    Tick { now: f64 },
+    World { pose: Option<Pose>, samples: Vec<IntruderSample>, age: f64 },
+    /// Time passed: staleness is checked here.
+    Tick,
     /// The process is stopping.
     Shutdown,
 }
@@ -235,22 +234,24 @@ impl Agent {
         }
     }
 
-    /// Handles one event and returns what to send.
-    pub fn handle(&mut self, event: AgentEvent) -> Vec<AgentAction> {
+    /// Handles one event at `now` (its monotonic reading, s, is the agent's local clock:
+    /// staleness and silence are measured on it) and returns what to send.
+    pub fn handle(&mut self, event: AgentEvent, now: Now) -> Vec<AgentAction> {
+        let now = now.mono;
         match event {
             AgentEvent::Started => vec![AgentAction::Announce(self.announce(false))],
             AgentEvent::Shutdown => vec![AgentAction::Announce(self.announce(true))],
             AgentEvent::Lease(lease) => self.on_lease(lease),
-            AgentEvent::Pose { pose, now } => self.on_pose(pose, now),
-            AgentEvent::Intruder { sample, age, now } => self.on_intruder(sample, age, now),
-            AgentEvent::World { pose, samples, age, now } => {
+            AgentEvent::Pose(pose) => self.on_pose(pose, now),
+            AgentEvent::Intruder { sample, age } => self.on_intruder(sample, age, now),
+            AgentEvent::World { pose, samples, age } => {
                 let mut actions = pose.map(|p| self.on_pose(p, now)).unwrap_or_default();
                 if let Some(sample) = samples.into_iter().find(|s| s.intruder == *self.follows()) {
                     actions.extend(self.on_intruder(sample, age, now));
                 }
                 actions
             }
-            AgentEvent::Tick { now } => self.on_tick(now),
+            AgentEvent::Tick => self.on_tick(now),
         }
     }
 

@@ -1,6 +1,7 @@
 //! The defender agent, as plain Rust: it takes events (a lease, an intruder sample, its own
-//! pose, a clock tick, a shutdown) and returns the messages to send. No I/O, no clock of its
-//! own: the network layer in the `perimeter` binary feeds it and publishes what it returns.
+//! pose, a clock tick, a shutdown), each at the time its shell gives ([`protocol::Now`]), and
+//! returns the messages to send. No I/O, no clock of its own: the network layer in the
+//! `perimeter` binary feeds it and publishes what it returns.
 //!
 //! # Layout
 //! - [`lease`]: which leases an agent accepts (addressed to it, newer than the one it holds,

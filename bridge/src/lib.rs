@@ -39,7 +39,7 @@ use barrier::Polygon;
 use judge::oracle::Standing;
 use links::Links;
 use protocol::messages::{Alarms, Command, IntruderSample, Lateness, Lease, LeaseAck, Pose, SimClock, World};
-use protocol::{DefenderId, IntruderId};
+use protocol::{DefenderId, IntruderId, Now};
 use world::motion::IntruderMotion;
 use world::simulation::{SimError, Simulation};
 use world::trace::Trace;
@@ -51,16 +51,6 @@ use stats::{BridgeStats, Mode};
 
 /// How often (in simulated seconds) the run clock is published.
 const CLOCK_EVERY: f64 = 0.01;
-
-/// The time, as the shell reads it for each event: the bridge's monotonic clock and the wall
-/// clock (for the stamps agents measure sample ages from).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Now {
-    /// Seconds on a monotonic clock (the shell's, from any origin).
-    pub mono: f64,
-    /// Nanoseconds since the UNIX epoch.
-    pub unix_ns: u64,
-}
 
 /// The timing of a run, validated by the shell.
 #[derive(Debug, Clone, Copy, PartialEq)]

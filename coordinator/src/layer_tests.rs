@@ -58,18 +58,18 @@ fn reasons_in(alarms: &[protocol::messages::Alarm], intruder: &str) -> Vec<(u32,
 fn guarded_twice() -> (Coordinator, Vec<Lease>) {
     let mut c = Coordinator::new(two_layer_scenario());
     for name in names() {
-        c.handle(CoordinatorEvent::AgentAlive(id(&name)), 0.0);
-        c.handle(announce(&name, 10.0), 0.0);
+        c.handle(CoordinatorEvent::AgentAlive(id(&name)), Now::at(0.0));
+        c.handle(announce(&name, 10.0), Now::at(0.0));
     }
-    let issued = leases(&c.handle(CoordinatorEvent::TakeCharge, 0.0));
+    let issued = leases(&c.handle(CoordinatorEvent::TakeCharge, Now::at(0.0)));
     assert_eq!(issued.len(), 8, "one lease each");
     for lease in &issued {
-        c.handle(ack(lease), 0.0);
+        c.handle(ack(lease), Now::at(0.0));
         let at = lease.grant.as_ref().and_then(|g| g.position).expect("a planned position");
-        c.handle(CoordinatorEvent::Pose { defender: lease.defender.clone(), position: at }, 0.0);
+        c.handle(CoordinatorEvent::Pose { defender: lease.defender.clone(), position: at }, Now::at(0.0));
     }
-    c.handle(intruder("i1", [3.0, 30.0]), 0.0);
-    c.handle(intruder("i2", [3.0, -24.0]), 0.0);
+    c.handle(intruder("i1", [3.0, 30.0]), Now::at(0.0));
+    c.handle(intruder("i2", [3.0, -24.0]), Now::at(0.0));
     (c, issued)
 }
 
@@ -77,10 +77,10 @@ fn guarded_twice() -> (Coordinator, Vec<Lease>) {
 fn each_layer_follows_the_scenarios_intruder_of_its_rank_and_says_so() {
     let mut c = Coordinator::new(two_layer_scenario());
     for name in names() {
-        c.handle(CoordinatorEvent::AgentAlive(id(&name)), 0.0);
-        c.handle(announce(&name, 10.0), 0.0);
+        c.handle(CoordinatorEvent::AgentAlive(id(&name)), Now::at(0.0));
+        c.handle(announce(&name, 10.0), Now::at(0.0));
     }
-    let actions = c.handle(CoordinatorEvent::TakeCharge, 0.0);
+    let actions = c.handle(CoordinatorEvent::TakeCharge, Now::at(0.0));
     for lease in leases(&actions) {
         let grant = lease.grant.expect("a stretch");
         let layer = usize::from(lease.defender.as_str().starts_with('b'));
@@ -101,23 +101,23 @@ fn each_layer_follows_the_scenarios_intruder_of_its_rank_and_says_so() {
 fn with_every_lease_held_nothing_is_alarmed_and_a_third_track_is_outnumbered_everywhere() {
     let (mut c, _) = guarded_twice();
     assert!(c.status().alarms.is_empty(), "{:?}", c.status().alarms);
-    let actions = c.handle(intruder("i3", [3.0, 40.0]), 0.1);
+    let actions = c.handle(intruder("i3", [3.0, 40.0]), Now::at(0.1));
     assert_eq!(
         reasons_for(&actions, "i3"),
         (0..4).map(|side| (side, AlarmReason::Outnumbered)).collect::<Vec<_>>()
     );
     assert!(reasons_for(&actions, "i1").is_empty() && reasons_for(&actions, "i2").is_empty());
     // i3 falls silent while the others go on: its alarm clears.
-    c.handle(intruder("i1", [3.0, 30.0]), 0.9);
-    c.handle(intruder("i2", [3.0, -24.0]), 0.9);
-    let actions = c.handle(CoordinatorEvent::Clock { run_time: 1.2 }, 0.1 + layers::TRACK_EXPIRES);
+    c.handle(intruder("i1", [3.0, 30.0]), Now::at(0.9));
+    c.handle(intruder("i2", [3.0, -24.0]), Now::at(0.9));
+    let actions = c.handle(CoordinatorEvent::Clock { run_time: 1.2 }, Now::at(0.1 + layers::TRACK_EXPIRES));
     assert_eq!(alarms(&actions).map(|a| a.alarms.len()), Some(0), "i3's track vanished");
 }
 
 #[test]
 fn a_lost_defender_alarms_its_stretch_against_its_layers_intruder_only() {
     let (mut c, _) = guarded_twice();
-    let actions = c.handle(CoordinatorEvent::AgentVanished(id("b2")), 0.1);
+    let actions = c.handle(CoordinatorEvent::AgentVanished(id("b2")), Now::at(0.1));
     assert_eq!(reasons_for(&actions, "i2"), [(2, AlarmReason::Unguarded)]);
     assert!(reasons_for(&actions, "i1").is_empty(), "layer 0 still guards side 2 against i1");
 }
@@ -126,12 +126,12 @@ fn a_lost_defender_alarms_its_stretch_against_its_layers_intruder_only() {
 fn a_layer_switches_to_a_new_track_only_once_every_defender_of_it_is_safe() {
     let (mut c, held) = guarded_twice();
     // i2 falls silent; a new track t7 appears right at b0's side: b0 is outside its safe set.
-    c.handle(intruder("i1", [3.0, 30.0]), 0.9);
+    c.handle(intruder("i1", [3.0, 30.0]), Now::at(0.9));
     let appeared = 0.1 + layers::TRACK_EXPIRES;
-    let actions = c.handle(intruder("t7", [5.9, 0.1]), appeared);
+    let actions = c.handle(intruder("t7", [5.9, 0.1]), Now::at(appeared));
     let everywhere = |reason| (0..4).map(|side| (side, reason)).collect::<Vec<_>>();
     assert_eq!(reasons_for(&actions, "t7"), everywhere(AlarmReason::Outnumbered), "until it settles");
-    let actions = c.handle(intruder("t7", [5.9, 0.1]), appeared + layers::TRACK_SETTLES);
+    let actions = c.handle(intruder("t7", [5.9, 0.1]), Now::at(appeared + layers::TRACK_SETTLES));
     assert!(leases(&actions).is_empty(), "not safe yet: no lease names t7");
     assert_eq!(
         reasons_for(&actions, "t7"),
@@ -140,7 +140,7 @@ fn a_layer_switches_to_a_new_track_only_once_every_defender_of_it_is_safe() {
     assert!(c.status().alarms.iter().all(|a| a.reason != AlarmReason::Outnumbered), "t7 has a layer to come");
     // t7 moves off: every defender of layer 1 is safe against it, and the layer switches.
     let epoch = c.epoch();
-    let actions = c.handle(intruder("t7", [3.0, -30.0]), 1.2);
+    let actions = c.handle(intruder("t7", [3.0, -30.0]), Now::at(1.2));
     let switched = leases(&actions);
     let mut who: Vec<&str> = switched.iter().map(|l| l.defender.as_str()).collect();
     who.sort_unstable();
@@ -157,7 +157,7 @@ fn a_layer_switches_to_a_new_track_only_once_every_defender_of_it_is_safe() {
     ));
     let mut last = Vec::new();
     for lease in &switched {
-        last = c.handle(ack(lease), 1.3);
+        last = c.handle(ack(lease), Now::at(1.3));
     }
     assert_eq!(alarms(&last).map(|a| a.alarms.len()), Some(0), "t7 is guarded by layer 1");
     // Layer 0 kept its leases.
@@ -172,24 +172,24 @@ fn a_layer_switches_to_a_new_track_only_once_every_defender_of_it_is_safe() {
 #[test]
 fn a_new_coordinator_keeps_a_layer_switched_under_its_predecessor() {
     let (mut c, issued) = guarded_twice();
-    c.handle(intruder("i1", [3.0, 30.0]), 0.9);
-    c.handle(intruder("t7", [3.0, -30.0]), 1.1);
-    let switched = leases(&c.handle(intruder("t7", [3.0, -30.0]), 1.2));
+    c.handle(intruder("i1", [3.0, 30.0]), Now::at(0.9));
+    c.handle(intruder("t7", [3.0, -30.0]), Now::at(1.1));
+    let switched = leases(&c.handle(intruder("t7", [3.0, -30.0]), Now::at(1.2)));
     assert_eq!(switched.len(), 4, "layer 1 switched to t7");
     for lease in &switched {
-        c.handle(ack(lease), 1.3);
+        c.handle(ack(lease), Now::at(1.3));
     }
     let in_force: Vec<&Lease> =
         issued.iter().filter(|l| l.defender.as_str().starts_with('a')).chain(&switched).collect();
     let mut next = Coordinator::new(two_layer_scenario());
     for lease in in_force {
-        next.handle(CoordinatorEvent::AgentAlive(lease.defender.clone()), 2.0);
+        next.handle(CoordinatorEvent::AgentAlive(lease.defender.clone()), Now::at(2.0));
         let state = holding_at(lease.defender.as_str(), 10.0, lease);
-        next.handle(CoordinatorEvent::AgentState(Box::new(state)), 2.0);
+        next.handle(CoordinatorEvent::AgentState(Box::new(state)), Now::at(2.0));
     }
-    next.handle(intruder("i1", [3.0, 30.0]), 2.0);
-    next.handle(intruder("t7", [3.0, -30.0]), 2.0);
-    let actions = next.handle(CoordinatorEvent::TakeCharge, 2.0);
+    next.handle(intruder("i1", [3.0, 30.0]), Now::at(2.0));
+    next.handle(intruder("t7", [3.0, -30.0]), Now::at(2.0));
+    let actions = next.handle(CoordinatorEvent::TakeCharge, Now::at(2.0));
     assert!(leases(&actions).is_empty(), "nothing is switched back: {:?}", leases(&actions));
     let plan = plans(&actions)[0];
     assert_eq!(plan.layers[1].intruder.as_str(), "t7", "learnt from the leases in force");
@@ -238,14 +238,14 @@ fn partial_scenario(spares: usize, extra: bool) -> Scenario {
 /// position; the leases.
 fn deployed(c: &mut Coordinator, names: &[&str]) -> Vec<Lease> {
     for name in names {
-        c.handle(CoordinatorEvent::AgentAlive(id(name)), 0.0);
-        c.handle(announce(name, 10.0), 0.0);
+        c.handle(CoordinatorEvent::AgentAlive(id(name)), Now::at(0.0));
+        c.handle(announce(name, 10.0), Now::at(0.0));
     }
-    let issued = leases(&c.handle(CoordinatorEvent::TakeCharge, 0.0));
+    let issued = leases(&c.handle(CoordinatorEvent::TakeCharge, Now::at(0.0)));
     for lease in &issued {
-        c.handle(ack(lease), 0.0);
+        c.handle(ack(lease), Now::at(0.0));
         let at = lease.grant.as_ref().and_then(|g| g.position).expect("a planned position");
-        c.handle(CoordinatorEvent::Pose { defender: lease.defender.clone(), position: at }, 0.0);
+        c.handle(CoordinatorEvent::Pose { defender: lease.defender.clone(), position: at }, Now::at(0.0));
     }
     issued
 }
@@ -266,8 +266,8 @@ fn a_partial_layer_guards_the_second_intruder_where_it_holds_and_alarms_the_rest
         (1, 1, "i2".to_string()),
         "the spare takes the first side the partial layer lacks"
     );
-    c.handle(intruder("i1", [3.0, 30.0]), 0.0);
-    c.handle(intruder("i2", [3.0, -24.0]), 0.0);
+    c.handle(intruder("i1", [3.0, 30.0]), Now::at(0.0));
+    c.handle(intruder("i2", [3.0, -24.0]), Now::at(0.0));
     assert_eq!(
         reasons_in(&c.status().alarms, "i2"),
         [(2, AlarmReason::Unguarded), (3, AlarmReason::Unguarded)],
@@ -277,7 +277,7 @@ fn a_partial_layer_guards_the_second_intruder_where_it_holds_and_alarms_the_rest
         c.status().alarms.iter().all(|a| a.intruder.as_ref().is_some_and(|i| i.as_str() == "i2")),
         "i1 is guarded everywhere"
     );
-    let actions = c.handle(intruder("i3", [3.0, 40.0]), 0.1);
+    let actions = c.handle(intruder("i3", [3.0, 40.0]), Now::at(0.1));
     assert_eq!(
         reasons_for(&actions, "i3"),
         (0..4).map(|side| (side, AlarmReason::Outnumbered)).collect::<Vec<_>>()
@@ -291,10 +291,10 @@ fn a_partial_layer_that_doubles_the_cover_takes_a_new_track() {
     let mut c = Coordinator::new(partial_scenario(0, false));
     let issued = deployed(&mut c, &["a0", "a1", "a2", "a3", "b0"]);
     assert!(issued.iter().all(|l| l.grant.as_ref().is_some_and(|g| g.intruder.as_str() == "i1")));
-    c.handle(intruder("i1", [3.0, 30.0]), 0.0);
+    c.handle(intruder("i1", [3.0, 30.0]), Now::at(0.0));
     assert!(c.status().alarms.is_empty(), "{:?}", c.status().alarms);
-    c.handle(intruder("t7", [3.0, -30.0]), 0.1);
-    let actions = c.handle(intruder("t7", [3.0, -30.0]), 0.1 + layers::TRACK_SETTLES);
+    c.handle(intruder("t7", [3.0, -30.0]), Now::at(0.1));
+    let actions = c.handle(intruder("t7", [3.0, -30.0]), Now::at(0.1 + layers::TRACK_SETTLES));
     let switched = leases(&actions);
     assert_eq!(
         switched.iter().map(|l| l.defender.as_str()).collect::<Vec<_>>(),
@@ -303,7 +303,7 @@ fn a_partial_layer_that_doubles_the_cover_takes_a_new_track() {
     );
     assert!(switched[0].grant.as_ref().is_some_and(|g| g.intruder.as_str() == "t7"));
     for lease in &switched {
-        c.handle(ack(lease), 0.2);
+        c.handle(ack(lease), Now::at(0.2));
     }
     assert_eq!(
         reasons_in(&c.status().alarms, "t7"),
@@ -339,10 +339,10 @@ fn a_declared_second_intruder_is_outnumbered_before_its_first_sample() {
 fn a_track_on_the_partial_layer_moves_up_to_a_freed_complete_layer() {
     let mut c = Coordinator::new(partial_scenario(1, true));
     deployed(&mut c, &["a0", "a1", "a2", "a3", "b0", "c0"]);
-    c.handle(intruder("i1", [3.0, 30.0]), 0.0);
-    c.handle(intruder("i2", [3.0, -24.0]), 0.0);
-    c.handle(intruder("i2", [3.0, -24.0]), 0.9);
-    let actions = c.handle(intruder("i2", [3.0, -24.0]), 0.1 + layers::TRACK_EXPIRES);
+    c.handle(intruder("i1", [3.0, 30.0]), Now::at(0.0));
+    c.handle(intruder("i2", [3.0, -24.0]), Now::at(0.0));
+    c.handle(intruder("i2", [3.0, -24.0]), Now::at(0.9));
+    let actions = c.handle(intruder("i2", [3.0, -24.0]), Now::at(0.1 + layers::TRACK_EXPIRES));
     let switched = leases(&actions);
     assert_eq!(
         names_of(&switched),
@@ -353,11 +353,11 @@ fn a_track_on_the_partial_layer_moves_up_to_a_freed_complete_layer() {
     let during = reasons_in(&c.status().alarms, "i2");
     assert!(during.iter().all(|(_, r)| *r == AlarmReason::Unguarded), "no switching alarm: {during:?}");
     for lease in &switched {
-        c.handle(ack(lease), 1.2);
+        c.handle(ack(lease), Now::at(1.2));
     }
     assert!(reasons_in(&c.status().alarms, "i2").is_empty(), "{:?}", c.status().alarms);
-    c.handle(intruder("t7", [3.0, 40.0]), 1.3);
-    let actions = c.handle(intruder("t7", [3.0, 40.0]), 1.3 + layers::TRACK_SETTLES);
+    c.handle(intruder("t7", [3.0, 40.0]), Now::at(1.3));
+    let actions = c.handle(intruder("t7", [3.0, 40.0]), Now::at(1.3 + layers::TRACK_SETTLES));
     assert_eq!(names_of(&leases(&actions)), ["b0", "c0"], "the partial layer takes the new track");
 }
 

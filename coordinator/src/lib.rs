@@ -42,7 +42,7 @@ use protocol::messages::{
     AgentAlarms, AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck,
     PlanAnnouncement, World,
 };
-use protocol::{DefenderId, IntruderId};
+use protocol::{DefenderId, IntruderId, Now};
 
 use barrier::IntruderLimits;
 use layers::Layers;
@@ -205,9 +205,11 @@ impl Coordinator {
         self.members.values().filter_map(in_force).collect()
     }
 
-    /// Handles one event at `now` (the coordinator's monotonic clock, s: the grace of a
-    /// vanished token runs on it) and returns what to publish (nothing until in charge).
-    pub fn handle(&mut self, event: CoordinatorEvent, now: f64) -> Vec<CoordinatorAction> {
+    /// Handles one event at `now` (its monotonic reading, s, is the coordinator's clock: the
+    /// grace of a vanished token runs on it) and returns what to publish (nothing until in
+    /// charge).
+    pub fn handle(&mut self, event: CoordinatorEvent, now: Now) -> Vec<CoordinatorAction> {
+        let now = now.mono;
         // Positions move pending switches but never what is held: coverage stays as it was.
         let mut coverage_may_change = !matches!(
             event,

@@ -14,6 +14,7 @@
 //!   [`decode_payload`], which decodes a payload by its Zenoh encoding (either form).
 //! - [`qos`]: how each kind travels ([`MessageKind::qos`]): its priority lane and batching;
 //!   no kind ever blocks its publisher under congestion.
+//! - [`now`]: [`Now`], the time every state machine handles an event at.
 //!
 //! What this crate does not own: what the messages mean to each service (that is
 //! `coordinator`, `agents` and `sim`) and the transport (the binary's Zenoh layer).
@@ -22,6 +23,7 @@ pub mod codec;
 pub mod keys;
 pub mod messages;
 mod names;
+pub mod now;
 pub mod qos;
 pub mod site;
 
@@ -30,3 +32,4 @@ pub use codec::{
     Msg, Received, PROTOCOL_VERSION,
 };
 pub use names::{CoordinatorName, DefenderId, IntruderId, KeyError, Site, FIRST_INTRUDER, MAX_NAME_LEN};
+pub use now::Now;

@@ -22,16 +22,22 @@ use anyhow::{anyhow, bail};
 use barrier::Raised;
 use protocol::codec::json::command_json;
 use protocol::messages::{AgentAlarms, Command, Grant, IntruderSample, Lease, Pose, World};
-use protocol::{encode, keys, DefenderId, IntruderId, Site};
+use protocol::{encode, keys, DefenderId, IntruderId, Now, Site};
 use zenoh::config::WhatAmI;
 use zenoh::Session;
 
-use crate::net::wire::{age_of, publisher, put, Publisher};
+use crate::net::wire::{age_of, publisher, put, unix_now_ns, Publisher};
 use crate::net::{shutdown, Inbox, NetArgs};
 use crate::Exit;
 
 /// How often the agent checks the freshness of its intruder data.
 const TICK: Duration = Duration::from_millis(20);
+
+/// An event and the agent's clocks when it arrived (read in Zenoh's callback). The machine
+/// handles it at that time, not when its turn in the inbox comes: a sample or a pose counts
+/// from its arrival however long it waited behind others (its age, too, is measured on
+/// arrival, from its stamp).
+type Stamped = (AgentEvent, Now);
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -152,20 +158,21 @@ async fn serve(
 ) -> anyhow::Result<()> {
     let id = config.id.clone();
     let started = Instant::now();
-    let (inbox, mut events) = Inbox::new(4096);
+    // The agent's clocks: seconds since it started, and the wall clock.
+    let now = move || Now { mono: started.elapsed().as_secs_f64(), unix_ns: unix_now_ns() };
+    let stamp = move |event: AgentEvent| Some((event, now()));
+    let (inbox, mut events) = Inbox::<Stamped>::new(4096);
     // Subscriptions first, then the token: whoever sees the token can already reach us.
     let _leases = inbox
-        .subscribe(session, keys::lease(site, &id), |lease: Lease| Some(AgentEvent::Lease(lease)))
+        .subscribe(session, keys::lease(site, &id), move |lease: Lease| stamp(AgentEvent::Lease(lease)))
         .await?;
     let _poses = inbox
-        .subscribe(session, keys::pose(site, &id), move |pose: Pose| {
-            Some(AgentEvent::Pose { pose, now: started.elapsed().as_secs_f64() })
-        })
+        .subscribe(session, keys::pose(site, &id), move |pose: Pose| stamp(AgentEvent::Pose(pose)))
         .await?;
     let _intruder = inbox
         .subscribe(session, keys::intruder(site), move |sample: IntruderSample| {
             let age = age_of(sample.stamp_ns);
-            Some(AgentEvent::Intruder { sample, age, now: started.elapsed().as_secs_f64() })
+            stamp(AgentEvent::Intruder { sample, age })
         })
         .await?;
     // A sim bridge publishes the samples and the poses together.
@@ -176,7 +183,7 @@ async fn serve(
             let pose = poses.into_iter().find(|p| p.defender == me);
             let age = age_of(sample.stamp_ns);
             let samples = std::iter::once(sample).chain(others).collect();
-            Some(AgentEvent::World { pose, samples, age, now: started.elapsed().as_secs_f64() })
+            stamp(AgentEvent::World { pose, samples, age })
         })
         .await?;
     let state_key = keys::agent_state(site, &id);
@@ -194,16 +201,16 @@ async fn serve(
     let mut agent = Agent::new(config);
     let stop = shutdown::install();
     tracing::info!(defender = %id, command_encoding = ?encoding, "agent up");
-    let actions = agent.handle(AgentEvent::Started);
+    let actions = agent.handle(AgentEvent::Started, now());
     out.execute(actions, &agent).await;
     let mut tick = tokio::time::interval(TICK);
     tokio::pin!(stop);
     loop {
         tokio::select! {
             Some(event) = events.recv() => {
-                for event in newest_samples_only(event, &mut events) {
+                for (event, arrived) in newest_samples_only(event, &mut events) {
                     let (was, others) = (agent.degraded(), agent.counters().samples_of_other_intruders);
-                    let actions = agent.handle(event);
+                    let actions = agent.handle(event, arrived);
                     out.execute(actions, &agent).await;
                     log_degradation(was, &agent);
                     log_first_other_intruder(others, &agent);
@@ -216,16 +223,15 @@ async fn serve(
                 }
             }
             _ = tick.tick() => {
-                let now = started.elapsed().as_secs_f64();
                 let was = agent.degraded();
-                let actions = agent.handle(AgentEvent::Tick { now });
+                let actions = agent.handle(AgentEvent::Tick, now());
                 out.execute(actions, &agent).await;
                 log_degradation(was, &agent);
             }
             _ = &mut stop => break,
         }
     }
-    let actions = agent.handle(AgentEvent::Shutdown);
+    let actions = agent.handle(AgentEvent::Shutdown, now());
     out.execute(actions, &agent).await;
     token.undeclare().await.map_err(|err| anyhow!("cannot undeclare liveliness: {err}"))?;
     tracing::info!(defender = %id, "agent left");
@@ -236,10 +242,7 @@ async fn serve(
 /// newer queued sample of the same intruder supersedes: an agent that fell behind acts on the
 /// newest sample rather than working through stale ones (in lockstep there is never more than
 /// one to answer).
-fn newest_samples_only(
-    first: AgentEvent,
-    events: &mut tokio::sync::mpsc::Receiver<AgentEvent>,
-) -> Vec<AgentEvent> {
+fn newest_samples_only(first: Stamped, events: &mut tokio::sync::mpsc::Receiver<Stamped>) -> Vec<Stamped> {
     let mut batch = vec![first];
     while let Ok(event) = events.try_recv() {
         batch.push(event);
@@ -255,13 +258,13 @@ fn newest_samples_only(
 /// intruder supersedes, and how many were dropped. Per intruder: with several tracks on the
 /// intruder key, the newest sample of another track must not hide the one the agent follows.
 /// A world holds every intruder's sample, so a later world supersedes it.
-fn drop_superseded_samples(batch: Vec<AgentEvent>) -> (Vec<AgentEvent>, usize) {
+fn drop_superseded_samples(batch: Vec<Stamped>) -> (Vec<Stamped>, usize) {
     #[derive(PartialEq)]
     enum Track<'a> {
         Of(&'a IntruderId),
         World,
     }
-    fn track(e: &AgentEvent) -> Option<Track<'_>> {
+    fn track((e, _): &Stamped) -> Option<Track<'_>> {
         match e {
             AgentEvent::Intruder { sample, .. } => Some(Track::Of(&sample.intruder)),
             AgentEvent::World { .. } => Some(Track::World),
@@ -379,7 +382,7 @@ fn grant_of<'a>(command: &Command, agent: &'a Agent) -> Option<&'a Grant> {
 mod tests {
     use super::*;
 
-    fn sample(tick: u64, intruder: &str) -> AgentEvent {
+    fn sample(tick: u64, intruder: &str) -> Stamped {
         let intruder = IntruderId::new(intruder).unwrap();
         let sample = IntruderSample {
             tick,
@@ -390,13 +393,13 @@ mod tests {
             lockstep: false,
             intruder,
         };
-        AgentEvent::Intruder { sample, age: 0.0, now: 0.0 }
+        (AgentEvent::Intruder { sample, age: 0.0 }, Now::at(0.0))
     }
 
-    fn ticks(events: &[AgentEvent]) -> Vec<(u64, String)> {
+    fn ticks(events: &[Stamped]) -> Vec<(u64, String)> {
         events
             .iter()
-            .filter_map(|e| match e {
+            .filter_map(|(e, _)| match e {
                 AgentEvent::Intruder { sample, .. } => Some((sample.tick, sample.intruder.to_string())),
                 _ => None,
             })
@@ -411,12 +414,12 @@ mod tests {
             sample(1, "i1"),
             sample(1, "i2"),
             sample(2, "i1"),
-            AgentEvent::Tick { now: 1.0 },
+            (AgentEvent::Tick, Now::at(1.0)),
             sample(2, "i2"),
         ];
         let (kept, skipped) = drop_superseded_samples(batch);
         assert_eq!(ticks(&kept), [(2, "i1".to_string()), (2, "i2".to_string())]);
         assert_eq!(skipped, 2);
-        assert!(kept.iter().any(|e| matches!(e, AgentEvent::Tick { .. })), "other events are kept");
+        assert!(kept.iter().any(|(e, _)| matches!(e, AgentEvent::Tick)), "other events are kept");
     }
 }

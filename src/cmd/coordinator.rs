@@ -19,14 +19,14 @@ use planner::Scenario;
 use protocol::messages::{
     AgentAlarms, AgentState, Announce, IntruderSample, Lateness, LeaseAck, Pose, SimClock, World,
 };
-use protocol::{encode, keys, CoordinatorName, DefenderId, Site};
+use protocol::{encode, keys, CoordinatorName, DefenderId, Now, Site};
 use zenoh::config::WhatAmI;
 use zenoh::pubsub::Subscriber;
 use zenoh::query::Query;
 use zenoh::Session;
 
 use crate::net::query::query_all;
-use crate::net::wire::put;
+use crate::net::wire::{put, unix_now_ns};
 use crate::net::{shutdown, Inbox, NetArgs};
 use crate::Exit;
 
@@ -78,7 +78,8 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
     // A status query is answered once the agents said what they know of themselves.
     let (states_heard, mut status_due) = tokio::sync::mpsc::channel::<(Query, Vec<AgentState>)>(64);
     let started = Instant::now();
-    let now = || started.elapsed().as_secs_f64();
+    // The coordinator's clocks: seconds since it took the lead, and the wall clock.
+    let now = || Now { mono: started.elapsed().as_secs_f64(), unix_ns: unix_now_ns() };
     let mut machine = Coordinator::new(scenario);
     for state in query_all::<AgentState>(session, &keys::agent_states(site), LEARN_TIMEOUT).await? {
         machine.handle(CoordinatorEvent::AgentState(Box::new(state)), now());

@@ -21,11 +21,11 @@ fn lease_with(grant: protocol::messages::Grant, seq: u64) -> Lease {
 /// x = `x`.
 fn robust_agent(x: f64) -> Agent {
     let mut a = agent();
-    a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)));
-    a.handle(AgentEvent::Pose {
-        pose: Pose { defender: id("d1"), tick: 0, time: 0.0, position: [x, 0.0] },
-        now: 0.0,
-    });
+    a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)), Now::at(0.0));
+    a.handle(
+        AgentEvent::Pose(Pose { defender: id("d1"), tick: 0, time: 0.0, position: [x, 0.0] }),
+        Now::at(0.0),
+    );
     a
 }
 
@@ -40,7 +40,7 @@ fn robust_law(a: &Agent) -> RobustGuardLaw {
 fn answer(a: &mut Agent, tick: u64, position: [f64; 2], age: f64, now: f64) -> Command {
     let sample = sample(tick, position, now);
     let mut commands: Vec<Command> = a
-        .handle(AgentEvent::Intruder { sample, age, now })
+        .handle(AgentEvent::Intruder { sample, age }, Now::at(now))
         .into_iter()
         .filter_map(|action| match action {
             AgentAction::Command(c) => Some(c),
@@ -117,11 +117,11 @@ fn the_next_sample_within_the_budget_recovers_and_the_count_stays() {
 #[test]
 fn without_a_budget_an_old_sample_is_no_alarm() {
     let mut a = agent();
-    a.handle(AgentEvent::Lease(lease_with(grant(), 1)));
-    a.handle(AgentEvent::Pose {
-        pose: Pose { defender: id("d1"), tick: 0, time: 0.0, position: [3.0, 0.0] },
-        now: 0.0,
-    });
+    a.handle(AgentEvent::Lease(lease_with(grant(), 1)), Now::at(0.0));
+    a.handle(
+        AgentEvent::Pose(Pose { defender: id("d1"), tick: 0, time: 0.0, position: [3.0, 0.0] }),
+        Now::at(0.0),
+    );
     let c = answer(&mut a, 1, [3.0, 5.0], 0.5, 0.0);
     assert!(!c.degraded && !a.budget_exceeded());
     assert_eq!(a.state(0).over_budget_samples, 0);
@@ -132,7 +132,7 @@ fn a_new_lease_without_a_budget_clears_the_alarm_on_the_next_sample() {
     let mut a = robust_agent(3.0);
     answer(&mut a, 1, [3.0, 5.0], 2.0 * TAU, 0.0);
     assert!(a.budget_exceeded());
-    a.handle(AgentEvent::Lease(lease_with(grant(), 2)));
+    a.handle(AgentEvent::Lease(lease_with(grant(), 2)), Now::at(0.0));
     assert!(matches!(a.held().and_then(|h| h.law), Some(Law::Nominal(_))));
     let c = answer(&mut a, 2, [3.0, 5.0], 2.0 * TAU, 0.001);
     assert!(!c.degraded && !a.budget_exceeded());
@@ -142,7 +142,7 @@ fn a_new_lease_without_a_budget_clears_the_alarm_on_the_next_sample() {
 fn stale_data_and_the_alarm_both_end_with_a_sample_within_the_budget() {
     let mut a = robust_agent(3.0);
     answer(&mut a, 1, [3.0, 5.0], 2.0 * TAU, 0.0);
-    let actions = a.handle(AgentEvent::Tick { now: 1.5 });
+    let actions = a.handle(AgentEvent::Tick, Now::at(1.5));
     assert!(
         matches!(actions.as_slice(), [AgentAction::Command(c), AgentAction::Alarms { .. }] if c.degraded)
     );
@@ -154,17 +154,17 @@ fn stale_data_and_the_alarm_both_end_with_a_sample_within_the_budget() {
 #[test]
 fn on_the_run_clock_the_age_is_the_newest_pose_time_minus_the_sample_time() {
     let mut a = agent_on(AgeClock::Run);
-    a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)));
-    a.handle(AgentEvent::Pose {
-        pose: Pose { defender: id("d1"), tick: 10, time: 0.010, position: [3.0, 0.0] },
-        now: 0.0,
-    });
+    a.handle(AgentEvent::Lease(lease_with(robust_grant(TAU), 1)), Now::at(0.0));
+    a.handle(
+        AgentEvent::Pose(Pose { defender: id("d1"), tick: 10, time: 0.010, position: [3.0, 0.0] }),
+        Now::at(0.0),
+    );
     let taken_at = |tick, time| sample(tick, [3.0, 3.0], time);
     // The wall clock says 9 ms (a loaded machine); the run's clock says 3 ms: within budget.
-    a.handle(AgentEvent::Intruder { sample: taken_at(10, 0.007), age: 0.009, now: 1.0 });
+    a.handle(AgentEvent::Intruder { sample: taken_at(10, 0.007), age: 0.009 }, Now::at(1.0));
     assert!(!a.budget_exceeded());
     assert_eq!(a.state(0).sample_age_max, 0.010 - 0.007);
     // 5 ms on the run's clock is over the 4 ms budget, however fast the wall clock was.
-    a.handle(AgentEvent::Intruder { sample: taken_at(11, 0.005), age: 0.0001, now: 1.001 });
+    a.handle(AgentEvent::Intruder { sample: taken_at(11, 0.005), age: 0.0001 }, Now::at(1.001));
     assert!(a.budget_exceeded());
 }

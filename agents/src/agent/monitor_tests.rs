@@ -57,7 +57,7 @@ fn accel_agent(age_clock: AgeClock) -> Agent {
         position_error: 0.0,
     });
     let lease = Lease { defender: id("d1"), epoch: Epoch { term: 1, seq: 1 }, grant: Some(accel_grant()) };
-    a.handle(AgentEvent::Lease(lease));
+    a.handle(AgentEvent::Lease(lease), Now::at(0.0));
     a
 }
 
@@ -67,7 +67,7 @@ fn tick(a: &mut Agent, k: u64, dt: f64, x: f64, x_a: [f64; 2]) -> (Command, Vec<
     let pose = Pose { defender: id("d1"), tick: k, time, position: [x, 0.0] };
     let sample = IntruderSample { lockstep: true, ..sample(k, x_a, time) };
     let actions =
-        a.handle(AgentEvent::World { pose: Some(pose), samples: vec![sample], age: 0.0, now: time });
+        a.handle(AgentEvent::World { pose: Some(pose), samples: vec![sample], age: 0.0 }, Now::at(time));
     let command = actions
         .iter()
         .find_map(|action| match action {
@@ -205,33 +205,33 @@ fn a_sample_older_than_the_tolerance_raises_stale_sample_until_a_fresh_one_certi
     let mut a = accel_agent(AgeClock::Wall);
     let hold = a.held().and_then(|h| h.law).map(|l| l.tolerance()).expect("a law");
     assert_eq!(hold.age, 0.0, "without a budget the law tolerates no sample age");
-    a.handle(AgentEvent::Pose {
-        pose: Pose { defender: id("d1"), tick: 0, time: 0.0, position: [1.55, 0.0] },
-        now: 0.0,
-    });
-    let stale = AgentEvent::Intruder { sample: sample(1, [1.55, 9.0], 0.0), age: 0.01, now: 0.0 };
-    let actions = a.handle(stale);
+    a.handle(
+        AgentEvent::Pose(Pose { defender: id("d1"), tick: 0, time: 0.0, position: [1.55, 0.0] }),
+        Now::at(0.0),
+    );
+    let stale = AgentEvent::Intruder { sample: sample(1, [1.55, 9.0], 0.0), age: 0.01 };
+    let actions = a.handle(stale, Now::at(0.0));
     assert!(a.raised().contains(Monitor::StaleSample), "{actions:?}");
-    let fresh = AgentEvent::Intruder { sample: sample(2, [1.55, 9.0], 0.0), age: 0.0, now: 0.0 };
-    a.handle(fresh);
+    let fresh = AgentEvent::Intruder { sample: sample(2, [1.55, 9.0], 0.0), age: 0.0 };
+    a.handle(fresh, Now::at(0.0));
     assert!(!a.raised().contains(Monitor::StaleSample));
 }
 
 #[test]
 fn poses_that_stop_raise_stale_pose_on_a_tick() {
     let mut a = accel_agent(AgeClock::Wall);
-    a.handle(AgentEvent::Pose {
-        pose: Pose { defender: id("d1"), tick: 0, time: 0.0, position: [1.55, 0.0] },
-        now: 0.0,
-    });
-    a.handle(AgentEvent::Intruder { sample: sample(1, [1.55, 9.0], 0.0), age: 0.0, now: 0.0 });
+    a.handle(
+        AgentEvent::Pose(Pose { defender: id("d1"), tick: 0, time: 0.0, position: [1.55, 0.0] }),
+        Now::at(0.0),
+    );
+    a.handle(AgentEvent::Intruder { sample: sample(1, [1.55, 9.0], 0.0), age: 0.0 }, Now::at(0.0));
     let silence = {
         let t = a.held().and_then(|h| h.law).map(|l| l.tolerance()).expect("a law");
         t.age + t.hold
     };
-    a.handle(AgentEvent::Tick { now: 0.5 * silence });
+    a.handle(AgentEvent::Tick, Now::at(0.5 * silence));
     assert!(!a.raised().contains(Monitor::StalePose), "within the tolerance");
-    let actions = a.handle(AgentEvent::Tick { now: 2.0 * silence });
+    let actions = a.handle(AgentEvent::Tick, Now::at(2.0 * silence));
     assert!(a.raised().contains(Monitor::StalePose));
     let alarms = published(&actions).expect("published at once");
     assert!(alarms.raised.iter().any(|r| r.reason == AlarmReason::StalePose));
@@ -247,9 +247,9 @@ fn a_world_never_heard_raises_stale_sample_and_stale_pose_once_the_tolerance_pas
         let t = a.held().and_then(|h| h.law).map(|l| l.tolerance()).expect("a law");
         t.age + t.hold
     };
-    a.handle(AgentEvent::Tick { now: 100.0 });
+    a.handle(AgentEvent::Tick, Now::at(100.0));
     assert!(a.raised().is_empty(), "the silence starts at the first look: {:?}", a.raised());
-    let actions = a.handle(AgentEvent::Tick { now: 100.0 + 2.0 * silence });
+    let actions = a.handle(AgentEvent::Tick, Now::at(100.0 + 2.0 * silence));
     assert!(a.raised().contains(Monitor::StaleSample) && a.raised().contains(Monitor::StalePose));
     let alarms = published(&actions).expect("published at once");
     assert_eq!(alarms.raised.len(), 2, "{alarms:?}");

@@ -5,9 +5,9 @@
 use std::time::Instant;
 
 use anyhow::bail;
-use bridge::{Action, Bridge, Event, Now, Outcome};
+use bridge::{Action, Bridge, Event, Outcome};
 use protocol::messages::{Alarms, Announce, Command, Lease, LeaseAck, World};
-use protocol::{keys, Site};
+use protocol::{keys, Now, Site};
 use zenoh::pubsub::Subscriber;
 use zenoh::Session;
 
