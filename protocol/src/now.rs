@@ -5,8 +5,8 @@
 //! its test chooses. It lives here because `protocol` is the one crate all the machines
 //! depend on; no clock is read in this crate.
 
-/// The time an event is handled at: a monotonic reading and a wall-clock reading, taken by
-/// the shell together.
+/// The time an event is handled at: a monotonic reading and a wall-clock reading, as the
+/// shell takes them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Now {
     /// Seconds on a monotonic clock (the shell's, from any origin): what timeouts, graces and
@@ -17,8 +17,9 @@ pub struct Now {
 }
 
 impl Now {
-    /// `mono` on the monotonic clock, with the wall clock at the UNIX epoch: the time for a
-    /// machine, or a test, that reads no wall clock.
+    /// `mono` on the monotonic clock alone (the wall-clock reading is the UNIX epoch): the
+    /// time a test gives a machine that uses only the monotonic reading (the agent, the
+    /// coordinator).
     pub fn at(mono: f64) -> Now {
         Now { mono, unix_ns: 0 }
     }
