@@ -2,7 +2,7 @@
 //!
 //! The agent acts on the newest intruder sample with its latest pose, under the lease it
 //! holds. When its intruder data is older than `stale_after` (on its age clock) it stops
-//! trusting it: it steers to the neutral point of its subsegment (the midpoint, the best
+//! trusting it: it steers to the neutral point of its stretch (the midpoint, the best
 //! place against an intruder of unknown position) and marks its commands degraded, until a
 //! fresh sample arrives.
 //!
@@ -117,7 +117,7 @@ pub enum AgentEvent {
     Shutdown,
 }
 
-/// What the agent asks the network layer to send.
+/// What the agent asks the Zenoh shell to send.
 #[derive(Debug, Clone, PartialEq)]
 pub enum AgentAction {
     Announce(Announce),
@@ -566,7 +566,7 @@ impl Agent {
     }
 }
 
-/// Steers towards the neutral point of the subsegment at up to `v_D`, with the law's own gain
+/// Steers towards the neutral point of the stretch at up to `v_D`, with the law's own gain
 /// `γ` as the proportional gain (so the approach is as fast as the law's reactions; with a
 /// budget `γ Δt <= 1`, so one held command does not overshoot).
 fn hold_neutral(law: &barrier::GuardLaw, x_d: &Vec2) -> f64 {

@@ -4,7 +4,7 @@
 //! and granted for this agent's own robot ([`Robot`]: its speed, guard and acceleration, and
 //! a tracker no less accurate than the plan assumed); its parameters must pass every check of
 //! `barrier::GuardLaw::new` (Proposition 8), when the grant carries a timing budget every
-//! check of `barrier::RobustGuardLaw::new` (the budget within the subsegment's tolerance, the
+//! check of `barrier::RobustGuardLaw::new` (the budget within the stretch's tolerance, the
 //! gain inside the window of `docs/robust-control.md` section 4), and for an
 //! acceleration-limited robot every check of `barrier::AccelGuardLaw::new` (sections 13-16).
 //! Anything else is refused with a reason, and the agent keeps acting under the lease it
@@ -232,7 +232,7 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn a_budget_the_subsegment_cannot_take_or_a_gain_outside_the_window_is_refused() {
+    fn a_budget_the_stretch_cannot_take_or_a_gain_outside_the_window_is_refused() {
         // δ_max(6) = 5.78 ms for this defender: 5 ms of latency plus 1 ms of period is too much.
         let over = Grant { latency_budget: Some(0.005), ..robust_grant(0.004) };
         let reason = law_of(&over, &robot()).expect_err("over the tolerance");

@@ -1,6 +1,6 @@
 //! The defender agent, as plain Rust: it takes events (a lease, an intruder sample, its own
 //! pose, a clock tick, a shutdown), each at the time its shell gives ([`protocol::Now`]), and
-//! returns the messages to send. No I/O, no clock of its own: the network layer in the
+//! returns the messages to send. No I/O, no clock of its own: the Zenoh shell in the
 //! `perimeter` binary feeds it and publishes what it returns.
 //!
 //! # Layout

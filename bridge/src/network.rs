@@ -2,7 +2,7 @@
 //! `--loss` on the intruder samples, `--command-latency`, `--command-jitter`,
 //! `--command-loss` on each defender's commands, on top of whatever the real network adds.
 //!
-//! The model is the offline simulator's ([`links::control::ends`]), with one difference: the
+//! The model is the offline simulator's ([`links::ends`]), with one difference: the
 //! tracker's samples go out on one key to every agent, so they cross one link (seeded as the
 //! offline run seeds defender 0's), where the offline run gives each defender its own. Each
 //! defender's commands cross their own link, seeded as offline. So with a fixed sample delay

@@ -19,7 +19,7 @@
 //! - **Alarms** ([`coverage`]): what no live defender holds an accepted lease for, with the
 //!   run time it became so (in a plan of several layers, against each layer's intruder). A
 //!   defender whose token has vanished counts as not holding its stretch at once
-//!   ([`CoordinatorEvent::AgentVanished`]), before the network layer decides that it is gone
+//!   ([`CoordinatorEvent::AgentVanished`]), before the Zenoh shell decides that it is gone
 //!   and the machine re-plans: the alarm says at once what may be unguarded.
 //! - **Charge.** The machine acts only once in charge ([`CoordinatorEvent::TakeCharge`]),
 //!   after learning from the agents the leases in force; it then takes a term above every term
@@ -111,7 +111,7 @@ pub enum CoordinatorEvent {
     Tick,
 }
 
-/// What the coordinator asks the network layer to publish, or to ask.
+/// What the coordinator asks the Zenoh shell to publish, or to ask.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CoordinatorAction {
     Lease(Lease),

@@ -53,7 +53,7 @@ pub struct Args {
     #[arg(long, env = "PERIMETER_GUARD")]
     pub guard: f64,
     /// Seconds without a fresh intruder sample after which the agent stops trusting its data
-    /// and holds the midpoint of its subsegment.
+    /// and holds the midpoint of its stretch.
     #[arg(long, default_value_t = 1.0)]
     pub stale_after: f64,
     /// The clock a sample's age (and staleness) is measured on: `source` (each sample says:

@@ -54,7 +54,7 @@ pub async fn listen(
 }
 
 fn heard(msg: Msg) -> Option<ViewEvent> {
-    Some(ViewEvent::Heard(msg))
+    Some(ViewEvent::Heard(Box::new(msg)))
 }
 
 /// Asks the coordinator for its plan, its leases and its status, and again every [`ASK_EVERY`],
@@ -70,12 +70,12 @@ pub async fn keep_asking(session: Session, site: Site, inbox: Inbox<ViewEvent>) 
 
 async fn ask(session: &Session, site: &Site, inbox: &Inbox<ViewEvent>) -> anyhow::Result<()> {
     let plans = query_all::<PlanAnnouncement>(session, &keys::plan(site), QUERY_TIMEOUT).await?;
-    plans.into_iter().for_each(|plan| inbox.push(ViewEvent::Heard(Msg::Plan(plan))));
+    plans.into_iter().for_each(|plan| inbox.push(ViewEvent::Heard(Box::new(Msg::Plan(plan)))));
     let leases = query_all::<Lease>(session, &keys::leases(site), QUERY_TIMEOUT).await?;
-    leases.into_iter().for_each(|lease| inbox.push(ViewEvent::Heard(Msg::Lease(lease))));
+    leases.into_iter().for_each(|lease| inbox.push(ViewEvent::Heard(Box::new(Msg::Lease(lease)))));
     let statuses = query_all::<StatusReport>(session, &keys::status(site), QUERY_TIMEOUT).await?;
     if let Some(status) = statuses.into_iter().max_by_key(|s| (s.term, s.seq)) {
-        inbox.push(ViewEvent::Heard(Msg::Status(status)));
+        inbox.push(ViewEvent::Heard(Box::new(Msg::Status(status))));
     }
     Ok(())
 }

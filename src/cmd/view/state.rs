@@ -35,8 +35,8 @@ pub const INTRUDER_ID: &str = "intruder";
 /// What the view hears, decoded.
 #[derive(Debug, Clone)]
 pub enum ViewEvent {
-    /// A message of the site.
-    Heard(Msg),
+    /// A message of the site (boxed: a message is much larger than a liveliness change).
+    Heard(Box<Msg>),
     /// A defender's liveliness token appeared (`true`) or vanished.
     Alive(DefenderId, bool),
 }

@@ -10,7 +10,7 @@ use protocol::IntruderId;
 use super::*;
 
 fn heard(msg: Msg) -> ViewEvent {
-    ViewEvent::Heard(msg)
+    ViewEvent::Heard(Box::new(msg))
 }
 
 fn id(name: &str) -> DefenderId {
