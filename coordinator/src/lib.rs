@@ -34,10 +34,11 @@ pub mod layers;
 mod member;
 pub mod replan;
 mod report;
+mod switching;
 
 use std::collections::BTreeMap;
 
-use barrier::{DefenderParams, Vec2, VelocityBounds};
+use barrier::{DefenderParams, Vec2};
 use protocol::messages::{
     AgentAlarms, AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck,
     PlanAnnouncement, World,
@@ -47,11 +48,12 @@ use protocol::{DefenderId, IntruderId, Now};
 use barrier::IntruderLimits;
 use layers::Layers;
 pub use member::GONE_GRACE;
-use member::{Deployment, Member, Offer, Params, Target, Token};
+use member::{Deployment, Member, Params, Target, Token};
 use planner::plan::{plan_layers, Plan, Request};
 use planner::{DefenderSpec, Scenario};
 use replan::{Holder, Released};
 pub use report::{announcement, grant_of};
+use switching::same_terms;
 
 /// Run seconds after which an unanswered lease is sent again.
 pub const RESEND_AFTER: f64 = 0.5;
@@ -478,36 +480,6 @@ impl Coordinator {
         vec![CoordinatorAction::Plan(announcement)]
     }
 
-    /// Completes every pending layer switch that is safe now: every defender the plan puts in
-    /// the layer is inside its `C_i` for the new intruder. The layer's targets then name it, and
-    /// the new leases go out under a new epoch, announced with the plan.
-    fn switch_layers(&mut self) -> Vec<CoordinatorAction> {
-        let mut switched = false;
-        for (layer, to) in self.layers.pending_switches() {
-            let at = self.layers.position(&to);
-            let in_layer = |m: &Member| {
-                m.plannable() && m.target.as_ref().is_some_and(|t| t.grant.layer as usize == layer)
-            };
-            if !self.members.values().filter(|m| in_layer(m)).all(|m| safe_against(m, at)) {
-                continue;
-            }
-            let Some(to) = self.layers.complete_switch(layer) else { continue };
-            for member in self.members.values_mut().filter(|m| in_layer(m)) {
-                if let Some(target) = member.target.as_mut() {
-                    target.grant.intruder = to.clone();
-                    member.pending = true;
-                }
-            }
-            switched = true;
-        }
-        let Some(plan) = self.plan.as_ref().filter(|_| switched) else { return Vec::new() };
-        self.seq += 1;
-        tracing::info!(epoch = %self.epoch(), "layers switched");
-        let announcement = announcement(self.epoch(), plan, &self.layers);
-        self.announced = Some(announcement.clone());
-        vec![CoordinatorAction::Plan(announcement)]
-    }
-
     /// The plan for the current roster: deployed defenders stay on their sides.
     fn make_plan(&self) -> Result<Plan, planner::PlanError> {
         let limits = &self.scenario.limits;
@@ -593,71 +565,6 @@ impl Coordinator {
         }));
         fleet
     }
-
-    /// Sends again a lease that got no answer within [`RESEND_AFTER`] (it may have been lost
-    /// with the router); an agent that already holds it acknowledges it again.
-    fn resend_unanswered(&mut self) -> Vec<CoordinatorAction> {
-        let now = self.now;
-        self.members
-            .values_mut()
-            .filter(|m| m.seen())
-            .filter_map(|m| {
-                let offer = m.offer.as_mut().filter(|o| now - o.sent_at > RESEND_AFTER)?;
-                offer.sent_at = now;
-                Some(CoordinatorAction::Lease(offer.lease.clone()))
-            })
-            .collect()
-    }
-
-    /// Issues every pending switch that is safe now.
-    fn issue_safe_switches(&mut self) -> Vec<CoordinatorAction> {
-        let epoch = self.epoch();
-        let layers = &self.layers;
-        let mut actions = Vec::new();
-        for (id, member) in self.members.iter_mut().filter(|(_, m)| m.pending && m.plannable()) {
-            if member.offer.is_some() {
-                continue;
-            }
-            let grant = member.target.as_ref().map(|t| t.grant.clone());
-            let held_same = match (member.held.as_ref().map(|l| &l.grant), &grant) {
-                (Some(Some(a)), Some(b)) => same_terms(a, b),
-                (Some(None), None) => true,
-                _ => false,
-            };
-            if held_same {
-                member.pending = false;
-                continue;
-            }
-            let intruder = member.target.as_ref().and_then(|t| layers.position(&t.grant.intruder));
-            if !switch_is_safe(member, intruder) {
-                continue;
-            }
-            let lease = Lease { defender: id.clone(), epoch, grant };
-            member.offer = Some(Offer { lease: lease.clone(), sent_at: self.now });
-            member.pending = false;
-            actions.push(CoordinatorAction::Lease(lease));
-        }
-        actions
-    }
-}
-
-/// Whether `member` can switch to its target now: a revocation always can; a stretch only
-/// when [`safe_against`] the intruder the target names, at `intruder`.
-fn switch_is_safe(member: &Member, intruder: Option<Vec2>) -> bool {
-    member.target.is_none() || safe_against(member, intruder)
-}
-
-/// Whether `member` is inside the safe set `C_i` of its target's law against an intruder at
-/// `intruder` (unknown: yes): both barriers non-negative at the defender's position, its
-/// planned one if it is not deployed yet. A member without a target is in no set. The
-/// coordinator sees poses, not velocities: for an acceleration-limited law the barriers (D3)
-/// are taken at the worst velocity the law allows.
-fn safe_against(member: &Member, intruder: Option<Vec2>) -> bool {
-    let Some(target) = &member.target else { return false };
-    let Some(x_a) = intruder else { return true };
-    let position = member.position().or(target.grant.position.map(Vec2::from));
-    let unknown = VelocityBounds { low: f64::NEG_INFINITY, high: f64::INFINITY };
-    position.is_some_and(|x_d| target.law.barriers(&x_d, unknown, &x_a).in_safe_set())
 }
 
 /// The target a held grant describes, if it is valid for the scenario's intruder.
@@ -665,12 +572,6 @@ fn target_of(grant: Grant, scenario: &Scenario) -> Option<Target> {
     IntruderLimits::new(grant.intruder_speed, grant.epsilon).ok().filter(|l| *l == scenario.limits)?;
     let law = agents::lease::law_of(&grant, &agents::Robot::granted(&grant)).ok()?;
     Some(Target { grant, law })
-}
-
-/// Whether two grants give the same stretch under the same law (the planned initial position
-/// does not matter to a defender already deployed).
-fn same_terms(a: &Grant, b: &Grant) -> bool {
-    Grant { position: None, ..a.clone() } == Grant { position: None, ..b.clone() }
 }
 
 #[cfg(test)]
