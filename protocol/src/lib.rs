@@ -11,13 +11,16 @@
 //!   [`MessageKind`], postcard body), the typed [`DecodeError`], and the [`DropCounter`]
 //!   receivers use to log undecodable frames once per key; the JSON forms of intruder
 //!   samples, poses and commands for outside programs ([`codec::json`]), and
-//!   [`decode_payload`], which decodes a payload by its Zenoh encoding (either form).
+//!   [`decode_payload`], which decodes a payload by its Zenoh encoding (either form);
+//!   [`decode_any`], a frame of any kind as a [`Msg`].
 //! - [`qos`]: how each kind travels ([`MessageKind::qos`]): its priority lane and batching;
 //!   no kind ever blocks its publisher under congestion.
 //! - [`now`]: [`Now`], the time every state machine handles an event at.
+//! - [`site`]: [`site::SiteState`], the one picture of the site its messages give, with the
+//!   one epoch rule that decides which lease, plan and alarms are in force.
 //!
 //! What this crate does not own: what the messages mean to each service (that is
-//! `coordinator`, `agents` and `sim`) and the transport (the binary's Zenoh shell).
+//! `coordinator`, `agents` and the sim bridge) and the transport (the binary's Zenoh shell).
 
 pub mod codec;
 #[cfg(test)]

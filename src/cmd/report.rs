@@ -8,7 +8,7 @@
 //! filled in: the last step's motion (no world is published after it), and in real time the
 //! steps between published worlds (see docs/design.md, *Added (recording)*).
 
-mod fold;
+pub mod fold;
 
 use std::path::PathBuf;
 

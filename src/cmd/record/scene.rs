@@ -11,6 +11,8 @@ use protocol::site::{DefenderSite, SiteState};
 use protocol::Msg;
 use serde_json::{json, Value};
 
+use crate::cmd::report::fold::stretches;
+
 /// The least time between two scene updates, ns of log time (20 Hz).
 pub const SCENE_EVERY_NS: u64 = 50_000_000;
 
@@ -106,14 +108,7 @@ impl Scene {
 
 /// The perimeter that the stretches of `plan`, assigned or not, tile.
 fn perimeter(plan: &PlanAnnouncement) -> Vec<[f64; 2]> {
-    let all: Vec<(usize, Vec2, Vec2)> = plan
-        .assignments
-        .iter()
-        .map(|a| (a.side, a.from, a.to))
-        .chain(plan.uncovered.iter().map(|u| (u.side, u.from, u.to)))
-        .map(|(side, from, to)| (side as usize, Vec2::from(from), Vec2::from(to)))
-        .collect();
-    perimeter_of(&all)
+    perimeter_of(&stretches(plan))
         .map_or_else(|_| Vec::new(), |polygon| polygon.vertices().iter().map(|v| [v.x, v.y]).collect())
 }
 

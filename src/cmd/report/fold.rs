@@ -165,7 +165,7 @@ fn plan_before(frames: &[(u64, Msg)], start: usize) -> Option<&PlanAnnouncement>
 }
 
 /// Every stretch of a plan, assigned or not: they tile the perimeter.
-fn stretches(plan: &PlanAnnouncement) -> Vec<(usize, Vec2, Vec2)> {
+pub fn stretches(plan: &PlanAnnouncement) -> Vec<(usize, Vec2, Vec2)> {
     let assigned = plan.assignments.iter().map(|a| (a.side, a.from, a.to));
     let uncovered = plan.uncovered.iter().map(|u| (u.side, u.from, u.to));
     assigned
