@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use serde_json::Value;
 
+use super::lockstep::assert_same_report;
 use super::{args, client_flags, offline_report, run};
 
 /// `perimeter sim SCENARIO --duration SECONDS --json` in real time, at the bridge's default
@@ -19,7 +20,7 @@ pub fn realtime_run(endpoint: &str, scenario: &Path, seconds: &str) -> Value {
 }
 
 /// One second of `scenario` at a 1 ms step, in lockstep against the fleet at `endpoint`: the
-/// same crossings and the same defenders' lines as `perimeter simulate` with those flags.
+/// whole report of `perimeter simulate` with those flags ([`assert_same_report`]).
 pub fn assert_short_lockstep_run_matches_offline(endpoint: &str, scenario: &Path) {
     const FLAGS: [&str; 4] = ["--dt", "0.001", "--duration", "1"];
     let mut a = args(&["sim", &scenario.to_string_lossy(), "--json", "--lockstep"]);
@@ -27,6 +28,5 @@ pub fn assert_short_lockstep_run_matches_offline(endpoint: &str, scenario: &Path
     a.extend(client_flags(endpoint));
     let online = run(&a, Duration::from_secs(120)).json("the lockstep sim bridge");
     let offline = offline_report(scenario, &FLAGS);
-    assert_eq!(online["crossing_events"], offline["crossing_events"], "lockstep vs offline: the crossings");
-    assert_eq!(online["defenders"], offline["defenders"], "lockstep vs offline: the defenders");
+    assert_same_report(&online, &offline);
 }
