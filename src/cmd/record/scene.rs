@@ -33,7 +33,13 @@ impl Scene {
     /// Folds one message in; returns the `foxglove.Log` to write when it changes the alarms.
     pub fn feed(&mut self, msg: &Msg, log_time: u64) -> Option<Value> {
         let applied = self.site.apply(msg, log_time as f64 * 1e-9);
-        self.changed = true;
+        // What is drawn: positions, guards, the plan, the held stretches and the alarms (a
+        // command, a lateness report or an offered lease changes none of it).
+        let moved = matches!(
+            msg,
+            Msg::World(_) | Msg::Pose(_) | Msg::IntruderSample(_) | Msg::Announce(_) | Msg::AgentState(_)
+        );
+        self.changed |= moved || applied.plan || applied.alarms || !applied.held.is_empty();
         if applied.plan {
             if let Some(plan) = self.site.plan() {
                 self.perimeter = perimeter(plan);

@@ -82,6 +82,9 @@ fn updates_come_at_most_every_50_ms_and_only_after_a_change() {
     scene.feed(&world(1.1), 10_000_000);
     assert!(scene.update_due(10_000_000).is_none(), "too soon");
     assert!(scene.update_due(1_000 + SCENE_EVERY_NS).is_some());
+    let clock = Msg::Clock(protocol::messages::SimClock { tick: 1, time: 0.001, done: false });
+    scene.feed(&clock, 3 * SCENE_EVERY_NS);
+    assert!(scene.update_due(3 * SCENE_EVERY_NS).is_none(), "the clock changes nothing drawn");
 }
 
 #[test]
