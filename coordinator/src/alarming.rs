@@ -1,5 +1,6 @@
 //! The alarms in force, recomputed from the state: the stretches that no live defender holds
-//! against each intruder a layer follows (`unguarded`), the held ones whose driver reports
+//! against each intruder a layer follows (`unguarded`, or `unfit` where the last re-plan found
+//! no lease its neighbours' loops tolerate, `crate::fit`), the held ones whose driver reports
 //! them `late`, the held ones whose own agent raises an alarm about its guarantee (`outside`,
 //! `stale_sample`, `stale_pose`, `not_following`, one alarm each), and, over the whole
 //! perimeter, every track a layer is still switching to (`switching`) or that no layer follows
@@ -41,15 +42,17 @@ impl Coordinator {
     fn alarm_subjects(&self) -> Vec<(Subject, Vec<Interval>)> {
         let polygon = &self.scenario.polygon;
         let mut subjects = Vec::new();
+        let mut unheld = |intruder: Option<IntruderId>, gaps: Vec<Interval>| {
+            let (unfit, unguarded) = coverage::split(polygon, gaps, &self.unfit_against(intruder.as_ref()));
+            subjects.push(((intruder.clone(), AlarmReason::Unguarded), unguarded));
+            subjects.push(((intruder, AlarmReason::Unfit), unfit));
+        };
         if self.layers.count() == 1 {
-            subjects.push((
-                (None, AlarmReason::Unguarded),
-                coverage::uncovered(polygon, &self.held_against(None)),
-            ));
+            unheld(None, coverage::uncovered(polygon, &self.held_against(None)));
         } else {
             for intruder in self.layers.followed() {
                 let gaps = coverage::uncovered(polygon, &self.held_against(Some(&intruder)));
-                subjects.push(((Some(intruder), AlarmReason::Unguarded), gaps));
+                unheld(Some(intruder), gaps);
             }
         }
         for intruder in self.layers.pending_arrivals() {
@@ -59,6 +62,13 @@ impl Coordinator {
             subjects.push(((Some(intruder), AlarmReason::Outnumbered), coverage::whole(polygon)));
         }
         subjects
+    }
+
+    /// The stretches the last re-plan left unfit in the layer that follows `intruder` (`None`:
+    /// the one layer).
+    fn unfit_against(&self, intruder: Option<&IntruderId>) -> Vec<(usize, Segment)> {
+        let in_layer = |layer: usize| intruder.is_none_or(|x| self.layers.following(layer) == *x);
+        self.unfit.iter().filter(|g| in_layer(g.layer)).map(|g| (g.side, g.segment)).collect()
     }
 
     /// The stretches live defenders hold (have accepted a lease for) against `intruder`

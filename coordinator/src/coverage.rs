@@ -57,6 +57,37 @@ pub fn uncovered(polygon: &Polygon, held: &[(usize, Segment)]) -> Vec<Interval> 
     out
 }
 
+/// `intervals` cut by `by`: the parts inside some stretch of `by`, and the parts outside all.
+pub fn split(
+    polygon: &Polygon,
+    intervals: Vec<Interval>,
+    by: &[(usize, Segment)],
+) -> (Vec<Interval>, Vec<Interval>) {
+    let (mut inside, mut outside) = (Vec::new(), Vec::new());
+    for interval in intervals {
+        let edge = polygon.side(interval.side);
+        let tol = SAME * edge.length().max(1.0);
+        let mut cuts = spans_on(&edge, interval.side, by);
+        cuts.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut reached = interval.from;
+        for (a, b) in cuts {
+            let (a, b) = (a.max(reached), b.min(interval.to));
+            if b - a <= tol {
+                continue;
+            }
+            if a - reached > tol {
+                outside.push(Interval { to: a, from: reached, ..interval });
+            }
+            inside.push(Interval { from: a, to: b, ..interval });
+            reached = b;
+        }
+        if interval.to - reached > tol {
+            outside.push(Interval { from: reached, ..interval });
+        }
+    }
+    (inside, outside)
+}
+
 /// The alarms in force, each with the run time it was raised.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Alarms {
@@ -174,6 +205,24 @@ mod tests {
         assert_eq!(gaps.len(), 4, "the middle of side 0 and sides 1-3: {gaps:?}");
         let all = uncovered(&square(), &[on_bottom(0.0, 6.0)]);
         assert!(all.iter().all(|g| g.side != 0));
+    }
+
+    #[test]
+    fn an_interval_is_split_into_what_a_cut_covers_and_the_rest() {
+        let gap = Interval { side: 0, from: 1.0, to: 5.0 };
+        let (inside, outside) = split(&square(), vec![gap], &[on_bottom(2.0, 3.0), on_bottom(4.5, 9.0)]);
+        assert_eq!(
+            inside,
+            [Interval { side: 0, from: 2.0, to: 3.0 }, Interval { side: 0, from: 4.5, to: 5.0 }]
+        );
+        assert_eq!(
+            outside,
+            [Interval { side: 0, from: 1.0, to: 2.0 }, Interval { side: 0, from: 3.0, to: 4.5 }]
+        );
+        let (inside, outside) = split(&square(), vec![gap], &[]);
+        assert!(inside.is_empty() && outside == [gap], "nothing cut");
+        let other = Interval { side: 1, ..gap };
+        assert_eq!(split(&square(), vec![other], &[on_bottom(0.0, 6.0)]).1, [other], "another side");
     }
 
     #[test]

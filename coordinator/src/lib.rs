@@ -30,15 +30,17 @@
 
 mod alarming;
 pub mod coverage;
+mod fit;
 pub mod layers;
 mod member;
+mod planning;
 pub mod replan;
 mod report;
 mod switching;
 
 use std::collections::BTreeMap;
 
-use barrier::{DefenderParams, Vec2};
+use barrier::Vec2;
 use protocol::messages::{
     AgentAlarms, AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck,
     PlanAnnouncement, World,
@@ -49,9 +51,9 @@ use barrier::IntruderLimits;
 use layers::Layers;
 pub use member::GONE_GRACE;
 use member::{Deployment, Member, Params, Target, Token};
-use planner::plan::{plan_layers, Plan, Request};
-use planner::{DefenderSpec, Scenario};
-use replan::{Holder, Released};
+use planner::plan::Plan;
+use planner::Scenario;
+use replan::{Released, Replan, UnfitGap};
 pub use report::{announcement, grant_of};
 use switching::same_terms;
 
@@ -149,6 +151,9 @@ pub struct Coordinator {
     /// Stretches of deployed defenders lost since the last plan: their neighbours may take
     /// them over.
     released: Vec<Released>,
+    /// What the last re-plan left uncovered because no lease its neighbours' loops tolerate
+    /// reaches it: alarmed `unfit` while unheld.
+    unfit: Vec<UnfitGap>,
 }
 
 impl Coordinator {
@@ -178,6 +183,7 @@ impl Coordinator {
             run_clock: None,
             announced: None,
             released: Vec::new(),
+            unfit: Vec::new(),
         }
     }
 
@@ -251,6 +257,7 @@ impl Coordinator {
                 }
                 CoordinatorEvent::Lateness(report) => {
                     if let Some(m) = self.members.get_mut(&report.defender) {
+                        m.measured.observe(&report, now);
                         m.lateness = Some((report, now));
                     }
                     false
@@ -276,7 +283,7 @@ impl Coordinator {
         if !self.in_charge {
             return Vec::new();
         }
-        let mut actions = if replan { self.replan() } else { Vec::new() };
+        let mut actions = if replan { self.replan(now) } else { Vec::new() };
         let switches = self.switch_layers();
         coverage_may_change |= !switches.is_empty();
         actions.extend(switches);
@@ -446,10 +453,11 @@ impl Coordinator {
         self.members.values().any(Member::plannable)
     }
 
-    /// Plans for the plannable members and records each one's target.
-    fn replan(&mut self) -> Vec<CoordinatorAction> {
-        let plan = match self.make_plan() {
-            Ok(plan) => plan,
+    /// Plans for the plannable members at `now` (the coordinator's clock) and records each
+    /// one's target.
+    fn replan(&mut self, now: f64) -> Vec<CoordinatorAction> {
+        let Replan { plan, unfit } = match self.make_plan(now) {
+            Ok(replanned) => replanned,
             Err(err) => {
                 tracing::error!(error = %err, "no plan can be made; keeping the leases in force");
                 return Vec::new();
@@ -457,6 +465,7 @@ impl Coordinator {
         };
         self.seq += 1;
         self.released.clear();
+        self.unfit = unfit;
         for (id, member) in self.members.iter_mut().filter(|(_, m)| m.plannable()) {
             let target = plan
                 .assignments
@@ -479,92 +488,6 @@ impl Coordinator {
         self.announced = Some(announcement.clone());
         vec![CoordinatorAction::Plan(announcement)]
     }
-
-    /// The plan for the current roster: deployed defenders stay on their sides.
-    fn make_plan(&self) -> Result<Plan, planner::PlanError> {
-        let limits = &self.scenario.limits;
-        let polygon = &self.scenario.polygon;
-        let roster = self.roster();
-        let intruders = self.layers.positions();
-        let (control, layering) = (self.scenario.control, self.scenario.layering());
-        if !roster.iter().any(|(_, m, _)| m.deployed()) {
-            let fleet = self.scenario_fleet(&roster);
-            return plan_layers(&Request {
-                polygon,
-                limits,
-                fleet: &fleet,
-                intruders: &intruders,
-                control,
-                layering,
-            });
-        }
-        let holders: Vec<Holder> = roster
-            .iter()
-            .map(|(id, m, params)| Holder {
-                id: id.to_string(),
-                params: *params,
-                max_accel: m.params.and_then(|p| p.max_accel),
-                stretch: m
-                    .target
-                    .as_ref()
-                    .filter(|_| m.deployed())
-                    .map(|t| (t.grant.side as usize, *t.law.nominal().segment())),
-                layer: m.target.as_ref().filter(|_| m.deployed()).map_or(0, |t| t.grant.layer as usize),
-                placement: self
-                    .scenario
-                    .defenders
-                    .iter()
-                    .find(|d| d.id == id.as_str())
-                    .and_then(|d| d.placement),
-            })
-            .collect();
-        replan::replan(polygon, limits, &holders, &self.released, &intruders, control, layering)
-    }
-
-    /// The plannable members with their validated parameters, in id order.
-    fn roster(&self) -> Vec<(&DefenderId, &Member, DefenderParams)> {
-        self.members
-            .iter()
-            .filter(|(_, m)| m.plannable())
-            .filter_map(|(id, m)| {
-                let Params { max_speed: v_d, guard: s, .. } = m.params?;
-                match DefenderParams::new(v_d, s, &self.scenario.limits) {
-                    Ok(p) => Some((id, m, p)),
-                    Err(err) => {
-                        tracing::warn!(defender = %id, error = %err, "announced parameters unusable; not planned");
-                        None
-                    }
-                }
-            })
-            .collect()
-    }
-
-    /// The roster as the planner's fleet before deployment: the scenario's defenders in file
-    /// order with their placements, then the others by id.
-    fn scenario_fleet(&self, roster: &[(&DefenderId, &Member, DefenderParams)]) -> Vec<DefenderSpec> {
-        let named = |id: &DefenderId| self.scenario.defenders.iter().find(|d| d.id == id.as_str());
-        let mut fleet: Vec<DefenderSpec> = self
-            .scenario
-            .defenders
-            .iter()
-            .filter_map(|d| roster.iter().find(|(id, _, _)| id.as_str() == d.id))
-            .map(|(id, m, params)| DefenderSpec {
-                id: id.to_string(),
-                params: *params,
-                placement: named(id).and_then(|d| d.placement),
-                max_accel: m.params.and_then(|p| p.max_accel),
-            })
-            .collect();
-        fleet.extend(roster.iter().filter(|(id, _, _)| named(id).is_none()).map(|(id, m, params)| {
-            DefenderSpec {
-                id: id.to_string(),
-                params: *params,
-                placement: None,
-                max_accel: m.params.and_then(|p| p.max_accel),
-            }
-        }));
-        fleet
-    }
 }
 
 /// The target a held grant describes, if it is valid for the scenario's intruder.
@@ -579,3 +502,6 @@ mod tests;
 
 #[cfg(test)]
 mod layer_tests;
+
+#[cfg(test)]
+mod healing_tests;

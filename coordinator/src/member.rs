@@ -4,6 +4,8 @@
 use barrier::{Law, Vec2};
 use protocol::messages::{AgentAlarms, Grant, Lateness, Lease};
 
+use crate::fit::Measured;
+
 /// How long a vanished liveliness token is given to come back before its defender counts as
 /// lost, on the coordinator's clock, s. A token also vanishes when a link flaps and
 /// reconnects; a crash is alarmed at once and re-planned this much later. A shorter grace
@@ -85,6 +87,8 @@ pub(crate) struct Member {
     /// When it was last asked for its state because its parameters were unknown (the
     /// coordinator's clock).
     pub asked_at: Option<f64>,
+    /// What its loop was measured to need of a lease, from its driver's reports.
+    pub measured: Measured,
 }
 
 impl Member {
@@ -112,6 +116,21 @@ impl Member {
             Deployment::Deployed { at } => at,
             Deployment::Undeployed => None,
         }
+    }
+
+    /// The grant it is planned for, else the one it holds.
+    fn grant(&self) -> Option<&Grant> {
+        self.target.as_ref().map(|t| &t.grant).or_else(|| self.held.as_ref()?.grant.as_ref())
+    }
+
+    /// The side and layer of its stretch (planned, else held); `None` without one.
+    pub fn stands_on(&self) -> Option<(usize, usize)> {
+        self.grant().map(|g| (g.side as usize, g.layer as usize))
+    }
+
+    /// The length of its stretch (planned, else held), m.
+    pub fn stretch_length(&self) -> Option<f64> {
+        self.grant().map(|g| (Vec2::from(g.to) - Vec2::from(g.from)).norm())
     }
 
     /// Its agent's own alarms, when they are about the lease it holds (a report about an older

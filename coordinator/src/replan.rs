@@ -12,8 +12,12 @@
 //! A plan of several layers (docs/multi-intruder.md) is re-planned layer by layer in the same
 //! way: a defender keeps its layer as well as its side, a lost defender's neighbours in its
 //! layer stretch over its gap, and the spares go wherever a layer has a gap left.
+//!
+//! A neighbour whose loop is measured (`crate::fit`) stretches no further than a lease that
+//! tolerates it: what it could reach by capacity but not by its loop is reported as
+//! [`UnfitGap`], for the coordinator to alarm as `unfit` rather than `unguarded`.
 
-use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Vec2};
+use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Tolerance, Vec2};
 
 use barrier::robust::Budget;
 
@@ -38,6 +42,8 @@ pub struct Holder {
     pub layer: usize,
     /// For a spare: where the scenario would place it, if it names it.
     pub placement: Option<Placement>,
+    /// What its loop was measured to need of a lease (`None`: not measured).
+    pub need: Option<Tolerance>,
 }
 
 impl Holder {
@@ -55,6 +61,22 @@ pub struct Released {
     pub segment: Segment,
 }
 
+/// A released gap left open because the neighbours next to it would not tolerate their own
+/// loops on a longer stretch (it may also lie beyond their capacity).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnfitGap {
+    pub layer: usize,
+    pub side: usize,
+    pub segment: Segment,
+}
+
+/// A re-plan: the plan, and the gaps it leaves because no lease that fits reaches them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Replan {
+    pub plan: Plan,
+    pub unfit: Vec<UnfitGap>,
+}
+
 /// A stretch along one side, as distances from the side's first vertex, with the exact
 /// points of endpoints that do not move.
 #[derive(Debug, Clone, Copy)]
@@ -65,6 +87,8 @@ struct Span {
     from_point: Option<Vec2>,
     to_point: Option<Vec2>,
     max_length: f64,
+    /// Its loop, not its capacity, bounds `max_length`.
+    fit_limited: bool,
 }
 
 /// Re-plans `holders` on `polygon` in the layers of `layering`: every holder keeps its layer and its
@@ -79,14 +103,24 @@ pub fn replan(
     intruders: &[Vec2],
     control: Option<Budget>,
     layering: Layering,
-) -> Result<Plan, PlanError> {
+) -> Result<Replan, PlanError> {
     let mut fleet: Vec<DefenderSpec> = Vec::with_capacity(holders.len());
+    let mut unfit = Vec::new();
     for layer in 0..layering.count() {
         let in_layer: Vec<Holder> = holders.iter().filter(|h| h.layer == layer).cloned().collect();
         let freed: Vec<(usize, Segment)> =
             released.iter().filter(|r| r.layer == layer).map(|r| (r.side, r.segment)).collect();
         for side in 0..polygon.side_count() {
-            for span in stretched(polygon, (limits, control.as_ref()), &in_layer, &freed, side) {
+            let spans = stretched(polygon, (limits, control.as_ref()), &in_layer, &freed, side);
+            let edge = polygon.side(side);
+            for (from, to) in unfit_gaps(&spans, &spans_on(&edge, side, &freed), edge.length()) {
+                unfit.push(UnfitGap {
+                    layer,
+                    side,
+                    segment: Segment::new(edge.point_at(from), edge.point_at(to)),
+                });
+            }
+            for span in spans {
                 let edge = polygon.side(side);
                 let left = span.from_point.unwrap_or_else(|| edge.point_at(span.from));
                 let right = span.to_point.unwrap_or_else(|| edge.point_at(span.to));
@@ -104,13 +138,34 @@ pub fn replan(
         let layering = Layering { covers: layering.covers.max(1), ..layering };
         plan_layers(&Request { polygon, limits, fleet, intruders, control, layering })
     };
-    plan(&fleet).or_else(|err| {
+    let plan = plan(&fleet).or_else(|err| {
         // A scenario placement that the deployed defenders' stretches now overlap: place the
         // spares freely instead.
         tracing::debug!(error = %err, "spare placements refused; placing the spares freely");
         fleet[deployed..].iter_mut().for_each(|d| d.placement = None);
         plan(&fleet)
-    })
+    })?;
+    Ok(Replan { plan, unfit })
+}
+
+/// The gaps between `spans` (sorted, on a side of `length`) that overlap a `freed` stretch and
+/// border a span its loop held back, as `(from, to)` along the side.
+fn unfit_gaps(spans: &[Span], freed: &[(f64, f64)], length: f64) -> Vec<(f64, f64)> {
+    let tol = 1e-9 * length.max(1.0);
+    let overlaps_freed =
+        |a: f64, b: f64| b - a > tol && freed.iter().any(|&(x, y)| x < b - tol && y > a + tol);
+    let mut gaps = Vec::new();
+    let mut reached = (0.0, false);
+    for span in spans {
+        if overlaps_freed(reached.0, span.from) && (reached.1 || span.fit_limited) {
+            gaps.push((reached.0, span.from));
+        }
+        reached = (span.to, span.fit_limited);
+    }
+    if overlaps_freed(reached.0, length) && reached.1 {
+        gaps.push((reached.0, length));
+    }
+    gaps
 }
 
 /// The stretches of the holders on `side` after closing the gaps as far as they can.
@@ -134,7 +189,16 @@ fn stretched(
                 let (from, to, fp, tp) =
                     if a <= b { (a, b, seg.left, seg.right) } else { (b, a, seg.right, seg.left) };
                 let capacity = planner::plan::capacity(&h.spec(None), limits, control);
-                let max_length = capacity.map_or(f64::INFINITY, |c| c * STRETCH_LIMIT);
+                let by_capacity = capacity.map_or(f64::INFINITY, |c| c * STRETCH_LIMIT);
+                // No stretch is longer than its side: the loop is checked up to that.
+                let reach = by_capacity.min(length);
+                let by_loop = h.need.map_or(Some(reach), |need| {
+                    planner::plan::longest_tolerating(&h.spec(None), limits, control, &need, reach)
+                });
+                let max_length = match by_loop {
+                    Some(fits) if fits >= reach => by_capacity,
+                    fits => fits.unwrap_or(0.0),
+                };
                 Span {
                     holder,
                     from,
@@ -142,6 +206,7 @@ fn stretched(
                     from_point: Some(fp),
                     to_point: Some(tp),
                     max_length: max_length.max(to - from),
+                    fit_limited: max_length < by_capacity,
                 }
             })
         })
@@ -233,7 +298,7 @@ mod tests {
             let edge = square().side(side);
             (side, Segment::new(edge.point_at(a), edge.point_at(b)))
         });
-        Holder { id: id.into(), params, max_accel: None, stretch, layer: 0, placement: None }
+        Holder { id: id.into(), params, max_accel: None, stretch, layer: 0, placement: None, need: None }
     }
 
     fn bottom(a: f64, b: f64) -> Released {
@@ -253,7 +318,7 @@ mod tests {
             holder("b", Some((0, 2.0, 4.0))),
             holder("c", Some((0, 4.0, 6.0))),
         ];
-        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap().plan;
         for (h, (a, b)) in holders.iter().zip([(0.0, 2.0), (2.0, 4.0), (4.0, 6.0)]) {
             let (side, from, to) = stretch_of(&plan, &h.id);
             assert_eq!((side, from, to), (0, a, b));
@@ -271,7 +336,8 @@ mod tests {
         let holders = [holder("a", Some((0, 0.0, 1.6))), holder("c", Some((0, 2.2, 4.0)))];
         let plan =
             replan(&square(), &limits(), &holders, &[bottom(1.6, 2.2)], &[], None, Layering::covers(1))
-                .unwrap();
+                .unwrap()
+                .plan;
         let (_, _, a_to) = stretch_of(&plan, "a");
         let (_, c_from, _) = stretch_of(&plan, "c");
         assert!((a_to - c_from).abs() < 1e-12, "the gap is closed: {a_to} vs {c_from}");
@@ -286,7 +352,8 @@ mod tests {
         let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
         let plan =
             replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], &[], None, Layering::covers(1))
-                .unwrap();
+                .unwrap()
+                .plan;
         let reach = 2.219_8 * STRETCH_LIMIT;
         let (_, _, a_to) = stretch_of(&plan, "a");
         let (_, c_from, _) = stretch_of(&plan, "c");
@@ -298,7 +365,7 @@ mod tests {
     #[test]
     fn a_gap_nobody_released_is_left_to_spares() {
         let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
-        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap().plan;
         assert_eq!(stretch_of(&plan, "a"), (0, 0.0, 2.0));
         assert_eq!(stretch_of(&plan, "c"), (0, 4.0, 6.0));
     }
@@ -316,6 +383,7 @@ mod tests {
                     stretch: Some((side, edge)),
                     layer: 0,
                     placement: None,
+                    need: None,
                 }
             })
             .collect()
@@ -326,7 +394,7 @@ mod tests {
         let mut holders =
             vec![holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0))), holder("spare", None)];
         holders.extend(the_other_sides());
-        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap();
+        let plan = replan(&square(), &limits(), &holders, &[], &[], None, Layering::covers(1)).unwrap().plan;
         let (side, from, to) = stretch_of(&plan, "spare");
         assert_eq!(side, 0);
         assert!((from, to) == (2.0, 4.0), "the spare takes the gap of side 0: {from}..{to}");
@@ -349,7 +417,8 @@ mod tests {
             }));
         }
         let freed = Released { layer: 1, ..bottom(1.6, 2.2) };
-        let plan = replan(&square(), &limits(), &holders, &[freed], &[], None, Layering::covers(2)).unwrap();
+        let plan =
+            replan(&square(), &limits(), &holders, &[freed], &[], None, Layering::covers(2)).unwrap().plan;
         for (id, x, y) in thirds {
             assert_eq!(stretch_of(&plan, id), (0, x, y), "layer 0 as it was");
         }
@@ -369,8 +438,51 @@ mod tests {
         let holders = [holder("b", Some((0, 2.0, 4.0))), holder("c", Some((0, 4.0, 6.0)))];
         let plan =
             replan(&square(), &limits(), &holders, &[bottom(0.0, 2.0)], &[], None, Layering::covers(1))
-                .unwrap();
+                .unwrap()
+                .plan;
         let (_, from, _) = stretch_of(&plan, "b");
         assert!((from - (4.0 - 2.2198 * STRETCH_LIMIT)).abs() < 1e-3, "{from}");
+    }
+
+    #[test]
+    fn a_neighbour_stretches_only_as_far_as_a_lease_its_loop_tolerates() {
+        // As in what_the_neighbours_cannot_reach_stays_uncovered, but a's loop holds each
+        // command 1 ms: the paper's law tolerates a hold of 1/γ(63), which falls below 1 ms
+        // before 0.99 ℓ*, so a stops short and the gap it leaves is unfit.
+        let lockstep = Tolerance { age: 0.0, hold: 1e-3 };
+        let a = Holder { need: Some(lockstep), ..holder("a", Some((0, 0.0, 2.0))) };
+        let holders = [a.clone(), holder("c", Some((0, 4.0, 6.0)))];
+        let replanned =
+            replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], &[], None, Layering::covers(1))
+                .unwrap();
+        let (_, _, a_to) = stretch_of(&replanned.plan, "a");
+        let fits = planner::plan::longest_tolerating(&a.spec(None), &limits(), None, &lockstep, 6.0).unwrap();
+        assert!(a_to < 2.219_8 * STRETCH_LIMIT - 1e-3, "held back by its loop: {a_to}");
+        assert!((a_to - fits).abs() < 1e-9, "as far as its loop allows: {a_to} vs {fits}");
+        let granted = replanned.plan.assignments.iter().find(|x| x.defender == "a").unwrap();
+        assert!(granted.tolerance().admits(lockstep.age, lockstep.hold), "its lease tolerates its loop");
+        let [gap] = replanned.unfit[..] else { panic!("one unfit gap: {:?}", replanned.unfit) };
+        let edge = square().side(0);
+        assert!((edge.along(&gap.segment.left) - a_to).abs() < 1e-9, "from where a stops: {gap:?}");
+    }
+
+    #[test]
+    fn a_neighbour_whose_loop_no_lease_tolerates_does_not_stretch() {
+        let late = Tolerance { age: 1e-3, hold: 1e-3 };
+        let holders = [Holder { need: Some(late), ..holder("a", Some((0, 0.0, 2.0))) }];
+        let replanned =
+            replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], &[], None, Layering::covers(1))
+                .unwrap();
+        assert_eq!(stretch_of(&replanned.plan, "a"), (0, 0.0, 2.0), "it keeps what it held");
+        assert_eq!(replanned.unfit.len(), 1, "the released stretch is unfit: {:?}", replanned.unfit);
+    }
+
+    #[test]
+    fn a_gap_beyond_capacity_alone_is_not_unfit() {
+        let holders = [holder("a", Some((0, 0.0, 2.0))), holder("c", Some((0, 4.0, 6.0)))];
+        let replanned =
+            replan(&square(), &limits(), &holders, &[bottom(2.0, 4.0)], &[], None, Layering::covers(1))
+                .unwrap();
+        assert!(replanned.unfit.is_empty(), "{:?}", replanned.unfit);
     }
 }

@@ -1,11 +1,15 @@
 //! Safe switching: a defender is given a new lease only when its state is inside the new
 //! lease's safe set `C_i` for the intruder it will follow (until then the switch is pending),
-//! a layer follows a new intruder only when every defender of the layer is, and an offer that
-//! got no answer is sent again.
+//! and only when what it gives up of its stretch is held by others (so a fleet healing back to
+//! its plan grows the neighbours' stretches before it shrinks the stretched ones, and no gap
+//! opens on the way); a layer follows a new intruder only when every defender of the layer is
+//! inside its set for it, and an offer that got no answer is sent again.
 
-use barrier::{Vec2, VelocityBounds};
+use barrier::{Polygon, Segment, Vec2, VelocityBounds};
 use protocol::messages::{Grant, Lease};
+use protocol::DefenderId;
 
+use crate::coverage::{self, Interval};
 use crate::member::{Member, Offer};
 use crate::report::announcement;
 use crate::{Coordinator, CoordinatorAction, RESEND_AFTER};
@@ -60,6 +64,13 @@ impl Coordinator {
     pub(crate) fn issue_safe_switches(&mut self) -> Vec<CoordinatorAction> {
         let epoch = self.epoch();
         let layers = &self.layers;
+        let polygon = &self.scenario.polygon;
+        let holdings: Vec<(DefenderId, Grant)> = self
+            .members
+            .iter()
+            .filter(|(_, m)| m.token_present())
+            .filter_map(|(id, m)| Some((id.clone(), m.held.as_ref()?.grant.clone()?)))
+            .collect();
         let mut actions = Vec::new();
         for (id, member) in self.members.iter_mut().filter(|(_, m)| m.pending && m.plannable()) {
             if member.offer.is_some() {
@@ -76,7 +87,9 @@ impl Coordinator {
                 continue;
             }
             let intruder = member.target.as_ref().and_then(|t| layers.position(&t.grant.intruder));
-            if !switch_is_safe(member, intruder) {
+            if !switch_is_safe(member, intruder)
+                || !gives_up_only_what_others_hold(polygon, id, member, &holdings)
+            {
                 continue;
             }
             let lease = Lease { defender: id.clone(), epoch, grant };
@@ -92,6 +105,47 @@ impl Coordinator {
 /// when [`safe_against`] the intruder the target names, at `intruder`.
 fn switch_is_safe(member: &Member, intruder: Option<Vec2>) -> bool {
     member.target.is_none() || safe_against(member, intruder)
+}
+
+/// Whether every part of the stretch `member` (`id`) holds that its target does not cover is
+/// held by another live defender of the same layer. (A layer that switches to a new intruder
+/// keeps its stretches: following the new track, it gives up nothing of its cover.) A member
+/// whose token is gone guards nothing, and gives up nothing.
+fn gives_up_only_what_others_hold(
+    polygon: &Polygon,
+    id: &DefenderId,
+    member: &Member,
+    holdings: &[(DefenderId, Grant)],
+) -> bool {
+    let Some(old) = member.held.as_ref().and_then(|l| l.grant.as_ref()).filter(|_| member.token_present())
+    else {
+        return true;
+    };
+    let same_cover = |g: &Grant| g.layer == old.layer;
+    let kept: Vec<(usize, Segment)> = member
+        .target
+        .as_ref()
+        .map(|t| &t.grant)
+        .filter(|g| same_cover(g))
+        .map(stretch_of)
+        .into_iter()
+        .collect();
+    let (_, given_up) = coverage::split(polygon, vec![interval_of(polygon, old)], &kept);
+    let others: Vec<(usize, Segment)> =
+        holdings.iter().filter(|(who, g)| who != id && same_cover(g)).map(|(_, g)| stretch_of(g)).collect();
+    coverage::split(polygon, given_up, &others).1.is_empty()
+}
+
+fn stretch_of(grant: &Grant) -> (usize, Segment) {
+    (grant.side as usize, Segment::new(Vec2::from(grant.from), Vec2::from(grant.to)))
+}
+
+/// A grant's stretch as distances along its side.
+fn interval_of(polygon: &Polygon, grant: &Grant) -> Interval {
+    let side = grant.side as usize;
+    let edge = polygon.side(side);
+    let (a, b) = (edge.along(&Vec2::from(grant.from)), edge.along(&Vec2::from(grant.to)));
+    Interval { side, from: a.min(b), to: a.max(b) }
 }
 
 /// Whether `member` is inside the safe set `C_i` of its target's law against an intruder at

@@ -90,7 +90,7 @@ pub(super) fn alarms(actions: &[CoordinatorAction]) -> Option<&Alarms> {
 }
 
 /// Joins `name` (alive + announced) and accepts the lease it is given.
-fn join(c: &mut Coordinator, name: &str, v_d: f64) -> Lease {
+pub(super) fn join(c: &mut Coordinator, name: &str, v_d: f64) -> Lease {
     c.handle(CoordinatorEvent::AgentAlive(id(name)), Now::at(0.0));
     let actions = c.handle(announce(name, v_d), Now::at(0.0));
     let lease =
@@ -211,7 +211,7 @@ fn an_unchanged_stretch_keeps_its_lease_when_others_join() {
 }
 
 /// Three slow defenders on the bottom side, deployed (poses known), intruder far away.
-fn deployed_trio() -> (Coordinator, Vec<Lease>) {
+pub(super) fn deployed_trio() -> (Coordinator, Vec<Lease>) {
     let text = SCENARIO.replace("segment = [[0.0, 0.0], [6.0, 0.0]]\n", "")
         + "\n[[defender]]\nid = \"a\"\nmax_speed = 5.5\nguard = 0.5\nsegment = [[0.0, 0.0], [1.5, 0.0]]\n"
         + "\n[[defender]]\nid = \"b\"\nmax_speed = 5.5\nguard = 0.5\nsegment = [[1.5, 0.0], [2.5, 0.0]]\n"
@@ -231,7 +231,7 @@ fn deployed_trio() -> (Coordinator, Vec<Lease>) {
 
 /// `name`'s token vanishes and stays away for the grace, at run time `run_time`: what the
 /// coordinator then publishes.
-fn lose(c: &mut Coordinator, name: &str, run_time: f64) -> Vec<CoordinatorAction> {
+pub(super) fn lose(c: &mut Coordinator, name: &str, run_time: f64) -> Vec<CoordinatorAction> {
     c.handle(CoordinatorEvent::AgentVanished(id(name)), Now::at(100.0));
     c.handle(CoordinatorEvent::Clock { run_time }, Now::at(100.0 + GONE_GRACE))
 }

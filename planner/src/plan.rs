@@ -192,10 +192,7 @@ impl Assignment {
     /// What this assignment's law tolerates of a sampled, delayed loop
     /// (`barrier::Law::tolerance`): what its lease carries, and what a driver checks.
     pub fn tolerance(&self) -> barrier::Tolerance {
-        match self.accel {
-            Some(law) => Law::Accel(law).tolerance(),
-            None => barrier::either::tolerance(&self.law, self.budget.as_ref()),
-        }
+        control::tolerance(&self.law, self.accel.as_ref(), self.budget.as_ref())
     }
 }
 
@@ -526,6 +523,20 @@ pub fn capacity(spec: &DefenderSpec, limits: &IntruderLimits, control: Option<&B
     control::capacity(spec, limits, control)
 }
 
+/// The longest stretch of at most `up_to` m on which `spec` runs a law, under the plan's
+/// budget `control`, that tolerates the loop `need` (its commands' measured age at effect and
+/// hold); `None` when no stretch does. How far a re-plan may stretch a defender whose loop is
+/// measured: a longer lease would be `late` from its first command.
+pub fn longest_tolerating(
+    spec: &DefenderSpec,
+    limits: &IntruderLimits,
+    control: Option<&Budget>,
+    need: &barrier::Tolerance,
+    up_to: f64,
+) -> Option<f64> {
+    control::longest_tolerating(spec, limits, control, need, up_to)
+}
+
 /// A duration in seconds, for a message or a table, in milliseconds (by [`fmt_num`]).
 pub fn fmt_ms(seconds: f64) -> String {
     format!("{} ms", fmt_num(1e3 * seconds))
@@ -560,3 +571,6 @@ mod partial_tests;
 
 #[cfg(test)]
 mod accel_tests;
+
+#[cfg(test)]
+mod fit_tests;

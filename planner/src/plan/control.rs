@@ -18,7 +18,9 @@
 
 use barrier::dynamics::bounds::{self as accel, AccelCapacity};
 use barrier::robust::{bounds, Budget, RobustError, RobustGuardLaw};
-use barrier::{AccelError, AccelGuardLaw, GuardLaw, IntruderLimits, ParamError, Segment};
+use barrier::{
+    AccelError, AccelGuardLaw, GuardLaw, IntruderLimits, Law, ParamError, Segment, Tolerance, Vec2,
+};
 
 use super::{fmt_ms, fmt_num, PlanError};
 use crate::DefenderSpec;
@@ -146,6 +148,70 @@ pub(crate) fn max_latency(law: &GuardLaw, accel: Option<&AccelGuardLaw>, control
                 - control.map_or(0.0, |b| b.tightening(d.v_d()) - b.latency())
         }
     }
+}
+
+/// What the law of `law` (with `accel` when the defender is acceleration-limited) tolerates of
+/// a sampled, delayed loop under the plan's budget `control`: what its lease carries
+/// (`barrier::Law::tolerance`).
+pub(crate) fn tolerance(
+    law: &GuardLaw,
+    accel: Option<&AccelGuardLaw>,
+    control: Option<&Budget>,
+) -> Tolerance {
+    match accel {
+        Some(limited) => Law::Accel(*limited).tolerance(),
+        None => barrier::either::tolerance(law, control),
+    }
+}
+
+/// The tolerance of the law a plan binds for `spec` to a stretch of `length` m under `control`
+/// (it depends on the length alone, not on where the stretch lies); `None` when no law binds.
+pub(crate) fn tolerance_at(
+    spec: &DefenderSpec,
+    limits: &IntruderLimits,
+    control: Option<&Budget>,
+    length: f64,
+) -> Option<Tolerance> {
+    let stretch = Segment::new(Vec2::new(0.0, 0.0), Vec2::new(length, 0.0));
+    let bound = bind(stretch, spec, *limits, control).ok()?;
+    Some(tolerance(&bound.law, bound.accel.as_ref(), control))
+}
+
+/// Bisection steps of [`longest_tolerating`]: the bracket shrinks to `2^-50` of `up_to`.
+const FIT_STEPS: usize = 50;
+
+/// The longest stretch of at most `up_to` m on which `spec` runs a law that tolerates `need`
+/// (a loop whose commands take effect `need.age` after their samples and act up to
+/// `need.hold`), found by bisection: the tolerance shrinks as the stretch grows (the gain
+/// (63) grows with `ℓ`, and `1/γ` is the hold it tolerates). `None` when not even a stretch
+/// of `2s` tolerates it (no length does: the paper's law tolerates no latency at all).
+pub(crate) fn longest_tolerating(
+    spec: &DefenderSpec,
+    limits: &IntruderLimits,
+    control: Option<&Budget>,
+    need: &Tolerance,
+    up_to: f64,
+) -> Option<f64> {
+    let fits = |length: f64| {
+        tolerance_at(spec, limits, control, length).is_some_and(|t| t.admits(need.age, need.hold))
+    };
+    if fits(up_to) {
+        return Some(up_to);
+    }
+    let shortest = (2.0 * spec.params.s()).min(up_to);
+    if !fits(shortest) {
+        return None;
+    }
+    let (mut lo, mut hi) = (shortest, up_to);
+    for _ in 0..FIT_STEPS {
+        let mid = 0.5 * (lo + hi);
+        if fits(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(lo)
 }
 
 /// Refuses a defender the planner is to place that cannot run at the period on any

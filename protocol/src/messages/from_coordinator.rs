@@ -251,7 +251,7 @@ impl PlanAnnouncement {
     }
 }
 
-/// Why a stretch is without the guarantee. The last four are raised by the stretch's own
+/// Why a stretch is without the guarantee. `outside` to `not_following` are raised by the stretch's own
 /// agent, whose monitors watch the premises of its guarantee (docs/design.md, "The agents
 /// watch their own guarantee"); the coordinator holds each as an alarm on its stretch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -281,6 +281,10 @@ pub enum AlarmReason {
     /// Its robot does not follow its agent's commands within the declared dynamics: the
     /// velocity between two poses is not one the commands and `max_accel` allow.
     NotFollowing,
+    /// A lost defender's stretch that no lease fits: the neighbours could reach it, but only
+    /// under a lease whose tolerance is below what their loops were measured to need (their
+    /// command hold and sample age), which would be `late` from its first command.
+    Unfit,
 }
 
 impl AlarmReason {
@@ -305,6 +309,7 @@ impl fmt::Display for AlarmReason {
             AlarmReason::StaleSample => "stale_sample",
             AlarmReason::StalePose => "stale_pose",
             AlarmReason::NotFollowing => "not_following",
+            AlarmReason::Unfit => "unfit",
         })
     }
 }

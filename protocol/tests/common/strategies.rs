@@ -264,7 +264,8 @@ pub fn alarms() -> impl Strategy<Value = Alarm> {
         Just(AlarmReason::Outside),
         Just(AlarmReason::StaleSample),
         Just(AlarmReason::StalePose),
-        Just(AlarmReason::NotFollowing)
+        Just(AlarmReason::NotFollowing),
+        Just(AlarmReason::Unfit)
     ];
     let who = (prop::option::of(defender_id()), prop::option::of(intruder_ids()));
     (any::<u32>(), point(), point(), prop::option::of(finite()), reason, who).prop_map(

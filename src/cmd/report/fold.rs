@@ -102,7 +102,7 @@ pub fn fold(entries: &[Entry]) -> Result<Folded, FoldError> {
     for a in &plan.assignments {
         hold(&mut judge, &site, &a.defender)?;
     }
-    judge.alarms(0.0, unguarded(status_alarms_before(&frames, start)));
+    judge.alarms(0.0, unheld(status_alarms_before(&frames, start)));
     let commands = commands_of(&frames);
     let late = Late::of(&frames);
     let mut run_time = first.sample.time;
@@ -116,7 +116,7 @@ pub fn fold(entries: &[Entry]) -> Result<Folded, FoldError> {
                 missing_commands += step.defenders.iter().filter(|d| d.u.is_none()).count() as u64;
                 judge.observe(step);
             }
-            Msg::Alarms(alarms) => judge.alarms(run_time, unguarded(&alarms.alarms)),
+            Msg::Alarms(alarms) => judge.alarms(run_time, unheld(&alarms.alarms)),
             Msg::Clock(clock) if clock.done => end = Some(clock.tick),
             other => {
                 for id in site.apply(other, seconds(*log_time)).held {
@@ -181,10 +181,11 @@ fn status_alarms_before(frames: &[(u64, Msg)], start: usize) -> &[Alarm] {
     status.map_or(&[], |s| s.alarms.as_slice())
 }
 
-fn unguarded(alarms: &[Alarm]) -> Vec<(usize, Segment)> {
+/// The stretches no defender holds (`unguarded`, or `unfit`: no lease fits there).
+fn unheld(alarms: &[Alarm]) -> Vec<(usize, Segment)> {
     alarms
         .iter()
-        .filter(|a| a.reason == AlarmReason::Unguarded)
+        .filter(|a| matches!(a.reason, AlarmReason::Unguarded | AlarmReason::Unfit))
         .map(|a| (a.side as usize, Segment::new(Vec2::from(a.from), Vec2::from(a.to))))
         .collect()
 }

@@ -1,0 +1,87 @@
+//! Healing: after a loss and a return the fleet goes back to the plan of a fresh start, growing
+//! stretches before shrinking any; a re-plan stretches a neighbour only as far as its loop
+//! tolerates, and alarms the rest `unfit`.
+
+use super::tests::{ack, announce, deployed_trio, id, leases, lose};
+use super::*;
+use protocol::messages::{AlarmReason, Tolerance};
+
+fn stretch(lease: &Lease) -> (f64, f64) {
+    let grant = lease.grant.as_ref().expect("a stretch");
+    (grant.from[0], grant.to[0])
+}
+
+fn held_stretch(c: &Coordinator, name: &str) -> (f64, f64) {
+    let lease = c.leases().into_iter().find(|l| l.defender == id(name)).expect("a lease in force");
+    stretch(&lease)
+}
+
+fn accept_all(c: &mut Coordinator, issued: &[Lease]) -> Vec<Lease> {
+    issued.iter().flat_map(|l| leases(&c.handle(ack(l), Now::at(0.0)))).collect()
+}
+
+#[test]
+fn a_defender_that_comes_back_heals_the_fleet_to_the_plan_of_a_fresh_start() {
+    let (mut c, first) = deployed_trio();
+    let stretched = leases(&lose(&mut c, "b", 1.0));
+    assert!(accept_all(&mut c, &stretched).is_empty());
+    assert_eq!((held_stretch(&c, "a").1, held_stretch(&c, "c").0), (2.0, 2.0), "a and c took b's over");
+
+    // b comes back where it stood: the re-plan is the fresh start's, and only b's lease goes
+    // out first: a and c give up nothing before b holds it.
+    c.handle(CoordinatorEvent::AgentAlive(id("b")), Now::at(200.0));
+    c.handle(CoordinatorEvent::Pose { defender: id("b"), position: [2.0, 0.0] }, Now::at(200.0));
+    let issued = leases(&c.handle(announce("b", 5.5), Now::at(200.0)));
+    let to: Vec<&DefenderId> = issued.iter().map(|l| &l.defender).collect();
+    assert_eq!(to, [&id("b")], "the returning defender first: {issued:?}");
+    assert_eq!(stretch(&issued[0]), (1.5, 2.5), "its stretch of the fresh start");
+    assert!(c.status().pending.iter().any(|p| p.defender == id("a")), "a waits to shrink");
+
+    // Once b holds it, a and c shrink back, and nothing was unheld on the way.
+    let shrinks = accept_all(&mut c, &issued);
+    assert!(c.status().alarms.iter().all(|a| a.side != 0 || a.from[0] >= 4.0), "side 0 held throughout");
+    assert_eq!(shrinks.len(), 2, "a and c: {shrinks:?}");
+    accept_all(&mut c, &shrinks);
+    for (lease, original) in ["a", "b", "c"].iter().map(|n| held_stretch(&c, n)).zip(&first) {
+        assert_eq!(lease, stretch(original), "back on the first plan");
+    }
+    assert!(c.status().pending.is_empty());
+}
+
+#[test]
+fn a_neighbour_whose_loop_would_be_late_on_the_longer_stretch_leaves_it_alarmed_unfit() {
+    let (mut c, _) = deployed_trio();
+    // a and c execute commands held 15 ms: the paper's law tolerates it up to about 1.85 m
+    // (1/γ(63) falls with the length), short of where they would meet over b's stretch (2 m each).
+    for name in ["a", "c"] {
+        let report = Lateness {
+            defender: id(name),
+            time: 0.5,
+            late: false,
+            since: 0.0,
+            age: Some(0.0),
+            held: Some(15e-3),
+            tolerance: Tolerance { age: 0.0, hold: 29e-3 },
+        };
+        c.handle(CoordinatorEvent::Lateness(report), Now::at(99.0));
+    }
+    let issued = leases(&lose(&mut c, "b", 1.0));
+    accept_all(&mut c, &issued);
+    let for_need =
+        |name: &str| c.plan().and_then(|p| p.assignments.iter().find(|a| a.defender == name).cloned());
+    for name in ["a", "c"] {
+        let granted = for_need(name).expect("still planned");
+        assert!(granted.tolerance().admits(0.0, 15e-3), "{name}'s lease tolerates its loop");
+        assert!(granted.law.length() > 1.6, "{name} stretched as far as it could: {}", granted.law.length());
+    }
+    let unfit: Vec<_> = c.status().alarms.into_iter().filter(|a| a.reason == AlarmReason::Unfit).collect();
+    let [alarm] = &unfit[..] else { panic!("one unfit alarm: {unfit:?}") };
+    assert!(alarm.side == 0 && alarm.from[0] > 1.5 && alarm.to[0] < 2.5, "inside b's old stretch: {alarm:?}");
+    assert!(
+        c.status()
+            .alarms
+            .iter()
+            .all(|a| a.reason != AlarmReason::Unguarded || a.side != 0 || a.from[0] >= 4.0),
+        "none of b's stretch is merely unguarded"
+    );
+}
