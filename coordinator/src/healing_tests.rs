@@ -48,22 +48,26 @@ fn a_defender_that_comes_back_heals_the_fleet_to_the_plan_of_a_fresh_start() {
     assert!(c.status().pending.is_empty());
 }
 
+/// `name`'s driver reports a command held `held` s, on time.
+fn holding_for(name: &str, held: f64) -> CoordinatorEvent {
+    CoordinatorEvent::Lateness(Lateness {
+        defender: id(name),
+        time: 0.5,
+        late: false,
+        since: 0.0,
+        age: Some(0.0),
+        held: Some(held),
+        tolerance: Tolerance { age: 0.0, hold: 29e-3 },
+    })
+}
+
 #[test]
 fn a_neighbour_whose_loop_would_be_late_on_the_longer_stretch_leaves_it_alarmed_unfit() {
     let (mut c, _) = deployed_trio();
     // a and c execute commands held 15 ms: the paper's law tolerates it up to about 1.85 m
     // (1/γ(63) falls with the length), short of where they would meet over b's stretch (2 m each).
     for name in ["a", "c"] {
-        let report = Lateness {
-            defender: id(name),
-            time: 0.5,
-            late: false,
-            since: 0.0,
-            age: Some(0.0),
-            held: Some(15e-3),
-            tolerance: Tolerance { age: 0.0, hold: 29e-3 },
-        };
-        c.handle(CoordinatorEvent::Lateness(report), Now::at(99.0));
+        c.handle(holding_for(name, 15e-3), Now::at(99.0));
     }
     let issued = leases(&lose(&mut c, "b", 1.0));
     accept_all(&mut c, &issued);
@@ -84,4 +88,24 @@ fn a_neighbour_whose_loop_would_be_late_on_the_longer_stretch_leaves_it_alarmed_
             .all(|a| a.reason != AlarmReason::Unguarded || a.side != 0 || a.from[0] >= 4.0),
         "none of b's stretch is merely unguarded"
     );
+}
+
+#[test]
+fn an_unfit_alarm_clears_once_the_loops_allow_the_stretch() {
+    let (mut c, _) = deployed_trio();
+    for name in ["a", "c"] {
+        c.handle(holding_for(name, 15e-3), Now::at(99.0));
+    }
+    let issued = leases(&lose(&mut c, "b", 1.0));
+    accept_all(&mut c, &issued);
+    assert!(c.status().alarms.iter().any(|a| a.reason == AlarmReason::Unfit));
+    // Their loops speed up: once the slow measures leave the window, they stretch over the rest.
+    let mut issued = Vec::new();
+    for name in ["a", "c"] {
+        issued.extend(leases(&c.handle(holding_for(name, 1e-3), Now::at(99.0 + fit::NEED_WINDOW + 1.0))));
+    }
+    assert_eq!(issued.len(), 2, "a and c stretch further: {issued:?}");
+    accept_all(&mut c, &issued);
+    let alarms = c.status().alarms;
+    assert!(alarms.iter().all(|a| a.side != 0 || a.from[0] >= 4.0), "b's stretch is held again: {alarms:?}");
 }

@@ -260,7 +260,7 @@ impl Coordinator {
                         m.measured.observe(&report, now);
                         m.lateness = Some((report, now));
                     }
-                    false
+                    self.unfit_changed(now)
                 }
                 CoordinatorEvent::AgentAlarms(report) => {
                     if let Some(m) = self.members.get_mut(&report.defender) {
@@ -294,6 +294,13 @@ impl Coordinator {
             actions.extend(self.update_alarms(now));
         }
         actions
+    }
+
+    /// Whether a re-plan at `now` would leave other gaps unfit than the last one did: a
+    /// neighbour's loop, measured again, now tolerates a longer stretch. The `unfit` alarm
+    /// must not outlive its cause.
+    fn unfit_changed(&self, now: f64) -> bool {
+        !self.unfit.is_empty() && self.in_charge && self.make_plan(now).is_ok_and(|r| r.unfit != self.unfit)
     }
 
     /// A pose of `defender` at `position`: it is deployed there.
@@ -464,7 +471,8 @@ impl Coordinator {
             }
         };
         self.seq += 1;
-        self.released.clear();
+        // What no lease fits stays free for the neighbours to take over once their loops allow.
+        self.released = unfit.iter().map(|g| Released { layer: g.layer, side: g.side, segment: g.segment }).collect();
         self.unfit = unfit;
         for (id, member) in self.members.iter_mut().filter(|(_, m)| m.plannable()) {
             let target = plan
