@@ -1,7 +1,10 @@
 //! `perimeter record FILE.mcap`: every message of the site into an MCAP file (the layout is
 //! [`crate::cmd::recording`]'s), with a scene and the alarms for Foxglove, until SIGINT,
-//! SIGTERM or `--duration`; then the file is finished (summary and indexes), so it is valid
-//! and indexed however the recorder is stopped, short of SIGKILL.
+//! SIGTERM or `--duration`; then the file is finished (summary and indexes). A recorder that
+//! is killed (SIGKILL, a crash) cannot finish it, so the file is kept readable all along: its
+//! header is written before the recorder says it records, and every chunk reaches the file
+//! whole within a second of its first message ([`writer`]); such a file lacks its last second
+//! and its summary, and `report` and `replay` read it to its cut.
 //!
 //! The recorder is a watcher and must never slow the defense: it subscribes with callbacks
 //! that only copy the payload and hand it to the writing thread ([`writer`]) through a bounded
@@ -59,6 +62,7 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let site = args.net.site()?;
     let file = std::fs::File::create(&args.file)
         .map_err(|err| anyhow!("cannot create {}: {err}", args.file.display()))?;
+    let recording = writer::create(std::io::BufWriter::new(file), &args.file)?;
     let session = args.net.open(WhatAmI::Peer).await?;
     let counters = Arc::new(Counters::default());
     let (tx, rx) = std::sync::mpsc::sync_channel(BACKLOG);
@@ -66,7 +70,7 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
     let path = args.file.clone();
     let writer = std::thread::Builder::new()
         .name("record-writer".into())
-        .spawn(move || writer::run(file, &path, rx))
+        .spawn(move || writer::run(recording, &path, rx))
         .map_err(|err| anyhow!("cannot start the writing thread: {err}"))?;
     let subscriptions = subscribe(&session, &site, &feed).await?;
     ask_fleet(&session, &site, &feed).await;

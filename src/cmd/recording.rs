@@ -17,11 +17,19 @@
 //! Log time is the recorder's wall clock when the message arrived (ns since the UNIX epoch);
 //! publish time is the publisher's own wall-clock stamp where the message carries one (a
 //! `World`'s or `IntruderSample`'s `stamp_ns`), the log time otherwise.
+//!
+//! The file must outlive its recorder: chunks are written whole, at least once a second, so
+//! a recorder killed mid-run leaves every chunk but its last in the file (and no summary), and
+//! [`read`] reads such a file up to its cut and says where that is ([`Extent`]).
+
+pub mod reader;
 
 use std::path::Path;
 
 use anyhow::{anyhow, bail};
 use protocol::MessageKind;
+
+pub use reader::Extent;
 
 /// The message encoding of the protocol's frames.
 pub const POSTCARD: &str = "postcard";
@@ -103,31 +111,41 @@ impl Entry {
     }
 }
 
-/// Every message of the recording at `path`, in log-time order. A file that is missing, is
-/// not MCAP, or is cut short is a one-line error.
-pub fn read(path: &Path) -> anyhow::Result<Vec<Entry>> {
-    let bytes = std::fs::read(path).map_err(|err| anyhow!("cannot read {}: {err}", path.display()))?;
-    let stream = mcap::MessageStream::new(&bytes)
-        .map_err(|err| anyhow!("{} is not an MCAP recording: {err}", path.display()))?;
-    let mut entries = Vec::new();
-    for message in stream {
-        let message =
-            message.map_err(|err| anyhow!("{} is not a valid MCAP recording: {err}", path.display()))?;
-        let channel = &message.channel;
-        entries.push(Entry {
-            topic: channel.topic.clone(),
-            schema: channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
-            encoding: channel.message_encoding.clone(),
-            origin: Origin::parse(channel.metadata.get(ORIGIN)),
-            log_time: message.log_time,
-            data: message.data.into_owned(),
-        });
+/// A recording read back: its messages in log-time order, and how far the file was read.
+#[derive(Debug)]
+pub struct Recording {
+    pub entries: Vec<Entry>,
+    pub extent: Extent,
+}
+
+impl Recording {
+    /// The one-line warning of a truncated recording at `path`, for stderr.
+    pub fn notice(&self, path: &Path) -> Option<String> {
+        self.extent.notice(&path.display().to_string(), &self.entries)
     }
+}
+
+/// Every message of the recording at `path` that can be read, in log-time order: all of a
+/// finished file, and of a truncated one (a recorder killed before it finished) the messages
+/// of every chunk before the cut ([`reader`]). A file that is missing, is not MCAP or holds no
+/// readable message is a one-line error.
+pub fn read(path: &Path) -> anyhow::Result<Recording> {
+    let bytes = std::fs::read(path).map_err(|err| anyhow!("cannot read {}: {err}", path.display()))?;
+    let reader::Read { mut entries, extent } = reader::read_bytes(&bytes)
+        .map_err(|err| anyhow!("{} is not an MCAP recording: {err}", path.display()))?;
     if entries.is_empty() {
-        bail!("{} holds no messages", path.display());
+        match &extent.stopped {
+            Some(stopped) => bail!(
+                "{} holds no readable message (it is truncated: read {} of {} bytes; {stopped})",
+                path.display(),
+                extent.bytes_read,
+                extent.file_bytes
+            ),
+            None => bail!("{} holds no messages", path.display()),
+        }
     }
     entries.sort_by_key(|e| e.log_time);
-    Ok(entries)
+    Ok(Recording { entries, extent })
 }
 
 /// The channels of the recording at `path`, from its summary, one line each: topic, schema
@@ -135,9 +153,18 @@ pub fn read(path: &Path) -> anyhow::Result<Vec<Entry>> {
 /// (not finished) is an error.
 pub fn channels(path: &Path) -> anyhow::Result<String> {
     let bytes = std::fs::read(path).map_err(|err| anyhow!("cannot read {}: {err}", path.display()))?;
+    if !bytes.starts_with(mcap::MAGIC) {
+        bail!("{} is not an MCAP recording: it does not start with the MCAP magic", path.display());
+    }
+    let unfinished = |why: String| {
+        anyhow!(
+            "{} has no readable summary ({why}): a recorder that did not finish its file leaves none; `perimeter report` reads what it holds",
+            path.display()
+        )
+    };
     let summary = mcap::Summary::read(&bytes)
-        .map_err(|err| anyhow!("{} is not a valid MCAP recording: {err}", path.display()))?
-        .ok_or_else(|| anyhow!("{} has no summary (the recorder did not finish it)", path.display()))?;
+        .map_err(|err| unfinished(err.to_string()))?
+        .ok_or_else(|| unfinished("none was written".into()))?;
     let counts = summary.stats.map(|s| s.channel_message_counts).unwrap_or_default();
     let mut channels: Vec<_> = summary.channels.values().collect();
     channels.sort_by(|a, b| a.topic.cmp(&b.topic));

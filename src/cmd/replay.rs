@@ -11,6 +11,9 @@
 //!   `agent/*/state` from the newest of each recorded so far. So `perimeter status` against a
 //!   replay shows the run as its coordinator saw it, second by second.
 //!
+//! A truncated recording (its recorder killed before it finished the file) is replayed as far
+//! as it can be read, after a one-line warning on stderr that says where it stops.
+//!
 //! Replay onto a site where the recorded fleet is running would mix two runs: replay onto a
 //! router of its own (or one without that site).
 
@@ -56,7 +59,11 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
     if !(args.speed.is_finite() && args.speed > 0.0) {
         bail!("--speed must be a positive number, got {}", args.speed);
     }
-    let entries = recording::read(&args.file)?;
+    let recording = recording::read(&args.file)?;
+    if let Some(notice) = recording.notice(&args.file) {
+        eprintln!("warning: {notice}; replaying the recorded part");
+    }
+    let entries = recording.entries;
     let site = args.net.site()?;
     let session = args.net.open(WhatAmI::Peer).await?;
     let served = Served::default();

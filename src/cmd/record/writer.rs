@@ -2,14 +2,21 @@
 //! channel, so that a slow disk never reaches the network (a full channel drops and counts,
 //! see [`Feed::push`]), creates each channel when its first message comes, draws the scene,
 //! and finishes the file (summary and indexes) when told to stop.
+//!
+//! The file must survive a recorder that is killed (SIGKILL, a crash) and never finishes it:
+//! each chunk is built in memory and written whole (the mcap writer's `disable_seeking`: no
+//! placeholder header is left in the file while a chunk fills), and the open chunk is closed
+//! and handed to the OS at the latest [`CLOSE_EVERY`] after its first message, even when
+//! little comes ([`ChunkClock`], a timer on the channel's wait, besides the writer's own 1 MiB
+//! size limit). So a killed recorder loses the open chunk only: its last second.
 
 use std::collections::HashMap;
-use std::fs::File;
-use std::io::BufWriter;
+use std::io::{Seek, Write};
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
 use mcap::records::MessageHeader;
@@ -105,44 +112,123 @@ pub struct Written {
 /// A channel's identity: its topic, schema and origin.
 type ChannelKey = (String, String, Origin);
 
-struct Recorder {
-    mcap: mcap::Writer<BufWriter<File>>,
+/// The longest a written message waits in the open chunk before the chunk reaches the file.
+pub const CLOSE_EVERY: Duration = Duration::from_secs(1);
+
+/// When the open chunk is due to be closed: [`CLOSE_EVERY`] after its first message.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct ChunkClock {
+    opened: Option<Instant>,
+}
+
+impl ChunkClock {
+    /// A message was written into the open chunk at `now`.
+    pub fn wrote(&mut self, now: Instant) {
+        self.opened.get_or_insert(now);
+    }
+
+    /// How long the writer may wait for its next input before the open chunk is due; `None`
+    /// when no chunk is open (it may wait for ever).
+    pub fn wait(&self, now: Instant) -> Option<Duration> {
+        self.opened.map(|opened| (opened + CLOSE_EVERY).saturating_duration_since(now))
+    }
+
+    /// Whether the open chunk is due at `now`.
+    pub fn due(&self, now: Instant) -> bool {
+        self.wait(now) == Some(Duration::ZERO)
+    }
+
+    /// The open chunk was closed.
+    pub fn closed(&mut self) {
+        self.opened = None;
+    }
+}
+
+/// The recording being written: the mcap writer, the schemas and channels made so far, the
+/// scene, and the open chunk's clock.
+pub struct Recorder<W: Write + Seek> {
+    mcap: mcap::Writer<W>,
     schemas: HashMap<String, u16>,
     channels: HashMap<ChannelKey, u16>,
     sequence: u32,
     scene: Scene,
+    clock: ChunkClock,
     written: Written,
 }
 
-/// Writes everything `rx` brings into `file` (at `path`) until [`Input::Stop`] (or every
-/// sender is gone).
-pub fn run(file: File, path: &Path, rx: Receiver<Input>) -> anyhow::Result<Written> {
-    let options = mcap::WriteOptions::new().compression_threads(1).library("perimeter record");
-    let mcap = options.create(BufWriter::new(file)).map_err(|err| anyhow!("{}: {err}", path.display()))?;
-    let mut recorder = Recorder {
+/// Starts the recording in `out` (the file at `path`): its magic and header are written and
+/// handed to the OS before this returns, so that even a recorder killed at once leaves an MCAP
+/// file that readers open.
+pub fn create<W: Write + Seek>(out: W, path: &Path) -> anyhow::Result<Recorder<W>> {
+    let options =
+        mcap::WriteOptions::new().compression_threads(1).disable_seeking(true).library("perimeter record");
+    let mut mcap = options.create(out).map_err(|err| anyhow!("{}: {err}", path.display()))?;
+    mcap.flush().map_err(|err| anyhow!("writing {}: {err}", path.display()))?;
+    Ok(Recorder {
         mcap,
         schemas: HashMap::new(),
         channels: HashMap::new(),
         sequence: 0,
         scene: Scene::default(),
+        clock: ChunkClock::default(),
         written: Written::default(),
-    };
-    while let Ok(input) = rx.recv() {
-        match input {
-            Input::Frame { key, payload, log_time, origin } => {
-                recorder.frame(&key, &payload, log_time, origin)
-            }
-            Input::Liveliness { key, alive, log_time } => recorder.liveliness(&key, alive, log_time),
-            Input::Stop => break,
-        }
-        .map_err(|err| anyhow!("writing {}: {err}", path.display()))?;
-    }
-    recorder.mcap.finish().map_err(|err| anyhow!("finishing {}: {err}", path.display()))?;
-    recorder.written.channels = recorder.channels.len();
-    Ok(recorder.written)
+    })
 }
 
-impl Recorder {
+/// Writes everything `rx` brings into the recording (the file at `path`) until
+/// [`Input::Stop`] (or every sender is gone), closing the open chunk when its
+/// [`ChunkClock`] says; then finishes the file.
+pub fn run<W: Write + Seek>(
+    mut recorder: Recorder<W>,
+    path: &Path,
+    rx: Receiver<Input>,
+) -> anyhow::Result<Written> {
+    let failed = |err: mcap::McapError| anyhow!("writing {}: {err}", path.display());
+    loop {
+        let input = match recorder.clock.wait(Instant::now()) {
+            None => rx.recv().map_err(|_| RecvTimeoutError::Disconnected),
+            Some(wait) => rx.recv_timeout(wait),
+        };
+        match input {
+            Ok(Input::Stop) | Err(RecvTimeoutError::Disconnected) => break,
+            Ok(input) => recorder.take(input).map_err(failed)?,
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+        if recorder.clock.due(Instant::now()) {
+            recorder.close_chunk().map_err(failed)?;
+        }
+    }
+    let (written, _) = recorder.finish().map_err(|err| anyhow!("finishing {}: {err}", path.display()))?;
+    Ok(written)
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    /// Writes one input (not [`Input::Stop`], which [`run`] handles).
+    pub fn take(&mut self, input: Input) -> mcap::McapResult<()> {
+        match input {
+            Input::Frame { key, payload, log_time, origin } => self.frame(&key, &payload, log_time, origin),
+            Input::Liveliness { key, alive, log_time } => self.liveliness(&key, alive, log_time),
+            Input::Stop => Ok(()),
+        }
+    }
+
+    /// Closes the open chunk (if any) and hands what the file holds to the OS.
+    pub fn close_chunk(&mut self) -> mcap::McapResult<()> {
+        self.mcap.flush()?;
+        self.clock.closed();
+        Ok(())
+    }
+
+    /// Finishes the file (the last chunk, the summary and indexes, the footer), flushes it
+    /// and gives it back.
+    pub fn finish(mut self) -> mcap::McapResult<(Written, W)> {
+        self.mcap.finish()?;
+        let mut out = self.mcap.into_inner();
+        out.flush()?;
+        self.written.channels = self.channels.len();
+        Ok((self.written, out))
+    }
+
     fn frame(&mut self, key: &str, payload: &[u8], log_time: u64, origin: Origin) -> mcap::McapResult<()> {
         let (schema, publish_time) = match decode_any(payload) {
             Ok(msg) => {
@@ -214,7 +300,12 @@ impl Recorder {
         self.sequence = self.sequence.wrapping_add(1);
         let header = MessageHeader { channel_id, sequence: self.sequence, log_time, publish_time };
         self.mcap.write_to_known_channel(&header, data)?;
+        self.clock.wrote(Instant::now());
         self.written.messages += 1;
         Ok(())
     }
 }
+
+#[cfg(test)]
+#[path = "writer_tests.rs"]
+mod tests;

@@ -49,6 +49,8 @@ pub struct Folded {
     pub undecodable: u64,
     /// Observed steps at which a guarding defender's command was not in the recording.
     pub missing_commands: u64,
+    /// The run time of the last recorded `World` (where a truncated recording's run stops).
+    pub last_world_time: f64,
 }
 
 /// The decoded frames of a recording, in log-time order.
@@ -134,6 +136,7 @@ pub fn fold(entries: &[Entry]) -> Result<Folded, FoldError> {
         first_tick: first.sample.tick,
         undecodable,
         missing_commands,
+        last_world_time: run_time,
     })
 }
 

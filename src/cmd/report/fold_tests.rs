@@ -127,6 +127,33 @@ fn a_recorded_lockstep_run_is_judged_as_the_simulator_judged_it() {
 }
 
 #[test]
+fn a_recording_cut_short_is_judged_up_to_its_last_world() {
+    let (sim, tape) = recorded_paper_run();
+    let whole = sim.report(STEPS as f64 * DT);
+    assert!(whole.crossing_events.len() >= 2, "the run crosses more than once");
+    // A cut just after each world of a stride: what a truncated file reads (its whole chunks)
+    // is a prefix of what was recorded, ending anywhere.
+    let worlds: Vec<usize> =
+        tape.entries.iter().enumerate().filter(|(_, e)| e.topic == "sim/world").map(|(i, _)| i).collect();
+    for &at in worlds.iter().skip(2).step_by(97) {
+        let folded = fold(&tape.entries[..=at]).expect("a cut recording folds");
+        let Ok(Msg::World(last)) = decode_any(&tape.entries[at].data) else { panic!("a world frame") };
+        assert_eq!(folded.last_world_time, last.sample.time);
+        let report = &folded.judged.report;
+        assert_eq!(folded.judged.unjudged_steps, 1, "the cut's last step is not judged");
+        // The crossings of the steps the cut holds whole, as the whole run judged them.
+        let before: Vec<_> =
+            whole.crossing_events.iter().filter(|c| c.time <= last.sample.time).cloned().collect();
+        assert_eq!(report.crossing_events, before, "cut after the world at {}", last.sample.time);
+        assert_eq!(report.defenders.len(), whole.defenders.len());
+        for d in &report.defenders {
+            let covered = before.iter().filter(|c| c.defender.as_deref() == Some(d.defender.as_str()));
+            assert_eq!(d.interceptions, covered.count(), "{}", d.defender);
+        }
+    }
+}
+
+#[test]
 fn a_recording_of_several_intruders_is_refused_rather_than_judged_for_the_first() {
     let (_, mut tape) = recorded_paper_run();
     let at = tape.entries.iter().position(|e| e.topic == "sim/world").expect("a world");
