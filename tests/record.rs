@@ -4,11 +4,18 @@
 //! channels); its recomputed report equal to the bridge's; the recording replayed onto another
 //! router, where a second recorder and `status` see the run again. Also: `--duration` and
 //! SIGTERM end a recording with a valid file, and a missing or corrupt file is a one-line error.
+//!
+//! And a recorder killed (SIGKILL) mid-run: its file read by an independent reader (the Python
+//! `mcap` package's stream reader) to a record's end, the report of the recorded part (marked
+//! truncated, up to a second before the kill, its crossings the bridge's up to there), the
+//! replay of that part, and a recorder started again that records the rest; a recorder killed
+//! as soon as it records leaves an MCAP file too.
 
 mod kit;
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use kit::*;
 use serde_json::Value;
@@ -60,7 +67,7 @@ fn channels_of(summary: &mcap::Summary) -> BTreeMap<String, (String, String, Str
 }
 
 /// `perimeter report FILE --json`.
-fn report(file: &Path) -> Value {
+fn report_of(file: &Path) -> Value {
     run(&args(&["report", &file.to_string_lossy(), "--json"]), secs(120)).json("perimeter report")
 }
 
@@ -151,7 +158,7 @@ fn a_recorded_lockstep_run_has_its_channels_and_the_bridges_report_and_replays()
 
     let recorded = recorded_bridge_report(&file);
     assert_eq!(recorded["crossings"], bridge["crossings"], "the bridge published what it printed");
-    let recomputed = report(&file);
+    let recomputed = report_of(&file);
     assert!(bridge["crossings"].as_u64().unwrap() > 0, "the run crosses the perimeter");
     assert_same_run(&recomputed, &bridge);
     assert_eq!(recomputed["recording"]["mode"], "lockstep");
@@ -196,7 +203,7 @@ fn a_recorded_lockstep_run_has_its_channels_and_the_bridges_report_and_replays()
     }
     // Replay publishes with the kinds' QoS (dropped under congestion, never blocking), so a
     // burst may lose worlds towards the second recorder: the copy is a run, not the same run.
-    let again = report(&copy);
+    let again = report_of(&copy);
     assert_eq!(again["recording"]["mode"], "lockstep");
     eprintln!(
         "replayed copy: {} of {} steps observed",
@@ -252,7 +259,8 @@ fn a_missing_or_corrupt_recording_is_a_one_line_error() {
     let bytes = std::fs::read(&whole).unwrap();
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-    assert_refused("cut", &cli(&["report", &cut.to_string_lossy()]), &["cut.mcap"]);
+    // What the first half holds is read (no run: no report), and the error says it is cut.
+    assert_refused("cut", &cli(&["report", &cut.to_string_lossy()]), &["cut.mcap", "truncated"]);
     assert_refused("no run", &cli(&["report", &whole.to_string_lossy()]), &["no run"]);
     assert_refused(
         "bad duration",
@@ -260,4 +268,170 @@ fn a_missing_or_corrupt_recording_is_a_one_line_error() {
         &["--duration"],
     );
     assert_refused("bad speed", &cli(&["replay", &whole.to_string_lossy(), "--speed", "0"]), &["--speed"]);
+}
+
+/// Nanoseconds since the UNIX epoch, the recording's log time.
+fn unix_ns() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).expect("after 1970").as_nanos() as u64
+}
+
+/// The size of `file`, 0 while it does not exist.
+fn size_of(file: &Path) -> u64 {
+    std::fs::metadata(file).map_or(0, |m| m.len())
+}
+
+/// The independent reader read `file` to the end of its last record, without error, and it has
+/// no footer: what a killed recorder leaves.
+fn assert_read_to_a_records_end(file: &Path, stream: &Value) {
+    assert_eq!(stream["ended"], "end of file", "{}: {stream}", file.display());
+    assert_eq!(stream["records_end"], stream["file_bytes"], "no record is cut: {stream}");
+    assert_eq!(stream["library"], "perimeter record");
+}
+
+#[test]
+fn a_recorder_killed_mid_run_leaves_a_file_every_reader_reads_and_a_new_one_records() {
+    require_python_mcap();
+    let dir = TempDir::new("record");
+    let killed = dir.join("killed.mcap");
+    let paper = scenario("paper.toml");
+    let router = Router::start(RouterKind::Perimeter);
+    let mut rec = recorder(&killed, &router.endpoint, &[]);
+    let crew = Crew::start(&paper, |_| client_flags(&router.endpoint), here, &[]);
+    let mut sim =
+        args(&["sim", &paper.to_string_lossy(), "--lockstep", "--json", "--dt", DT, "--duration", "6"]);
+    sim.extend(client_flags(&router.endpoint));
+    let mut bridge = Proc::spawn("sim", bin(), &sim);
+    // Well into the run: a megabyte of it in closed chunks (about 2 s of the 6 s run).
+    poll("a megabyte of the run in the file", secs(180), ms(20), || {
+        let bytes = size_of(&killed);
+        if bytes >= 1_000_000 {
+            Ok(bytes)
+        } else {
+            Err(bytes)
+        }
+    });
+    // The file grew when a chunk was closed: kill the recorder well into the next one (a
+    // moment of our choosing, not an event to wait for), so that it loses its open chunk.
+    std::thread::sleep(ms(700));
+    assert!(bridge.is_running(), "the run goes on when the recorder is killed");
+    let killed_at = unix_ns();
+    rec.signal("KILL");
+    let (code, _) = rec.wait_exit(secs(10));
+    assert_eq!(code, None, "SIGKILL ended the recorder");
+    let again = dir.join("again.mcap");
+    let restarted = recorder(&again, &router.endpoint, &[]);
+    let (code, out) = bridge.wait_exit(secs(240));
+    assert_eq!(code, Some(0), "{}", bridge.stderr_tail());
+    let run: Value = serde_json::from_str(&out).expect("the bridge's report");
+    let line = stop(restarted, "INT");
+    drop(crew);
+    assert!(line.starts_with("recorded "), "{line}");
+
+    // (a) The independent reader reads it to a record's end.
+    let stream = python_mcap_stream(&killed);
+    assert_read_to_a_records_end(&killed, &stream);
+    let worlds = stream["by_topic"]["perimeter/default/sim/world"].as_u64().expect("worlds were read");
+    assert!(worlds >= 1000, "a second of the run or more: {stream}");
+
+    // (b) The report of the recorded part, which says it is truncated, and where.
+    let reported =
+        run_program(bin(), &args(&["report", &killed.to_string_lossy(), "--json"]), &[], secs(120));
+    let report = reported.json("perimeter report");
+    let warning: Vec<&str> = reported.stderr.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert_eq!(warning.len(), 1, "one warning: {}", reported.stderr);
+    assert!(warning[0].contains("is truncated"), "{}", warning[0]);
+    let recording = &report["recording"];
+    eprintln!("the killed recording's report: {recording}");
+    assert_eq!(recording["truncated"], true);
+    assert_eq!(recording["file_bytes"], stream["file_bytes"]);
+    assert_eq!(recording["bytes_read"], stream["records_end"], "both readers stop at the same byte");
+    assert_eq!(recording["messages"], stream["messages"], "both readers read the same messages");
+    assert_eq!(recording["last_log_time_ns"], stream["last_log_time"]);
+    assert!(
+        recording["truncation"].as_str().is_some_and(|t| t.contains("without its data end")),
+        "{recording}"
+    );
+    let last = recording["last_log_time_ns"].as_u64().expect("a last log time");
+    let lost = killed_at as f64 * 1e-9 - last as f64 * 1e-9;
+    eprintln!("the last readable message was logged {lost:.3} s before the kill");
+    assert!(lost > -0.1 && lost < 2.0, "the last second (a chunk's) and the writer's lag only: {lost} s");
+    let dt: f64 = DT.parse().unwrap();
+    let until = recording["last_world_time"].as_f64().expect("the last world's time");
+    assert!(until > 1.0 && until < 6.0 - dt, "the run is cut in its middle: {until}");
+    assert!((report["duration"].as_f64().unwrap() - (until + dt)).abs() < 1e-9, "{}", report["duration"]);
+    // The crossings up to the cut are the bridge's, and the defenders' interceptions theirs.
+    let crossings = report["crossing_events"].as_array().unwrap();
+    let before: Vec<&Value> = run["crossing_events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["time"].as_f64().unwrap() <= until)
+        .collect();
+    assert!(!before.is_empty(), "the recorded part crosses the perimeter");
+    assert_eq!(crossings.len(), before.len(), "{crossings:?}");
+    for (a, b) in crossings.iter().zip(&before) {
+        for field in ["side", "direction", "defender", "covered", "late"] {
+            assert_eq!(a[field], b[field], "crossing at {}: {field}", b["time"]);
+        }
+        assert!((a["time"].as_f64().unwrap() - b["time"].as_f64().unwrap()).abs() < 1e-9);
+    }
+    let (ours, theirs) = (report["defenders"].as_array().unwrap(), run["defenders"].as_array().unwrap());
+    assert_eq!(ours.len(), theirs.len());
+    for (a, b) in ours.iter().zip(theirs) {
+        assert_eq!(a["defender"], b["defender"]);
+        let caught = crossings.iter().filter(|c| c["defender"] == a["defender"]).count() as u64;
+        assert_eq!(a["interceptions"], caught, "{}", a["defender"]);
+    }
+
+    // (c) It replays (what it holds), with the same notice.
+    let other = Router::start(RouterKind::Perimeter);
+    let mut replay = args(&["replay", &killed.to_string_lossy()]);
+    replay.extend(client_flags(&other.endpoint));
+    let replayed = run_program(bin(), &replay, &[], secs(120));
+    assert_eq!(replayed.code, Some(0), "{}", replayed.stderr_tail());
+    assert!(replayed.stdout.contains("replayed "), "{}", replayed.stdout);
+    assert!(replayed.stderr.contains("is truncated"), "{}", replayed.stderr);
+
+    // The recorder started again records the rest of the run, and finishes its file.
+    let (summary, _) = summary_of(&again);
+    let channels = channels_of(&summary);
+    assert!(
+        channels["perimeter/default/sim/world"].3 >= 1000,
+        "{:?}",
+        channels["perimeter/default/sim/world"]
+    );
+    let rest = report_of(&again);
+    assert_eq!(rest["recording"]["truncated"], false);
+    assert!(rest["recording"]["first_tick"].as_u64().unwrap() > 0, "it starts mid-run");
+    assert_eq!(python_mcap_stream(&again)["ended"], "footer");
+}
+
+#[test]
+fn a_recorder_killed_as_soon_as_it_records_leaves_an_mcap_file() {
+    require_python_mcap();
+    let dir = TempDir::new("record");
+    let router = Router::start(RouterKind::Perimeter);
+    let mut coordinator = args(&["coordinator", &scenario("paper.toml").to_string_lossy()]);
+    coordinator.extend(client_flags(&router.endpoint));
+    let _coordinator = Proc::spawn("coordinator", bin(), &coordinator);
+    wait_status("the coordinator to answer", secs(60), ms(100), || kit::status(&router.endpoint), |_| true);
+    let file = dir.join("instant.mcap");
+    let mut rec = recorder(&file, &router.endpoint, &[]);
+    rec.signal("KILL");
+    let (code, _) = rec.wait_exit(secs(10));
+    assert_eq!(code, None, "SIGKILL ended the recorder");
+    // The magic and the header are there (written before the recorder says it records), and
+    // what came in less than a second may not be.
+    let stream = python_mcap_stream(&file);
+    assert_read_to_a_records_end(&file, &stream);
+    eprintln!(
+        "a recorder killed at once left {} bytes, {} messages",
+        stream["file_bytes"], stream["messages"]
+    );
+    let reported = cli(&["report", &file.to_string_lossy(), "--json"]);
+    if stream["messages"] == 0 {
+        assert_refused("no message", &reported, &["instant.mcap", "no readable message", "truncated"]);
+    } else {
+        assert_refused("no run", &reported, &["instant.mcap", "no run", "truncated"]);
+    }
 }

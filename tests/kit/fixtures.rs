@@ -1,5 +1,5 @@
-//! Fixtures: scenario variants, the offline reference run, the Python watcher of
-//! `tests/fixtures/` and the Python world of `examples/python/world.py`.
+//! Fixtures: scenario variants, the offline reference run, the Python watcher and MCAP reader
+//! of `tests/fixtures/` and the Python world of `examples/python/world.py`.
 
 use std::path::Path;
 use std::time::Duration;
@@ -61,6 +61,29 @@ pub fn require_python_zenoh() {
         "python3 cannot `import zenoh`: install the stock client with \
          `python3 -m pip install eclipse-zenoh==1.10.2` (as .ci/run does)"
     );
+}
+
+/// The recorder's tests read recordings with the stock Python `mcap` package too (`.ci/run`
+/// installs it): without it the test fails, saying so, rather than passing without having run.
+pub fn require_python_mcap() {
+    assert!(
+        tool_works("python3", &["-c", "import mcap.stream_reader, zstandard"]),
+        "python3 cannot `import mcap`: install it with `python3 -m pip install mcap==1.6.0` (as .ci/run does)"
+    );
+}
+
+/// The recording at `file` read by an independent reader, the Python `mcap` package's stream
+/// reader over a stream that cannot seek (`tests/fixtures/mcap_stream.py`): its messages (in
+/// all, `by_topic`, `last_log_time`), the header's `library`, `records_end` (where the last
+/// record read whole ends), `file_bytes`, and how reading `ended` (`footer`, `end of file` or
+/// `error: ...`).
+pub fn python_mcap_stream(file: &Path) -> Value {
+    let script = repo_root().join("tests/fixtures/mcap_stream.py");
+    let a = args(&[&script.to_string_lossy(), &file.to_string_lossy()]);
+    let out = super::run_program("python3", &a, &[], Duration::from_secs(120));
+    assert_eq!(out.code, Some(0), "mcap_stream.py failed: {}", out.stderr_tail());
+    serde_json::from_str(out.stdout.trim())
+        .unwrap_or_else(|e| panic!("mcap_stream.py printed no JSON ({e}): {}", out.stdout))
 }
 
 /// The world's figures: `python3 examples/python/world.py` against the fleet at `endpoint`,

@@ -15,8 +15,8 @@
 //! - `perimeter status --json` and what it says ([`status`]), timestamps of the logs ([`logs`]);
 //! - runs of the sim bridge against a running fleet ([`runs`]); what a run's report must say
 //!   of its misses ([`report`]);
-//! - fixtures: scenario variants, the Python watcher, the offline reference run
-//!   ([`fixtures`]).
+//! - fixtures: scenario variants, the Python watcher and MCAP reader, the offline reference
+//!   run ([`fixtures`]).
 //!
 //! And, for the tests that need them: a headless Chromium over the DevTools protocol
 //! ([`browser`]), the comparison of a distributed run with the offline
@@ -53,8 +53,8 @@ use std::time::Duration;
 
 pub use client::{agent_state, default_site, defender_id, open_client, runtime, step, within};
 pub use fixtures::{
-    edited, has_python_zenoh, offline_report, python_world, require_python_zenoh, ring_scenario,
-    scenario_edited, watcher,
+    edited, has_python_zenoh, offline_report, python_mcap_stream, python_world, require_python_mcap,
+    require_python_zenoh, ring_scenario, scenario_edited, watcher,
 };
 pub use fleet::{agent_args, defenders_of, here, json_commands, paper_ids, Crew, Fleet, Member};
 pub use net::{
