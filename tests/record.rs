@@ -261,6 +261,11 @@ fn a_missing_or_corrupt_recording_is_a_one_line_error() {
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
     // What the first half holds is read (no run: no report), and the error says it is cut.
     assert_refused("cut", &cli(&["report", &cut.to_string_lossy()]), &["cut.mcap", "truncated"]);
+    assert_refused(
+        "cut channels",
+        &cli(&["report", &cut.to_string_lossy(), "--channels"]),
+        &["no readable summary"],
+    );
     assert_refused("no run", &cli(&["report", &whole.to_string_lossy()]), &["no run"]);
     assert_refused(
         "bad duration",
