@@ -100,7 +100,7 @@ fn summary(f: &Folded, recording: &Recording) -> String {
     let extent = &recording.extent;
     let read = match &extent.stopped {
         Some(stopped) => format!(
-            "truncated: read {} of {} bytes, up to run time {:.3} s ({stopped})",
+            "truncated: read {} of {} bytes, up to run time {:.3} s; {stopped}",
             extent.bytes_read, extent.file_bytes, f.last_world_time
         ),
         None => "finished".to_string(),
