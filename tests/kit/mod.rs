@@ -16,7 +16,8 @@
 //! - runs of the sim bridge against a running fleet ([`runs`]); what a run's report must say
 //!   of its misses ([`report`]);
 //! - fixtures: scenario variants, the Python watcher, the offline reference run
-//!   ([`fixtures`]).
+//!   ([`fixtures`]);
+//! - seeded fault schedules for the endurance test ([`schedule`]).
 //!
 //! And, for the tests that need them: a headless Chromium over the DevTools protocol
 //! ([`browser`]), the comparison of a distributed run with the offline
@@ -43,6 +44,7 @@ pub mod proc;
 pub mod report;
 pub mod router;
 pub mod runs;
+pub mod schedule;
 pub mod secured;
 pub mod status;
 mod temp;
