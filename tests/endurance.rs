@@ -58,17 +58,6 @@ const REPORT_WITHIN: f64 = 30.0;
 /// How long before the run's end the final status is taken, s: the fleet is still defending.
 const FINAL_STATUS_BEFORE_END: f64 = 4.0;
 
-/// Reads a recording through with the Python `mcap` package's stream reader (CRCs checked) and
-/// prints how many messages it holds.
-const PYTHON_MCAP_READ: &str = r#"
-import sys
-from mcap.stream_reader import StreamReader
-from mcap.records import Message
-with open(sys.argv[1], "rb") as f:
-    n = sum(1 for r in StreamReader(f, validate_crcs=True).records if isinstance(r, Message))
-print(f"{n} messages")
-"#;
-
 /// The bridge's step, s of run time a tick. Not the 1 ms of `tests/faults.rs`: with a
 /// recorder listening (which halves the lockstep rate) two shared cores made about 260 ticks
 /// a second of the paper fleet, and the faults, on the wall clock, would land ever earlier in
@@ -545,13 +534,18 @@ fn unreadable_recordings(recordings: &[Recording], stopped: Option<(Option<i32>,
             line += &format!(": {why}");
             problems.push(format!("perimeter report cannot read {name} ({how}): {why}"));
         }
-        let python = run_program("python3", &args(&["-c", PYTHON_MCAP_READ, &file]), &[], secs(120));
-        if python.success() {
-            line += &format!("; python mcap: {}", python.stdout.trim());
-        } else {
-            let why = python.stderr.trim_end().lines().last().unwrap_or_default().to_string();
-            line += &format!("; python mcap fails: {why}");
-            problems.push(format!("python mcap cannot read {name} ({how}): {why}"));
+        // A killed recorder's file ends where a record would start: the reader reads every
+        // record to the end ("end of file"); a finished one ends with its footer.
+        let python = python_mcap_stream(&rec.file);
+        match python["ended"].as_str() {
+            Some("footer" | "end of file") => {
+                line +=
+                    &format!("; python mcap: {} messages, ended by {}", python["messages"], python["ended"])
+            }
+            _ => {
+                line += &format!("; python mcap fails: {}", python["ended"]);
+                problems.push(format!("python mcap cannot read {name} ({how}): {}", python["ended"]));
+            }
         }
         eprintln!("{line}");
     }

@@ -1,6 +1,6 @@
 //! What a defender's loop measurably needs of a lease, from its driver's `Lateness` reports:
 //! the largest age at effect and the longest hold of the commands it executed over the last
-//! [`NEED_WINDOW`]. A re-plan stretches a defender only as far as a lease that tolerates this
+//! [`NEED_WINDOW`], with a [`NEED_MARGIN`]. A re-plan stretches a defender only as far as a lease that tolerates this
 //! need (`planner::plan::longest_tolerating`): the paper's law tolerates a shorter hold the
 //! longer its stretch, so a neighbour stretched near its capacity would be `late` from its
 //! first command. What the re-plan cannot cover for that reason is alarmed `unfit`.
@@ -17,6 +17,11 @@ use protocol::messages::Lateness;
 /// to hold ten of the reports a driver repeats every half second, short enough that a
 /// transient (a router restart stalls every command) does not bound re-plans for long.
 pub const NEED_WINDOW: f64 = 5.0;
+
+/// How much more than measured a lease must tolerate: a quarter. The worst of a few seconds of
+/// a loop is not its worst ever, and a lease cut to the measure itself is `late` at the first
+/// command that takes a rounding error longer.
+pub const NEED_MARGIN: f64 = 1.25;
 
 /// One defender's recent measures: `(when, age at effect, hold)`, oldest first.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -36,16 +41,14 @@ impl Measured {
         }
     }
 
-    /// What a lease must tolerate at `now`: the largest age and the longest hold measured
-    /// within the window; `None` when nothing was.
+    /// What a lease must tolerate at `now`: [`NEED_MARGIN`] times the largest age and the
+    /// longest hold measured within the window; `None` when nothing was.
     pub fn need(&self, now: f64) -> Option<Tolerance> {
         let recent = self.samples.iter().filter(|(at, _, _)| now - at <= NEED_WINDOW);
-        recent.fold(None, |need: Option<Tolerance>, &(_, age, hold)| {
-            Some(need.map_or(Tolerance { age, hold }, |n| Tolerance {
-                age: n.age.max(age),
-                hold: n.hold.max(hold),
-            }))
-        })
+        let worst = recent.fold(None, |worst: Option<(f64, f64)>, &(_, age, hold)| {
+            Some(worst.map_or((age, hold), |(a, h)| (a.max(age), h.max(hold))))
+        });
+        worst.map(|(age, hold)| Tolerance { age: NEED_MARGIN * age, hold: NEED_MARGIN * hold })
     }
 }
 
@@ -74,14 +77,12 @@ mod tests {
         measured.observe(&report(Some(0.0), Some(1e-3)), 0.0);
         measured.observe(&report(Some(2e-4), Some(4e-3)), 1.0);
         measured.observe(&report(None, None), 1.5);
-        assert_eq!(measured.need(1.5), Some(Tolerance { age: 2e-4, hold: 4e-3 }));
+        let with_margin =
+            |age: f64, hold: f64| Some(Tolerance { age: NEED_MARGIN * age, hold: NEED_MARGIN * hold });
+        assert_eq!(measured.need(1.5), with_margin(2e-4, 4e-3));
         measured.observe(&report(Some(0.0), Some(1e-3)), 5.5);
-        assert_eq!(
-            measured.need(5.5),
-            Some(Tolerance { age: 2e-4, hold: 4e-3 }),
-            "1.0 is still in the window"
-        );
-        assert_eq!(measured.need(6.2), Some(Tolerance { age: 0.0, hold: 1e-3 }), "the transient left it");
+        assert_eq!(measured.need(5.5), with_margin(2e-4, 4e-3), "1.0 is still in the window");
+        assert_eq!(measured.need(6.2), with_margin(0.0, 1e-3), "the transient left it");
         assert_eq!(measured.need(11.0), None, "nothing measured for a window");
     }
 }

@@ -64,8 +64,9 @@ fn holding_for(name: &str, held: f64) -> CoordinatorEvent {
 #[test]
 fn a_neighbour_whose_loop_would_be_late_on_the_longer_stretch_leaves_it_alarmed_unfit() {
     let (mut c, _) = deployed_trio();
-    // a and c execute commands held 15 ms: the paper's law tolerates it up to about 1.85 m
-    // (1/γ(63) falls with the length), short of where they would meet over b's stretch (2 m each).
+    // a and c execute commands held 15 ms, so their leases must tolerate 18.75 ms: the paper's
+    // law does up to about 1.8 m (1/γ(63) falls with the length), short of where they would
+    // meet over b's stretch (2 m each).
     for name in ["a", "c"] {
         c.handle(holding_for(name, 15e-3), Now::at(99.0));
     }
@@ -75,7 +76,12 @@ fn a_neighbour_whose_loop_would_be_late_on_the_longer_stretch_leaves_it_alarmed_
         |name: &str| c.plan().and_then(|p| p.assignments.iter().find(|a| a.defender == name).cloned());
     for name in ["a", "c"] {
         let granted = for_need(name).expect("still planned");
-        assert!(granted.tolerance().admits(0.0, 15e-3), "{name}'s lease tolerates its loop");
+        assert!(
+            granted.tolerance().admits(0.0, fit::NEED_MARGIN * 15e-3),
+            "{name}: {:?} {}",
+            granted.tolerance(),
+            granted.law.length()
+        );
         assert!(granted.law.length() > 1.6, "{name} stretched as far as it could: {}", granted.law.length());
     }
     let unfit: Vec<_> = c.status().alarms.into_iter().filter(|a| a.reason == AlarmReason::Unfit).collect();

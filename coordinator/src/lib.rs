@@ -472,7 +472,8 @@ impl Coordinator {
         };
         self.seq += 1;
         // What no lease fits stays free for the neighbours to take over once their loops allow.
-        self.released = unfit.iter().map(|g| Released { layer: g.layer, side: g.side, segment: g.segment }).collect();
+        self.released =
+            unfit.iter().map(|g| Released { layer: g.layer, side: g.side, segment: g.segment }).collect();
         self.unfit = unfit;
         for (id, member) in self.members.iter_mut().filter(|(_, m)| m.plannable()) {
             let target = plan
