@@ -77,6 +77,7 @@ impl Coordinator {
             pending,
             uncovered: self.plan.as_ref().map(uncovered_of).unwrap_or_default(),
             dropped: 0,
+            departed: Vec::new(),
         }
     }
 }
@@ -111,7 +112,8 @@ pub fn grant_of(a: &Assignment, intruder: IntruderId) -> Grant {
     }
 }
 
-fn summary(lease: &Lease) -> Option<LeaseSummary> {
+/// The epoch and stretch of `lease`, if it grants one.
+pub(crate) fn summary(lease: &Lease) -> Option<LeaseSummary> {
     let g = lease.grant.as_ref()?;
     Some(LeaseSummary { epoch: lease.epoch, side: g.side, from: g.from, to: g.to })
 }

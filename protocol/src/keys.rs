@@ -10,7 +10,7 @@
 //! | tracker or sim bridge | [`intruder`] |
 //! | robot driver or sim bridge | [`pose`], [`lateness`] |
 //! | agent | [`agent_announce`], [`agent_command`], [`agent_ack`], the [`agent_state`] queryable, the [`alive_agent`] token |
-//! | coordinator | [`lease`], [`plan`], [`alarms`], the [`status`] queryable, the [`alive_coordinator`] token |
+//! | coordinator | [`lease`], [`plan`], [`alarms`], the [`status`] and [`forget`] queryables, the [`alive_coordinator`] token |
 //! | sim bridge | [`sim_world`], [`sim_clock`], [`sim_report`], the [`alive_sim`] token (and [`lateness`]) |
 //!
 //! The plural functions ([`poses`], [`agent_commands`], ...) are the wildcard forms that a
@@ -141,6 +141,17 @@ pub fn status(site: &Site) -> String {
     site_key(site, "status")
 }
 
+/// `perimeter/{site}/forget/{id}`: a queryable declared by the coordinator (on [`forgets`]); a
+/// query forgets departed defender `id` (`perimeter forget`), and the reply is `Forgotten`.
+pub fn forget(site: &Site, id: &DefenderId) -> String {
+    site_key(site, &format!("forget/{id}"))
+}
+
+/// `perimeter/{site}/forget/*`: the coordinator's [`forget`] queryable, for every defender.
+pub fn forgets(site: &Site) -> String {
+    site_key(site, "forget/*")
+}
+
 /// `perimeter/{site}/sim/world`: the simulated world at each tick (the intruder sample and every
 /// pose), published by the sim bridge as `World` in place of [`intruder`] and [`pose`].
 pub fn sim_world(site: &Site) -> String {
@@ -188,13 +199,13 @@ pub fn everything(site: &Site) -> String {
     site_key(site, "**")
 }
 
-/// The defender a per-defender key is about: `{id}` of a [`pose`], [`lease`], [`lateness`], agent
-/// ([`agent_announce`], [`agent_command`], [`agent_ack`], [`agent_state`]) or [`alive_agent`]
-/// key of any valid site. `None` for any other key, or when the site or id is not a valid name.
+/// The defender a per-defender key is about: `{id}` of a [`pose`], [`lease`], [`lateness`],
+/// [`forget`], agent ([`agent_announce`], [`agent_command`], [`agent_ack`], [`agent_state`]) or
+/// [`alive_agent`] key of any valid site. `None` for any other key, or when the site or id is not a valid name.
 pub fn defender_of(key: &str) -> Option<DefenderId> {
     let chunks: Vec<&str> = key.split('/').collect();
     let id = match chunks.as_slice() {
-        [ROOT, _, "pose" | "lease" | "lateness", id] => id,
+        [ROOT, _, "pose" | "lease" | "lateness" | "forget", id] => id,
         [ROOT, _, "agent", id, "announce" | "command" | "ack" | "state" | "alarms"] => id,
         [ROOT, _, "alive", "agent", id] => id,
         _ => return None,
@@ -248,6 +259,7 @@ mod tests {
             plan(&s),
             alarms(&s),
             status(&s),
+            forget(&s, &id),
             sim_world(&s),
             sim_clock(&s),
             sim_report(&s),
@@ -272,6 +284,7 @@ mod tests {
             "perimeter/north/plan",
             "perimeter/north/alarms",
             "perimeter/north/status",
+            "perimeter/north/forget/d1",
             "perimeter/north/sim/world",
             "perimeter/north/sim/clock",
             "perimeter/north/sim/report",
@@ -293,6 +306,7 @@ mod tests {
         assert_eq!(agent_states(&s), "perimeter/north/agent/*/state");
         assert_eq!(agent_alarms_all(&s), "perimeter/north/agent/*/alarms");
         assert_eq!(leases(&s), "perimeter/north/lease/*");
+        assert_eq!(forgets(&s), "perimeter/north/forget/*");
         assert_eq!(alive_agents(&s), "perimeter/north/alive/agent/*");
         assert_eq!(alive_coordinators(&s), "perimeter/north/alive/coordinator/*");
         assert_eq!(everything(&s), "perimeter/north/**");
@@ -302,7 +316,7 @@ mod tests {
 
     /// Every per-defender key with the wildcard over all defenders: one list, so that a key
     /// added here is checked by every test of per-defender keys.
-    fn per_defender(s: &Site) -> [(String, PerDefender); 8] {
+    fn per_defender(s: &Site) -> [(String, PerDefender); 9] {
         [
             (poses(s), pose),
             (lateness_all(s), lateness),
@@ -312,6 +326,7 @@ mod tests {
             (agent_states(s), agent_state),
             (agent_alarms_all(s), agent_alarms),
             (leases(s), lease),
+            (forgets(s), forget),
         ]
     }
 

@@ -70,7 +70,9 @@ impl Qos {
             MessageKind::Announce => {
                 "the coordinator asks the agent's state queryable when its liveliness token appears"
             }
-            MessageKind::AgentState | MessageKind::StatusReport => "a reply: asked again by the querier",
+            MessageKind::AgentState | MessageKind::StatusReport | MessageKind::Forgotten => {
+                "a reply: asked again by the querier"
+            }
             MessageKind::PlanAnnouncement => "served by the coordinator's plan queryable",
             MessageKind::Alarms => {
                 "published again with every change and every second, and served in the status"
@@ -99,6 +101,7 @@ impl MessageKind {
             MessageKind::AgentState
             | MessageKind::PlanAnnouncement
             | MessageKind::StatusReport
+            | MessageKind::Forgotten
             | MessageKind::SimClock
             | MessageKind::SimReport => Qos::REPORT,
         }

@@ -241,7 +241,7 @@ impl SiteState {
             Msg::Alarms(alarms) => applied.alarms = self.alarms_in_force(alarms.epoch, &alarms.alarms),
             Msg::Status(status) => self.status(status, &mut applied),
             Msg::Clock(clock) => self.run_time = Some(clock.time),
-            Msg::Report(_) => {}
+            Msg::Report(_) | Msg::Forgotten(_) => {}
         }
         applied
     }

@@ -46,6 +46,7 @@ fn status(term: u64, seq: u64, lease: Option<LeaseSummary>, acknowledged: bool, 
         pending: Vec::new(),
         uncovered: Vec::new(),
         dropped: 0,
+        departed: Vec::new(),
     })
 }
 

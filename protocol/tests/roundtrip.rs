@@ -62,4 +62,6 @@ proptest! {
     fn world(msg in worlds()) { round_trip(&msg)?; }
     #[test]
     fn agent_alarms(msg in agent_alarm_sets()) { round_trip(&msg)?; }
+    #[test]
+    fn forgotten(msg in forgottens()) { round_trip(&msg)?; }
 }

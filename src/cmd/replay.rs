@@ -166,6 +166,7 @@ async fn publish(session: &Session, key: &str, msg: &Msg) -> anyhow::Result<()> 
         Msg::Lateness(m) => put(session, key, m).await,
         Msg::World(m) => put(session, key, m).await,
         Msg::AgentAlarms(m) => put(session, key, m).await,
+        Msg::Forgotten(m) => put(session, key, m).await,
     }
 }
 

@@ -67,6 +67,7 @@ fuzz_target!(|data: &[u8]| {
     check::<Lateness>(data);
     check::<World>(data);
     check::<AgentAlarms>(data);
+    check::<Forgotten>(data);
     check_json::<IntruderSample>(data, intruder_json);
     check_json::<Pose>(data, pose_json);
     let grant = stretch();

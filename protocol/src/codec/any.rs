@@ -4,7 +4,7 @@
 
 use super::{decode, DecodeError, MessageKind, HEADER_LEN};
 use crate::messages::{
-    AgentAlarms, AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck,
+    AgentAlarms, AgentState, Alarms, Announce, Command, Forgotten, IntruderSample, Lateness, Lease, LeaseAck,
     PlanAnnouncement, Pose, SimClock, SimReportMsg, StatusReport, World,
 };
 
@@ -26,6 +26,7 @@ pub enum Msg {
     Lateness(Lateness),
     World(World),
     AgentAlarms(AgentAlarms),
+    Forgotten(Forgotten),
 }
 
 /// The message in `frame`, whatever its kind (its header says which), through protocol's one
@@ -52,6 +53,7 @@ pub fn decode_any(frame: &[u8]) -> Result<Msg, DecodeError> {
         MessageKind::Lateness => Msg::Lateness(decode(frame)?),
         MessageKind::World => Msg::World(decode(frame)?),
         MessageKind::AgentAlarms => Msg::AgentAlarms(decode(frame)?),
+        MessageKind::Forgotten => Msg::Forgotten(decode(frame)?),
     })
 }
 
@@ -74,6 +76,7 @@ impl Msg {
             Msg::Lateness(_) => MessageKind::Lateness,
             Msg::World(_) => MessageKind::World,
             Msg::AgentAlarms(_) => MessageKind::AgentAlarms,
+            Msg::Forgotten(_) => MessageKind::Forgotten,
         }
     }
 

@@ -42,7 +42,7 @@ use serde::{de::DeserializeOwned, Serialize};
 
 pub use crate::messages::InvalidMessage;
 use crate::messages::{
-    AgentAlarms, AgentState, Alarms, Announce, Command, IntruderSample, Lateness, Lease, LeaseAck,
+    AgentAlarms, AgentState, Alarms, Announce, Command, Forgotten, IntruderSample, Lateness, Lease, LeaseAck,
     PlanAnnouncement, Pose, SimClock, SimReportMsg, StatusReport, World,
 };
 use crate::DefenderId;
@@ -82,7 +82,10 @@ pub use payload::{decode_payload, Encoding, Received, FRAME_ENCODING};
 ///   `position_error`; `Command` gains `alarms`, `AgentState` and `DefenderStatus` gain
 ///   `raised`; the new `AgentAlarms` (kind 15) carries an agent's alarms; `AlarmReason` gains
 ///   `outside`, `stale_sample`, `stale_pose` and `not_following`.
-pub const PROTOCOL_VERSION: u16 = 9;
+/// - 10: departed defenders. `StatusReport` gains `departed` (the defenders lost or left, with
+///   when, why and what they held); the new `Forgotten` (kind 16) is the coordinator's answer
+///   to a forget query.
+pub const PROTOCOL_VERSION: u16 = 10;
 
 /// Bytes before the body: the version (2) and the kind (1).
 pub const HEADER_LEN: usize = 3;
@@ -106,11 +109,12 @@ pub enum MessageKind {
     Lateness = 13,
     World = 14,
     AgentAlarms = 15,
+    Forgotten = 16,
 }
 
 impl MessageKind {
     /// Every kind, in the order of their numbers.
-    pub const ALL: [MessageKind; 15] = [
+    pub const ALL: [MessageKind; 16] = [
         Self::IntruderSample,
         Self::Pose,
         Self::Announce,
@@ -126,6 +130,7 @@ impl MessageKind {
         Self::Lateness,
         Self::World,
         Self::AgentAlarms,
+        Self::Forgotten,
     ];
 
     /// The kind's byte in a frame.
@@ -248,6 +253,7 @@ message_kinds! {
     Lateness => Lateness @ defender;
     World => World;
     AgentAlarms => AgentAlarms @ defender;
+    Forgotten => Forgotten @ defender;
 }
 
 /// The frame of `msg`: header and postcard body.
@@ -304,13 +310,13 @@ mod tests {
             assert_eq!(MessageKind::from_byte(kind.byte()), Some(kind));
         }
         assert_eq!(MessageKind::from_byte(0), None);
-        assert_eq!(MessageKind::from_byte(16), None);
+        assert_eq!(MessageKind::from_byte(17), None);
     }
 
     #[test]
     fn frame_starts_with_version_and_kind() {
         let frame = encode(&SimClock { tick: 1, time: 0.5, done: false });
-        assert_eq!(frame[..HEADER_LEN], [0x09, 0x00, MessageKind::SimClock.byte()]);
+        assert_eq!(frame[..HEADER_LEN], [0x0a, 0x00, MessageKind::SimClock.byte()]);
     }
 
     #[test]

@@ -27,6 +27,9 @@ pub enum InvalidMessage {
     /// A list of an agent's own alarms holds another reason, or one twice, or out of order.
     #[error("{field} must list an agent's own alarms (outside, stale_sample, stale_pose, not_following) once each, in that order")]
     NotAgentAlarms { field: &'static str },
+    /// Two fields that contradict each other (a departure's reason and its grace, say).
+    #[error("{field} {why}")]
+    Inconsistent { field: &'static str, why: &'static str },
 }
 
 pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, InvalidMessage> {

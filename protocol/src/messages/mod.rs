@@ -5,7 +5,7 @@
 //! |---|---|
 //! | tracker, robot driver or sim bridge ([`from_sensors`]) | [`IntruderSample`], [`Pose`], [`Lateness`] |
 //! | agent ([`from_agent`]) | [`Announce`], [`LeaseAck`], [`Command`], [`AgentState`], [`AgentAlarms`] |
-//! | coordinator ([`from_coordinator`], [`status`]) | [`Lease`] (with [`Grant`] and [`Epoch`]), [`PlanAnnouncement`], [`Alarms`] (of [`Alarm`]s), [`StatusReport`] |
+//! | coordinator ([`from_coordinator`], [`status`], [`departed`]) | [`Lease`] (with [`Grant`] and [`Epoch`]), [`PlanAnnouncement`], [`Alarms`] (of [`Alarm`]s), [`StatusReport`] (with [`Departed`]), [`Forgotten`] |
 //! | sim bridge ([`from_sim`]) | [`World`], [`SimClock`], [`SimReportMsg`] |
 //!
 //! Each message has a `validate()` that refuses numbers a receiver must not act on (NaN,
@@ -14,6 +14,7 @@
 //! it) and needs a new `codec::PROTOCOL_VERSION`.
 
 mod checks;
+pub mod departed;
 pub mod from_agent;
 pub mod from_coordinator;
 pub mod from_sensors;
@@ -21,6 +22,7 @@ pub mod from_sim;
 pub mod status;
 
 pub use checks::InvalidMessage;
+pub use departed::{Departed, DepartureReason, Forgotten};
 pub use from_agent::{AgentAlarms, AgentState, Announce, Command, LeaseAck, RaisedAlarm};
 pub use from_coordinator::{
     Alarm, AlarmReason, Alarms, Epoch, Grant, LayerFollowing, Lease, PlanAnnouncement, PlannedStretch,

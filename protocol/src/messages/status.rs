@@ -4,13 +4,14 @@
 //! These types are the contract's `status --json` (design Part B) as well as a wire message:
 //! serialized with `serde_json` they give exactly the contract's field names, with `null` for
 //! absent options and epochs as `[term, seq]`. Fields beyond the contract (`uncovered`,
-//! `dropped`, `sample_age_max`) are additions, which the contract allows. Never put a `serde` attribute that
+//! `dropped`, `sample_age_max`, `departed`) are additions, which the contract allows. Never put a `serde` attribute that
 //! changes the shape (`skip_serializing_if`, `flatten`, ...) on these types: postcard needs
 //! every field, in order.
 
 use serde::{Deserialize, Serialize};
 
 use super::checks::{non_negative, optional_point, point, InvalidMessage};
+use super::departed::Departed;
 use super::from_agent::RaisedAlarm;
 use super::from_coordinator::{Alarm, Epoch, PlannedStretch, StretchMsg};
 use crate::names::DefenderId;
@@ -32,6 +33,11 @@ pub struct StatusReport {
     pub uncovered: Vec<StretchMsg>,
     /// How many undecodable messages the coordinator has received.
     pub dropped: u64,
+    /// The defenders lost or left, no longer in `defenders`, until an operator forgets them,
+    /// they come back, or the coordinator's timeout runs out; by id. `#[serde(default)]` lets
+    /// a reader take JSON without it.
+    #[serde(default)]
+    pub departed: Vec<Departed>,
 }
 
 /// One defender, as the coordinator sees it.
@@ -92,7 +98,8 @@ impl StatusReport {
         self.defenders.iter().try_for_each(DefenderStatus::validate)?;
         self.alarms.iter().try_for_each(Alarm::validate)?;
         self.pending.iter().try_for_each(PlannedStretch::validate)?;
-        self.uncovered.iter().try_for_each(StretchMsg::validate)
+        self.uncovered.iter().try_for_each(StretchMsg::validate)?;
+        self.departed.iter().try_for_each(Departed::validate)
     }
 }
 
@@ -111,7 +118,7 @@ impl DefenderStatus {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::messages::AlarmReason;
+    use crate::messages::{AlarmReason, DepartureReason};
 
     fn id(name: &str) -> DefenderId {
         DefenderId::new(name).expect("valid id")
@@ -160,6 +167,14 @@ mod tests {
             }],
             uncovered: vec![],
             dropped: 0,
+            departed: vec![Departed {
+                defender: id("d5"),
+                reason: DepartureReason::Left,
+                grace: None,
+                since: 7.25,
+                since_unix: 1_767_225_600.5,
+                held: None,
+            }],
         };
         let expected: serde_json::Value = serde_json::from_str(
             r#"{ "term": 2, "seq": 5,
@@ -173,7 +188,9 @@ mod tests {
                             "reason": "unguarded", "defender": null, "intruder": null } ],
               "pending": [ { "defender": "d10", "side": 3, "from": [0.0, 0.0], "to": [0.0, 0.0],
                              "layer": 0 } ],
-              "uncovered": [], "dropped": 0 }"#,
+              "uncovered": [], "dropped": 0,
+              "departed": [ { "defender": "d5", "reason": "left", "grace": null, "since": 7.25,
+                              "since_unix": 1767225600.5, "held": null } ] }"#,
         )
         .expect("the contract example is JSON");
         assert_eq!(serde_json::to_value(&report).expect("serializes"), expected);
@@ -201,6 +218,14 @@ mod tests {
         assert_eq!(json["sample_age"], serde_json::Value::Null);
         assert_eq!(json["sample_age_max"], serde_json::Value::Null);
         assert_eq!(status.validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_status_without_departed_still_reads() {
+        let old = r#"{ "term": 1, "seq": 2, "defenders": [], "alarms": [], "pending": [],
+                       "uncovered": [], "dropped": 0 }"#;
+        let status: StatusReport = serde_json::from_str(old).expect("an older coordinator's JSON parses");
+        assert_eq!(status.departed, vec![]);
     }
 
     #[test]

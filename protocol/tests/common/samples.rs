@@ -188,7 +188,24 @@ pub fn sample_status() -> StatusReport {
         pending: vec![planned()],
         uncovered: vec![],
         dropped: 1,
+        departed: vec![sample_departed()],
     }
+}
+
+/// A defender lost while it held a stretch.
+pub fn sample_departed() -> Departed {
+    Departed {
+        defender: id("d5"),
+        reason: DepartureReason::Lost,
+        grace: Some(0.25),
+        since: 3.5,
+        since_unix: 1_767_225_600.25,
+        held: Some(LeaseSummary { epoch: epoch(1, 9), side: 2, from: [3.0, 0.0], to: [1.0, 0.0] }),
+    }
+}
+
+pub fn sample_forgotten() -> Forgotten {
+    Forgotten { defender: id("d5"), departed: Some(sample_departed()) }
 }
 
 pub fn sample_clock() -> SimClock {
@@ -240,6 +257,7 @@ pub fn sample_frames() -> Vec<(MessageKind, Vec<u8>)> {
         (MessageKind::Lateness, encode(&sample_lateness())),
         (MessageKind::World, encode(&sample_world())),
         (MessageKind::AgentAlarms, encode(&sample_agent_alarms())),
+        (MessageKind::Forgotten, encode(&sample_forgotten())),
     ]
 }
 
@@ -261,5 +279,6 @@ pub fn decode_and_reencode(kind: MessageKind, frame: &[u8]) -> Result<Vec<u8>, D
         MessageKind::Lateness => decode::<Lateness>(frame).map(|m| encode(&m)),
         MessageKind::World => decode::<World>(frame).map(|m| encode(&m)),
         MessageKind::AgentAlarms => decode::<AgentAlarms>(frame).map(|m| encode(&m)),
+        MessageKind::Forgotten => decode::<Forgotten>(frame).map(|m| encode(&m)),
     }
 }

@@ -303,9 +303,17 @@ pub fn alarm_sets() -> impl Strategy<Value = Alarms> {
     (any_epoch(), prop::collection::vec(alarms(), 0..6)).prop_map(|(epoch, alarms)| Alarms { epoch, alarms })
 }
 
+pub fn lease_summaries() -> impl Strategy<Value = LeaseSummary> {
+    (any_epoch(), any::<u32>(), point(), point()).prop_map(|(epoch, side, from, to)| LeaseSummary {
+        epoch,
+        side,
+        from,
+        to,
+    })
+}
+
 pub fn defender_statuses() -> impl Strategy<Value = DefenderStatus> {
-    let summary = (any_epoch(), any::<u32>(), point(), point())
-        .prop_map(|(epoch, side, from, to)| LeaseSummary { epoch, side, from, to });
+    let summary = lease_summaries();
     (
         defender_id(),
         (any::<bool>(), any::<bool>(), any::<bool>()),
@@ -351,16 +359,37 @@ pub fn status_reports() -> impl Strategy<Value = StatusReport> {
         prop::collection::vec(planned_stretches(), 0..4),
         prop::collection::vec(stretches(), 0..4),
         any::<u64>(),
+        prop::collection::vec(departures(), 0..3),
     )
-        .prop_map(|((term, seq), defenders, alarms, pending, uncovered, dropped)| StatusReport {
-            term,
-            seq,
-            defenders,
-            alarms,
-            pending,
-            uncovered,
-            dropped,
+        .prop_map(|((term, seq), defenders, alarms, pending, uncovered, dropped, departed)| {
+            StatusReport { term, seq, defenders, alarms, pending, uncovered, dropped, departed }
         })
+}
+
+/// A departed defender: lost with a grace, or left without one.
+pub fn departures() -> impl Strategy<Value = Departed> {
+    let why = prop_oneof![
+        non_negative().prop_map(|grace| (DepartureReason::Lost, Some(grace))),
+        Just((DepartureReason::Left, None)),
+    ];
+    (defender_id(), why, finite(), non_negative(), prop::option::of(lease_summaries())).prop_map(
+        |(defender, (reason, grace), since, since_unix, held)| Departed {
+            defender,
+            reason,
+            grace,
+            since,
+            since_unix,
+            held,
+        },
+    )
+}
+
+/// The coordinator's answer to a forget query: what it forgot of that defender, or nothing.
+pub fn forgottens() -> impl Strategy<Value = Forgotten> {
+    (defender_id(), prop::option::of(departures())).prop_map(|(defender, departed)| Forgotten {
+        departed: departed.map(|d| Departed { defender: defender.clone(), ..d }),
+        defender,
+    })
 }
 
 pub fn sim_clocks() -> impl Strategy<Value = SimClock> {

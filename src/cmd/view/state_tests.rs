@@ -123,6 +123,7 @@ fn status(term: u64, defenders: Vec<DefenderStatus>, alarms: Vec<Alarm>) -> View
         pending: vec![],
         uncovered: vec![],
         dropped: 0,
+        departed: vec![],
     }))
 }
 
