@@ -27,9 +27,12 @@
 //!   A lease learnt later that it cannot have issued makes it take a higher term again.
 //! - **Reports** (`report`): the status, the alarms in force, the plan as announced and the
 //!   lease terms of an assignment, built from the state.
+//! - **Departed** ([`departed`]): a defender lost or left stays listed in the status until it
+//!   is back, an operator forgets it or [`DEPARTED_KEPT_FOR`] has passed.
 
 mod alarming;
 pub mod coverage;
+pub mod departed;
 pub mod layers;
 mod member;
 pub mod replan;
@@ -40,12 +43,14 @@ use std::collections::BTreeMap;
 
 use barrier::{DefenderParams, Vec2};
 use protocol::messages::{
-    AgentAlarms, AgentState, Alarm, Alarms, Announce, Epoch, Grant, Lateness, Lease, LeaseAck,
-    PlanAnnouncement, World,
+    AgentAlarms, AgentState, Alarm, Alarms, Announce, DepartureReason, Epoch, Forgotten, Grant, Lateness,
+    Lease, LeaseAck, PlanAnnouncement, World,
 };
 use protocol::{DefenderId, IntruderId, Now};
 
 use barrier::IntruderLimits;
+pub use departed::DEPARTED_KEPT_FOR;
+use departed::{Departure, Departures};
 use layers::Layers;
 pub use member::GONE_GRACE;
 use member::{Deployment, Member, Params, Target, Token};
@@ -111,6 +116,8 @@ pub enum CoordinatorEvent {
     /// Time passed: pending switches are retried and vanished tokens checked against their
     /// grace. Without a sim clock the run time is the coordinator's own clock.
     Tick,
+    /// An operator forgets a departed defender; answered with [`CoordinatorAction::Forgot`].
+    Forget(DefenderId),
 }
 
 /// What the coordinator asks the Zenoh shell to publish, or to ask.
@@ -123,6 +130,8 @@ pub enum CoordinatorAction {
     /// (its announcement came before this coordinator listened, or was lost with a router).
     /// The answer comes back as [`CoordinatorEvent::AgentState`].
     AskState(DefenderId),
+    /// The answer to a [`CoordinatorEvent::Forget`].
+    Forgot(Forgotten),
 }
 
 /// The coordinator's state.
@@ -149,6 +158,8 @@ pub struct Coordinator {
     /// Stretches of deployed defenders lost since the last plan: their neighbours may take
     /// them over.
     released: Vec<Released>,
+    /// The defenders lost or left, for the status.
+    departed: Departures,
 }
 
 impl Coordinator {
@@ -178,6 +189,7 @@ impl Coordinator {
             run_clock: None,
             announced: None,
             released: Vec::new(),
+            departed: Departures::default(),
         }
     }
 
@@ -211,19 +223,23 @@ impl Coordinator {
     /// grace of a vanished token runs on it) and returns what to publish (nothing until in
     /// charge).
     pub fn handle(&mut self, event: CoordinatorEvent, now: Now) -> Vec<CoordinatorAction> {
+        let clocks = now;
         let now = now.mono;
         // Positions move pending switches but never what is held: coverage stays as it was.
         let mut coverage_may_change = !matches!(
             event,
             CoordinatorEvent::Pose { .. } | CoordinatorEvent::Intruder { .. } | CoordinatorEvent::World(_)
         );
-        let lost = self.lose_the_overdue(now);
+        let lost = self.lose_the_overdue(clocks);
         coverage_may_change |= lost | self.forget_old_lateness(now);
+        let forgot = self.departed.heard(&event, now);
         let replan = lost
             | match event {
                 CoordinatorEvent::AgentAlive(id) => self.update_member(id, |m| m.token = Token::Present),
                 CoordinatorEvent::AgentVanished(id) => self.vanish(&id, now),
-                CoordinatorEvent::Announce(a) if a.leaving => self.remove(&a.defender),
+                CoordinatorEvent::Announce(a) if a.leaving => {
+                    self.remove(&a.defender, Some(self.departure(DepartureReason::Left, clocks)))
+                }
                 CoordinatorEvent::Announce(a) => {
                     let params =
                         Some(Params { max_speed: a.max_speed, guard: a.guard, max_accel: a.max_accel });
@@ -271,12 +287,14 @@ impl Coordinator {
                     self.now = self.run_clock.unwrap_or(now);
                     false
                 }
+                CoordinatorEvent::Forget(_) => false,
             };
         coverage_may_change |= self.layers.update(now);
         if !self.in_charge {
             return Vec::new();
         }
         let mut actions = if replan { self.replan() } else { Vec::new() };
+        actions.extend(forgot.map(CoordinatorAction::Forgot));
         let switches = self.switch_layers();
         coverage_may_change |= !switches.is_empty();
         actions.extend(switches);
@@ -327,20 +345,20 @@ impl Coordinator {
                 }
                 false
             }
-            Some(Token::Unseen) => self.remove(id),
+            Some(Token::Unseen) => self.remove(id, None),
             Some(Token::Vanished { .. }) | None => false,
         }
     }
 
-    /// Removes the members whose token has stayed away for the grace; whether any counted
-    /// in the plan.
-    fn lose_the_overdue(&mut self, now: f64) -> bool {
+    /// Removes the members whose token has stayed away for the grace at `now`, listing them
+    /// as departed; whether any counted in the plan.
+    fn lose_the_overdue(&mut self, now: Now) -> bool {
         let lost: Vec<DefenderId> =
-            self.members.iter().filter(|(_, m)| m.lost_at(now)).map(|(id, _)| id.clone()).collect();
+            self.members.iter().filter(|(_, m)| m.lost_at(now.mono)).map(|(id, _)| id.clone()).collect();
         let mut replan = false;
         for id in lost {
             tracing::info!(defender = %id, "liveliness token stayed away: lost");
-            replan |= self.remove(&id);
+            replan |= self.remove(&id, Some(self.departure(DepartureReason::Lost, now)));
         }
         replan
     }
@@ -362,10 +380,11 @@ impl Coordinator {
         forgot
     }
 
-    /// Removes a lost or departed member, releasing its stretch; whether it counted in the
-    /// plan.
-    fn remove(&mut self, id: &DefenderId) -> bool {
+    /// Removes a lost or departed member, releasing its stretch and listing it as departed
+    /// with `departure` (none for a member never seen); whether it counted in the plan.
+    fn remove(&mut self, id: &DefenderId, departure: Option<Departure>) -> bool {
         let Some(member) = self.members.remove(id) else { return false };
+        self.departed.record(id, departure, member.held.as_ref());
         if let Some(t) = member.target.as_ref().filter(|_| member.deployed()) {
             let (layer, side) = (t.grant.layer as usize, t.grant.side as usize);
             self.released.push(Released { layer, side, segment: *t.law.nominal().segment() });

@@ -77,7 +77,7 @@ impl Coordinator {
             pending,
             uncovered: self.plan.as_ref().map(uncovered_of).unwrap_or_default(),
             dropped: 0,
-            departed: Vec::new(),
+            departed: self.departed.list(),
         }
     }
 }

@@ -6,7 +6,8 @@
 //! hears (the agents' liveliness, announcements and acknowledgements, poses, intruder samples,
 //! worlds and the run clock); it publishes the leases, plans and alarms the machine returns.
 //! It serves the machine's plan, leases in force and status on queryables, so that a process
-//! that starts later (the sim bridge, `perimeter status`) learns them without waiting. The
+//! that starts later (the sim bridge, `perimeter status`) learns them without waiting, and
+//! answers `perimeter forget` on the forget queryable with what the machine forgot. The
 //! shell keeps no state of its own: what it serves it asks the machine.
 
 mod leadership;
@@ -75,6 +76,7 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
     let plan_queries = queryable(session, keys::plan(site)).await?;
     let lease_queries = queryable(session, keys::leases(site)).await?;
     let status_queries = queryable(session, keys::status(site)).await?;
+    let forget_queries = queryable(session, keys::forgets(site)).await?;
     // A status query is answered once the agents said what they know of themselves.
     let (states_heard, mut status_due) = tokio::sync::mpsc::channel::<(Query, Vec<AgentState>)>(64);
     let started = Instant::now();
@@ -111,6 +113,15 @@ async fn serve(session: &Session, site: &Site, scenario: Scenario) -> anyhow::Re
                     let states = query_all::<AgentState>(&session, &key, AGENT_QUERY_TIMEOUT).await.unwrap_or_default();
                     heard.send((query, states)).await.ok();
                 });
+            }
+            Ok(query) = forget_queries.recv_async() => {
+                // A key that names no one defender (a wildcard) gets no answer.
+                let Some(id) = keys::defender_of(query.key_expr().as_str()) else { continue };
+                let actions = machine.handle(CoordinatorEvent::Forget(id), now());
+                let (answers, actions): (Vec<_>, Vec<_>) =
+                    actions.into_iter().partition(|a| matches!(a, CoordinatorAction::Forgot(_)));
+                reply_all(query, answers.iter().filter_map(|a| forgot_reply(site, a)).collect());
+                execute(session, site, &inbox, actions).await;
             }
             Some((query, states)) = status_due.recv() => {
                 let status = machine.status_with(&states, inbox.dropped());
@@ -229,10 +240,23 @@ async fn execute(
                 learn_parameters(session, site, id, inbox);
                 Ok(())
             }
+            // An answer goes to its query, which only the service loop holds.
+            CoordinatorAction::Forgot(forgotten) => {
+                tracing::warn!(defender = %forgotten.defender, "a forget answer without its query");
+                Ok(())
+            }
         };
         if let Err(err) = sent {
             tracing::warn!(error = %err, "cannot publish");
         }
+    }
+}
+
+/// The reply to a forget query that `action` gives, if it is an answer.
+fn forgot_reply(site: &Site, action: &CoordinatorAction) -> Option<(String, Vec<u8>)> {
+    match action {
+        CoordinatorAction::Forgot(f) => Some((keys::forget(site, &f.defender), encode(f))),
+        _ => None,
     }
 }
 
