@@ -35,8 +35,10 @@ enum Command {
     Agent(cmd::agent::Args),
     /// The sim bridge: intruder motion, defender kinematics and the interception oracle.
     Sim(cmd::bridge::Args),
-    /// The roster, leases and coverage as the coordinator sees them.
+    /// The roster, leases and coverage as the coordinator sees them, and who departed.
     Status(cmd::status::Args),
+    /// Stop listing a departed (lost or left) defender in the status.
+    Forget(cmd::forget::Args),
     /// Router, coordinator, one process per defender and the sim bridge, together.
     Demo(cmd::demo::Args),
     /// Every message of the site into an MCAP file (opens in Foxglove or Lichtblick).
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Agent(args) => networked(zenoh_threads_for(&args.net), cmd::agent::run(args)),
         Command::Sim(args) => networked(zenoh_threads_for(&args.net), cmd::bridge::run(args)),
         Command::Status(args) => networked(zenoh_threads_for(&args.net), cmd::status::run(args)),
+        Command::Forget(args) => networked(zenoh_threads_for(&args.net), cmd::forget::run(args)),
         Command::Demo(args) => networked(None, cmd::demo::run(args)),
         Command::Record(args) => networked(zenoh_threads_for(&args.net), cmd::record::run(args)),
         Command::Report(args) => cmd::report::run(args),

@@ -10,13 +10,15 @@
 #   coordinator   may put leases, plans and alarms; hears announcements, acks, the agents' own
 #                 alarms, the intruder, poses, the sim's world, drivers' lateness reports, the
 #                 run clock, the agents' and coordinators' liveliness; serves plan,
-#                 leases, status; asks the agents' state (and its own status, for health checks)
+#                 leases, status, forget; asks the agents' state (and its own status, for
+#                 health checks)
 #   sim           (the sim bridge) may put the intruder, every pose, its world, every
 #                 lateness report, the run clock and report;
 #                 hears commands, acks, leases, alarms and the agents' liveliness; asks the
 #                 plan, leases, status and agents' state
 #   tracker       may put the intruder only (a real tracker in place of the sim bridge)
-#   observer      read-only: hears everything of the site, asks status, plan, leases, states
+#   observer      read-only: hears everything of the site, asks status, plan, leases, states;
+#                 and forget (`perimeter forget`), which changes only the status's departed list
 #   fleet         (optional) interchangeable agents, e.g. `docker compose --scale`: the agent
 #                 role with any defender id (weaker: one fleet member can speak for another)
 #   router        (optional) the other routers of a mesh: everything of the site, both ways
@@ -165,8 +167,8 @@ for user in "${users[@]}"; do
       publishes coordinator "lease/* plan alarms"
       rule coordinator-hear ingress "declare_subscriber" "agent/*/announce agent/*/ack agent/*/alarms intruder pose/* sim/world lateness/* sim/clock"
       rule coordinator-heard egress "put" "agent/*/announce agent/*/ack agent/*/alarms intruder pose/* sim/world lateness/* sim/clock"
-      rule coordinator-serve ingress "declare_queryable reply" "plan lease/* status"
-      rule coordinator-asked egress "query" "plan lease/* status"
+      rule coordinator-serve ingress "declare_queryable reply" "plan lease/* status forget/*"
+      rule coordinator-asked egress "query" "plan lease/* status forget/*"
       rule coordinator-ask ingress "query" "agent/*/state status"
       rule coordinator-answered egress "reply" "agent/*/state status"
       rule coordinator-watch ingress "declare_liveliness_subscriber liveliness_query" \
@@ -195,8 +197,8 @@ for user in "${users[@]}"; do
     observer)
       rule observer-hear ingress "declare_subscriber" "**"
       rule observer-heard egress "put" "**"
-      rule observer-ask ingress "query" "status plan lease/* agent/*/state"
-      rule observer-answered egress "reply" "status plan lease/* agent/*/state"
+      rule observer-ask ingress "query" "status plan lease/* agent/*/state forget/*"
+      rule observer-answered egress "reply" "status plan lease/* agent/*/state forget/*"
       rule observer-watch ingress "declare_liveliness_subscriber liveliness_query" "alive/**"
       rule observer-watched egress "liveliness_token" "alive/**"
       role observer observer-hear observer-heard observer-ask observer-answered observer-watch \

@@ -4,6 +4,7 @@ pub mod agent;
 pub mod bridge;
 pub mod coordinator;
 pub mod demo;
+pub mod forget;
 pub mod plan;
 pub mod record;
 pub mod recording;

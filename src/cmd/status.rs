@@ -1,11 +1,11 @@
-//! `perimeter status`: the roster, each defender's lease and last barrier values, the alarms
-//! and the uncovered stretches, as the coordinator sees them.
+//! `perimeter status`: the roster, each defender's lease and last barrier values, the alarms,
+//! the uncovered stretches and the departed defenders, as the coordinator sees them.
 
 use std::time::Duration;
 
 use anyhow::{anyhow, bail, Context};
 use protocol::keys;
-use protocol::messages::StatusReport;
+use protocol::messages::{Departed, StatusReport};
 use zenoh::config::WhatAmI;
 
 use crate::net::query::query_all;
@@ -127,8 +127,34 @@ pub fn table(r: &StatusReport) -> String {
             pair(p.to)
         );
     }
+    for d in &r.departed {
+        out += &format!("departed: {}\n", departure(d));
+    }
     if r.alarms.is_empty() && r.uncovered.is_empty() {
         out += "every stretch is covered with the guarantee\n";
     }
     out
+}
+
+/// One departed defender in a line: who, why, when (the run time and the wall clock, UTC) and
+/// what it held.
+pub fn departure(d: &Departed) -> String {
+    let why = match d.grace {
+        Some(grace) => format!("{} (its token stayed away {grace:.3} s)", d.reason),
+        None => d.reason.to_string(),
+    };
+    let wall = std::time::Duration::try_from_secs_f64(d.since_unix)
+        .ok()
+        .and_then(|since| std::time::UNIX_EPOCH.checked_add(since))
+        .map_or_else(
+            || format!("{} s after the UNIX epoch", d.since_unix),
+            |t| humantime::format_rfc3339_millis(t).to_string(),
+        );
+    let held = match &d.held {
+        Some(l) => {
+            format!("held side {} from {} to {} under epoch {}", l.side, pair(l.from), pair(l.to), l.epoch)
+        }
+        None => "held no stretch".to_string(),
+    };
+    format!("{} {why} at run time {:.3} s ({wall}); {held}", d.defender.as_str(), d.since)
 }
