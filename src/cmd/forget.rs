@@ -7,7 +7,7 @@
 
 use std::time::Duration;
 
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, bail};
 use protocol::messages::Forgotten;
 use protocol::{keys, DefenderId};
 use zenoh::config::WhatAmI;
@@ -32,7 +32,7 @@ pub async fn run(args: Args) -> anyhow::Result<Exit> {
     if !(args.timeout.is_finite() && args.timeout > 0.0) {
         bail!("--timeout must be a positive number of seconds, got {}", args.timeout);
     }
-    let id = DefenderId::new(args.id.as_str()).with_context(|| format!("defender id {:?}", args.id))?;
+    let id = DefenderId::new(args.id.as_str())?;
     let site = args.net.site()?;
     let key = keys::forget(&site, &id);
     let session = args.net.open(WhatAmI::Peer).await?;
