@@ -1,6 +1,6 @@
-//! Network flags that cannot be right are refused before anything opens: one line naming the
-//! flag and why, exit status 1, for every networked command. A session that cannot open says
-//! why in its one line too.
+//! Network flags (and a defender id to forget) that cannot be right are refused before anything
+//! opens: one line naming the flag and why, exit status 1, for every networked command. A
+//! session that cannot open says why in its one line too.
 
 mod kit;
 
@@ -36,6 +36,8 @@ fn malformed_endpoints_and_values_are_refused_in_one_line() {
             &format!("router --config {broken}"),
             &["--config", "zenoh.json5: line 2, column"],
         ),
+        ("a defender id that cannot be one", "forget d*5", &["\"d*5\" contains '*'"]),
+        ("a timeout that is not positive", "forget d5 --timeout 0", &["--timeout", "positive"]),
     ];
     for (case, command, parts) in cases {
         let args: Vec<String> = command.split(' ').map(String::from).collect();

@@ -79,11 +79,14 @@ fn status_shows_the_roster_the_leases_and_the_coverage() {
 }
 
 #[test]
-fn status_without_a_coordinator_is_a_clear_error() {
+fn status_and_forget_without_a_coordinator_are_a_clear_error() {
     let router = Router::start(RouterKind::Perimeter);
-    let mut a = args(&["status", "--timeout", "0.5"]);
-    a.extend(client_flags(&router.endpoint));
-    let out = run(&a, Duration::from_secs(20));
-    assert_eq!(out.code, Some(1));
-    assert!(out.stderr.contains("no coordinator answered"), "{}", out.stderr);
+    for command in [&["status"][..], &["forget", "d5"]] {
+        let mut a = args(command);
+        a.extend(args(&["--timeout", "0.5"]));
+        a.extend(client_flags(&router.endpoint));
+        let out = run(&a, Duration::from_secs(20));
+        assert_eq!(out.code, Some(1), "{command:?}: {}", out.stdout);
+        assert!(out.stderr.contains("no coordinator answered"), "{command:?}: {}", out.stderr);
+    }
 }

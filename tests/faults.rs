@@ -88,10 +88,11 @@ fn stamp(line: &str) -> SystemTime {
 }
 
 /// What the coordinator saw of a lost agent: the status once it was out of the roster, and the
-/// milliseconds from the signal to the coordinator's log lines that saw its token vanish and
-/// that dropped it from the roster.
+/// milliseconds from the signal (sent at `sent`) to the coordinator's log lines that saw its
+/// token vanish and that dropped it from the roster.
 struct Loss {
     after: Value,
+    sent: SystemTime,
     vanished_ms: f64,
     left_ms: f64,
 }
@@ -120,14 +121,14 @@ fn lose(run: &mut Run, id: &str, signal: &str) -> Loss {
             epochs(&before).into_iter().find(|(x, _, _)| *x == d).map(|(_, t, s)| (t, s)).unwrap_or((0, 0));
         assert!((term, seq) >= old, "{d}'s epoch went back: {old:?} -> {:?}", (term, seq));
     }
-    Loss { after, vanished_ms: ms_between(sent, seen), left_ms: ms_between(sent, gone) }
+    Loss { after, sent, vanished_ms: ms_between(sent, seen), left_ms: ms_between(sent, gone) }
 }
 
 #[test]
 fn a_killed_agent_is_detected_before_its_lease_lost_after_the_grace_and_replanned_or_alarmed() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut run = Run::start(&scenario("paper.toml"), "6");
-    let Loss { after, vanished_ms, left_ms } = lose(&mut run, "d5", "KILL");
+    let Loss { after, vanished_ms, left_ms, .. } = lose(&mut run, "d5", "KILL");
     // Over TCP a killed process's socket closes with it: the router drops its token without
     // waiting for the liveliness lease to run out.
     assert!(
@@ -323,4 +324,95 @@ fn after_a_router_restart_everyone_reconnects_and_stale_agents_degrade_then_reco
         let last = changes.iter().rfind(|c| &c["defender"] == id);
         assert!(last.is_none_or(|c| c["what"] == "returned"), "{id} was not simulated again: {changes:?}");
     }
+}
+
+/// `id`'s entry in the status's `departed` list, if it is listed.
+fn departed<'a>(status: &'a Value, id: &str) -> Option<&'a Value> {
+    status["departed"].as_array()?.iter().find(|d| d["defender"] == id)
+}
+
+/// `t` in seconds since the UNIX epoch, as `since_unix` gives it.
+fn unix_secs(t: SystemTime) -> f64 {
+    t.duration_since(std::time::UNIX_EPOCH).expect("the clock is past 1970").as_secs_f64()
+}
+
+/// `perimeter ARGS` against the run's router, to its end.
+fn perimeter(run: &Run, a: &[&str]) -> Output {
+    let mut a = args(a);
+    a.extend(client_flags(&run.endpoint()));
+    run_program(bin(), &a, &[("RUST_LOG", None)], secs(20))
+}
+
+/// Checks `id`'s departure in `after`: listed for `reason`, at a wall-clock time after the
+/// signal (`sent`; for a loss, the grace later still) and before the status was asked, with the
+/// lease it held (from `before`). The text status names it too.
+fn assert_departed(run: &Run, before: &Value, loss: &Loss, id: &str, reason: &str) {
+    let after = &loss.after;
+    let entry = departed(after, id).unwrap_or_else(|| panic!("{id} is listed as departed: {after}"));
+    assert_eq!(entry["reason"], reason, "{entry}");
+    let since_unix = entry["since_unix"].as_f64().unwrap_or_else(|| panic!("a wall-clock time: {entry}"));
+    let after_signal = match reason {
+        "lost" => {
+            assert_eq!(entry["grace"].as_f64(), Some(coordinator::GONE_GRACE), "{entry}");
+            unix_secs(loss.sent) + coordinator::GONE_GRACE
+        }
+        _ => {
+            assert!(entry["grace"].is_null(), "a defender that left has no grace: {entry}");
+            unix_secs(loss.sent)
+        }
+    };
+    assert!(
+        since_unix >= after_signal && since_unix <= unix_secs(SystemTime::now()),
+        "{id} departed at {since_unix}, signalled at {}: {entry}",
+        unix_secs(loss.sent)
+    );
+    assert!(entry["since"].as_f64().is_some_and(|t| t > 0.0), "a run time: {entry}");
+    let held = &defender(before, id).unwrap_or_else(|| panic!("{id} was in the roster: {before}"))["lease"];
+    assert!(held.is_object(), "{id} held a lease: {before}");
+    assert_eq!(&entry["held"], held, "what {id} held when it went");
+    let text = perimeter(run, &["status"]);
+    assert!(text.success(), "perimeter status: {}", text.stderr_tail());
+    let line = format!("departed: {id} {reason}");
+    assert!(text.stdout.lines().any(|l| l.starts_with(&line)), "{line} in:\n{}", text.stdout);
+}
+
+#[test]
+fn the_status_names_the_departed_until_they_come_back_or_are_forgotten() {
+    let _turn = take_turn(&ONE_AT_A_TIME);
+    let mut run = Run::start(&scenario("paper.toml"), "5");
+    let before = status(&run.endpoint()).expect("status before");
+    assert_eq!(before["departed"], serde_json::json!([]), "nobody departed yet: {before}");
+    let killed = lose(&mut run, "d5", "KILL");
+    assert_departed(&run, &before, &killed, "d5", "lost");
+    let before = status(&run.endpoint()).expect("status before d2 stops");
+    let stopped = lose(&mut run, "d2", "TERM");
+    assert_departed(&run, &before, &stopped, "d2", "left");
+    assert!(departed(&stopped.after, "d5").is_some(), "d5 is still listed: {}", stopped.after);
+    // d5 starts again: back in the roster, and no longer departed.
+    let (_, v_d, s) =
+        defenders_of(&scenario("paper.toml")).into_iter().find(|(d, _, _)| d == "d5").expect("d5");
+    run.fleet.start_agent("d5", v_d, s, &agent_flags());
+    let back = run.wait_status("d5 back and no longer departed", secs(20), |s| {
+        departed(s, "d5").is_none() && defender(s, "d5").is_some()
+    });
+    assert!(departed(&back, "d2").is_some(), "d2 is still listed: {back}");
+    // An operator forgets d2: told what was forgotten, and the status no longer lists it.
+    let forgot = perimeter(&run, &["forget", "d2"]);
+    assert!(forgot.success(), "perimeter forget d2: {}", forgot.stderr_tail());
+    assert!(forgot.stdout.starts_with("forgot d2 left at run time"), "{}", forgot.stdout);
+    let after = status(&run.endpoint()).expect("status after forgetting");
+    assert_eq!(after["departed"], serde_json::json!([]), "nobody is listed any more: {after}");
+    // Forgetting it again, or one that never departed, is a one-line error.
+    for id in ["d2", "d7"] {
+        let again = perimeter(&run, &["forget", id]);
+        assert_eq!(again.code, Some(1), "forget {id}: {}", again.stdout);
+        let expected = format!("error: {id} is not departed");
+        assert!(
+            again.stderr.trim().lines().count() == 1 && again.stderr.starts_with(&expected),
+            "{}",
+            again.stderr
+        );
+    }
+    let report = run.report();
+    eprintln!("the bridge's 5 s run took {} s of wall time", report["bridge"]["wall_time"]);
 }
