@@ -29,7 +29,25 @@ fn secured_report(kind: RouterKind) -> serde_json::Value {
     let _router = start_secured_router(kind, &pki, "127.0.0.1", port, &[]);
     let endpoint = secured_endpoint("127.0.0.1", port);
     let _fleet = start_paper_fleet(&pki, &endpoint);
-    run_secured_sim(&pki, &endpoint)
+    let report = run_secured_sim(&pki, &endpoint);
+    assert_observer_reaches_forget(&pki, &endpoint);
+    report
+}
+
+/// The observer may ask the coordinator's forget queryable (the router's rules let the query
+/// through and the answer back): asked to forget d1, which is in the roster, the coordinator
+/// answers that it is not departed (without the rules, no coordinator would answer).
+fn assert_observer_reaches_forget(pki: &Pki, endpoint: &str) {
+    let mut a = args(&["forget", "d1", "--timeout", "2"]);
+    a.extend(pki.client_args("observer", "observer", endpoint));
+    let out = run(&a, Duration::from_secs(60));
+    assert_eq!(out.code, Some(1), "{}", out.stderr_tail());
+    let last = out.stderr.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("error: d1 is not departed"),
+        "the coordinator answers the observer: {}",
+        out.stderr_tail()
+    );
 }
 
 /// The same run over a plain `zenohd` without any security, for comparison.
