@@ -158,3 +158,40 @@ pub fn departure(d: &Departed) -> String {
     };
     format!("{} {why} at run time {:.3} s ({wall}); {held}", d.defender.as_str(), d.since)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::messages::{DepartureReason, Epoch, LeaseSummary};
+    use protocol::DefenderId;
+
+    fn lost() -> Departed {
+        Departed {
+            defender: DefenderId::new("d5").expect("a valid id"),
+            reason: DepartureReason::Lost,
+            grace: Some(0.25),
+            since: 3.5,
+            since_unix: 1_767_225_600.25,
+            held: Some(LeaseSummary {
+                epoch: Epoch { term: 1, seq: 9 },
+                side: 2,
+                from: [3.0, 0.0],
+                to: [1.0, 0.0],
+            }),
+        }
+    }
+
+    #[test]
+    fn a_departure_reads_as_who_why_when_and_what_it_held() {
+        assert_eq!(
+            departure(&lost()),
+            "d5 lost (its token stayed away 0.250 s) at run time 3.500 s (2026-01-01T00:00:00.250Z); \
+             held side 2 from (3.000, 0.000) to (1.000, 0.000) under epoch 1.9"
+        );
+        let left = Departed { reason: DepartureReason::Left, grace: None, held: None, ..lost() };
+        assert_eq!(
+            departure(&left),
+            "d5 left at run time 3.500 s (2026-01-01T00:00:00.250Z); held no stretch"
+        );
+    }
+}
