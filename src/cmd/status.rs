@@ -1,11 +1,11 @@
-//! `perimeter status`: the roster, each defender's lease and last barrier values, the alarms
-//! and the uncovered stretches, as the coordinator sees them.
+//! `perimeter status`: the roster, each defender's lease and last barrier values, the alarms,
+//! the uncovered stretches and the departed defenders, as the coordinator sees them.
 
 use std::time::Duration;
 
 use anyhow::{anyhow, bail, Context};
 use protocol::keys;
-use protocol::messages::StatusReport;
+use protocol::messages::{Departed, StatusReport};
 use zenoh::config::WhatAmI;
 
 use crate::net::query::query_all;
@@ -127,8 +127,71 @@ pub fn table(r: &StatusReport) -> String {
             pair(p.to)
         );
     }
+    for d in &r.departed {
+        out += &format!("departed: {}\n", departure(d));
+    }
     if r.alarms.is_empty() && r.uncovered.is_empty() {
         out += "every stretch is covered with the guarantee\n";
     }
     out
+}
+
+/// One departed defender in a line: who, why, when (the run time and the wall clock, UTC) and
+/// what it held.
+pub fn departure(d: &Departed) -> String {
+    let why = match d.grace {
+        Some(grace) => format!("{} (its token stayed away {grace:.3} s)", d.reason),
+        None => d.reason.to_string(),
+    };
+    let wall = std::time::Duration::try_from_secs_f64(d.since_unix)
+        .ok()
+        .and_then(|since| std::time::UNIX_EPOCH.checked_add(since))
+        .map_or_else(
+            || format!("{} s after the UNIX epoch", d.since_unix),
+            |t| humantime::format_rfc3339_millis(t).to_string(),
+        );
+    let held = match &d.held {
+        Some(l) => {
+            format!("held side {} from {} to {} under epoch {}", l.side, pair(l.from), pair(l.to), l.epoch)
+        }
+        None => "held no stretch".to_string(),
+    };
+    format!("{} {why} at run time {:.3} s ({wall}); {held}", d.defender.as_str(), d.since)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::messages::{DepartureReason, Epoch, LeaseSummary};
+    use protocol::DefenderId;
+
+    fn lost() -> Departed {
+        Departed {
+            defender: DefenderId::new("d5").expect("a valid id"),
+            reason: DepartureReason::Lost,
+            grace: Some(0.25),
+            since: 3.5,
+            since_unix: 1_767_225_600.25,
+            held: Some(LeaseSummary {
+                epoch: Epoch { term: 1, seq: 9 },
+                side: 2,
+                from: [3.0, 0.0],
+                to: [1.0, 0.0],
+            }),
+        }
+    }
+
+    #[test]
+    fn a_departure_reads_as_who_why_when_and_what_it_held() {
+        assert_eq!(
+            departure(&lost()),
+            "d5 lost (its token stayed away 0.250 s) at run time 3.500 s (2026-01-01T00:00:00.250Z); \
+             held side 2 from (3.000, 0.000) to (1.000, 0.000) under epoch 1.9"
+        );
+        let left = Departed { reason: DepartureReason::Left, grace: None, held: None, ..lost() };
+        assert_eq!(
+            departure(&left),
+            "d5 left at run time 3.500 s (2026-01-01T00:00:00.250Z); held no stretch"
+        );
+    }
 }
