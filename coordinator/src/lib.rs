@@ -32,8 +32,8 @@
 
 mod alarming;
 pub mod coverage;
-mod fit;
 pub mod departed;
+mod fit;
 pub mod layers;
 mod member;
 mod planning;
