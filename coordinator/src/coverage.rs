@@ -63,7 +63,7 @@ pub fn split(
     intervals: Vec<Interval>,
     by: &[(usize, Segment)],
 ) -> (Vec<Interval>, Vec<Interval>) {
-    let (mut inside, mut outside) = (Vec::new(), Vec::new());
+    let (mut inside, mut outside): (Vec<Interval>, Vec<Interval>) = (Vec::new(), Vec::new());
     for interval in intervals {
         let edge = polygon.side(interval.side);
         let tol = SAME * edge.length().max(1.0);
@@ -78,7 +78,11 @@ pub fn split(
             if a - reached > tol {
                 outside.push(Interval { to: a, from: reached, ..interval });
             }
-            inside.push(Interval { from: a, to: b, ..interval });
+            match inside.last_mut() {
+                // Overlapping cuts make one piece.
+                Some(last) if last.side == interval.side && a - last.to <= tol => last.to = b,
+                _ => inside.push(Interval { from: a, to: b, ..interval }),
+            }
             reached = b;
         }
         if interval.to - reached > tol {
@@ -219,6 +223,8 @@ mod tests {
             outside,
             [Interval { side: 0, from: 1.0, to: 2.0 }, Interval { side: 0, from: 3.0, to: 4.5 }]
         );
+        let (joined, _) = split(&square(), vec![gap], &[on_bottom(2.0, 3.5), on_bottom(3.0, 4.0)]);
+        assert_eq!(joined, [Interval { side: 0, from: 2.0, to: 4.0 }], "overlapping cuts make one piece");
         let (inside, outside) = split(&square(), vec![gap], &[]);
         assert!(inside.is_empty() && outside == [gap], "nothing cut");
         let other = Interval { side: 1, ..gap };

@@ -5,28 +5,8 @@
 use protocol::messages::{Announce, Departed, DepartureReason, Forgotten, Lease, LeaseSummary};
 use protocol::{DefenderId, Now};
 
-use crate::tests::{ack, announce, holding_at, id, leases};
+use crate::tests::{ack, announce, holding_at, id, leases, SCENARIO};
 use crate::{Coordinator, CoordinatorAction, CoordinatorEvent, DEPARTED_KEPT_FOR, GONE_GRACE};
-
-/// A 6 x 6 square; d1 is placed on the bottom side, d2 by the planner.
-const SCENARIO: &str = r#"
-[intruder]
-max_speed = 10.0
-epsilon = 0.001
-
-[intruder.motion]
-kind = "still"
-position = [3.0, 20.0]
-
-[perimeter]
-vertices = [[0.0, 0.0], [6.0, 0.0], [6.0, 6.0], [0.0, 6.0]]
-
-[[defender]]
-id = "d1"
-max_speed = 10.0
-guard = 0.5
-segment = [[0.0, 0.0], [6.0, 0.0]]
-"#;
 
 /// The wall clock of the instants below: 2026-01-01T00:00:00Z.
 const UNIX_NS: u64 = 1_767_225_600_000_000_000;

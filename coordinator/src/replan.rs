@@ -87,8 +87,9 @@ struct Span {
     from_point: Option<Vec2>,
     to_point: Option<Vec2>,
     max_length: f64,
-    /// Its loop, not its capacity, bounds `max_length`.
-    fit_limited: bool,
+    /// How long its capacity alone would let it be (`max_length` is less when its loop bounds
+    /// it).
+    capacity_length: f64,
 }
 
 /// Re-plans `holders` on `polygon` in the layers of `layering`: every holder keeps its layer and its
@@ -148,24 +149,47 @@ pub fn replan(
     Ok(Replan { plan, unfit })
 }
 
-/// The gaps between `spans` (sorted, on a side of `length`) that overlap a `freed` stretch and
-/// border a span its loop held back, as `(from, to)` along the side.
+/// The parts of the gaps between `spans` (sorted, on a side of `length`) that overlap a
+/// `freed` stretch and that a neighbour could reach by its capacity but not by its loop, as
+/// `(from, to)` along the side. What lies beyond its capacity too stays merely unguarded.
 fn unfit_gaps(spans: &[Span], freed: &[(f64, f64)], length: f64) -> Vec<(f64, f64)> {
     let tol = 1e-9 * length.max(1.0);
     let overlaps_freed =
         |a: f64, b: f64| b - a > tol && freed.iter().any(|&(x, y)| x < b - tol && y > a + tol);
-    let mut gaps = Vec::new();
-    let mut reached = (0.0, false);
-    for span in spans {
-        if overlaps_freed(reached.0, span.from) && (reached.1 || span.fit_limited) {
-            gaps.push((reached.0, span.from));
+    let mut unfit = Vec::new();
+    let mut keep = |(a, b): (f64, f64), (gap_from, gap_to): (f64, f64)| {
+        let (a, b) = (a.max(gap_from), b.min(gap_to));
+        if overlaps_freed(a, b) {
+            unfit.push((a, b));
         }
-        reached = (span.to, span.fit_limited);
+    };
+    let mut before: Option<&Span> = None;
+    for span in spans.iter().chain(std::iter::once(&Span::end_of_side(length))) {
+        let gap = (before.map_or(0.0, |b| b.to), span.from);
+        if gap.1 - gap.0 > tol {
+            if let Some(left) = before {
+                keep((left.from + left.max_length, left.from + left.capacity_length), gap);
+            }
+            keep((span.to - span.capacity_length, span.to - span.max_length), gap);
+        }
+        before = Some(span);
     }
-    if overlaps_freed(reached.0, length) && reached.1 {
-        gaps.push((reached.0, length));
+    unfit
+}
+
+impl Span {
+    /// A span of no length at `at` that reaches nothing: the end of a side.
+    fn end_of_side(at: f64) -> Span {
+        Span {
+            holder: usize::MAX,
+            from: at,
+            to: at,
+            from_point: None,
+            to_point: None,
+            max_length: 0.0,
+            capacity_length: 0.0,
+        }
     }
-    gaps
 }
 
 /// The stretches of the holders on `side` after closing the gaps as far as they can.
@@ -206,7 +230,7 @@ fn stretched(
                     from_point: Some(fp),
                     to_point: Some(tp),
                     max_length: max_length.max(to - from),
-                    fit_limited: max_length < by_capacity,
+                    capacity_length: by_capacity.max(to - from),
                 }
             })
         })

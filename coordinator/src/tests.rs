@@ -5,7 +5,7 @@ use protocol::messages::{AlarmReason, DefenderStatus, Epoch, Lateness, Tolerance
 
 /// A 6 x 6 square; d1 has an explicit placement on the bottom side; d2, d3 and spares are
 /// placed by the planner. Defenders with v_D = 5.5, s = 0.5 have l* = 2.2198.
-const SCENARIO: &str = r#"
+pub(super) const SCENARIO: &str = r#"
 [intruder]
 max_speed = 10.0
 epsilon = 0.001
