@@ -2,7 +2,7 @@
 //! stretches before shrinking any; a re-plan stretches a neighbour only as far as its loop
 //! tolerates, and alarms the rest `unfit`.
 
-use super::tests::{ack, announce, deployed_trio, id, leases, lose};
+use super::tests::{ack, announce, deployed_trio, holding_at, id, leases, lose};
 use super::*;
 use protocol::messages::{AlarmReason, Tolerance};
 
@@ -114,4 +114,27 @@ fn an_unfit_alarm_clears_once_the_loops_allow_the_stretch() {
     accept_all(&mut c, &issued);
     let alarms = c.status().alarms;
     assert!(alarms.iter().all(|a| a.side != 0 || a.from[0] >= 4.0), "b's stretch is held again: {alarms:?}");
+}
+
+#[test]
+fn a_defender_lost_for_good_keeps_the_fleet_stretched_when_another_comes_back() {
+    let (mut c, _) = deployed_trio();
+    let stretched = leases(&lose(&mut c, "b", 1.0));
+    accept_all(&mut c, &stretched);
+    let held_by_c = c.leases().into_iter().find(|l| l.defender == id("c")).expect("c holds a lease");
+    // c is lost for a moment and comes back telling the lease it holds (no target yet here):
+    // a fresh start would leave b's stretch open, so the fleet stays on the stretched plan.
+    let again = leases(&lose(&mut c, "c", 2.0));
+    accept_all(&mut c, &again);
+    c.handle(CoordinatorEvent::AgentAlive(id("c")), Now::at(300.0));
+    c.handle(CoordinatorEvent::Pose { defender: id("c"), position: [3.0, 0.0] }, Now::at(300.0));
+    let back = CoordinatorEvent::AgentState(Box::new(holding_at("c", 5.5, &held_by_c)));
+    let issued = leases(&c.handle(back, Now::at(300.0)));
+    accept_all(&mut c, &issued);
+    let pending = c.status().pending;
+    assert!(
+        pending.iter().all(|p| p.defender != id("a")),
+        "a is not asked to give b's half back: {pending:?}"
+    );
+    assert!(held_stretch(&c, "a").1 >= 2.0, "a keeps b's half: {:?}", held_stretch(&c, "a"));
 }

@@ -70,10 +70,14 @@ impl Coordinator {
     /// - it stretches no defender whose loop is measured beyond a lease that tolerates it.
     fn heals_to(&self, fresh: &Plan, stretched: Option<&Plan>, roster: &[Rostered], now: f64) -> bool {
         let holds = |name: &str| {
-            roster.iter().any(|(id, m, _)| id.as_str() == name && m.deployed() && m.target.is_some())
+            roster.iter().any(|(id, m, _)| id.as_str() == name && m.deployed() && m.stands_on().is_some())
         };
-        let unheld_by_holders = stretched.map(|s| self.unheld_length(s, holds));
-        if unheld_by_holders.is_some_and(|before| self.unheld_length(fresh, |_| true) > before + 1e-9) {
+        // Without a re-plan (none could be made), what the defenders are planned to hold now.
+        let before = match stretched {
+            Some(s) => self.unheld_length(s, holds),
+            None => self.unheld_by_targets(fresh.layers),
+        };
+        if self.unheld_length(fresh, |_| true) > before + 1e-9 {
             return false;
         }
         roster.iter().all(|(id, m, _)| {
@@ -104,6 +108,24 @@ impl Coordinator {
                     .iter()
                     .filter(|a| a.layer == layer && counted(&a.defender))
                     .map(|a| (a.side, *a.law.segment()))
+                    .collect();
+                coverage::uncovered(polygon, &stretches).iter().map(|gap| gap.to - gap.from).sum::<f64>()
+            })
+            .sum()
+    }
+
+    /// The length of the perimeter, summed over `layers` complete layers, that no member's
+    /// current target covers, m.
+    fn unheld_by_targets(&self, layers: usize) -> f64 {
+        let polygon = &self.scenario.polygon;
+        (0..layers.max(1))
+            .map(|layer| {
+                let stretches: Vec<(usize, Segment)> = self
+                    .members
+                    .values()
+                    .filter_map(|m| m.target.as_ref())
+                    .filter(|t| t.grant.layer as usize == layer)
+                    .map(|t| (t.grant.side as usize, *t.law.nominal().segment()))
                     .collect();
                 coverage::uncovered(polygon, &stretches).iter().map(|gap| gap.to - gap.from).sum::<f64>()
             })
