@@ -138,3 +138,58 @@ fn a_defender_lost_for_good_keeps_the_fleet_stretched_when_another_comes_back() 
     );
     assert!(held_stretch(&c, "a").1 >= 2.0, "a keeps b's half: {:?}", held_stretch(&c, "a"));
 }
+
+#[test]
+fn a_fleet_that_lost_three_stays_stretched_when_one_comes_back_before_its_pose() {
+    // The router-mesh failover: d3, d6 and d9 lost at once; d9 comes back (it tells its lease
+    // before a pose arrives). A fresh start would reopen d3's and d6's stretches in full.
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper.toml")).unwrap();
+    let mut c = Coordinator::new(planner::Scenario::parse(&text, "paper").unwrap());
+    c.handle(CoordinatorEvent::TakeCharge, Now::at(0.0));
+    let specs = [
+        ("d1", 8.5, 0.5),
+        ("d2", 7.0, 0.5),
+        ("d3", 7.0, 0.5),
+        ("d4", 5.5, 0.5),
+        ("d5", 5.5, 0.5),
+        ("d6", 5.5, 0.5),
+        ("d7", 5.5, 1.5),
+        ("d8", 5.5, 1.0),
+        ("d9", 5.5, 0.5),
+    ];
+    let mut held = std::collections::BTreeMap::new();
+    for (name, v, s) in specs {
+        c.handle(CoordinatorEvent::AgentAlive(id(name)), Now::at(0.0));
+        let a = CoordinatorEvent::Announce(Announce {
+            defender: id(name),
+            max_speed: v,
+            guard: s,
+            leaving: false,
+            max_accel: None,
+            position_error: 0.0,
+        });
+        for l in leases(&c.handle(a, Now::at(0.0))) {
+            c.handle(ack(&l), Now::at(0.0));
+            held.insert(l.defender.to_string(), l);
+        }
+    }
+    for (name, l) in &held {
+        let g = l.grant.as_ref().unwrap();
+        let p = [(g.from[0] + g.to[0]) / 2.0, (g.from[1] + g.to[1]) / 2.0];
+        c.handle(CoordinatorEvent::Pose { defender: id(name), position: p }, Now::at(0.0));
+    }
+    for name in ["d3", "d6", "d9"] {
+        c.handle(CoordinatorEvent::AgentVanished(id(name)), Now::at(100.0));
+    }
+    let issued = leases(&c.handle(CoordinatorEvent::Tick, Now::at(100.0 + GONE_GRACE)));
+    accept_all(&mut c, &issued);
+    let d9 = held["d9"].clone();
+    c.handle(CoordinatorEvent::AgentAlive(id("d9")), Now::at(200.0));
+    let st = AgentState { defender: id("d9"), max_speed: 5.5, guard: 0.5, ..holding_at("d9", 5.5, &d9) };
+    let issued = leases(&c.handle(CoordinatorEvent::AgentState(Box::new(st)), Now::at(200.0)));
+    accept_all(&mut c, &issued);
+    let pending = c.status().pending;
+    assert!(pending.is_empty(), "nobody is asked to give back what the lost held: {pending:?}");
+    assert!(held_stretch(&c, "d2").1 > 0.29, "d2 keeps d3's end: {:?}", held_stretch(&c, "d2"));
+}

@@ -1,7 +1,7 @@
 //! One defender as the coordinator knows it: its token, its parameters, the lease it holds,
 //! the offer in flight, what the plan wants of it, and where it stands.
 
-use barrier::{Law, Vec2};
+use barrier::{Law, Segment, Vec2};
 use protocol::messages::{AgentAlarms, Grant, Lateness, Lease};
 
 use crate::fit::Measured;
@@ -121,6 +121,19 @@ impl Member {
     /// The grant it is planned for, else the one it holds.
     fn grant(&self) -> Option<&Grant> {
         self.target.as_ref().map(|t| &t.grant).or_else(|| self.held.as_ref()?.grant.as_ref())
+    }
+
+    /// Where it stands for a re-plan: the side, layer and stretch planned for it once deployed,
+    /// else the lease it holds (a defender that came back tells its lease before it is given a
+    /// target, or a pose); `None` for a spare.
+    pub fn standing(&self) -> Option<(usize, usize, Segment)> {
+        let grant = self.target.as_ref().filter(|_| self.deployed()).map(|t| &t.grant);
+        let grant = grant.or_else(|| self.held.as_ref()?.grant.as_ref())?;
+        Some((
+            grant.side as usize,
+            grant.layer as usize,
+            Segment::new(Vec2::from(grant.from), Vec2::from(grant.to)),
+        ))
     }
 
     /// The side and layer of its stretch (planned, else held); `None` without one.

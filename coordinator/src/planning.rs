@@ -11,9 +11,10 @@
 //! a fresh start, margins and all, and safe switching (`switching`) moves each defender to it
 //! as soon as doing so keeps the guarantee.
 
-use barrier::{DefenderParams, Segment};
+use barrier::{DefenderParams, Segment, Vec2};
 use planner::plan::{plan_layers, Plan, PlanError, Request};
 use planner::DefenderSpec;
+use protocol::messages::Grant;
 use protocol::DefenderId;
 
 use crate::coverage;
@@ -66,17 +67,17 @@ impl Coordinator {
     ///   defender cannot leave its side's line);
     /// - it leaves no more of the perimeter uncovered than the defenders that hold stretches
     ///   cover in `stretched`, the re-plan that keeps them where they stand (its spares are
-    ///   not counted: it may place a spare on a side the spare does not stand on);
+    ///   not counted: it may place a spare on a side the spare does not stand on), or than
+    ///   the stretches planned and held now, whichever covers more;
     /// - it stretches no defender whose loop is measured beyond a lease that tolerates it.
     fn heals_to(&self, fresh: &Plan, stretched: Option<&Plan>, roster: &[Rostered], now: f64) -> bool {
         let holds = |name: &str| {
             roster.iter().any(|(id, m, _)| id.as_str() == name && m.deployed() && m.stands_on().is_some())
         };
-        // Without a re-plan (none could be made), what the defenders are planned to hold now.
-        let before = match stretched {
-            Some(s) => self.unheld_length(s, holds),
-            None => self.unheld_by_targets(fresh.layers),
-        };
+        // The better of the re-plan and what the defenders hold or are planned to hold now (a
+        // returning one tells its lease before it has a target).
+        let now_unheld = self.unheld_by_targets(fresh.layers);
+        let before = stretched.map_or(now_unheld, |s| self.unheld_length(s, holds).min(now_unheld));
         if self.unheld_length(fresh, |_| true) > before + 1e-9 {
             return false;
         }
@@ -115,17 +116,22 @@ impl Coordinator {
     }
 
     /// The length of the perimeter, summed over `layers` complete layers, that no member's
-    /// current target covers, m.
+    /// current target covers, nor the lease a live member holds, m.
     fn unheld_by_targets(&self, layers: usize) -> f64 {
         let polygon = &self.scenario.polygon;
+        let targets = self.members.values().filter_map(|m| m.target.as_ref().map(|t| &t.grant));
+        let held = self
+            .members
+            .values()
+            .filter(|m| m.token_present())
+            .filter_map(|m| m.held.as_ref()?.grant.as_ref());
+        let grants: Vec<&Grant> = targets.chain(held).collect();
         (0..layers.max(1))
             .map(|layer| {
-                let stretches: Vec<(usize, Segment)> = self
-                    .members
-                    .values()
-                    .filter_map(|m| m.target.as_ref())
-                    .filter(|t| t.grant.layer as usize == layer)
-                    .map(|t| (t.grant.side as usize, *t.law.nominal().segment()))
+                let stretches: Vec<(usize, Segment)> = grants
+                    .iter()
+                    .filter(|g| g.layer as usize == layer)
+                    .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
                     .collect();
                 coverage::uncovered(polygon, &stretches).iter().map(|gap| gap.to - gap.from).sum::<f64>()
             })
@@ -145,12 +151,8 @@ impl Coordinator {
                 id: id.to_string(),
                 params: *params,
                 max_accel: m.params.and_then(|p| p.max_accel),
-                stretch: m
-                    .target
-                    .as_ref()
-                    .filter(|_| m.deployed())
-                    .map(|t| (t.grant.side as usize, *t.law.nominal().segment())),
-                layer: m.target.as_ref().filter(|_| m.deployed()).map_or(0, |t| t.grant.layer as usize),
+                stretch: m.standing().map(|(side, _, segment)| (side, segment)),
+                layer: m.standing().map_or(0, |(_, layer, _)| layer),
                 placement: self
                     .scenario
                     .defenders
