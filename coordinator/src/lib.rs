@@ -163,6 +163,8 @@ pub struct Coordinator {
     /// What the last re-plan left uncovered because no lease its neighbours' loops tolerate
     /// reaches it: alarmed `unfit` while unheld.
     unfit: Vec<UnfitGap>,
+    /// When a re-plan was last tried for the unfit gaps (the coordinator's clock).
+    unfit_checked_at: f64,
     /// The defenders lost or left, for the status.
     departed: Departures,
 }
@@ -195,6 +197,7 @@ impl Coordinator {
             announced: None,
             released: Vec::new(),
             unfit: Vec::new(),
+            unfit_checked_at: f64::NEG_INFINITY,
             departed: Departures::default(),
         }
     }
@@ -317,8 +320,16 @@ impl Coordinator {
     /// Whether a re-plan at `now` would leave other gaps unfit than the last one did: a
     /// neighbour's loop, measured again, now tolerates a longer stretch. The `unfit` alarm
     /// must not outlive its cause.
-    fn unfit_changed(&self, now: f64) -> bool {
-        !self.unfit.is_empty() && self.in_charge && self.make_plan(now).is_ok_and(|r| r.unfit != self.unfit)
+    ///
+    /// Checked at most once a [`fit::NEED_WINDOW`] (a real-time loop's measures move with
+    /// every report), and only a gain of more than a millimetre re-plans.
+    fn unfit_changed(&mut self, now: f64) -> bool {
+        if self.unfit.is_empty() || !self.in_charge || now - self.unfit_checked_at < fit::NEED_WINDOW {
+            return false;
+        }
+        self.unfit_checked_at = now;
+        let length = |gaps: &[UnfitGap]| gaps.iter().map(|g| g.segment.length()).sum::<f64>();
+        self.make_plan(now).is_ok_and(|r| length(&r.unfit) < length(&self.unfit) - 1e-3)
     }
 
     /// A pose of `defender` at `position`: it is deployed there.

@@ -110,15 +110,17 @@ fn switch_is_safe(member: &Member, intruder: Option<Vec2>) -> bool {
 /// Whether every part of the stretch `member` (`id`) holds that its target does not cover is
 /// held by another live defender of the same layer. (A layer that switches to a new intruder
 /// keeps its stretches: following the new track, it gives up nothing of its cover.) A member
-/// whose token is gone guards nothing, and gives up nothing.
+/// whose token is gone, or that is not deployed yet, guards nothing, and gives up nothing.
 fn gives_up_only_what_others_hold(
     polygon: &Polygon,
     id: &DefenderId,
     member: &Member,
     holdings: &[(DefenderId, Grant)],
 ) -> bool {
-    let Some(old) = member.held.as_ref().and_then(|l| l.grant.as_ref()).filter(|_| member.token_present())
-    else {
+    // Before deployment (no pose yet) nothing is defended, and a fleet still gathering
+    // re-plans with every join: switches go out as they are safe.
+    let live = member.token_present() && member.deployed();
+    let Some(old) = member.held.as_ref().and_then(|l| l.grant.as_ref()).filter(|_| live) else {
         return true;
     };
     let same_cover = |g: &Grant| g.layer == old.layer;
