@@ -12,7 +12,7 @@
 //! against every one, as they always did. In a plan of several layers each names the
 //! intruder of the layer it is about, and a crossing by another intruder is not covered by it.
 
-use barrier::{Segment, Vec2};
+use barrier::Segment;
 use protocol::messages::{Alarm, AlarmReason, Alarms};
 use protocol::IntruderId;
 
@@ -79,7 +79,7 @@ impl Coordinator {
             .filter(|m| m.token_present())
             .filter_map(|m| m.held.as_ref()?.grant.as_ref())
             .filter(|g| intruder.is_none_or(|x| g.intruder == *x))
-            .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
+            .map(coverage::stretch_of)
             .collect()
     }
 

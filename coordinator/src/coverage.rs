@@ -6,8 +6,8 @@
 //! (A held stretch whose defender executes stale commands is alarmed as `late` by the
 //! coordinator, from its driver's reports.)
 
-use barrier::{Polygon, Segment};
-use protocol::messages::{Alarm, AlarmReason};
+use barrier::{Polygon, Segment, Vec2};
+use protocol::messages::{Alarm, AlarmReason, Grant};
 use protocol::IntruderId;
 
 /// Relative tolerance under which two stretch ends are the same point.
@@ -32,6 +32,23 @@ pub fn spans_on(edge: &Segment, side: usize, stretches: &[(usize, Segment)]) -> 
             (a.min(b), a.max(b))
         })
         .collect()
+}
+
+/// A grant's stretch: its side and segment.
+pub fn stretch_of(grant: &Grant) -> (usize, Segment) {
+    (grant.side as usize, Segment::new(Vec2::from(grant.from), Vec2::from(grant.to)))
+}
+
+/// The length (m) of the perimeter that `stretches`, each `(layer, side, segment)`, leave
+/// uncovered, summed over the complete layers `0..layers`.
+pub fn unheld_length(polygon: &Polygon, layers: usize, stretches: &[(usize, usize, Segment)]) -> f64 {
+    (0..layers.max(1))
+        .map(|layer| {
+            let in_layer: Vec<(usize, Segment)> =
+                stretches.iter().filter(|(l, _, _)| *l == layer).map(|&(_, side, seg)| (side, seg)).collect();
+            uncovered(polygon, &in_layer).iter().map(|gap| gap.to - gap.from).sum::<f64>()
+        })
+        .sum()
 }
 
 /// The parts of every side that no stretch in `held` covers.

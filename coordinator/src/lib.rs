@@ -58,7 +58,7 @@ pub use member::GONE_GRACE;
 use member::{Deployment, Member, Params, Target, Token};
 use planner::plan::Plan;
 use planner::Scenario;
-use replan::{Released, Replan, UnfitGap};
+use replan::{Released, Replan};
 pub use report::{announcement, grant_of};
 use switching::same_terms;
 
@@ -162,7 +162,7 @@ pub struct Coordinator {
     released: Vec<Released>,
     /// What the last re-plan left uncovered because no lease its neighbours' loops tolerate
     /// reaches it: alarmed `unfit` while unheld.
-    unfit: Vec<UnfitGap>,
+    unfit: Vec<Released>,
     /// When a re-plan was last tried for the unfit gaps (the coordinator's clock).
     unfit_checked_at: f64,
     /// The defenders lost or left, for the status.
@@ -328,7 +328,7 @@ impl Coordinator {
             return false;
         }
         self.unfit_checked_at = now;
-        let length = |gaps: &[UnfitGap]| gaps.iter().map(|g| g.segment.length()).sum::<f64>();
+        let length = |gaps: &[Released]| gaps.iter().map(|g| g.segment.length()).sum::<f64>();
         self.make_plan(now).is_ok_and(|r| length(&r.unfit) < length(&self.unfit) - 1e-3)
     }
 
@@ -502,8 +502,7 @@ impl Coordinator {
         };
         self.seq += 1;
         // What no lease fits stays free for the neighbours to take over once their loops allow.
-        self.released =
-            unfit.iter().map(|g| Released { layer: g.layer, side: g.side, segment: g.segment }).collect();
+        self.released = unfit.clone();
         self.unfit = unfit;
         for (id, member) in self.members.iter_mut().filter(|(_, m)| m.plannable()) {
             let target = plan

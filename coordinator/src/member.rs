@@ -129,11 +129,8 @@ impl Member {
     pub fn standing(&self) -> Option<(usize, usize, Segment)> {
         let grant = self.target.as_ref().filter(|_| self.deployed()).map(|t| &t.grant);
         let grant = grant.or_else(|| self.held.as_ref()?.grant.as_ref())?;
-        Some((
-            grant.side as usize,
-            grant.layer as usize,
-            Segment::new(Vec2::from(grant.from), Vec2::from(grant.to)),
-        ))
+        let (side, segment) = crate::coverage::stretch_of(grant);
+        Some((side, grant.layer as usize, segment))
     }
 
     /// The side and layer of its stretch (planned, else held); `None` without one.

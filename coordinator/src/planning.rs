@@ -11,10 +11,9 @@
 //! a fresh start, margins and all, and safe switching (`switching`) moves each defender to it
 //! as soon as doing so keeps the guarantee.
 
-use barrier::{DefenderParams, Segment, Vec2};
+use barrier::{DefenderParams, Segment};
 use planner::plan::{plan_layers, Plan, PlanError, Request};
 use planner::DefenderSpec;
-use protocol::messages::Grant;
 use protocol::DefenderId;
 
 use crate::coverage;
@@ -101,41 +100,32 @@ impl Coordinator {
     /// The length of the perimeter, summed over `plan`'s complete layers, that no assignment of
     /// a defender `counted` covers, m.
     fn unheld_length(&self, plan: &Plan, counted: impl Fn(&str) -> bool) -> f64 {
-        let polygon = &self.scenario.polygon;
-        (0..plan.layers.max(1))
-            .map(|layer| {
-                let stretches: Vec<(usize, Segment)> = plan
-                    .assignments
-                    .iter()
-                    .filter(|a| a.layer == layer && counted(&a.defender))
-                    .map(|a| (a.side, *a.law.segment()))
-                    .collect();
-                coverage::uncovered(polygon, &stretches).iter().map(|gap| gap.to - gap.from).sum::<f64>()
-            })
-            .sum()
+        let stretches: Vec<(usize, usize, Segment)> = plan
+            .assignments
+            .iter()
+            .filter(|a| counted(&a.defender))
+            .map(|a| (a.layer, a.side, *a.law.segment()))
+            .collect();
+        coverage::unheld_length(&self.scenario.polygon, plan.layers, &stretches)
     }
 
     /// The length of the perimeter, summed over `layers` complete layers, that no member's
     /// current target covers, nor the lease a live member holds, m.
     fn unheld_by_targets(&self, layers: usize) -> f64 {
-        let polygon = &self.scenario.polygon;
         let targets = self.members.values().filter_map(|m| m.target.as_ref().map(|t| &t.grant));
         let held = self
             .members
             .values()
             .filter(|m| m.token_present())
             .filter_map(|m| m.held.as_ref()?.grant.as_ref());
-        let grants: Vec<&Grant> = targets.chain(held).collect();
-        (0..layers.max(1))
-            .map(|layer| {
-                let stretches: Vec<(usize, Segment)> = grants
-                    .iter()
-                    .filter(|g| g.layer as usize == layer)
-                    .map(|g| (g.side as usize, Segment::new(Vec2::from(g.from), Vec2::from(g.to))))
-                    .collect();
-                coverage::uncovered(polygon, &stretches).iter().map(|gap| gap.to - gap.from).sum::<f64>()
+        let stretches: Vec<(usize, usize, Segment)> = targets
+            .chain(held)
+            .map(|g| {
+                let (side, segment) = coverage::stretch_of(g);
+                (g.layer as usize, side, segment)
             })
-            .sum()
+            .collect();
+        coverage::unheld_length(&self.scenario.polygon, layers, &stretches)
     }
 
     /// The re-plan that keeps every deployed defender on its side and stretches neighbours

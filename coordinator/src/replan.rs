@@ -15,7 +15,7 @@
 //!
 //! A neighbour whose loop is measured (`crate::fit`) stretches no further than a lease that
 //! tolerates it: what it could reach by capacity but not by its loop is reported as
-//! [`UnfitGap`], for the coordinator to alarm as `unfit` rather than `unguarded`.
+//! [`Replan::unfit`], for the coordinator to alarm as `unfit` rather than `unguarded`.
 
 use barrier::{DefenderParams, IntruderLimits, Polygon, Segment, Tolerance, Vec2};
 
@@ -61,20 +61,13 @@ pub struct Released {
     pub segment: Segment,
 }
 
-/// A released gap left open because the neighbours next to it would not tolerate their own
-/// loops on a longer stretch (it may also lie beyond their capacity).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct UnfitGap {
-    pub layer: usize,
-    pub side: usize,
-    pub segment: Segment,
-}
-
-/// A re-plan: the plan, and the gaps it leaves because no lease that fits reaches them.
+/// A re-plan: the plan, and the parts of released stretches it leaves open because no lease
+/// that fits its neighbours' loops reaches them (still released: they may take them over
+/// later).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Replan {
     pub plan: Plan,
-    pub unfit: Vec<UnfitGap>,
+    pub unfit: Vec<Released>,
 }
 
 /// A stretch along one side, as distances from the side's first vertex, with the exact
@@ -115,7 +108,7 @@ pub fn replan(
             let spans = stretched(polygon, (limits, control.as_ref()), &in_layer, &freed, side);
             let edge = polygon.side(side);
             for (from, to) in unfit_gaps(&spans, &spans_on(&edge, side, &freed), edge.length()) {
-                unfit.push(UnfitGap {
+                unfit.push(Released {
                     layer,
                     side,
                     segment: Segment::new(edge.point_at(from), edge.point_at(to)),

@@ -9,7 +9,7 @@ use barrier::{Polygon, Segment, Vec2, VelocityBounds};
 use protocol::messages::{Grant, Lease};
 use protocol::DefenderId;
 
-use crate::coverage::{self, Interval};
+use crate::coverage::{self, stretch_of, Interval};
 use crate::member::{Member, Offer};
 use crate::report::announcement;
 use crate::{Coordinator, CoordinatorAction, RESEND_AFTER};
@@ -136,10 +136,6 @@ fn gives_up_only_what_others_hold(
     let others: Vec<(usize, Segment)> =
         holdings.iter().filter(|(who, g)| who != id && same_cover(g)).map(|(_, g)| stretch_of(g)).collect();
     coverage::split(polygon, given_up, &others).1.is_empty()
-}
-
-fn stretch_of(grant: &Grant) -> (usize, Segment) {
-    (grant.side as usize, Segment::new(Vec2::from(grant.from), Vec2::from(grant.to)))
 }
 
 /// A grant's stretch as distances along its side.
